@@ -105,8 +105,12 @@ pub enum CycleError {
         line: u64,
         rows: usize,
     },
-    #[error("{label}:{line}: more than {MAX_ROWS} data rows; this is not a plausible cycle")]
-    TooManyRows { label: String, line: u64 },
+    #[error("{label}:{line}: more than {max} data rows; this is not a plausible cycle")]
+    TooManyRows {
+        label: String,
+        line: u64,
+        max: usize,
+    },
     #[error("unknown built-in cycle '{name}'; built-in cycles: {known}")]
     UnknownBuiltin { name: String, known: String },
     #[error("'{name}' is neither a built-in cycle ({known}) nor an existing file")]
@@ -338,6 +342,17 @@ impl Cycle {
     /// are required, `grade_pct` and `payload_kg` optional, anything else is an error. An empty
     /// `payload_kg` cell means "the vehicle's default load" for that step.
     pub fn from_csv_str(label: &str, text: &str, source: CycleSource) -> Result<Cycle, CycleError> {
+        Cycle::parse_csv(label, text, source, MAX_ROWS)
+    }
+
+    /// [`Cycle::from_csv_str`] with the row limit as a parameter, so tests can check the limit
+    /// without building a million-row text.
+    fn parse_csv(
+        label: &str,
+        text: &str,
+        source: CycleSource,
+        max_rows: usize,
+    ) -> Result<Cycle, CycleError> {
         let text = text.strip_prefix('\u{feff}').unwrap_or(text);
         let mut reader = csv::ReaderBuilder::new()
             .has_headers(false)
@@ -407,10 +422,11 @@ impl Cycle {
             let line = record.position().map(|p| p.line()).unwrap_or(last_line + 1);
             last_line = line;
             let row = cycle.time_s.len();
-            if row >= MAX_ROWS {
+            if row >= max_rows {
                 return Err(CycleError::TooManyRows {
                     label: label.to_string(),
                     line,
+                    max: max_rows,
                 });
             }
             if record.len() != columns.len() {
@@ -764,6 +780,28 @@ mod tests {
             let e = Cycle::from_csv_str("x.csv", text, CycleSource::Generated).unwrap_err();
             assert!(e.to_string().starts_with(want), "{e} / {want}");
         }
+    }
+
+    #[test]
+    fn row_limit_errors_at_the_first_row_past_it() {
+        let text = "time_s,speed_kmh\n0,0\n1,1\n2,1\n3,0\n";
+        assert!(Cycle::parse_csv("r.csv", text, CycleSource::Generated, 4).is_ok());
+        let e = Cycle::parse_csv("r.csv", text, CycleSource::Generated, 3).unwrap_err();
+        assert!(
+            matches!(
+                e,
+                CycleError::TooManyRows {
+                    line: 5,
+                    max: 3,
+                    ..
+                }
+            ),
+            "{e}"
+        );
+        assert!(
+            e.to_string().starts_with("r.csv:5: more than 3 data rows"),
+            "{e}"
+        );
     }
 
     #[test]
