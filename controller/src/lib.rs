@@ -1,2 +1,59 @@
-//! The on-board HESS controller (see README.md): shared by SIL, the trainer and the firmware.
+//! The on-board HESS controller, shared by SIL (host-sim), the trainer and the firmware:
+//! observation → state (MODEL.md §11), actor inference (f32 and integer paths), the DC/DC command
+//! limiter (MODEL.md §5) and the weights blob format. `no_std`, no allocation, no panics.
 #![no_std]
+#![cfg_attr(
+    not(test),
+    deny(
+        clippy::unwrap_used,
+        clippy::expect_used,
+        clippy::panic,
+        clippy::indexing_slicing
+    )
+)]
+
+pub mod activation;
+pub mod limiter;
+pub mod observation;
+pub mod policy;
+mod tanh_table;
+pub mod weights;
+
+pub use limiter::{ActiveLimits, Fault, Field, LimitedCommand, Limiter, LimiterConfig};
+pub use observation::{Measurement, Normalisation};
+pub use policy::{Actor, Mlp, QuantActor, QuantMlp, N_H1, N_H2, N_IN};
+pub use weights::{Meta, Policy, PolicyBlob, WeightsError};
+
+/// Which arithmetic evaluates the actor.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Path {
+    /// f32 weights, fast tanh.
+    F32,
+    /// int16 weights, Q12 activations.
+    Int,
+}
+
+/// One control step: fault check, observation → state, actor, limiter.
+///
+/// `quant` is required for [`Path::Int`]; when it is missing the step faults safely.
+pub fn step(
+    policy: &Policy,
+    quant: Option<&QuantActor>,
+    limiter: &mut Limiter,
+    m: &Measurement,
+    path: Path,
+) -> LimitedCommand {
+    if let Err(f) = limiter.validate(m) {
+        // `limit` repeats the check and returns the safe command with this fault.
+        let _ = f;
+        return limiter.limit(0.0, m);
+    }
+    let s = observation::state(m, &policy.meta.norm, limiter.config().v_sc_max_v);
+    let scale = policy.meta.action_scale_w;
+    let u = match (path, quant) {
+        (Path::F32, _) => policy.net.forward(&s, scale),
+        (Path::Int, Some(q)) => q.forward(&s, scale),
+        (Path::Int, None) => f32::NAN,
+    };
+    limiter.limit(u, m)
+}

@@ -1,0 +1,504 @@
+//! The actor network: a const-generic MLP `I → H1 → H2 → 1` with tanh hidden layers and a tanh
+//! output scaled to ±action scale (the DC/DC rating). Two evaluation paths share one set of weights:
+//!
+//! - [`Mlp::forward`]: f32 with [`tanh_fast`]; additions in a fixed left-to-right order and no
+//!   `mul_add`, so Rust/LLVM emit separate multiply and add (LLVM never contracts `a*b + c` into an
+//!   FMA unless asked) and the host and the Cortex-M4F give the same bits.
+//! - [`QuantMlp::forward`]: int16 weights with one scale per layer, Q11 inputs, Q12 activations,
+//!   i32 accumulators (overflow excluded by construction, see [`QuantMlp::from_f32`]) and the
+//!   table tanh [`tanh_q12`]; bit-exact on every platform.
+
+use crate::activation::{tanh_fast, tanh_q12, Q12_ONE};
+
+/// Default layer sizes of the paper's actor (4-64-64-1).
+pub const N_IN: usize = 4;
+/// Width of the first hidden layer.
+pub const N_H1: usize = 64;
+/// Width of the second hidden layer.
+pub const N_H2: usize = 64;
+
+/// f32 actor weights; `w1[j][i]` is the weight from input `i` to neuron `j`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Mlp<const I: usize, const H1: usize, const H2: usize> {
+    pub w1: [[f32; I]; H1],
+    pub b1: [f32; H1],
+    pub w2: [[f32; H1]; H2],
+    pub b2: [f32; H2],
+    pub w3: [f32; H2],
+    pub b3: f32,
+}
+
+/// The paper's actor.
+pub type Actor = Mlp<N_IN, N_H1, N_H2>;
+
+/// Dot product accumulated left to right starting from `bias` (the order is part of the contract).
+#[inline(always)]
+fn dot_f32<const N: usize>(bias: f32, w: &[f32; N], x: &[f32; N]) -> f32 {
+    let mut acc = bias;
+    for (a, b) in w.iter().zip(x.iter()) {
+        acc += a * b;
+    }
+    acc
+}
+
+impl<const I: usize, const H1: usize, const H2: usize> Mlp<I, H1, H2> {
+    /// All weights zero (a policy that always commands 0); `const` so it can sit in `.bss`.
+    pub const ZERO: Self = Self {
+        w1: [[0.0; I]; H1],
+        b1: [0.0; H1],
+        w2: [[0.0; H1]; H2],
+        b2: [0.0; H2],
+        w3: [0.0; H2],
+        b3: 0.0,
+    };
+
+    /// Number of scalar parameters (weights and biases).
+    pub const PARAMS: usize = I * H1 + H1 + H1 * H2 + H2 + H2 + 1;
+
+    /// Network output in [-1, 1] (before scaling by the action scale).
+    pub fn forward_unit(&self, x: &[f32; I]) -> f32 {
+        let mut h1 = [0.0_f32; H1];
+        for (h, (row, b)) in h1.iter_mut().zip(self.w1.iter().zip(self.b1.iter())) {
+            *h = tanh_fast(dot_f32(*b, row, x));
+        }
+        let mut h2 = [0.0_f32; H2];
+        for (h, (row, b)) in h2.iter_mut().zip(self.w2.iter().zip(self.b2.iter())) {
+            *h = tanh_fast(dot_f32(*b, row, &h1));
+        }
+        tanh_fast(dot_f32(self.b3, &self.w3, &h2))
+    }
+
+    /// Command in W: `action_scale_w · tanh(…)`, so |result| ≤ action_scale_w for finite input.
+    pub fn forward(&self, x: &[f32; I], action_scale_w: f32) -> f32 {
+        self.forward_unit(x) * action_scale_w
+    }
+
+    /// Visit every parameter in the weights-format order (w1 row-major, b1, w2, b2, w3, b3).
+    pub fn for_each_param(&self, mut f: impl FnMut(f32)) {
+        self.w1.iter().flatten().for_each(|v| f(*v));
+        self.b1.iter().for_each(|v| f(*v));
+        self.w2.iter().flatten().for_each(|v| f(*v));
+        self.b2.iter().for_each(|v| f(*v));
+        self.w3.iter().for_each(|v| f(*v));
+        f(self.b3);
+    }
+
+    /// Mutable visit in the same order as [`Self::for_each_param`]; stops at the first error.
+    pub fn try_for_each_param_mut<E>(
+        &mut self,
+        mut f: impl FnMut(&mut f32) -> Result<(), E>,
+    ) -> Result<(), E> {
+        for v in self.w1.iter_mut().flatten() {
+            f(v)?;
+        }
+        for v in self.b1.iter_mut() {
+            f(v)?;
+        }
+        for v in self.w2.iter_mut().flatten() {
+            f(v)?;
+        }
+        for v in self.b2.iter_mut() {
+            f(v)?;
+        }
+        for v in self.w3.iter_mut() {
+            f(v)?;
+        }
+        f(&mut self.b3)
+    }
+}
+
+/// Input format of the integer path: Q11 (one LSB = 1/2048), so ±16 fits in i16.
+pub const INPUT_Q_SHIFT: u32 = 11;
+/// Largest |input| the integer path represents; the observation mapping clamps P̃_d to this.
+pub const INPUT_ABS_MAX: f32 = 15.0;
+/// Pre-activations are clamped to ±2^20 in Q12 (±256), far beyond tanh's saturation at 8.
+const PREACT_Q12_LIMIT: i64 = 1 << 20;
+
+/// Fixed-point rescale `(acc · mult + 2^(shift−1)) >> shift` from an accumulator to Q12.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Requant {
+    pub mult: i32,
+    pub shift: u32,
+}
+
+impl Requant {
+    const IDENTITY: Self = Self { mult: 1, shift: 0 };
+
+    /// Represent `factor` (> 0) as `mult · 2^−shift` with `mult` in [2^30, 2^31).
+    fn from_factor(factor: f64) -> Result<Self, QuantError> {
+        if !(factor.is_finite() && factor > 0.0) {
+            return Err(QuantError::ScaleOutOfRange);
+        }
+        let mut shift = 0_u32;
+        let mut m = factor;
+        while m < (1u64 << 30) as f64 {
+            m *= 2.0;
+            shift += 1;
+            if shift > 62 {
+                return Err(QuantError::ScaleOutOfRange);
+            }
+        }
+        if m >= (1u64 << 31) as f64 || shift == 0 {
+            return Err(QuantError::ScaleOutOfRange);
+        }
+        let mut mult = libm::round(m) as i64;
+        if mult >= 1 << 31 {
+            mult >>= 1;
+            shift -= 1;
+        }
+        Ok(Self {
+            mult: mult as i32,
+            shift,
+        })
+    }
+
+    #[inline(always)]
+    fn apply(self, acc: i32) -> i32 {
+        let wide = i64::from(acc) * i64::from(self.mult);
+        let rounded = (wide + ((1_i64 << self.shift) >> 1)) >> self.shift;
+        rounded.clamp(-PREACT_Q12_LIMIT, PREACT_Q12_LIMIT) as i32
+    }
+}
+
+/// Why a float network could not be quantised.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum QuantError {
+    /// A weight or bias is NaN or infinite.
+    NonFinite,
+    /// A scale or rescale factor is outside what i16 weights / i32 accumulators can carry.
+    ScaleOutOfRange,
+}
+
+/// Integer actor: int16 weights with one scale per layer, i32 biases in accumulator units.
+#[derive(Clone, Debug, PartialEq)]
+pub struct QuantMlp<const I: usize, const H1: usize, const H2: usize> {
+    pub w1: [[i16; I]; H1],
+    pub b1: [i32; H1],
+    pub r1: Requant,
+    pub w2: [[i16; H1]; H2],
+    pub b2: [i32; H2],
+    pub r2: Requant,
+    pub w3: [i16; H2],
+    pub b3: i32,
+    pub r3: Requant,
+    /// Real value of one weight LSB per layer (for inspection and error analysis).
+    pub weight_scale: [f32; 3],
+}
+
+/// The paper's actor, integer path.
+pub type QuantActor = QuantMlp<N_IN, N_H1, N_H2>;
+
+/// i16 × i16 dot product in i32, left to right from `bias` (no overflow, see `from_f32`).
+#[inline(always)]
+fn dot_i16<const N: usize>(bias: i32, w: &[i16; N], x: &[i16; N]) -> i32 {
+    let mut acc = bias;
+    for (a, b) in w.iter().zip(x.iter()) {
+        acc = acc.wrapping_add(i32::from(*a) * i32::from(*b));
+    }
+    acc
+}
+
+/// Quantise one input to Q11, saturating at ±[`INPUT_ABS_MAX`] (NaN → 0, but the limiter's fault
+/// path rejects NaN measurements before they get here).
+#[inline]
+pub fn quantise_input(x: f32) -> i16 {
+    let c = x.clamp(-INPUT_ABS_MAX, INPUT_ABS_MAX);
+    libm::roundf(c * (1 << INPUT_Q_SHIFT) as f32) as i16
+}
+
+/// Layer quantisation: weight scale `s` such that every weight fits in i16 and no accumulator can
+/// overflow i32 for inputs bounded by `in_abs_max` (in input LSBs). Returns `s`.
+fn layer_scale<'a>(
+    rows: impl Iterator<Item = (&'a [f32], f32)>,
+    in_lsb: f64,
+    in_abs_max: f64,
+) -> Result<f64, QuantError> {
+    let mut max_w = 0.0_f64;
+    let mut need = 0.0_f64;
+    for (row, b) in rows {
+        let mut l1 = 0.0_f64;
+        for w in row {
+            if !w.is_finite() {
+                return Err(QuantError::NonFinite);
+            }
+            max_w = max_w.max(f64::from(w.abs()));
+            l1 += f64::from(w.abs());
+        }
+        if !b.is_finite() {
+            return Err(QuantError::NonFinite);
+        }
+        // |acc| ≤ Σ(|w|/s + ½)·A + |b|/(s·lsb) + ½ must stay below 2^31 − 1.
+        let headroom = 2_147_483_647.0 - 0.5 * (row.len() as f64 * in_abs_max + 1.0) - 1.0;
+        need = need.max((l1 * in_abs_max + f64::from(b.abs()) / in_lsb) / headroom);
+    }
+    let s = (max_w / 32_767.0).max(need);
+    if s > 0.0 {
+        Ok(s)
+    } else {
+        // All-zero layer: any positive scale works.
+        Ok(1.0 / 32_767.0)
+    }
+}
+
+fn q_weight(w: f32, s: f64) -> i16 {
+    libm::round(f64::from(w) / s).clamp(-32_767.0, 32_767.0) as i16
+}
+
+fn q_bias(b: f32, s: f64, in_lsb: f64) -> i32 {
+    libm::round(f64::from(b) / (s * in_lsb)) as i32
+}
+
+impl<const I: usize, const H1: usize, const H2: usize> QuantMlp<I, H1, H2> {
+    /// All-zero network (commands 0); `const` so it can sit in `.bss`.
+    pub const ZERO: Self = Self {
+        w1: [[0; I]; H1],
+        b1: [0; H1],
+        r1: Requant::IDENTITY,
+        w2: [[0; H1]; H2],
+        b2: [0; H2],
+        r2: Requant::IDENTITY,
+        w3: [0; H2],
+        b3: 0,
+        r3: Requant::IDENTITY,
+        weight_scale: [0.0; 3],
+    };
+
+    /// Quantise `net` into `self` in place (no large temporaries on the stack).
+    ///
+    /// Per layer the scale is the larger of max|w|/32767 and the bound that keeps every
+    /// accumulator inside i32 for the largest possible input (Q11 inputs ≤ 15·2048, Q12
+    /// activations ≤ 4096), so the i32 sums never wrap and the result is exact integer math.
+    pub fn quantise_from(&mut self, net: &Mlp<I, H1, H2>) -> Result<(), QuantError> {
+        let in1_lsb = 1.0 / f64::from(1_u32 << INPUT_Q_SHIFT);
+        let in1_max = f64::from(INPUT_ABS_MAX) * f64::from(1_u32 << INPUT_Q_SHIFT);
+        let hid_lsb = 1.0 / f64::from(Q12_ONE);
+        let hid_max = f64::from(Q12_ONE);
+        let q12 = f64::from(Q12_ONE);
+
+        let s1 = layer_scale(
+            net.w1
+                .iter()
+                .map(|r| r.as_slice())
+                .zip(net.b1.iter().copied()),
+            in1_lsb,
+            in1_max,
+        )?;
+        let s2 = layer_scale(
+            net.w2
+                .iter()
+                .map(|r| r.as_slice())
+                .zip(net.b2.iter().copied()),
+            hid_lsb,
+            hid_max,
+        )?;
+        let s3 = layer_scale(
+            core::iter::once((net.w3.as_slice(), net.b3)),
+            hid_lsb,
+            hid_max,
+        )?;
+        for (qr, r) in self.w1.iter_mut().zip(net.w1.iter()) {
+            for (q, w) in qr.iter_mut().zip(r.iter()) {
+                *q = q_weight(*w, s1);
+            }
+        }
+        for (q, b) in self.b1.iter_mut().zip(net.b1.iter()) {
+            *q = q_bias(*b, s1, in1_lsb);
+        }
+        for (qr, r) in self.w2.iter_mut().zip(net.w2.iter()) {
+            for (q, w) in qr.iter_mut().zip(r.iter()) {
+                *q = q_weight(*w, s2);
+            }
+        }
+        for (q, b) in self.b2.iter_mut().zip(net.b2.iter()) {
+            *q = q_bias(*b, s2, hid_lsb);
+        }
+        for (q, w) in self.w3.iter_mut().zip(net.w3.iter()) {
+            *q = q_weight(*w, s3);
+        }
+        self.b3 = q_bias(net.b3, s3, hid_lsb);
+        self.r1 = Requant::from_factor(s1 * in1_lsb * q12)?;
+        self.r2 = Requant::from_factor(s2 * hid_lsb * q12)?;
+        self.r3 = Requant::from_factor(s3 * hid_lsb * q12)?;
+        self.weight_scale = [s1 as f32, s2 as f32, s3 as f32];
+        Ok(())
+    }
+
+    /// Network output in Q12 (|result| ≤ 4096).
+    pub fn forward_q12(&self, x: &[f32; I]) -> i32 {
+        let mut xq = [0_i16; I];
+        for (q, v) in xq.iter_mut().zip(x.iter()) {
+            *q = quantise_input(*v);
+        }
+        let mut h1 = [0_i16; H1];
+        for (h, (row, b)) in h1.iter_mut().zip(self.w1.iter().zip(self.b1.iter())) {
+            *h = tanh_q12(self.r1.apply(dot_i16(*b, row, &xq))) as i16;
+        }
+        let mut h2 = [0_i16; H2];
+        for (h, (row, b)) in h2.iter_mut().zip(self.w2.iter().zip(self.b2.iter())) {
+            *h = tanh_q12(self.r2.apply(dot_i16(*b, row, &h1))) as i16;
+        }
+        tanh_q12(self.r3.apply(dot_i16(self.b3, &self.w3, &h2)))
+    }
+
+    /// Command in W: `action_scale_w · y/4096` (one f32 multiply, exact on every IEEE platform).
+    pub fn forward(&self, x: &[f32; I], action_scale_w: f32) -> f32 {
+        self.forward_q12(x) as f32 * (action_scale_w / Q12_ONE as f32)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    extern crate std;
+    use super::*;
+
+    /// Deterministic xorshift for test weights (seed 42).
+    pub(crate) struct Rng(u64);
+    impl Rng {
+        pub(crate) fn new() -> Self {
+            Self(42)
+        }
+        pub(crate) fn next_f32(&mut self) -> f32 {
+            self.0 ^= self.0 << 13;
+            self.0 ^= self.0 >> 7;
+            self.0 ^= self.0 << 17;
+            ((self.0 >> 40) as f32 / (1u64 << 24) as f32) * 2.0 - 1.0
+        }
+    }
+
+    fn random_actor(scale1: f32, scale2: f32) -> std::boxed::Box<Actor> {
+        let mut rng = Rng::new();
+        let mut net = std::boxed::Box::new(Actor::ZERO);
+        let mut k = 0;
+        net.try_for_each_param_mut::<()>(|v| {
+            let s = if k < N_IN * N_H1 + N_H1 {
+                scale1
+            } else {
+                scale2
+            };
+            *v = rng.next_f32() * s;
+            k += 1;
+            Ok(())
+        })
+        .unwrap();
+        net
+    }
+
+    #[allow(clippy::needless_range_loop)]
+    fn reference_f64(net: &Actor, x: &[f32; N_IN]) -> f64 {
+        let mut h1 = [0.0_f64; N_H1];
+        for j in 0..N_H1 {
+            let mut a = f64::from(net.b1[j]);
+            for i in 0..N_IN {
+                a += f64::from(net.w1[j][i]) * f64::from(x[i]);
+            }
+            h1[j] = a.tanh();
+        }
+        let mut h2 = [0.0_f64; N_H2];
+        for j in 0..N_H2 {
+            let mut a = f64::from(net.b2[j]);
+            for i in 0..N_H1 {
+                a += f64::from(net.w2[j][i]) * h1[i];
+            }
+            h2[j] = a.tanh();
+        }
+        let mut a = f64::from(net.b3);
+        for i in 0..N_H2 {
+            a += f64::from(net.w3[i]) * h2[i];
+        }
+        a.tanh()
+    }
+
+    fn test_inputs() -> std::vec::Vec<[f32; N_IN]> {
+        let mut rng = Rng::new();
+        (0..5000)
+            .map(|_| {
+                [
+                    rng.next_f32() * 4.0,
+                    0.5 + 0.5 * rng.next_f32().abs(),
+                    0.5 + 0.5 * rng.next_f32().abs(),
+                    rng.next_f32().abs(),
+                ]
+            })
+            .collect()
+    }
+
+    #[test]
+    fn f32_path_matches_f64_reference() {
+        let net = random_actor(1.0, 0.25);
+        let mut worst = 0.0_f64;
+        for x in test_inputs() {
+            let e = (f64::from(net.forward_unit(&x)) - reference_f64(&net, &x)).abs();
+            worst = worst.max(e);
+        }
+        std::println!("f32 path vs f64 exact-tanh reference: max |Δ| = {worst:e} (unit output)");
+        assert!(worst < 2.0e-5, "{worst:e}");
+    }
+
+    /// The integer path against the f32 path over 5,000 states (seed 42); the figure is printed
+    /// and bounded. Reproduce: `cargo test -p controller int_vs_f32 -- --nocapture`.
+    #[test]
+    fn int_vs_f32_max_error() {
+        let net = random_actor(1.0, 0.25);
+        let mut q = std::boxed::Box::new(QuantActor::ZERO);
+        q.quantise_from(&net).unwrap();
+        let mut worst = 0.0_f64;
+        for x in test_inputs() {
+            let yf = f64::from(net.forward_unit(&x));
+            let yq = f64::from(q.forward_q12(&x)) / 4096.0;
+            worst = worst.max((yf - yq).abs());
+        }
+        std::println!("int vs f32: max |Δ| = {worst:e} of the action scale");
+        assert!(worst < 5.0e-3, "{worst:e}");
+    }
+
+    #[test]
+    fn zero_network_commands_zero() {
+        let net = Actor::ZERO;
+        assert_eq!(net.forward(&[1.0, 0.5, 0.7, 0.2], 50_000.0), 0.0);
+        let mut q = QuantActor::ZERO;
+        q.quantise_from(&net).unwrap();
+        assert_eq!(q.forward(&[1.0, 0.5, 0.7, 0.2], 50_000.0), 0.0);
+    }
+
+    #[test]
+    fn quantisation_rejects_non_finite() {
+        let mut net = random_actor(1.0, 0.25);
+        net.w2[3][7] = f32::NAN;
+        let mut q = std::boxed::Box::new(QuantActor::ZERO);
+        assert_eq!(q.quantise_from(&net), Err(QuantError::NonFinite));
+    }
+
+    #[test]
+    fn requant_represents_factor() {
+        for f in [1.0e-6, 3.7e-3, 0.5, 0.999, 1.0e-9] {
+            let r = Requant::from_factor(f).unwrap();
+            let back = f64::from(r.mult) / (2.0_f64).powi(r.shift as i32);
+            assert!(((back - f) / f).abs() < 1.0e-9, "{f}");
+        }
+        assert!(Requant::from_factor(0.0).is_err());
+        assert!(Requant::from_factor(f64::NAN).is_err());
+        assert!(Requant::from_factor(4.0e9).is_err());
+        assert!(Requant::from_factor(1.0e-12).is_err());
+    }
+
+    #[test]
+    fn extreme_inputs_do_not_overflow() {
+        // Largest weights the scale allows, extreme inputs: the exact i64 sum must equal the i32 one.
+        let net = random_actor(50.0, 5.0);
+        let mut q = std::boxed::Box::new(QuantActor::ZERO);
+        q.quantise_from(&net).unwrap();
+        let x_max = i64::from(quantise_input(1.0e9));
+        for (row, b) in q.w1.iter().zip(q.b1.iter()) {
+            let worst: i64 =
+                i64::from(*b).abs() + row.iter().map(|w| i64::from(*w).abs() * x_max).sum::<i64>();
+            assert!(worst < i64::from(i32::MAX));
+        }
+        for (row, b) in q.w2.iter().zip(q.b2.iter()) {
+            let worst: i64 =
+                i64::from(*b).abs() + row.iter().map(|w| i64::from(*w).abs() * 4096).sum::<i64>();
+            assert!(worst < i64::from(i32::MAX));
+        }
+        let y = q.forward_q12(&[f32::MAX, f32::MIN, 1.0, 0.0]);
+        assert!(y.abs() <= 4096);
+    }
+}

@@ -1,0 +1,620 @@
+//! The weights blob shared by the trainer, the host tools and the firmware.
+//!
+//! Layout (format version 1), every field after the magic encoded with postcard:
+//!
+//! | field | postcard type |
+//! |---|---|
+//! | magic `b"HESW"` | 4 raw bytes |
+//! | format version | `u16` |
+//! | total blob length in bytes (magic to CRC inclusive) | `u32` |
+//! | layer shapes `n_in, n_h1, n_h2, n_out` | 4 × `u16` |
+//! | μ of P_d, σ of P_d (W, MODEL.md §11) | 2 × `f32` |
+//! | action scale (W, output = scale · tanh) | `f32` |
+//! | provenance (UTF-8, ≤ [`PROVENANCE_CAP`] bytes) | `str` |
+//! | parameters: w1 (row-major `[n_h1][n_in]`), b1, w2 (`[n_h2][n_h1]`), b2, w3, b3 | `f32` each |
+//! | CRC-32/ISO-HDLC of all preceding bytes | 4 raw bytes, little endian |
+//!
+//! Decoding streams the parameters one `postcard::take_from_bytes::<f32>` at a time straight
+//! into caller-provided (static) storage, so the stack stays small (a `from_bytes` of the whole
+//! struct would need tens of KiB). It validates everything (length, CRC, version, shapes, finite
+//! values) in a first pass before writing anything, so on error the target is untouched.
+
+use crate::observation::Normalisation;
+use crate::policy::Mlp;
+use core::fmt;
+
+/// First four bytes of every blob.
+pub const MAGIC: [u8; 4] = *b"HESW";
+/// The format version this crate reads and writes.
+pub const FORMAT_VERSION: u16 = 1;
+/// Maximum provenance length in bytes.
+pub const PROVENANCE_CAP: usize = 256;
+
+const CRC32: crc::Crc<u32> = crc::Crc::<u32>::new(&crc::CRC_32_ISO_HDLC);
+const CRC_LEN: usize = 4;
+
+/// Everything in a blob except the network parameters.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Meta {
+    pub norm: Normalisation,
+    /// Output scale in W: the actor commands `action_scale_w · tanh(·)`.
+    pub action_scale_w: f32,
+    /// Free text: who made this, from what, when; "PLACEHOLDER" marks a non-trained fit.
+    pub provenance: heapless::String<PROVENANCE_CAP>,
+}
+
+impl Meta {
+    /// Neutral metadata (μ = 0, σ = 1, scale 0, no provenance); `const` for static storage.
+    pub const EMPTY: Self = Self {
+        norm: Normalisation {
+            p_d_mean_w: 0.0,
+            p_d_std_w: 1.0,
+        },
+        action_scale_w: 0.0,
+        provenance: heapless::String::new(),
+    };
+}
+
+/// A decoded policy: metadata and f32 weights.
+#[derive(Clone, Debug, PartialEq)]
+pub struct PolicyBlob<const I: usize, const H1: usize, const H2: usize> {
+    pub meta: Meta,
+    pub net: Mlp<I, H1, H2>,
+}
+
+/// The paper's 4-64-64-1 policy.
+pub type Policy = PolicyBlob<{ crate::N_IN }, { crate::N_H1 }, { crate::N_H2 }>;
+
+impl<const I: usize, const H1: usize, const H2: usize> PolicyBlob<I, H1, H2> {
+    /// Zero policy; `const` so `static mut P: Policy = Policy::ZERO` lands in `.bss`.
+    pub const ZERO: Self = Self {
+        meta: Meta::EMPTY,
+        net: Mlp::ZERO,
+    };
+}
+
+/// Why a blob was refused. Every variant names what is wrong; none leaves a usable policy.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum WeightsError {
+    /// The blob ends before `needed` bytes (it has `found`).
+    Truncated { needed: usize, found: usize },
+    /// The blob is longer than its header says.
+    TrailingBytes { expected: usize, found: usize },
+    /// The first four bytes are not `HESW`.
+    BadMagic,
+    /// A format version this build cannot read.
+    WrongVersion { found: u16, supported: u16 },
+    /// The CRC-32 does not match (the blob is corrupt).
+    Crc { stored: u32, computed: u32 },
+    /// Layer shapes `[n_in, n_h1, n_h2, n_out]` differ from the network this build runs.
+    WrongShape { expected: [u16; 4], found: [u16; 4] },
+    /// A field could not be decoded (bad varint, bad UTF-8, provenance too long …).
+    Corrupt { field: &'static str },
+    /// A parameter or constant is NaN or infinite (`index` counts parameters in file order).
+    NonFinite { field: &'static str, index: usize },
+    /// A constant is out of its domain (σ ≤ 0, scale ≤ 0).
+    InvalidValue { field: &'static str },
+    /// Encoding: the output buffer is too small.
+    BufferTooSmall,
+}
+
+impl fmt::Display for WeightsError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            Self::Truncated { needed, found } => {
+                write!(f, "truncated weights blob: needs {needed} bytes, has {found}")
+            }
+            Self::TrailingBytes { expected, found } => write!(
+                f,
+                "weights blob has trailing bytes: header says {expected} bytes, file has {found}"
+            ),
+            Self::BadMagic => write!(f, "not a hess weights blob (magic is not \"HESW\")"),
+            Self::WrongVersion { found, supported } => write!(
+                f,
+                "weights format version {found} is not supported (this build reads {supported})"
+            ),
+            Self::Crc { stored, computed } => write!(
+                f,
+                "weights blob is corrupt: CRC-32 stored {stored:#010x}, computed {computed:#010x}"
+            ),
+            Self::WrongShape { expected, found } => write!(
+                f,
+                "wrong network shape: blob has {found:?}, this build runs {expected:?} (in, h1, h2, out)"
+            ),
+            Self::Corrupt { field } => write!(f, "weights blob is corrupt in field `{field}`"),
+            Self::NonFinite { field, index } => {
+                write!(f, "non-finite value in field `{field}` (index {index})")
+            }
+            Self::InvalidValue { field } => write!(f, "invalid value in field `{field}`"),
+            Self::BufferTooSmall => write!(f, "output buffer too small for the weights blob"),
+        }
+    }
+}
+
+/// Header of a blob (everything before the parameters except the provenance text).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Header {
+    pub version: u16,
+    pub total_len: usize,
+    pub shape: [u16; 4],
+    pub norm: Normalisation,
+    pub action_scale_w: f32,
+    pub crc32: u32,
+}
+
+fn take<'a, T: serde::Deserialize<'a>>(
+    bytes: &'a [u8],
+    field: &'static str,
+) -> Result<(T, &'a [u8]), WeightsError> {
+    postcard::take_from_bytes::<T>(bytes).map_err(|_| WeightsError::Corrupt { field })
+}
+
+fn finite(v: f32, field: &'static str, index: usize) -> Result<f32, WeightsError> {
+    if v.is_finite() {
+        Ok(v)
+    } else {
+        Err(WeightsError::NonFinite { field, index })
+    }
+}
+
+/// Name of parameter `index` for error messages.
+fn param_field<const I: usize, const H1: usize, const H2: usize>(index: usize) -> &'static str {
+    let l1 = I * H1;
+    let b1 = l1 + H1;
+    let l2 = b1 + H1 * H2;
+    let b2 = l2 + H2;
+    let l3 = b2 + H2;
+    if index < l1 {
+        "w1"
+    } else if index < b1 {
+        "b1"
+    } else if index < l2 {
+        "w2"
+    } else if index < b2 {
+        "b2"
+    } else if index < l3 {
+        "w3"
+    } else {
+        "b3"
+    }
+}
+
+/// Check length, magic, version, CRC and shapes; return the header, the provenance and the
+/// bytes where the parameters start.
+fn parse_header<const I: usize, const H1: usize, const H2: usize>(
+    bytes: &[u8],
+) -> Result<(Header, &str, &[u8]), WeightsError> {
+    let (magic, rest) = match bytes.split_first_chunk::<4>() {
+        Some(v) => v,
+        None => {
+            return Err(WeightsError::Truncated {
+                needed: MAGIC.len(),
+                found: bytes.len(),
+            })
+        }
+    };
+    if *magic != MAGIC {
+        return Err(WeightsError::BadMagic);
+    }
+    let (version, rest) = take::<u16>(rest, "version")?;
+    if version != FORMAT_VERSION {
+        return Err(WeightsError::WrongVersion {
+            found: version,
+            supported: FORMAT_VERSION,
+        });
+    }
+    let (total, rest) = take::<u32>(rest, "total_len")?;
+    let total = total as usize;
+    if bytes.len() < total {
+        return Err(WeightsError::Truncated {
+            needed: total,
+            found: bytes.len(),
+        });
+    }
+    if bytes.len() > total {
+        return Err(WeightsError::TrailingBytes {
+            expected: total,
+            found: bytes.len(),
+        });
+    }
+    let body_len = total
+        .checked_sub(CRC_LEN)
+        .ok_or(WeightsError::Corrupt { field: "total_len" })?;
+    let (body, crc_bytes) = bytes
+        .split_at_checked(body_len)
+        .ok_or(WeightsError::Corrupt { field: "total_len" })?;
+    let stored = match crc_bytes.first_chunk::<4>() {
+        Some(c) => u32::from_le_bytes(*c),
+        None => return Err(WeightsError::Corrupt { field: "crc32" }),
+    };
+    let computed = CRC32.checksum(body);
+    if stored != computed {
+        return Err(WeightsError::Crc { stored, computed });
+    }
+    // From here on only parse `body`'s tail (`rest` minus the CRC).
+    let rest = rest
+        .get(..rest.len().saturating_sub(CRC_LEN))
+        .ok_or(WeightsError::Corrupt { field: "total_len" })?;
+    let mut shape = [0_u16; 4];
+    let mut rest = rest;
+    for s in shape.iter_mut() {
+        let (v, r) = take::<u16>(rest, "shape")?;
+        *s = v;
+        rest = r;
+    }
+    let expected = [I as u16, H1 as u16, H2 as u16, 1];
+    if shape != expected || I > usize::from(u16::MAX) {
+        return Err(WeightsError::WrongShape {
+            expected,
+            found: shape,
+        });
+    }
+    let (mean, rest) = take::<f32>(rest, "p_d_mean_w")?;
+    let (std, rest) = take::<f32>(rest, "p_d_std_w")?;
+    let (scale, rest) = take::<f32>(rest, "action_scale_w")?;
+    let mean = finite(mean, "p_d_mean_w", 0)?;
+    let std = finite(std, "p_d_std_w", 0)?;
+    let scale = finite(scale, "action_scale_w", 0)?;
+    if std.is_nan() || std <= 0.0 {
+        return Err(WeightsError::InvalidValue { field: "p_d_std_w" });
+    }
+    if scale.is_nan() || scale <= 0.0 {
+        return Err(WeightsError::InvalidValue {
+            field: "action_scale_w",
+        });
+    }
+    let (prov, rest) = take::<&str>(rest, "provenance")?;
+    if prov.len() > PROVENANCE_CAP {
+        return Err(WeightsError::Corrupt {
+            field: "provenance",
+        });
+    }
+    let header = Header {
+        version,
+        total_len: total,
+        shape,
+        norm: Normalisation {
+            p_d_mean_w: mean,
+            p_d_std_w: std,
+        },
+        action_scale_w: scale,
+        crc32: stored,
+    };
+    Ok((header, prov, rest))
+}
+
+/// Stream the parameters, calling `sink(index, value)` for each; the bytes must end exactly there.
+fn walk_params<const I: usize, const H1: usize, const H2: usize>(
+    mut rest: &[u8],
+    mut sink: impl FnMut(usize, f32),
+) -> Result<(), WeightsError> {
+    for index in 0..Mlp::<I, H1, H2>::PARAMS {
+        let field = param_field::<I, H1, H2>(index);
+        let (v, r) = take::<f32>(rest, field)?;
+        sink(index, finite(v, field, index)?);
+        rest = r;
+    }
+    if rest.is_empty() {
+        Ok(())
+    } else {
+        Err(WeightsError::Corrupt {
+            field: "parameters (extra bytes before the CRC)",
+        })
+    }
+}
+
+/// Read only the header (for inspection tools), after full validation of the blob.
+pub fn inspect<const I: usize, const H1: usize, const H2: usize>(
+    bytes: &[u8],
+) -> Result<(Header, &str), WeightsError> {
+    let (header, prov, rest) = parse_header::<I, H1, H2>(bytes)?;
+    walk_params::<I, H1, H2>(rest, |_, _| ())?;
+    Ok((header, prov))
+}
+
+/// Decode `bytes` into `target` (typically a `static`). Validates the whole blob first; on error
+/// `target` is left unchanged. Stack use is a few hundred bytes whatever the network size.
+pub fn decode_into<const I: usize, const H1: usize, const H2: usize>(
+    bytes: &[u8],
+    target: &mut PolicyBlob<I, H1, H2>,
+) -> Result<Header, WeightsError> {
+    let (header, prov, rest) = parse_header::<I, H1, H2>(bytes)?;
+    walk_params::<I, H1, H2>(rest, |_, _| ())?;
+    // Second pass: everything is known good; write in place.
+    target.meta.norm = header.norm;
+    target.meta.action_scale_w = header.action_scale_w;
+    target.meta.provenance.clear();
+    target
+        .meta
+        .provenance
+        .push_str(prov)
+        .map_err(|()| WeightsError::Corrupt {
+            field: "provenance",
+        })?;
+    let mut values = ParamWriter::new(&mut target.net);
+    walk_params::<I, H1, H2>(rest, |_, v| values.push(v))?;
+    Ok(header)
+}
+
+/// Writes parameters in file order into an [`Mlp`].
+struct ParamWriter<'a, const I: usize, const H1: usize, const H2: usize> {
+    net: &'a mut Mlp<I, H1, H2>,
+    index: usize,
+}
+
+impl<'a, const I: usize, const H1: usize, const H2: usize> ParamWriter<'a, I, H1, H2> {
+    fn new(net: &'a mut Mlp<I, H1, H2>) -> Self {
+        Self { net, index: 0 }
+    }
+
+    fn push(&mut self, v: f32) {
+        let target = self.index;
+        // Locate the slot without indexing: walk the sections by size.
+        let l1 = I * H1;
+        let slot: Option<&mut f32> = if target < l1 {
+            self.net
+                .w1
+                .get_mut(target / I.max(1))
+                .and_then(|r| r.get_mut(target % I.max(1)))
+        } else if target < l1 + H1 {
+            self.net.b1.get_mut(target - l1)
+        } else if target < l1 + H1 + H1 * H2 {
+            let t = target - l1 - H1;
+            self.net
+                .w2
+                .get_mut(t / H1.max(1))
+                .and_then(|r| r.get_mut(t % H1.max(1)))
+        } else if target < l1 + H1 + H1 * H2 + H2 {
+            self.net.b2.get_mut(target - l1 - H1 - H1 * H2)
+        } else if target < l1 + H1 + H1 * H2 + 2 * H2 {
+            self.net.w3.get_mut(target - l1 - H1 - H1 * H2 - H2)
+        } else {
+            Some(&mut self.net.b3)
+        };
+        if let Some(s) = slot {
+            *s = v;
+        }
+        self.index += 1;
+    }
+}
+
+fn put<T: serde::Serialize>(v: &T, out: &mut [u8], pos: &mut usize) -> Result<(), WeightsError> {
+    let tail = out.get_mut(*pos..).ok_or(WeightsError::BufferTooSmall)?;
+    let used = postcard::to_slice(v, tail)
+        .map_err(|_| WeightsError::BufferTooSmall)?
+        .len();
+    *pos += used;
+    Ok(())
+}
+
+/// Encode `policy` into `out`; returns the number of bytes written. Refuses non-finite values,
+/// σ ≤ 0 and scale ≤ 0 (the same checks as the decoder), so every written blob decodes.
+pub fn encode<const I: usize, const H1: usize, const H2: usize>(
+    policy: &PolicyBlob<I, H1, H2>,
+    out: &mut [u8],
+) -> Result<usize, WeightsError> {
+    let m = &policy.meta;
+    finite(m.norm.p_d_mean_w, "p_d_mean_w", 0)?;
+    finite(m.norm.p_d_std_w, "p_d_std_w", 0)?;
+    finite(m.action_scale_w, "action_scale_w", 0)?;
+    if m.norm.p_d_std_w <= 0.0 {
+        return Err(WeightsError::InvalidValue { field: "p_d_std_w" });
+    }
+    if m.action_scale_w <= 0.0 {
+        return Err(WeightsError::InvalidValue {
+            field: "action_scale_w",
+        });
+    }
+    let mut bad: Option<usize> = None;
+    let mut idx = 0;
+    policy.net.for_each_param(|v| {
+        if !v.is_finite() && bad.is_none() {
+            bad = Some(idx);
+        }
+        idx += 1;
+    });
+    if let Some(index) = bad {
+        return Err(WeightsError::NonFinite {
+            field: param_field::<I, H1, H2>(index),
+            index,
+        });
+    }
+    let total = encoded_len(policy);
+    if out.len() < total {
+        return Err(WeightsError::BufferTooSmall);
+    }
+    let mut pos = 0;
+    let head = out
+        .get_mut(..MAGIC.len())
+        .ok_or(WeightsError::BufferTooSmall)?;
+    head.copy_from_slice(&MAGIC);
+    pos += MAGIC.len();
+    put(&FORMAT_VERSION, out, &mut pos)?;
+    put(&(total as u32), out, &mut pos)?;
+    for s in [I as u16, H1 as u16, H2 as u16, 1_u16] {
+        put(&s, out, &mut pos)?;
+    }
+    put(&m.norm.p_d_mean_w, out, &mut pos)?;
+    put(&m.norm.p_d_std_w, out, &mut pos)?;
+    put(&m.action_scale_w, out, &mut pos)?;
+    put(&m.provenance.as_str(), out, &mut pos)?;
+    let mut res = Ok(());
+    policy.net.for_each_param(|v| {
+        if res.is_ok() {
+            res = put(&v, out, &mut pos);
+        }
+    });
+    res?;
+    let body = out.get(..pos).ok_or(WeightsError::BufferTooSmall)?;
+    let crc = CRC32.checksum(body);
+    let tail = out
+        .get_mut(pos..pos + CRC_LEN)
+        .ok_or(WeightsError::BufferTooSmall)?;
+    tail.copy_from_slice(&crc.to_le_bytes());
+    pos += CRC_LEN;
+    debug_assert_eq!(pos, total);
+    Ok(pos)
+}
+
+fn varint_len(mut v: u64) -> usize {
+    let mut n = 1;
+    while v >= 0x80 {
+        v >>= 7;
+        n += 1;
+    }
+    n
+}
+
+/// Exact encoded size of `policy` in bytes.
+pub fn encoded_len<const I: usize, const H1: usize, const H2: usize>(
+    policy: &PolicyBlob<I, H1, H2>,
+) -> usize {
+    let prov = policy.meta.provenance.len();
+    let fixed = MAGIC.len()
+        + varint_len(u64::from(FORMAT_VERSION))
+        + [I, H1, H2, 1]
+            .iter()
+            .map(|s| varint_len(*s as u64))
+            .sum::<usize>()
+        + 3 * 4
+        + varint_len(prov as u64)
+        + prov
+        + 4 * Mlp::<I, H1, H2>::PARAMS
+        + CRC_LEN;
+    // The length field counts itself: find the fixed point (at most one extra byte step).
+    let mut total = fixed + 1;
+    while fixed + varint_len(total as u64) != total {
+        total = fixed + varint_len(total as u64);
+    }
+    total
+}
+
+#[cfg(test)]
+mod tests {
+    extern crate std;
+    use super::*;
+    use std::boxed::Box;
+    use std::vec;
+    use std::vec::Vec;
+
+    type Small = PolicyBlob<2, 3, 2>;
+
+    fn sample() -> Box<Policy> {
+        let mut p = Box::new(Policy::ZERO);
+        p.meta.norm = Normalisation {
+            p_d_mean_w: 1234.5,
+            p_d_std_w: 9876.0,
+        };
+        p.meta.action_scale_w = 50_000.0;
+        p.meta.provenance.push_str("unit test").unwrap();
+        let mut k = 0.0_f32;
+        p.net
+            .try_for_each_param_mut::<()>(|v| {
+                k += 1.0;
+                *v = libm::sinf(k) * 0.3;
+                Ok(())
+            })
+            .unwrap();
+        p
+    }
+
+    fn blob(p: &Policy) -> Vec<u8> {
+        let mut out = vec![0_u8; encoded_len(p)];
+        let n = encode(p, &mut out).unwrap();
+        assert_eq!(n, out.len());
+        out
+    }
+
+    #[test]
+    fn round_trip() {
+        let p = sample();
+        let b = blob(&p);
+        let mut q = Box::new(Policy::ZERO);
+        let h = decode_into(&b, &mut q).unwrap();
+        assert_eq!(*q, *p);
+        assert_eq!(h.shape, [4, 64, 64, 1]);
+        assert_eq!(h.total_len, b.len());
+    }
+
+    #[test]
+    fn typed_errors() {
+        let p = sample();
+        let b = blob(&p);
+        let mut q = Box::new(Policy::ZERO);
+        assert!(matches!(
+            decode_into(&b[..b.len() - 1], &mut q),
+            Err(WeightsError::Truncated { .. })
+        ));
+        assert!(matches!(
+            decode_into(&b[..2], &mut q),
+            Err(WeightsError::Truncated { .. })
+        ));
+        let mut longer = b.clone();
+        longer.push(0);
+        assert!(matches!(
+            decode_into(&longer, &mut q),
+            Err(WeightsError::TrailingBytes { .. })
+        ));
+        let mut bad = b.clone();
+        bad[0] = b'X';
+        assert_eq!(decode_into(&bad, &mut q), Err(WeightsError::BadMagic));
+        let mut bad = b.clone();
+        bad[4] = 2;
+        assert!(matches!(
+            decode_into(&bad, &mut q),
+            Err(WeightsError::WrongVersion { found: 2, .. })
+        ));
+        let mut bad = b.clone();
+        let mid = bad.len() / 2;
+        bad[mid] ^= 0x10;
+        assert!(matches!(
+            decode_into(&bad, &mut q),
+            Err(WeightsError::Crc { .. })
+        ));
+        let mut small = Small::ZERO;
+        assert!(matches!(
+            decode_into(&b, &mut small),
+            Err(WeightsError::WrongShape {
+                expected: [2, 3, 2, 1],
+                found: [4, 64, 64, 1]
+            })
+        ));
+        // Nothing was written on error.
+        assert_eq!(*q, Policy::ZERO);
+    }
+
+    #[test]
+    fn encoder_refuses_non_finite() {
+        let mut p = sample();
+        p.net.w2[1][2] = f32::INFINITY;
+        let mut out = vec![0_u8; encoded_len(&p)];
+        assert_eq!(
+            encode(&p, &mut out),
+            Err(WeightsError::NonFinite {
+                field: "w2",
+                index: 4 * 64 + 64 + 64 + 2
+            })
+        );
+    }
+
+    #[test]
+    fn non_finite_in_blob_is_rejected_even_with_good_crc() {
+        let p = sample();
+        let mut b = blob(&p);
+        // Overwrite the last parameter (b3) with NaN and fix the CRC.
+        let n = b.len();
+        b[n - 8..n - 4].copy_from_slice(&f32::NAN.to_le_bytes());
+        let crc = CRC32.checksum(&b[..n - 4]);
+        b[n - 4..].copy_from_slice(&crc.to_le_bytes());
+        let mut q = Box::new(Policy::ZERO);
+        assert_eq!(
+            decode_into(&b, &mut q),
+            Err(WeightsError::NonFinite {
+                field: "b3",
+                index: Actor::PARAMS - 1
+            })
+        );
+    }
+
+    use crate::policy::Actor;
+}
