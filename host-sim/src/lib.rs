@@ -1,6 +1,25 @@
-//! hess: the host-side simulator of a battery + supercapacitor hybrid energy storage system.
+//! hess: the host-side simulator of a battery + supercapacitor hybrid energy storage system (HESS).
 //!
-//! Every equation of `MODEL.md` lives in exactly one function here, cited by section.
+//! Every equation of `MODEL.md` lives in exactly one function here, whose doc comment cites it.
+//! Data flows one way: cycle + preset → [`demand`] → [`strategy`] → [`plant`] step → [`simulate`]
+//! summary → reports.
+pub mod aging;
+pub mod battery;
+pub mod commands;
+pub mod cost;
 pub mod cycle;
+pub mod dcdc;
+pub mod demand;
 pub mod mine;
+pub mod motor;
+pub mod output;
+pub mod plant;
+pub mod presets;
+pub mod report;
+pub mod scenario;
+pub mod simulate;
+pub mod sizing;
 pub mod spectrum;
+pub mod strategy;
+pub mod supercap;
+pub mod vehicle;

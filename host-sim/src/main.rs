@@ -1,1 +1,404 @@
-fn main() {}
+//! The `hess` command line: argument parsing and printing only; every command is a library call.
+
+use anyhow::{bail, Context, Result};
+use clap::{Parser, Subcommand, ValueEnum};
+use hess::cycle::Cycle;
+use hess::mine::{MineKind, MineParams};
+use hess::output::{csv_string, write_atomic};
+use hess::presets::{self, Preset};
+use hess::scenario::Scenario;
+use hess::supercap::ScConfig;
+use std::path::PathBuf;
+
+#[derive(Parser)]
+#[command(
+    name = "hess",
+    version,
+    about = "When is a supercapacitor pack worth adding to an EV battery? Simulate, size and report."
+)]
+struct Cli {
+    #[command(subcommand)]
+    cmd: Cmd,
+}
+
+#[derive(Subcommand)]
+enum Cmd {
+    /// Built-in vehicle presets.
+    Presets {
+        #[command(subcommand)]
+        cmd: PresetsCmd,
+    },
+    /// Driving cycles: statistics and the mine-cycle generator.
+    Cycle {
+        #[command(subcommand)]
+        cmd: CycleCmd,
+    },
+    /// Simulate one vehicle on one cycle with a strategy (battery-only by default).
+    Simulate(SimulateArgs),
+    /// SC sizing arithmetic (MODEL.md §9).
+    Sizing {
+        #[command(subcommand)]
+        cmd: SizingCmd,
+    },
+    /// Reproduce the paper's tables on built-in defaults into a results directory.
+    Reproduce {
+        #[arg(long, default_value = "results")]
+        out: PathBuf,
+    },
+}
+
+#[derive(Subcommand)]
+enum PresetsCmd {
+    /// List the built-in vehicle presets.
+    List,
+    /// Print a preset (built-in name or file) fully resolved, as TOML (or JSON).
+    Show {
+        name: String,
+        #[arg(long)]
+        json: bool,
+    },
+}
+
+#[derive(Subcommand)]
+enum CycleCmd {
+    /// Duration, distance, speeds, stop time and load spectral centroid f_c.
+    Stats {
+        /// Built-in cycle name or CSV path.
+        cycle: String,
+        /// Vehicle whose battery-only P_d gives f_c (default: the cycle's usual vehicle).
+        #[arg(long)]
+        vehicle: Option<String>,
+        #[arg(long)]
+        json: bool,
+    },
+    /// List the built-in cycles.
+    List,
+    /// Generate a synthetic mine cycle (MODEL.md §14).
+    Mine {
+        #[arg(long, value_enum)]
+        kind: Kind,
+        #[arg(long)]
+        grade_pct: Option<f64>,
+        #[arg(long)]
+        leg_km: Option<f64>,
+        #[arg(long)]
+        speed_kmh: Option<f64>,
+        #[arg(long)]
+        payload_kg: Option<f64>,
+        /// Output CSV (default: standard output).
+        #[arg(long)]
+        out: Option<PathBuf>,
+    },
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+enum Kind {
+    Uphill,
+    Downhill,
+}
+
+#[derive(Subcommand)]
+enum SizingCmd {
+    /// The Ns range, Np,max per Ns and the candidate count.
+    Candidates {
+        #[arg(long)]
+        vehicle: String,
+        #[arg(long)]
+        json: bool,
+    },
+    /// Physicals of one pack: voltages, capacitance, energy, mass, volume, cost per era, ratios.
+    Pack {
+        #[arg(long)]
+        vehicle: String,
+        #[arg(long)]
+        sc: String,
+        #[arg(long)]
+        json: bool,
+    },
+}
+
+#[derive(clap::Args)]
+struct SimulateArgs {
+    /// Built-in vehicle (sedan, suv, bus, truck) or a TOML file.
+    #[arg(long)]
+    vehicle: String,
+    /// Built-in cycle or a CSV file (default: the vehicle's default cycle).
+    #[arg(long)]
+    cycle: Option<String>,
+    /// SC pack, e.g. 109s1p (default: none, battery-only vehicle).
+    #[arg(long)]
+    sc: Option<String>,
+    /// battery-only | constant-split=FRACTION
+    #[arg(long, default_value = "battery-only")]
+    strategy: String,
+    /// Initial SC state of charge.
+    #[arg(long, default_value_t = 0.75)]
+    soc_sc0: f64,
+    /// Price era (2026, 2030, 2030+; default: the preset's default era).
+    #[arg(long)]
+    era: Option<String>,
+    /// Write the per-step trace CSV here.
+    #[arg(long)]
+    out: Option<PathBuf>,
+    #[arg(long)]
+    json: bool,
+}
+
+fn print_json<T: serde::Serialize>(v: &T) -> Result<()> {
+    println!("{}", serde_json::to_string_pretty(v)?);
+    Ok(())
+}
+
+fn parse_sc(s: &str) -> Result<ScConfig> {
+    Ok(s.parse::<ScConfig>()?)
+}
+
+fn simulate(a: SimulateArgs) -> Result<()> {
+    let preset = Preset::load(&a.vehicle)?;
+    let cycle = Cycle::load(a.cycle.as_deref().unwrap_or(&preset.default_cycle))?;
+    let sc = a.sc.as_deref().map(parse_sc).transpose()?;
+    let mut strategy = hess::strategy::parse(&a.strategy).map_err(anyhow::Error::msg)?;
+    if sc.is_none() && a.strategy != "battery-only" {
+        bail!("--strategy {} needs an SC pack (--sc NsXp)", a.strategy);
+    }
+    if let Some(cfg) = sc {
+        let lo = preset.sc_cell.soc_min;
+        let hi = preset.sc_cell.soc_max;
+        if !(lo..=hi).contains(&a.soc_sc0) {
+            bail!(
+                "--soc-sc0 {} is outside the SC window [{lo}, {hi}] ({cfg})",
+                a.soc_sc0
+            );
+        }
+    }
+    let scen = Scenario::new(&preset, &cycle, sc, a.era.as_deref())?;
+    let r = scen.run(strategy.as_mut(), a.soc_sc0, a.out.is_some());
+    if let Some(path) = &a.out {
+        write_atomic(path, csv_string(&r.trace)?.as_bytes())?;
+    }
+    if a.json {
+        return print_json(&r.summary);
+    }
+    let s = &r.summary;
+    println!(
+        "{} on {} — {} (SC: {}, era {})",
+        s.vehicle,
+        s.cycle,
+        s.strategy,
+        s.sc.as_deref().unwrap_or("none"),
+        s.era
+    );
+    println!(
+        "  distance             {:.3} km over {} s",
+        s.distance_km, s.duration_s
+    );
+    println!("  energy demand        {:.4} kWh (traction {:.4}, regen {:.4}); drawn from storage {:.4} kWh", s.energy_demand_kwh, s.energy_traction_kwh, s.energy_regen_kwh, s.energy_internal_kwh);
+    println!(
+        "  losses               battery {:.4} kWh, SC {:.4} kWh, DC/DC {:.4} kWh",
+        s.loss_battery_kwh, s.loss_sc_kwh, s.loss_dcdc_kwh
+    );
+    println!(
+        "  peak demand          {:.2} kW (battery {:.2} kW)",
+        s.peak_demand_kw, s.peak_battery_kw
+    );
+    println!(
+        "  pack-limit steps     {} (shortfall {:.5} kWh)",
+        s.over_limit_steps, s.shortfall_kwh
+    );
+    println!(
+        "  motor trace miss     {} steps ({:.5} kWh); friction braking {:.4} kWh",
+        s.trace_miss_steps, s.trace_miss_kwh, s.friction_brake_kwh
+    );
+    println!(
+        "  cell terminal V      min {:.4} V, max {:.4} V ({} steps outside the window)",
+        s.min_cell_terminal_v, s.max_cell_terminal_v, s.cell_voltage_violation_steps
+    );
+    if let (Some(a0), Some(a1)) = (s.soc_sc_initial, s.final_soc_sc) {
+        println!(
+            "  SoC_sc               {a0:.4} → {a1:.4} (min {:.4}, max {:.4}); SC limited {} steps",
+            s.min_soc_sc.unwrap_or(f64::NAN),
+            s.max_soc_sc.unwrap_or(f64::NAN),
+            s.sc_limited_steps
+        );
+    }
+    println!(
+        "  SoC_bat              {:.4} → {:.4}",
+        s.soc_bat_initial, s.soc_bat_final
+    );
+    println!("  capacity loss        {:.4e} %", s.capacity_loss_pct);
+    println!(
+        "  operation cost       {:.3} CNY/100 km = traction {:.3} + loss {:.3} + degradation {:.3}",
+        s.cost_per_100km,
+        s.cost_traction_per_100km,
+        s.cost_loss_per_100km,
+        s.cost_degradation_per_100km
+    );
+    if s.flagged {
+        println!("  FLAGGED: the demand was not fully met (pack limit or motor envelope); see the counts above");
+    }
+    Ok(())
+}
+
+fn run(cli: Cli) -> Result<()> {
+    match cli.cmd {
+        Cmd::Presets {
+            cmd: PresetsCmd::List,
+        } => {
+            for n in presets::builtin_names() {
+                let p = Preset::load(n)?;
+                println!(
+                    "{n:6} {} (default cycle {})",
+                    p.description, p.default_cycle
+                );
+            }
+        }
+        Cmd::Presets {
+            cmd: PresetsCmd::Show { name, json },
+        } => {
+            let p = Preset::load(&name)?;
+            if json {
+                print_json(&p)?;
+            } else {
+                print!("{}", p.to_toml_string());
+            }
+        }
+        Cmd::Cycle {
+            cmd: CycleCmd::List,
+        } => {
+            for n in Cycle::builtin_names() {
+                println!("{n:15} {}", Cycle::builtin_description(n).unwrap_or(""));
+            }
+        }
+        Cmd::Cycle {
+            cmd:
+                CycleCmd::Stats {
+                    cycle,
+                    vehicle,
+                    json,
+                },
+        } => {
+            let c = Cycle::load(&cycle)?;
+            let v =
+                vehicle.unwrap_or_else(|| hess::commands::default_vehicle_for(&c.name).to_string());
+            let r = hess::commands::cycle_report(&c, &Preset::load(&v)?)?;
+            if json {
+                print_json(&r)?;
+            } else {
+                let s = &r.stats;
+                println!("{}: {} s, {:.3} km, max {:.2} km/h, mean {:.2} km/h, stopped {} s, f_c {:.2} mHz ({} battery-only P_d)",
+                    r.cycle, s.duration_s, s.distance_km, s.max_speed_kmh, s.mean_speed_kmh, s.stop_time_s, r.f_c_mhz, r.f_c_vehicle);
+            }
+        }
+        Cmd::Cycle {
+            cmd:
+                CycleCmd::Mine {
+                    kind,
+                    grade_pct,
+                    leg_km,
+                    speed_kmh,
+                    payload_kg,
+                    out,
+                },
+        } => {
+            let mut p = MineParams::defaults(match kind {
+                Kind::Uphill => MineKind::Uphill,
+                Kind::Downhill => MineKind::Downhill,
+            });
+            if let Some(x) = grade_pct {
+                p.grade_pct = x;
+            }
+            if let Some(x) = leg_km {
+                p.leg_km = x;
+            }
+            if let Some(x) = speed_kmh {
+                p.speed_kmh = x;
+            }
+            if let Some(x) = payload_kg {
+                p.payload_kg = x;
+            }
+            let csv = hess::mine::to_csv(&hess::mine::generate(&p)?);
+            match out {
+                Some(path) => write_atomic(&path, csv.as_bytes())?,
+                None => print!("{csv}"),
+            }
+        }
+        Cmd::Simulate(a) => simulate(a)?,
+        Cmd::Sizing {
+            cmd: SizingCmd::Candidates { vehicle, json },
+        } => {
+            let c = hess::sizing::candidates(&Preset::load(&vehicle)?);
+            if json {
+                print_json(&c)?;
+            } else {
+                println!(
+                    "{}: Ns in [{}, {}], {} candidates",
+                    c.vehicle, c.ns_min, c.ns_max, c.count
+                );
+                let listed: Vec<String> = c
+                    .np_max
+                    .iter()
+                    .map(|(ns, np)| format!("{ns}s:{np}"))
+                    .collect();
+                println!("Np,max per Ns: {}", listed.join(" "));
+            }
+        }
+        Cmd::Sizing {
+            cmd: SizingCmd::Pack { vehicle, sc, json },
+        } => {
+            let ph = hess::sizing::pack_physicals(&Preset::load(&vehicle)?, parse_sc(&sc)?);
+            if json {
+                print_json(&ph)?;
+            } else {
+                println!(
+                    "{} {} ({} cells){}",
+                    ph.vehicle,
+                    ph.sc,
+                    ph.cells,
+                    if ph.within_ns_range && ph.within_np_max {
+                        ""
+                    } else {
+                        " — NOT a feasible candidate of MODEL.md §9"
+                    }
+                );
+                println!("  voltage      {:.2} … {:.2} V", ph.v_min_v, ph.v_max_v);
+                println!(
+                    "  capacitance  {:.3} F, resistance {:.4} Ω",
+                    ph.capacitance_f, ph.r_ohm
+                );
+                println!(
+                    "  energy       {:.4} kWh (stored, 3.3 Wh/cell)",
+                    ph.stored_energy_kwh
+                );
+                println!(
+                    "  mass         {:.2} kg ({:.1} % of the battery's {:.1} kg)",
+                    ph.mass_kg, ph.mass_ratio_pct, ph.battery_mass_kg
+                );
+                println!(
+                    "  volume       {:.4} m³ ({:.1} % of the battery's {:.4} m³)",
+                    ph.volume_m3, ph.volume_ratio_pct, ph.battery_volume_m3
+                );
+                for e in &ph.cost {
+                    println!(
+                        "  cost {:6}  {:.0} CNY ({:.2} % of the battery asset value)",
+                        e.era, e.sc_cost_cny, e.sc_cost_ratio_pct
+                    );
+                }
+            }
+        }
+        Cmd::Reproduce { out } => {
+            let r = hess::report::reproduce(&out)
+                .with_context(|| format!("reproduce into {}", out.display()))?;
+            for f in &r.files {
+                println!("wrote {}/{f}", r.out_dir);
+            }
+        }
+    }
+    Ok(())
+}
+
+fn main() {
+    if let Err(e) = run(Cli::parse()) {
+        eprintln!("error: {e:#}");
+        std::process::exit(1);
+    }
+}

@@ -1,0 +1,148 @@
+//! Battery pack: OCV, Rint current, pack limit, SoC (MODEL.md §4).
+
+use crate::presets::{CurrentLaw, Era, Preset};
+
+/// A battery pack of Ns×Np cells with the LFP OCV table.
+#[derive(Debug, Clone)]
+pub struct BatteryPack {
+    pub ns: u32,
+    pub np: u32,
+    /// Pack capacity Q_bat = Q_cell·Np (× the era's capacity factor) [Ah].
+    pub q_ah: f64,
+    /// Pack resistance R_bat = r_cell·Ns/Np [Ω].
+    pub r_ohm: f64,
+    pub v_nom_pack: f64,
+    pub v_cell_min: f64,
+    pub v_cell_max: f64,
+    pub ocv_soc: Vec<f64>,
+    pub ocv_v: Vec<f64>,
+    pub law: CurrentLaw,
+    pub mass_kg: f64,
+    pub volume_m3: f64,
+    pub soc0: f64,
+}
+
+impl BatteryPack {
+    /// MODEL.md §4 pack formulas; `era.battery_capacity_factor` scales Q (the 2030+ solid-state
+    /// battery of §12 doubles Q_bat in the same mass and volume).
+    pub fn from_preset(p: &Preset, era: &Era) -> BatteryPack {
+        let b = &p.battery;
+        let c = &p.battery_cell;
+        let (ns, np) = (b.ns as f64, b.np as f64);
+        BatteryPack {
+            ns: b.ns,
+            np: b.np,
+            q_ah: b.cell_ah * np * era.battery_capacity_factor,
+            r_ohm: c.r_cell_ohm * ns / np,
+            v_nom_pack: c.v_nom * ns,
+            v_cell_min: c.v_min,
+            v_cell_max: c.v_max,
+            ocv_soc: c.ocv_soc.clone(),
+            ocv_v: c.ocv_v.clone(),
+            law: c.current_law,
+            mass_kg: ns * np * b.cell_kg * b.k_m,
+            volume_m3: ns * np * b.cell_m3 / c.k_vol,
+            soc0: c.soc0,
+        }
+    }
+
+    /// Pack voltage limits 2.5·Ns and 3.6·Ns (MODEL.md §4).
+    pub fn v_pack_max(&self) -> f64 {
+        self.v_cell_max * self.ns as f64
+    }
+    pub fn v_pack_min(&self) -> f64 {
+        self.v_cell_min * self.ns as f64
+    }
+
+    /// MODEL.md §4 V_oc = Ns·OCV(SoC), linear interpolation, held constant outside the table.
+    pub fn ocv_v(&self, soc: f64) -> f64 {
+        self.ns as f64 * interp(&self.ocv_soc, &self.ocv_v, soc)
+    }
+
+    /// MODEL.md §4 pack limit: the most power the pack can give at any current, V_oc²/(4R).
+    pub fn max_power_w(&self, voc: f64) -> f64 {
+        voc * voc / (4.0 * self.r_ohm)
+    }
+
+    /// MODEL.md §4 current for terminal power `p_w`: the smaller root of R·I² − V_oc·I + P = 0
+    /// (written as 2P/(V_oc+√·) to avoid cancellation), or P/V_oc with `current_law = p_over_voc`.
+    /// `None` when V_oc² < 4·R·P (beyond the pack limit).
+    pub fn current_a(&self, voc: f64, p_w: f64) -> Option<f64> {
+        let disc = voc * voc - 4.0 * self.r_ohm * p_w;
+        if disc < 0.0 {
+            return None;
+        }
+        Some(match self.law {
+            CurrentLaw::Exact => 2.0 * p_w / (voc + disc.sqrt()),
+            CurrentLaw::POverVoc => p_w / voc,
+        })
+    }
+
+    /// MODEL.md §4 chemical power P_int = P_bat + I²·R (= V_oc·I for the exact law).
+    pub fn internal_power_w(&self, p_w: f64, i_a: f64) -> f64 {
+        p_w + i_a * i_a * self.r_ohm
+    }
+
+    /// MODEL.md §4 SoC_bat(k+1) = SoC_bat(k) − I·Ts/(3600·Q_bat).
+    pub fn soc_next(&self, soc: f64, i_a: f64, ts_s: f64) -> f64 {
+        soc - i_a * ts_s / (3600.0 * self.q_ah)
+    }
+
+    /// Terminal voltage per cell, V = (V_oc − I·R)/Ns (reported, not enforced).
+    pub fn cell_terminal_v(&self, voc: f64, i_a: f64) -> f64 {
+        (voc - i_a * self.r_ohm) / self.ns as f64
+    }
+
+    /// Stored energy at nominal voltage, Q·V_nom [kWh].
+    pub fn energy_kwh(&self) -> f64 {
+        self.q_ah * self.v_nom_pack / 1000.0
+    }
+}
+
+/// Piecewise-linear interpolation on a strictly rising table, clamped at the ends.
+pub fn interp(xs: &[f64], ys: &[f64], x: f64) -> f64 {
+    let n = xs.len();
+    if x <= xs[0] {
+        return ys[0];
+    }
+    if x >= xs[n - 1] {
+        return ys[n - 1];
+    }
+    let j = xs.partition_point(|&v| v <= x).clamp(1, n - 1);
+    let (x0, x1, y0, y1) = (xs[j - 1], xs[j], ys[j - 1], ys[j]);
+    y0 + (y1 - y0) * (x - x0) / (x1 - x0)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn pack() -> BatteryPack {
+        let p = Preset::load("sedan").unwrap();
+        BatteryPack::from_preset(&p, p.default_era())
+    }
+
+    #[test]
+    fn exact_current_solves_rint() {
+        let b = pack();
+        let voc = b.ocv_v(0.8);
+        for p in [-80e3, -1e3, 0.0, 1e3, 35e3, 0.9 * b.max_power_w(voc)] {
+            let i = b.current_a(voc, p).unwrap();
+            let p_back = (voc - i * b.r_ohm) * i;
+            assert!(
+                (p_back - p).abs() <= 1e-9 * p.abs().max(1.0),
+                "{p} {p_back}"
+            );
+            assert!((b.internal_power_w(p, i) - voc * i).abs() <= 1e-9 * (voc * i).abs().max(1.0));
+        }
+        assert!(b.current_a(voc, 1.0001 * b.max_power_w(voc)).is_none());
+    }
+
+    #[test]
+    fn ocv_table_points() {
+        let b = pack();
+        assert!((b.ocv_v(0.5) - 3.300 * 118.0).abs() < 1e-9);
+        assert!((b.ocv_v(0.55) - 3.302 * 118.0).abs() < 1e-9);
+        assert_eq!(b.ocv_v(-1.0), 2.5 * 118.0);
+    }
+}

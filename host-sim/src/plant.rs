@@ -1,0 +1,272 @@
+//! The one plant step (MODEL.md §4–§8): every strategy, the DP, SIL and the trainer step this code.
+
+use crate::aging::AgingModel;
+use crate::battery::BatteryPack;
+use crate::cost::CostModel;
+use crate::dcdc::Dcdc;
+use crate::presets::{Era, Preset};
+use crate::supercap::{ScConfig, ScLimit, ScPack};
+use serde::Serialize;
+
+/// Battery, optional SC pack, converter, aging and prices of one vehicle in one era.
+#[derive(Debug, Clone)]
+pub struct Plant {
+    pub battery: BatteryPack,
+    pub sc: Option<ScPack>,
+    pub dcdc: Dcdc,
+    pub aging: AgingModel,
+    pub cost: CostModel,
+    pub ts_s: f64,
+    pub era: Era,
+}
+
+/// The plant's dynamic state.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct PlantState {
+    pub soc_bat: f64,
+    pub soc_sc: f64,
+    /// Accumulated capacity loss (fraction).
+    pub q_loss: f64,
+}
+
+/// Why a step cannot be taken as commanded.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+pub enum Infeasible {
+    /// An SC limit of MODEL.md §5 (or a non-zero command without an SC pack).
+    Sc(ScLimit),
+    /// The battery cannot supply P_bat at any current (MODEL.md §4).
+    BatteryLimit,
+}
+
+/// Everything one step produces.
+#[derive(Debug, Clone, Copy, Default, Serialize)]
+pub struct StepOutcome {
+    pub p_d_w: f64,
+    pub u_w: f64,
+    pub p_sc_w: f64,
+    pub i_sc_a: f64,
+    pub p_bat_w: f64,
+    pub i_bat_a: f64,
+    pub p_bat_int_w: f64,
+    pub voc_v: f64,
+    pub v_cell_terminal_v: f64,
+    pub soc_bat_next: f64,
+    pub soc_sc_next: f64,
+    pub dq_loss: f64,
+    pub cost_deg_cny: f64,
+    pub cost_ele_cny: f64,
+    pub loss_bat_w: f64,
+    pub loss_sc_w: f64,
+    pub loss_dcdc_w: f64,
+    /// Power the battery could not give (battery beyond its pack limit) [W].
+    pub shortfall_w: f64,
+}
+
+impl StepOutcome {
+    /// Stage cost J_k = C_deg + C_ele (MODEL.md §8).
+    pub fn cost_cny(&self) -> f64 {
+        self.cost_deg_cny + self.cost_ele_cny
+    }
+}
+
+impl Plant {
+    /// The plant of `preset` in `era`, with an SC pack of `sc` cells or battery-only.
+    pub fn new(preset: &Preset, sc: Option<ScConfig>, era: &Era) -> Plant {
+        let battery = BatteryPack::from_preset(preset, era);
+        let cost = CostModel::new(
+            battery.q_ah,
+            battery.v_nom_pack,
+            era.battery_cny_kwh,
+            preset.prices.electricity_cny_kwh,
+            preset.aging.eol_loss,
+        );
+        Plant {
+            sc: sc.map(|c| ScPack::new(&preset.sc_cell, c)),
+            dcdc: Dcdc {
+                efficiency: preset.dcdc.efficiency,
+                rating_w: preset.dcdc.rating_w,
+            },
+            aging: AgingModel::new(&preset.aging, preset.constants.gas_constant),
+            cost,
+            ts_s: preset.constants.ts_s,
+            era: era.clone(),
+            battery,
+        }
+    }
+
+    /// Mass the SC pack adds to the vehicle (0 battery-only).
+    pub fn added_mass_kg(&self) -> f64 {
+        self.sc.as_ref().map_or(0.0, |s| s.mass_kg)
+    }
+
+    pub fn initial_state(&self, soc_sc0: f64) -> PlantState {
+        PlantState {
+            soc_bat: self.battery.soc0,
+            soc_sc: soc_sc0,
+            q_loss: self.aging.p.q_loss0,
+        }
+    }
+
+    /// The SC side of a step: next SoC, current and terminal power for command `u_w` (MODEL.md §5).
+    pub fn sc_side(&self, soc_sc: f64, u_w: f64) -> Result<(f64, f64, f64), Infeasible> {
+        match &self.sc {
+            None if u_w == 0.0 => Ok((soc_sc, 0.0, 0.0)),
+            None => Err(Infeasible::Sc(ScLimit::Rating)),
+            Some(sc) => {
+                let next = sc
+                    .check(soc_sc, u_w, self.dcdc.rating_w, self.ts_s)
+                    .map_err(Infeasible::Sc)?;
+                let i = sc.current_a(soc_sc, u_w);
+                Ok((next, i, sc.terminal_power_w(i, u_w)))
+            }
+        }
+    }
+
+    /// One step at battery open-circuit voltage `voc_v` (MODEL.md §4–§8). The DP calls this with the
+    /// V_oc(k) of the battery-only run; [`Plant::step`] with V_oc of the current SoC_bat.
+    pub fn step_at(
+        &self,
+        voc_v: f64,
+        state: &PlantState,
+        u_w: f64,
+        p_d_w: f64,
+    ) -> Result<StepOutcome, Infeasible> {
+        let (soc_sc_next, i_sc, p_sc) = self.sc_side(state.soc_sc, u_w)?;
+        let p_bat = self.dcdc.battery_power_w(p_d_w, p_sc);
+        let i_bat = self
+            .battery
+            .current_a(voc_v, p_bat)
+            .ok_or(Infeasible::BatteryLimit)?;
+        Ok(self.finish(
+            voc_v,
+            state,
+            u_w,
+            p_d_w,
+            (soc_sc_next, i_sc, p_sc),
+            p_bat,
+            i_bat,
+            0.0,
+        ))
+    }
+
+    /// One step from `state` (V_oc from SoC_bat).
+    pub fn step(
+        &self,
+        state: &PlantState,
+        u_w: f64,
+        p_d_w: f64,
+    ) -> Result<StepOutcome, Infeasible> {
+        self.step_at(self.battery.ocv_v(state.soc_bat), state, u_w, p_d_w)
+    }
+
+    /// The simulator's step: the command is first projected into the SC's feasible range (the
+    /// returned limit says which bound was active), and a battery beyond its pack limit gives its
+    /// maximum power V_oc²/(4R) with the rest recorded as shortfall (MODEL.md §6).
+    pub fn step_saturating(
+        &self,
+        state: &PlantState,
+        u_w: f64,
+        p_d_w: f64,
+    ) -> (StepOutcome, Option<ScLimit>) {
+        let (u, limit) = self.project_command(state.soc_sc, u_w);
+        let voc = self.battery.ocv_v(state.soc_bat);
+        // project_command guarantees the SC side is feasible; fall back to u = 0 defensively.
+        let (u, sc_side) = match self.sc_side(state.soc_sc, u) {
+            Ok(s) => (u, s),
+            Err(_) => (0.0, (state.soc_sc, 0.0, 0.0)),
+        };
+        let p_bat_wanted = self.dcdc.battery_power_w(p_d_w, sc_side.2);
+        let (p_bat, i_bat, shortfall) = match self.battery.current_a(voc, p_bat_wanted) {
+            Some(i) => (p_bat_wanted, i, 0.0),
+            None => {
+                let p_max = self.battery.max_power_w(voc);
+                let i = self
+                    .battery
+                    .current_a(voc, p_max)
+                    .unwrap_or(voc / (2.0 * self.battery.r_ohm));
+                (p_max, i, p_bat_wanted - p_max)
+            }
+        };
+        (
+            self.finish(voc, state, u, p_d_w, sc_side, p_bat, i_bat, shortfall),
+            limit,
+        )
+    }
+
+    /// Clamp a command into the SC's feasible interval (MODEL.md §5); `None` if it was inside,
+    /// else the limit that bound it. A non-finite command becomes 0.
+    pub fn project_command(&self, soc_sc: f64, u_w: f64) -> (f64, Option<ScLimit>) {
+        let Some(sc) = &self.sc else {
+            return (0.0, (u_w != 0.0).then_some(ScLimit::Rating));
+        };
+        if !u_w.is_finite() {
+            return (0.0, Some(ScLimit::NonFinite));
+        }
+        let (lo, hi) = sc.u_range_w(soc_sc, self.dcdc.rating_w, self.ts_s);
+        if lo > hi {
+            return (0.0, Some(ScLimit::SocWindow));
+        }
+        if (lo..=hi).contains(&u_w) {
+            return (u_w, None);
+        }
+        let bound = if u_w > hi { hi } else { lo };
+        // u_range_w returns one of its operands exactly, so equality identifies the binding limit.
+        let which = if bound.abs() == self.dcdc.rating_w {
+            ScLimit::Rating
+        } else if bound.abs() == sc.i_max_a * soc_sc * sc.v_max {
+            ScLimit::Current
+        } else {
+            ScLimit::SocWindow
+        };
+        (bound, Some(which))
+    }
+
+    /// Battery internal power, losses, aging and cost of a step whose powers are settled.
+    #[allow(clippy::too_many_arguments)]
+    fn finish(
+        &self,
+        voc_v: f64,
+        state: &PlantState,
+        u_w: f64,
+        p_d_w: f64,
+        (soc_sc_next, i_sc, p_sc): (f64, f64, f64),
+        p_bat: f64,
+        i_bat: f64,
+        shortfall_w: f64,
+    ) -> StepOutcome {
+        let b = &self.battery;
+        let p_int = b.internal_power_w(p_bat, i_bat);
+        let dq = self
+            .aging
+            .delta_q(i_bat, b.q_ah, b.np, self.ts_s, state.q_loss);
+        StepOutcome {
+            p_d_w,
+            u_w,
+            p_sc_w: p_sc,
+            i_sc_a: i_sc,
+            p_bat_w: p_bat,
+            i_bat_a: i_bat,
+            p_bat_int_w: p_int,
+            voc_v,
+            v_cell_terminal_v: b.cell_terminal_v(voc_v, i_bat),
+            soc_bat_next: b.soc_next(state.soc_bat, i_bat, self.ts_s),
+            soc_sc_next,
+            dq_loss: dq,
+            cost_deg_cny: self.cost.degradation_cny(dq),
+            cost_ele_cny: self.cost.electricity_cny(p_int + u_w, self.ts_s),
+            loss_bat_w: p_int - p_bat,
+            loss_sc_w: u_w - p_sc,
+            loss_dcdc_w: self.dcdc.loss_w(p_sc),
+            shortfall_w,
+        }
+    }
+
+    /// The state after `out`.
+    pub fn advance(&self, state: &PlantState, out: &StepOutcome) -> PlantState {
+        PlantState {
+            soc_bat: out.soc_bat_next,
+            soc_sc: out.soc_sc_next,
+            q_loss: state.q_loss + out.dq_loss,
+        }
+    }
+}

@@ -1,0 +1,196 @@
+//! `hess reproduce`: the paper's tables recomputed, with the paper's value beside ours.
+
+pub mod paper;
+
+use crate::cycle::Cycle;
+use crate::output::{csv_string, write_atomic};
+use crate::presets::Preset;
+use crate::scenario::Scenario;
+use crate::sizing::pack_physicals;
+use crate::strategy::BatteryOnly;
+use anyhow::Result;
+use serde::Serialize;
+use std::fmt::Write as _;
+use std::path::Path;
+
+/// Relative difference of ours against the paper's, in %.
+pub fn diff_pct(ours: f64, paper: f64) -> f64 {
+    100.0 * (ours - paper) / paper
+}
+
+/// One row of the Table 4 comparison.
+#[derive(Debug, Clone, Serialize)]
+pub struct Table4Row {
+    pub vehicle: String,
+    pub sc: String,
+    pub quantity: String,
+    pub ours: f64,
+    pub paper: f64,
+    pub diff_pct: f64,
+}
+
+/// Paper Table 4 pack physicals for the paper's chosen sizes, recomputed from MODEL.md §5, §9.
+pub fn table4() -> Result<Vec<Table4Row>> {
+    let mut rows = Vec::new();
+    for (veh, sc, vmax, vmin, c, e, m, vol, mr, vr) in paper::TABLE4 {
+        let p = Preset::load(veh)?;
+        let ph = pack_physicals(&p, sc.parse()?);
+        for (q, ours, paper) in [
+            ("V_sc,max [V]", ph.v_max_v, vmax),
+            ("V_sc,min [V]", ph.v_min_v, vmin),
+            ("C_sc [F]", ph.capacitance_f, c),
+            ("E_sc [kWh]", ph.stored_energy_kwh, e),
+            ("m_sc [kg]", ph.mass_kg, m),
+            ("Vol_sc [m3]", ph.volume_m3, vol),
+            ("m_sc/m_bat [%]", ph.mass_ratio_pct, mr),
+            ("Vol_sc/Vol_bat [%]", ph.volume_ratio_pct, vr),
+        ] {
+            rows.push(Table4Row {
+                vehicle: veh.into(),
+                sc: sc.into(),
+                quantity: q.into(),
+                ours,
+                paper,
+                diff_pct: diff_pct(ours, paper),
+            });
+        }
+    }
+    Ok(rows)
+}
+
+/// One row of the battery-only table of the six scenarios.
+#[derive(Debug, Clone, Serialize)]
+pub struct BatteryOnlyRow {
+    pub scenario: String,
+    pub vehicle: String,
+    pub cycle: String,
+    pub paper_cycle: String,
+    pub stand_in: bool,
+    pub distance_km: f64,
+    pub energy_demand_kwh: f64,
+    pub peak_demand_kw: f64,
+    pub over_limit_steps: usize,
+    pub trace_miss_steps: usize,
+    pub capacity_loss_pct: f64,
+    pub cost_traction_per_100km: f64,
+    pub cost_loss_per_100km: f64,
+    pub cost_degradation_per_100km: f64,
+    pub cost_per_100km: f64,
+    pub paper_cost_per_100km: f64,
+    pub diff_pct: f64,
+}
+
+/// Battery-only runs of the paper's six scenarios (paper Table tab_comp, first row).
+pub fn battery_only_table() -> Result<Vec<BatteryOnlyRow>> {
+    paper::SCENARIOS
+        .iter()
+        .map(|sc| {
+            let p = Preset::load(sc.vehicle)?;
+            let c = Cycle::builtin(sc.cycle)?;
+            let s = Scenario::new(&p, &c, None, None)?
+                .run(&mut BatteryOnly, 0.0, false)
+                .summary;
+            Ok(BatteryOnlyRow {
+                scenario: sc.label.into(),
+                vehicle: sc.vehicle.into(),
+                cycle: sc.cycle.into(),
+                paper_cycle: sc.paper_cycle.into(),
+                stand_in: sc.stand_in,
+                distance_km: s.distance_km,
+                energy_demand_kwh: s.energy_demand_kwh,
+                peak_demand_kw: s.peak_demand_kw,
+                over_limit_steps: s.over_limit_steps,
+                trace_miss_steps: s.trace_miss_steps,
+                capacity_loss_pct: s.capacity_loss_pct,
+                cost_traction_per_100km: s.cost_traction_per_100km,
+                cost_loss_per_100km: s.cost_loss_per_100km,
+                cost_degradation_per_100km: s.cost_degradation_per_100km,
+                cost_per_100km: s.cost_per_100km,
+                paper_cost_per_100km: sc.battery_only_cost_per_100km,
+                diff_pct: diff_pct(s.cost_per_100km, sc.battery_only_cost_per_100km),
+            })
+        })
+        .collect()
+}
+
+fn table4_markdown(rows: &[Table4Row]) -> String {
+    let mut md = String::from(
+        "## Paper Table 4: SC pack physicals of the paper's chosen sizes\n\n\
+         Recomputed from MODEL.md §5 and §9 (the paper's sizes are its DP results; the physicals follow from them).\n\n\
+         | vehicle | size | quantity | ours | paper | diff % |\n|---|---|---|---:|---:|---:|\n",
+    );
+    for r in rows {
+        let _ = writeln!(
+            md,
+            "| {} | {} | {} | {:.4} | {} | {:+.2} |",
+            r.vehicle, r.sc, r.quantity, r.ours, r.paper, r.diff_pct
+        );
+    }
+    md
+}
+
+fn battery_only_markdown(rows: &[BatteryOnlyRow]) -> String {
+    let mut md = String::from(
+        "## Battery-only operation cost of the six scenarios (paper Table tab_comp, row Bat-only)\n\n\
+         Costs in CNY/100 km, 2026 prices. *Stand-in* marks cycles that replace a trace the paper used but \
+         which is not available (MODEL.md §14): its paper value is for a different cycle.\n\n\
+         | scenario | our cycle | paper cycle | km | E_d kWh | peak kW | over-limit steps | trace-miss steps | Q_loss % | traction | loss | degradation | **ours** | paper | diff % |\n\
+         |---|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n",
+    );
+    for r in rows {
+        let _ = writeln!(
+            md,
+            "| {} | {}{} | {} | {:.3} | {:.3} | {:.1} | {} | {} | {:.3e} | {:.2} | {:.2} | {:.2} | **{:.2}** | {:.2} | {:+.1} |",
+            r.scenario,
+            r.cycle,
+            if r.stand_in { " (stand-in)" } else { "" },
+            r.paper_cycle,
+            r.distance_km,
+            r.energy_demand_kwh,
+            r.peak_demand_kw,
+            r.over_limit_steps,
+            r.trace_miss_steps,
+            r.capacity_loss_pct,
+            r.cost_traction_per_100km,
+            r.cost_loss_per_100km,
+            r.cost_degradation_per_100km,
+            r.cost_per_100km,
+            r.paper_cost_per_100km,
+            r.diff_pct
+        );
+    }
+    md
+}
+
+/// Files written by [`reproduce`].
+#[derive(Debug, Clone, Serialize)]
+pub struct ReproduceReport {
+    pub out_dir: String,
+    pub files: Vec<String>,
+}
+
+/// Write every reproduced table under `out` (Markdown + CSV, each file atomically), with an index
+/// `report.md`.
+pub fn reproduce(out: &Path) -> Result<ReproduceReport> {
+    let t4 = table4()?;
+    let bo = battery_only_table()?;
+    let mut files = Vec::new();
+    let mut put = |name: &str, text: String| -> Result<()> {
+        write_atomic(&out.join(name), text.as_bytes())?;
+        files.push(name.to_string());
+        Ok(())
+    };
+    put("table4_physicals.csv", csv_string(&t4)?)?;
+    put("table4_physicals.md", table4_markdown(&t4))?;
+    put("battery_only.csv", csv_string(&bo)?)?;
+    put("battery_only.md", battery_only_markdown(&bo))?;
+    let mut report = String::from("# hess reproduction report\n\nModel: MODEL.md defaults (built-in presets). Paper values are labelled \"paper\".\n\n");
+    report.push_str(&table4_markdown(&t4));
+    report.push('\n');
+    report.push_str(&battery_only_markdown(&bo));
+    put("report.md", report)?;
+    Ok(ReproduceReport {
+        out_dir: out.display().to_string(),
+        files,
+    })
+}
