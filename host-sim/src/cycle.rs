@@ -831,3 +831,50 @@ mod tests {
         assert!((c.stats().distance_km - 0.001).abs() < 1e-15);
     }
 }
+
+#[cfg(test)]
+mod proptests {
+    use super::*;
+    use proptest::prelude::*;
+
+    proptest! {
+        #![proptest_config(ProptestConfig { cases: 256, rng_seed: proptest::test_runner::RngSeed::Fixed(7), ..ProptestConfig::default() })]
+
+        /// Any text at all gives Ok or a labelled error, never a panic.
+        #[test]
+        fn any_text_is_ok_or_a_labelled_error(text in "(time_s,speed_kmh(,grade_pct)?\n)?[0-9.,eE+ naif\n-]{0,200}") {
+            match Cycle::from_csv_str("p.csv", &text, CycleSource::Generated) {
+                Ok(c) => prop_assert!(c.steps() >= 1),
+                Err(e) => {
+                    let msg = e.to_string();
+                    prop_assert!(msg.starts_with("p.csv:"), "{}", msg);
+                }
+            }
+        }
+
+        /// Every valid cycle survives a round trip through `to_csv_string` unchanged.
+        #[test]
+        fn valid_cycles_round_trip(
+            rows in proptest::collection::vec(
+                (0.0..=MAX_SPEED_KMH, -MAX_GRADE_PCT..=MAX_GRADE_PCT, proptest::option::of(0.0..=MAX_PAYLOAD_KG)),
+                2..60,
+            )
+        ) {
+            let c = Cycle {
+                name: "p".into(),
+                source: CycleSource::Generated,
+                time_s: (0..rows.len()).map(|i| i as f64).collect(),
+                speed_kmh: rows.iter().map(|r| r.0).collect(),
+                grade_pct: rows.iter().map(|r| r.1).collect(),
+                payload_kg: rows.iter().map(|r| r.2).collect(),
+            };
+            let again = Cycle::from_csv_str("p.csv", &c.to_csv_string(), CycleSource::Generated).unwrap();
+            prop_assert_eq!(&again.speed_kmh, &c.speed_kmh);
+            prop_assert_eq!(&again.grade_pct, &c.grade_pct);
+            // A column with no payload at all is not written and reads back as all None.
+            prop_assert_eq!(&again.payload_kg, &c.payload_kg);
+            let s = c.stats();
+            prop_assert!(s.distance_km >= 0.0 && s.mean_speed_kmh <= s.max_speed_kmh + 1e-9);
+        }
+    }
+}

@@ -260,3 +260,22 @@ mod tests {
     const REF_100_PSD: [f64; 3] = [23251435.59799608, 4.019402314005573, 0.013584165811247464];
     const REF_CLTC_SPEED_FC: f64 = 9.995273601080017;
 }
+
+#[cfg(test)]
+mod proptests {
+    use super::*;
+    use proptest::prelude::*;
+
+    proptest! {
+        #![proptest_config(ProptestConfig { cases: 128, rng_seed: proptest::test_runner::RngSeed::Fixed(11), ..ProptestConfig::default() })]
+
+        /// Any finite series gives a centroid inside (0, Nyquist] or a typed error; never a panic.
+        #[test]
+        fn centroid_is_within_the_band_or_an_error(x in proptest::collection::vec(-1e6f64..1e6, 0..700)) {
+            match spectral_centroid_mhz(&x) {
+                Ok(fc) => prop_assert!(fc > 0.0 && fc <= 500.0 + 1e-9, "{}", fc),
+                Err(e) => prop_assert!(matches!(e, SpectrumError::TooShort { .. } | SpectrumError::NoPower), "{}", e),
+            }
+        }
+    }
+}
