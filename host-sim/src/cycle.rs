@@ -69,6 +69,12 @@ pub enum CycleError {
         line: u64,
         message: String,
     },
+    #[error("{label}:{line}: unreadable CSV: {message}")]
+    Syntax {
+        label: String,
+        line: u64,
+        message: String,
+    },
     #[error("{label}:{line}: row has {found} fields, the header has {expected}")]
     ColumnCount {
         label: String,
@@ -361,13 +367,12 @@ impl Cycle {
             .from_reader(text.as_bytes());
         let mut records = reader.records();
         let label_s = label.to_string();
-        let csv_err = |e: csv::Error| {
-            let line = e.position().map(|p| p.line()).unwrap_or(0);
-            CycleError::Header {
-                label: label_s.clone(),
-                line,
-                message: format!("unreadable CSV: {e}"),
-            }
+        // With `flexible` and `&str` input the csv crate has little left to reject, but
+        // whatever it does reject is reported with its line, not unwrapped.
+        let csv_err = |e: csv::Error| CycleError::Syntax {
+            label: label_s.clone(),
+            line: e.position().map(|p| p.line()).unwrap_or(0),
+            message: e.to_string(),
         };
 
         // Header.
