@@ -7,6 +7,10 @@ use crate::presets::{Aging, AgingMode};
 pub struct AgingModel {
     pub p: Aging,
     pub gas_constant: f64,
+    /// 1/(z·R·T), the Arrhenius denominator, precomputed (the plant step is the hot path).
+    inv_zrt: f64,
+    /// coeff·Q_ref^exponent·multiplier, constant in the frozen mode.
+    frozen_factor: f64,
 }
 
 impl AgingModel {
@@ -14,14 +18,15 @@ impl AgingModel {
         AgingModel {
             p: p.clone(),
             gas_constant,
+            inv_zrt: 1.0 / (p.z * gas_constant * p.temp_k),
+            frozen_factor: p.coeff * p.q_ref.powf(p.q_ref_exponent) * p.rate_multiplier,
         }
     }
 
     /// MODEL.md §7 Arrhenius factor exp((−Ea + k·C_rate)/(z·R·T)).
     pub fn arrhenius(&self, c_rate: f64) -> f64 {
         let p = &self.p;
-        ((-p.activation_j_mol + p.c_rate_j_mol * c_rate) / (p.z * self.gas_constant * p.temp_k))
-            .exp()
+        ((-p.activation_j_mol + p.c_rate_j_mol * c_rate) * self.inv_zrt).exp()
     }
 
     /// Ah throughput per cell in one step, ΔAh = (|I|/Np)·Ts/3600.
@@ -33,12 +38,7 @@ impl AgingModel {
     /// C_rate = |I|/Q_bat. Markov: the same in DP, strategies, training and reports.
     pub fn delta_q_frozen(&self, i_a: f64, q_bat_ah: f64, np: u32, ts_s: f64) -> f64 {
         let i = i_a.abs();
-        let p = &self.p;
-        p.coeff
-            * Self::cell_ah(i, np, ts_s)
-            * self.arrhenius(i / q_bat_ah)
-            * p.q_ref.powf(p.q_ref_exponent)
-            * p.rate_multiplier
+        self.frozen_factor * Self::cell_ah(i, np, ts_s) * self.arrhenius(i / q_bat_ah)
     }
 
     /// MODEL.md §7 exact increment from the loss `q_now` via D = Q^(1/z), ΔD = d_coeff·exp(...)·ΔAh.

@@ -83,7 +83,18 @@ pub const SCENARIOS: [PaperScenario; 6] = [
 
 /// Paper Table 4 row: (vehicle, size, V_max V, V_min V, C F, E kWh, mass kg, volume m³), and the
 /// text's mass and volume ratios to the battery pack [%].
-pub type Table4Entry = (&'static str, &'static str, f64, f64, f64, f64, f64, f64, f64, f64);
+pub type Table4Entry = (
+    &'static str,
+    &'static str,
+    f64,
+    f64,
+    f64,
+    f64,
+    f64,
+    f64,
+    f64,
+    f64,
+);
 
 pub const TABLE4: [Table4Entry; 4] = [
     (

@@ -1,0 +1,392 @@
+//! The `hess` command line: happy paths and the bad-input catalogue (clear error, non-zero exit,
+//! never a panic, never a half-written output).
+
+use std::path::Path;
+use std::process::{Command, Output};
+
+fn hess(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_hess"))
+        .args(args)
+        .output()
+        .expect("run hess")
+}
+
+fn ok_stdout(args: &[&str]) -> String {
+    let o = hess(args);
+    assert!(
+        o.status.success(),
+        "{args:?}: {}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    String::from_utf8(o.stdout).unwrap()
+}
+
+/// Fails with exit code 1, an `error:` line mentioning every `needle`, and no panic.
+fn assert_clean_error(args: &[&str], needles: &[&str]) {
+    let o = hess(args);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success(), "{args:?} should fail");
+    assert!(!err.contains("panicked"), "{args:?} panicked: {err}");
+    for n in needles {
+        assert!(err.contains(n), "{args:?}: `{n}` missing from: {err}");
+    }
+}
+
+#[test]
+fn simulate_json_has_the_summary_keys() {
+    let out = ok_stdout(&[
+        "simulate",
+        "--vehicle",
+        "sedan",
+        "--cycle",
+        "cltc_p",
+        "--json",
+    ]);
+    let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+    for k in [
+        "distance_km",
+        "energy_demand_kwh",
+        "peak_demand_kw",
+        "over_limit_steps",
+        "trace_miss_steps",
+        "capacity_loss_pct",
+        "cost_per_100km",
+        "cost_traction_per_100km",
+        "cost_loss_per_100km",
+        "cost_degradation_per_100km",
+    ] {
+        assert!(v.get(k).is_some_and(|x| !x.is_null()), "missing {k}");
+    }
+    assert!(
+        v["over_limit_steps"].as_u64().unwrap() > 0,
+        "the Sedan's pack-limit steps are reported"
+    );
+}
+
+#[test]
+fn simulate_with_sc_writes_a_full_trace() {
+    let dir = tempfile::tempdir().unwrap();
+    let trace = dir.path().join("t.csv");
+    let t = trace.to_str().unwrap();
+    ok_stdout(&[
+        "simulate",
+        "--vehicle",
+        "bus",
+        "--sc",
+        "166s1p",
+        "--strategy",
+        "constant-split=0.5",
+        "--out",
+        t,
+    ]);
+    let text = std::fs::read_to_string(&trace).unwrap();
+    let header = text.lines().next().unwrap();
+    for col in [
+        "p_d_w",
+        "p_bat_w",
+        "p_sc_w",
+        "u_w",
+        "i_bat_a",
+        "i_sc_a",
+        "soc_bat",
+        "soc_sc",
+        "dq_loss",
+        "cost_deg_cny",
+        "gear",
+        "flag_over_limit",
+    ] {
+        assert!(header.split(',').any(|c| c == col), "trace lacks {col}");
+    }
+    assert_eq!(text.lines().count(), 1313 + 1);
+}
+
+#[test]
+fn mine_generator_reproduces_the_shipped_files() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../cycles");
+    for kind in ["uphill", "downhill"] {
+        let out = ok_stdout(&["cycle", "mine", "--kind", kind]);
+        let shipped = std::fs::read_to_string(root.join(format!("mine_{kind}.csv"))).unwrap();
+        assert!(out == shipped, "mine_{kind}.csv differs from the generator");
+    }
+}
+
+#[test]
+fn sizing_json_keys() {
+    let v: serde_json::Value = serde_json::from_str(&ok_stdout(&[
+        "sizing",
+        "candidates",
+        "--vehicle",
+        "bus",
+        "--json",
+    ]))
+    .unwrap();
+    assert_eq!(v["ns_min"], 120);
+    assert_eq!(v["ns_max"], 166);
+    assert_eq!(
+        v["count"].as_u64().unwrap() as usize,
+        v["candidates"].as_array().unwrap().len()
+    );
+    let v: serde_json::Value = serde_json::from_str(&ok_stdout(&[
+        "sizing",
+        "pack",
+        "--vehicle",
+        "truck",
+        "--sc",
+        "200s5p",
+        "--json",
+    ]))
+    .unwrap();
+    assert_eq!(v["cells"], 1000);
+}
+
+#[test]
+fn presets_list_and_show() {
+    let l = ok_stdout(&["presets", "list"]);
+    for n in ["sedan", "suv", "bus", "truck"] {
+        assert!(l.contains(n));
+    }
+    let shown = ok_stdout(&["presets", "show", "truck"]);
+    // the shown preset is itself a loadable preset file
+    let dir = tempfile::tempdir().unwrap();
+    let f = dir.path().join("truck-copy.toml");
+    std::fs::write(&f, shown).unwrap();
+    let a = ok_stdout(&["simulate", "--vehicle", "truck", "--json"]);
+    let b = ok_stdout(&["simulate", "--vehicle", f.to_str().unwrap(), "--json"]);
+    let (a, b): (serde_json::Value, serde_json::Value) = (
+        serde_json::from_str(&a).unwrap(),
+        serde_json::from_str(&b).unwrap(),
+    );
+    assert_eq!(a["cost_per_100km"], b["cost_per_100km"]);
+}
+
+#[test]
+fn bad_names_and_flags() {
+    assert_clean_error(&["simulate", "--vehicle", "lorry"], &["lorry", "sedan"]);
+    assert_clean_error(
+        &["simulate", "--vehicle", "sedan", "--cycle", "nope"],
+        &["nope", "cltc_p"],
+    );
+    assert_clean_error(
+        &["simulate", "--vehicle", "sedan", "--cycle", "/no/such.csv"],
+        &["/no/such.csv"],
+    );
+    assert_clean_error(
+        &["simulate", "--vehicle", "sedan", "--strategy", "greedy"],
+        &["greedy"],
+    );
+    assert_clean_error(
+        &[
+            "simulate",
+            "--vehicle",
+            "sedan",
+            "--sc",
+            "109s1p",
+            "--strategy",
+            "constant-split=2",
+        ],
+        &["[0, 1]"],
+    );
+    assert_clean_error(
+        &[
+            "simulate",
+            "--vehicle",
+            "sedan",
+            "--sc",
+            "109s1p",
+            "--soc-sc0",
+            "0.2",
+        ],
+        &["--soc-sc0"],
+    );
+    assert_clean_error(
+        &["simulate", "--vehicle", "sedan", "--era", "1999"],
+        &["1999", "2030+"],
+    );
+    assert_clean_error(&["presets", "show", "lorry"], &["lorry"]);
+    assert_clean_error(&["cycle", "stats", "nope"], &["nope"]);
+    assert_clean_error(
+        &["cycle", "mine", "--kind", "uphill", "--leg-km=-1"],
+        &["leg"],
+    );
+}
+
+#[test]
+fn bad_sc_strings() {
+    for bad in [
+        "",
+        "109",
+        "109s",
+        "s1p",
+        "0s1p",
+        "109s0p",
+        "-3s1p",
+        "1.5s1p",
+        "109x1p",
+        "99999999999s1p",
+        "NaNsNaNp",
+    ] {
+        let flag = format!("--sc={bad}");
+        assert_clean_error(
+            &["sizing", "pack", "--vehicle", "sedan", &flag],
+            &["SC configuration"],
+        );
+        assert_clean_error(
+            &["simulate", "--vehicle", "sedan", &flag],
+            &["SC configuration"],
+        );
+    }
+}
+
+#[test]
+fn broken_presets() {
+    let dir = tempfile::tempdir().unwrap();
+    let base = ok_stdout(&["presets", "show", "sedan"]);
+    let cases: Vec<(&str, String, Vec<&str>)> = vec![
+        (
+            "syntax.toml",
+            "[vehicle\nm_veh_kg = 1".into(),
+            vec!["syntax.toml", "line"],
+        ),
+        (
+            "unknown.toml",
+            base.replace("[motor]", "[motor]\ntorque_boost = 2.0"),
+            vec!["unknown.toml", "torque_boost"],
+        ),
+        (
+            "negative.toml",
+            base.replace("m_veh_kg = 1800.0", "m_veh_kg = -5.0"),
+            vec!["negative.toml", "vehicle.m_veh_kg"],
+        ),
+        (
+            "nan.toml",
+            base.replace("cd = 0.26", "cd = nan"),
+            vec!["nan.toml", "vehicle.cd"],
+        ),
+        (
+            "type.toml",
+            base.replace("ns = 118", "ns = \"many\""),
+            vec!["type.toml", "battery.ns"],
+        ),
+        (
+            "ocv.toml",
+            base.replace("ocv_soc = [", "ocv_soc = [0.5, "),
+            vec!["ocv.toml", "ocv_soc"],
+        ),
+        ("empty.toml", String::new(), vec!["empty.toml"]),
+        (
+            "era.toml",
+            base.replace("default_era = \"2026\"", "default_era = \"1990\""),
+            vec!["era.toml", "default_era"],
+        ),
+        (
+            "law.toml",
+            base.replace("current_law = \"exact\"", "current_law = \"magic\""),
+            vec!["law.toml", "current_law"],
+        ),
+    ];
+    for (name, text, needles) in cases {
+        let f = dir.path().join(name);
+        std::fs::write(&f, text).unwrap();
+        assert_clean_error(&["simulate", "--vehicle", f.to_str().unwrap()], &needles);
+    }
+    assert_clean_error(
+        &["simulate", "--vehicle", "/no/such/preset.toml"],
+        &["/no/such/preset.toml"],
+    );
+}
+
+#[test]
+fn bad_cycles_through_the_cli() {
+    let dir = tempfile::tempdir().unwrap();
+    let cases = [
+        (
+            "nan.csv",
+            "time_s,speed_kmh\n0,0\n1,NaN\n2,0\n",
+            "nan.csv:3",
+        ),
+        (
+            "back.csv",
+            "time_s,speed_kmh\n0,0\n2,1\n1,0\n",
+            "back.csv:3",
+        ),
+        ("neg.csv", "time_s,speed_kmh\n0,0\n1,-4\n", "neg.csv:3"),
+        ("empty.csv", "", "empty.csv"),
+    ];
+    for (name, text, needle) in cases {
+        let f = dir.path().join(name);
+        std::fs::write(&f, text).unwrap();
+        assert_clean_error(
+            &[
+                "simulate",
+                "--vehicle",
+                "sedan",
+                "--cycle",
+                f.to_str().unwrap(),
+            ],
+            &[needle],
+        );
+        assert_clean_error(&["cycle", "stats", f.to_str().unwrap()], &[needle]);
+    }
+    // a single-speed vehicle above n_max is an inconsistent preset/cycle pair
+    let f = dir.path().join("fast.csv");
+    std::fs::write(&f, "time_s,speed_kmh\n0,300\n1,300\n").unwrap();
+    assert_clean_error(
+        &[
+            "simulate",
+            "--vehicle",
+            "bus",
+            "--cycle",
+            f.to_str().unwrap(),
+        ],
+        &["n_max"],
+    );
+}
+
+#[test]
+fn failed_output_leaves_no_partial_file() {
+    let dir = tempfile::tempdir().unwrap();
+    let target = dir.path().join("sub").join("trace.csv");
+    // the run fails before writing (bad SC string), so nothing exists afterwards
+    assert_clean_error(
+        &[
+            "simulate",
+            "--vehicle",
+            "sedan",
+            "--sc",
+            "bad",
+            "--out",
+            target.to_str().unwrap(),
+        ],
+        &["SC configuration"],
+    );
+    assert!(!target.exists());
+    // an unwritable destination is a clear error
+    assert_clean_error(
+        &[
+            "simulate",
+            "--vehicle",
+            "sedan",
+            "--out",
+            "/proc/hess-cannot/x.csv",
+        ],
+        &["/proc/hess-cannot"],
+    );
+}
+
+#[test]
+fn reproduce_writes_tables() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("results");
+    ok_stdout(&["reproduce", "--out", out.to_str().unwrap()]);
+    for f in [
+        "table4_physicals.md",
+        "table4_physicals.csv",
+        "battery_only.md",
+        "battery_only.csv",
+        "report.md",
+    ] {
+        assert!(out.join(f).exists(), "{f}");
+    }
+    let md = std::fs::read_to_string(out.join("battery_only.md")).unwrap();
+    assert!(md.contains("paper") && md.contains("stand-in"));
+}
