@@ -109,3 +109,22 @@ mod tests {
         assert!((q - m.p.eol_loss).abs() / m.p.eol_loss < 2e-3, "{q}");
     }
 }
+
+#[cfg(test)]
+mod exact_mode_tests {
+    use super::*;
+    use crate::presets::Preset;
+
+    /// At Q = Q_ref the exact D-state increment equals the frozen one (that is what Q_ref means),
+    /// up to the rounding of the spec's literals.
+    #[test]
+    fn exact_matches_frozen_at_q_ref() {
+        let p = Preset::load("truck").unwrap();
+        let m = AgingModel::new(&p.aging, p.constants.gas_constant);
+        for i in [10.0, 300.0, 1500.0] {
+            let f = m.delta_q_frozen(i, 840.0, 8, 1.0);
+            let e = m.delta_q_exact(i, 840.0, 8, 1.0, m.p.q_ref);
+            assert!((f - e).abs() / f < 2e-3, "I = {i}: {f} vs {e}");
+        }
+    }
+}

@@ -5,6 +5,7 @@
 //! summary → reports.
 pub mod aging;
 pub mod battery;
+pub mod calibrate;
 pub mod commands;
 pub mod cost;
 pub mod cycle;

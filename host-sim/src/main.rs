@@ -40,6 +40,17 @@ enum Cmd {
         #[command(subcommand)]
         cmd: SizingCmd,
     },
+    /// Fit the frozen reference loss Q_ref to battery-only cost targets (printed, never applied).
+    Calibrate {
+        /// VEHICLE:CYCLE:COST_PER_100KM, repeatable.
+        #[arg(long)]
+        target: Vec<String>,
+        /// Use the paper's like-for-like battery-only costs (Sedan and SUV on CLTC-P) as targets.
+        #[arg(long)]
+        paper: bool,
+        #[arg(long)]
+        json: bool,
+    },
     /// Reproduce the paper's tables on built-in defaults into a results directory.
     Reproduce {
         #[arg(long, default_value = "results")]
@@ -383,6 +394,46 @@ fn run(cli: Cli) -> Result<()> {
                         e.era, e.sc_cost_cny, e.sc_cost_ratio_pct
                     );
                 }
+            }
+        }
+        Cmd::Calibrate {
+            target,
+            paper,
+            json,
+        } => {
+            let mut targets = target
+                .iter()
+                .map(|t| t.parse())
+                .collect::<Result<Vec<hess::calibrate::Target>>>()?;
+            if paper {
+                for sc in hess::report::paper::SCENARIOS
+                    .iter()
+                    .filter(|s| !s.stand_in && s.vehicle != "truck")
+                {
+                    targets.push(
+                        format!(
+                            "{}:{}:{}",
+                            sc.vehicle, sc.cycle, sc.battery_only_cost_per_100km
+                        )
+                        .parse()?,
+                    );
+                }
+            }
+            let f = hess::calibrate::fit_q_ref(&targets)?;
+            if json {
+                print_json(&f)?;
+            } else {
+                println!(
+                    "Q_ref: default {} → fitted {:.6} (rms relative error {:.3} %)",
+                    f.q_ref_default, f.q_ref_fit, f.rms_rel_error_pct
+                );
+                for r in &f.rows {
+                    println!(
+                        "  {:6} {:15} target {:8.3}  default {:8.3}  fitted {:8.3} ({:+.2} %)",
+                        r.vehicle, r.cycle, r.target, r.at_default, r.at_fit, r.diff_pct_at_fit
+                    );
+                }
+                println!("To use it: put `q_ref = {:.6}` under `[aging]` in a preset file (MODEL.md §15: not a default).", f.q_ref_fit);
             }
         }
         Cmd::Reproduce { out } => {
