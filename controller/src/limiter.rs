@@ -86,6 +86,38 @@ pub struct LimitedCommand {
     pub fault: Option<Fault>,
 }
 
+impl Field {
+    fn code(self) -> u32 {
+        match self {
+            Self::Demand => 1,
+            Self::SocBat => 2,
+            Self::ScVoltage => 3,
+            Self::Distance => 4,
+            Self::ExpectedDistance => 5,
+            Self::Command => 6,
+        }
+    }
+}
+
+impl LimitedCommand {
+    /// Compact status word for telemetry (CAN, PIL files): bit 0 rating, 1 slew, 2 SC current,
+    /// 3 SoC window; bits 8–15 fault: 0 none, 0x10 + field non-finite, 0x20 + field out of range
+    /// (field: 1 demand, 2 SoC_bat, 3 V_sc, 4 distance, 5 expected distance, 6 command).
+    pub fn status_word(&self) -> u32 {
+        let a = &self.active;
+        let bits = u32::from(a.rating)
+            | u32::from(a.slew) << 1
+            | u32::from(a.sc_current) << 2
+            | u32::from(a.soc_window) << 3;
+        let fault = match self.fault {
+            None => 0,
+            Some(Fault::NonFinite(f)) => 0x10 + f.code(),
+            Some(Fault::OutOfRange(f)) => 0x20 + f.code(),
+        };
+        bits | fault << 8
+    }
+}
+
 /// SoC_sc(k+1)² = SoC_sc² − 2·u·Ts/(C_sc·V_sc,max²) (MODEL.md §5, exact energy balance), written
 /// as `soc² − u/k` with `k = C_sc·V_sc,max²/(2·Ts)` (W per unit of SoC²).
 #[inline]

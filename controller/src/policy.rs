@@ -122,7 +122,8 @@ pub struct Requant {
 }
 
 impl Requant {
-    const IDENTITY: Self = Self { mult: 1, shift: 0 };
+    /// All-zero rescale (maps everything to 0); zero so a `static` `QuantMlp::ZERO` sits in `.bss`.
+    const ZERO: Self = Self { mult: 0, shift: 0 };
 
     /// Represent `factor` (> 0) as `mult · 2^−shift` with `mult` in [2^30, 2^31).
     fn from_factor(factor: f64) -> Result<Self, QuantError> {
@@ -253,13 +254,13 @@ impl<const I: usize, const H1: usize, const H2: usize> QuantMlp<I, H1, H2> {
     pub const ZERO: Self = Self {
         w1: [[0; I]; H1],
         b1: [0; H1],
-        r1: Requant::IDENTITY,
+        r1: Requant::ZERO,
         w2: [[0; H1]; H2],
         b2: [0; H2],
-        r2: Requant::IDENTITY,
+        r2: Requant::ZERO,
         w3: [0; H2],
         b3: 0,
-        r3: Requant::IDENTITY,
+        r3: Requant::ZERO,
         weight_scale: [0.0; 3],
     };
 

@@ -44,11 +44,12 @@ pub struct Meta {
 }
 
 impl Meta {
-    /// Neutral metadata (μ = 0, σ = 1, scale 0, no provenance); `const` for static storage.
+    /// All-zero metadata (action scale 0: a never-decoded policy commands 0 W, or faults safely);
+    /// all zero so a `static` of it lands in `.bss`.
     pub const EMPTY: Self = Self {
         norm: Normalisation {
             p_d_mean_w: 0.0,
-            p_d_std_w: 1.0,
+            p_d_std_w: 0.0,
         },
         action_scale_w: 0.0,
         provenance: heapless::String::new(),

@@ -1,0 +1,8 @@
+//! Shared pieces of the two firmware builds; one small module per capability.
+#![no_std]
+
+pub mod blob;
+pub mod cycle_timer;
+pub mod markers;
+pub mod pil_io;
+pub mod stack_probe;

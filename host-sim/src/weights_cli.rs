@@ -1,0 +1,182 @@
+//! Host side of the weights blob (format: `controller::weights`): write, read and inspect files.
+//! Every function returns a value or an error naming the file; writes go to a temporary file in
+//! the same directory and are renamed into place, so a failed write never leaves half a blob.
+
+use anyhow::Context;
+use controller::weights::{self, Policy};
+use controller::{QuantActor, N_IN};
+use serde::Serialize;
+use std::path::Path;
+
+/// Encode `policy` and write it atomically to `path`.
+pub fn write_blob(path: &Path, policy: &Policy) -> anyhow::Result<usize> {
+    let mut buf = vec![0_u8; weights::encoded_len(policy)];
+    let n = weights::encode(policy, &mut buf)
+        .map_err(|e| anyhow::anyhow!("{}: cannot encode weights: {e}", path.display()))?;
+    buf.truncate(n);
+    let dir = path.parent().filter(|d| !d.as_os_str().is_empty());
+    let dir = dir.unwrap_or_else(|| Path::new("."));
+    std::fs::create_dir_all(dir).with_context(|| format!("{}: cannot create", dir.display()))?;
+    let tmp = dir.join(format!(
+        ".{}.tmp",
+        path.file_name()
+            .map(|s| s.to_string_lossy().into_owned())
+            .unwrap_or_else(|| "weights".into())
+    ));
+    std::fs::write(&tmp, &buf).with_context(|| format!("{}: cannot write", tmp.display()))?;
+    std::fs::rename(&tmp, path)
+        .with_context(|| format!("{}: cannot rename into place", path.display()))?;
+    Ok(n)
+}
+
+/// Read and fully validate a blob.
+pub fn read_blob(path: &Path) -> anyhow::Result<Box<Policy>> {
+    let bytes = std::fs::read(path).with_context(|| format!("{}: cannot read", path.display()))?;
+    decode_blob(&bytes).map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))
+}
+
+/// Decode a blob held in memory.
+pub fn decode_blob(bytes: &[u8]) -> Result<Box<Policy>, weights::WeightsError> {
+    let mut p = Box::new(Policy::ZERO);
+    weights::decode_into(bytes, &mut p)?;
+    Ok(p)
+}
+
+/// What `inspect` reports about a blob.
+#[derive(Clone, Debug, Serialize)]
+pub struct BlobSummary {
+    pub file: String,
+    pub bytes: usize,
+    pub format_version: u16,
+    pub shape: [u16; 4],
+    pub params: usize,
+    pub p_d_mean_w: f32,
+    pub p_d_std_w: f32,
+    pub action_scale_w: f32,
+    pub provenance: String,
+    pub placeholder: bool,
+    pub crc32: String,
+    pub max_abs_weight: f32,
+    /// Real value of one int16 weight LSB per layer on the integer path.
+    pub int_weight_scales: [f32; 3],
+    /// Largest |u_int − u_f32| / action scale over [`int_error_grid`] states.
+    pub int_vs_f32_max_error: f64,
+    pub int_error_states: usize,
+}
+
+/// The state grid used for the int-vs-f32 comparison: P̃_d ∈ [−4, 4] (33 points) × SoC_bat
+/// {0.2, 0.8} × SoC_sc [0.5, 1] (11) × τ̂ {0, 0.5, 1}.
+pub fn int_error_grid() -> Vec<[f32; N_IN]> {
+    let mut v = Vec::new();
+    for a in 0..=32 {
+        for soc_bat in [0.2_f32, 0.8] {
+            for c in 0..=10 {
+                for tau in [0.0_f32, 0.5, 1.0] {
+                    v.push([-4.0 + 0.25 * a as f32, soc_bat, 0.5 + 0.05 * c as f32, tau]);
+                }
+            }
+        }
+    }
+    v
+}
+
+/// Max |int − f32| output difference over `states`, as a fraction of the action scale.
+pub fn int_vs_f32_max_error(policy: &Policy, quant: &QuantActor, states: &[[f32; N_IN]]) -> f64 {
+    states
+        .iter()
+        .map(|s| {
+            let yf = f64::from(policy.net.forward_unit(s));
+            let yq = f64::from(quant.forward_q12(s)) / 4096.0;
+            (yf - yq).abs()
+        })
+        .fold(0.0, f64::max)
+}
+
+/// Inspect a blob file.
+pub fn inspect(path: &Path) -> anyhow::Result<BlobSummary> {
+    let bytes = std::fs::read(path).with_context(|| format!("{}: cannot read", path.display()))?;
+    let (header, _) =
+        weights::inspect::<{ controller::N_IN }, { controller::N_H1 }, { controller::N_H2 }>(
+            &bytes,
+        )
+        .map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?;
+    let policy = decode_blob(&bytes).map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?;
+    let mut quant = Box::new(QuantActor::ZERO);
+    quant
+        .quantise_from(&policy.net)
+        .map_err(|e| anyhow::anyhow!("{}: cannot quantise: {e:?}", path.display()))?;
+    let mut max_abs = 0.0_f32;
+    policy
+        .net
+        .for_each_param(|v| max_abs = max_abs.max(v.abs()));
+    let grid = int_error_grid();
+    Ok(BlobSummary {
+        file: path.display().to_string(),
+        bytes: bytes.len(),
+        format_version: header.version,
+        shape: header.shape,
+        params: controller::Actor::PARAMS,
+        p_d_mean_w: header.norm.p_d_mean_w,
+        p_d_std_w: header.norm.p_d_std_w,
+        action_scale_w: header.action_scale_w,
+        provenance: policy.meta.provenance.as_str().to_owned(),
+        placeholder: policy.meta.provenance.contains("PLACEHOLDER"),
+        crc32: format!("{:#010x}", header.crc32),
+        max_abs_weight: max_abs,
+        int_weight_scales: quant.weight_scale,
+        int_vs_f32_max_error: int_vs_f32_max_error(&policy, &quant, &grid),
+        int_error_states: grid.len(),
+    })
+}
+
+/// Human-readable rendering of a [`BlobSummary`].
+pub fn render(s: &BlobSummary) -> String {
+    format!(
+        "file            {}\nbytes           {}\nformat version  {}\nshape           {:?}\nparameters      {}\n\
+         P_d mean / std  {} W / {} W\naction scale    {} W\nplaceholder     {}\nCRC-32          {}\n\
+         max |weight|    {}\nint LSB scales  {:?}\nint vs f32      max |Δ| = {:.3e} of the action scale over {} states\n\
+         provenance      {}\n",
+        s.file,
+        s.bytes,
+        s.format_version,
+        s.shape,
+        s.params,
+        s.p_d_mean_w,
+        s.p_d_std_w,
+        s.action_scale_w,
+        s.placeholder,
+        s.crc32,
+        s.max_abs_weight,
+        s.int_weight_scales,
+        s.int_vs_f32_max_error,
+        s.int_error_states,
+        s.provenance
+    )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn write_read_round_trip_and_errors_name_the_file() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("w.bin");
+        let mut p = Box::new(Policy::ZERO);
+        p.meta.norm.p_d_std_w = 1.0;
+        p.meta.action_scale_w = 1000.0;
+        p.net.b3 = 0.25;
+        write_blob(&path, &p).unwrap();
+        let q = read_blob(&path).unwrap();
+        assert_eq!(*q, *p);
+        let mut bytes = std::fs::read(&path).unwrap();
+        bytes.truncate(bytes.len() - 3);
+        let bad = dir.path().join("bad.bin");
+        std::fs::write(&bad, &bytes).unwrap();
+        let e = read_blob(&bad).unwrap_err().to_string();
+        assert!(e.contains("bad.bin") && e.contains("truncated"), "{e}");
+        let s = inspect(&path).unwrap();
+        assert!(!s.placeholder);
+        assert_eq!(s.shape, [4, 64, 64, 1]);
+    }
+}
