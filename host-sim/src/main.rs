@@ -51,6 +51,10 @@ enum Cmd {
         #[arg(long)]
         json: bool,
     },
+    /// Dynamic-programming optimum of one vehicle + SC pack on one cycle (MODEL.md §10).
+    Dp(DpArgs),
+    /// SC sizing sweep: DP for every candidate × initial SoC (MODEL.md §9).
+    Size(SizeArgs),
     /// Reproduce the paper's tables on built-in defaults into a results directory.
     Reproduce {
         #[arg(long, default_value = "results")]
@@ -151,6 +155,60 @@ struct SimulateArgs {
     /// Write the per-step trace CSV here.
     #[arg(long)]
     out: Option<PathBuf>,
+    #[arg(long)]
+    json: bool,
+}
+
+#[derive(clap::Args)]
+struct DpArgs {
+    /// Built-in vehicle (sedan, suv, bus, truck) or a TOML file.
+    #[arg(long)]
+    vehicle: String,
+    /// Built-in cycle or a CSV file (default: the vehicle's default cycle).
+    #[arg(long)]
+    cycle: Option<String>,
+    /// SC pack, e.g. 166s1p.
+    #[arg(long)]
+    sc: String,
+    /// Initial SC state of charge.
+    #[arg(long, default_value_t = 0.75)]
+    soc0: f64,
+    /// Price era (default: the preset's default era).
+    #[arg(long)]
+    era: Option<String>,
+    /// Write the re-simulated trajectory (trace CSV) here.
+    #[arg(long)]
+    out: Option<PathBuf>,
+    #[arg(long)]
+    json: bool,
+}
+
+#[derive(clap::Args)]
+struct SizeArgs {
+    /// Built-in vehicle or a TOML file (not with --paper).
+    #[arg(long, required_unless_present = "paper", conflicts_with = "paper")]
+    vehicle: Option<String>,
+    /// Built-in cycle or a CSV file (default: the vehicle's default cycle).
+    #[arg(long, conflicts_with = "paper")]
+    cycle: Option<String>,
+    /// All six scenarios of the paper.
+    #[arg(long)]
+    paper: bool,
+    /// Results directory (one file per finished candidate; a rerun resumes).
+    #[arg(long, default_value = "results/size")]
+    out: PathBuf,
+    /// Selection rule: min-loss | min-cost | fewest-cells-within=PCT (see `hess size --help`).
+    #[arg(long, default_value = hess::size::DEFAULT_RULE)]
+    rule: String,
+    /// Price era (default: the preset's default era).
+    #[arg(long)]
+    era: Option<String>,
+    /// Discard finished candidates and start over.
+    #[arg(long)]
+    fresh: bool,
+    /// No progress bar.
+    #[arg(long)]
+    quiet: bool,
     #[arg(long)]
     json: bool,
 }
@@ -434,6 +492,45 @@ fn run(cli: Cli) -> Result<()> {
                     );
                 }
                 println!("To use it: put `q_ref = {:.6}` under `[aging]` in a preset file (MODEL.md §15: not a default).", f.q_ref_fit);
+            }
+        }
+        Cmd::Dp(a) => {
+            let preset = Preset::load(&a.vehicle)?;
+            let cycle = Cycle::load(a.cycle.as_deref().unwrap_or(&preset.default_cycle))?;
+            let (r, run) = hess::dp::run_dp(
+                &preset,
+                &cycle,
+                parse_sc(&a.sc)?,
+                a.soc0,
+                a.era.as_deref(),
+                a.out.is_some(),
+            )?;
+            if let Some(path) = &a.out {
+                write_atomic(path, csv_string(&run.trace)?.as_bytes())?;
+            }
+            if a.json {
+                print_json(&r)?;
+            } else {
+                print!("{}", hess::size::dp_text(&r));
+            }
+        }
+        Cmd::Size(a) => {
+            let opts = hess::size::SizeOptions {
+                out_dir: a.out,
+                rule: a.rule.parse()?,
+                era: a.era,
+                fresh: a.fresh,
+                progress: !a.quiet,
+            };
+            let r = match (a.paper, a.vehicle) {
+                (true, _) => hess::size::run_paper(&opts)?,
+                (false, Some(v)) => vec![hess::size::run_vehicle(&v, a.cycle.as_deref(), &opts)?],
+                (false, None) => bail!("give --vehicle V or --paper"),
+            };
+            if a.json {
+                print_json(&r)?;
+            } else {
+                print!("{}", hess::size::text(&r));
             }
         }
         Cmd::Reproduce { out } => {

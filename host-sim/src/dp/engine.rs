@@ -1,0 +1,238 @@
+//! A reusable finite-horizon dynamic-programming engine over a one-dimensional state grid
+//! (MODEL.md §10): the problem supplies the control set, stage cost, transition, infeasibility and
+//! terminal set; the engine owns the cost-to-go and policy tables, linear interpolation of the
+//! cost-to-go and the forward pass.
+//!
+//! Infeasible means a value ≥ [`INFEASIBLE`]; the engine stores [`BIG`] (finite, so that a
+//! neighbour with zero interpolation weight contributes exactly 0, never NaN).
+
+pub use super::kernel::{BIG, INFEASIBLE};
+
+/// Positions within this distance of a node snap to it (MODEL.md §10).
+pub const SNAP: f64 = 1e-9;
+
+/// A uniform grid of `n ≥ 2` nodes over [lo, hi].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Grid {
+    pub lo: f64,
+    pub hi: f64,
+    pub n: usize,
+}
+
+impl Grid {
+    pub fn new(lo: f64, hi: f64, n: usize) -> Grid {
+        assert!(n >= 2 && hi > lo, "a grid needs n ≥ 2 nodes and hi > lo");
+        Grid { lo, hi, n }
+    }
+
+    pub fn step(&self) -> f64 {
+        (self.hi - self.lo) / (self.n - 1) as f64
+    }
+
+    /// Node `i` (the last node is exactly `hi`).
+    pub fn node(&self, i: usize) -> f64 {
+        if i + 1 == self.n {
+            self.hi
+        } else {
+            self.lo + i as f64 * self.step()
+        }
+    }
+
+    /// The interpolation of `x`: lower node and the weight of the node above it (0 when `x`
+    /// snaps to a node). `None` outside [lo − SNAP, hi + SNAP].
+    pub fn locate(&self, x: f64) -> Option<(usize, f64)> {
+        if !(x >= self.lo - SNAP && x <= self.hi + SNAP) {
+            return None;
+        }
+        let pos = (x - self.lo) / self.step();
+        let near = (pos.round().max(0.0) as usize).min(self.n - 1);
+        if (x - self.node(near)).abs() <= SNAP {
+            return Some((near, 0.0));
+        }
+        let lo = (pos.floor().max(0.0) as usize).min(self.n - 2);
+        let w = ((x - self.node(lo)) / (self.node(lo + 1) - self.node(lo))).clamp(0.0, 1.0);
+        Some((lo, w))
+    }
+}
+
+/// Interpolated value of the padded table `v` (length n + 1) at (lo, w).
+#[inline(always)]
+pub fn interp(v: &[f64], lo: usize, w: f64) -> f64 {
+    (1.0 - w) * v[lo] + w * v[lo + 1]
+}
+
+/// A finite-horizon problem with a 1-D state on [`Problem::grid`] and a finite control set.
+pub trait Problem: Sync {
+    /// Whatever the problem prepares once per time step (e.g. step coefficients, bounds).
+    type Step;
+    fn grid(&self) -> Grid;
+    fn n_controls(&self) -> usize;
+    fn n_steps(&self) -> usize;
+    /// Stage cost and exact next state of control `j` from state `x` at step `k`; `None` if infeasible.
+    fn stage(&self, k: usize, x: f64, j: usize) -> Option<(f64, f64)>;
+    /// Terminal cost of the exact final state; `None` outside the terminal set.
+    fn terminal(&self, x: f64) -> Option<f64>;
+    /// Prepare step `k`; `v_next` is the padded cost-to-go of step k + 1 (`None` at the last step,
+    /// where the terminal rule applies to the exact next state).
+    fn prepare(&self, k: usize, v_next: Option<&[f64]>) -> Self::Step;
+    /// min over controls of J_k + V_{k+1} at grid node `i`: (value, control index); ties to the
+    /// smallest index; value ≥ INFEASIBLE if no control is feasible.
+    fn best_at_node(&self, step: &Self::Step, i: usize) -> (f64, u32);
+    /// The same at an arbitrary (continuous) state `x`.
+    fn best_at(&self, step: &Self::Step, x: f64) -> (f64, u32);
+}
+
+/// The reference minimisation (every control through [`Problem::stage`]); problems without a fast
+/// path call it from `best_at_node` / `best_at`, and tests compare fast paths against it.
+pub fn reference_best<P: Problem + ?Sized>(
+    p: &P,
+    k: usize,
+    x: f64,
+    v_next: Option<&[f64]>,
+) -> (f64, u32) {
+    let g = p.grid();
+    let mut best = (BIG, 0u32);
+    for j in 0..p.n_controls() {
+        let Some((cost, next)) = p.stage(k, x, j) else {
+            continue;
+        };
+        let tail = match v_next {
+            None => match p.terminal(next) {
+                Some(t) => t,
+                None => continue,
+            },
+            Some(v) => match g.locate(next) {
+                Some((lo, w)) => interp(v, lo, w),
+                None => continue,
+            },
+        };
+        let total = (cost + tail).min(BIG);
+        if total < best.0 {
+            best = (total, j as u32);
+        }
+    }
+    best
+}
+
+/// Cost-to-go and policy tables of a backward pass: `value[k]` has n + 1 entries (the last is
+/// padding), `policy[k][i]` the chosen control index.
+#[derive(Debug, Clone)]
+pub struct Tables {
+    pub grid: Grid,
+    pub value: Vec<Vec<f64>>,
+    pub policy: Vec<Vec<u32>>,
+}
+
+impl Tables {
+    /// Interpolated cost-to-go at step k, state x (BIG outside the grid).
+    pub fn value_at(&self, k: usize, x: f64) -> f64 {
+        match self.grid.locate(x) {
+            Some((lo, w)) => interp(&self.value[k], lo, w),
+            None => BIG,
+        }
+    }
+}
+
+/// The backward pass: V_k(x_i) = min_j J_k(x_i, u_j) + V_{k+1}(next), from the terminal rule at
+/// the last step down to k = 0.
+pub fn backward<P: Problem>(p: &P) -> Tables {
+    let g = p.grid();
+    let n = g.n;
+    let steps = p.n_steps();
+    let mut value = vec![vec![0.0; n + 1]; steps];
+    let mut policy = vec![vec![0u32; n]; steps];
+    for k in (0..steps).rev() {
+        let (head, tail) = value.split_at_mut(k + 1);
+        let v_next = tail.first().map(|v| v.as_slice());
+        let step = p.prepare(k, v_next);
+        let row = &mut head[k];
+        for i in 0..n {
+            let (v, j) = p.best_at_node(&step, i);
+            row[i] = v.min(BIG);
+            policy[k][i] = j;
+        }
+        row[n] = 0.0;
+    }
+    Tables {
+        grid: g,
+        value,
+        policy,
+    }
+}
+
+/// One forward pass from `x0`: at each step re-minimise J_k + V_{k+1} over all controls at the
+/// exact continuous state (ties to the smallest control).
+#[derive(Debug, Clone)]
+pub struct Forward {
+    pub controls: Vec<u32>,
+    pub states: Vec<f64>,
+    /// Σ J_k along the trajectory (+ terminal cost); ≥ INFEASIBLE if infeasible.
+    pub cost: f64,
+    /// The cost-to-go at x0 (what the backward pass promised).
+    pub value0: f64,
+    pub feasible: bool,
+}
+
+pub fn forward<P: Problem>(p: &P, t: &Tables, x0: f64) -> Forward {
+    let steps = p.n_steps();
+    let mut x = x0;
+    let mut states = vec![x0];
+    let mut controls = Vec::with_capacity(steps);
+    let mut cost = 0.0;
+    let mut feasible = true;
+    for k in 0..steps {
+        let v_next = t.value.get(k + 1).map(|v| v.as_slice());
+        let step = p.prepare(k, v_next);
+        let (v, j) = p.best_at(&step, x);
+        if v >= INFEASIBLE {
+            feasible = false;
+        }
+        controls.push(j);
+        match p.stage(k, x, j as usize) {
+            Some((c, next)) => {
+                cost += c;
+                x = next;
+            }
+            None => {
+                feasible = false;
+                cost = BIG;
+            }
+        }
+        states.push(x);
+    }
+    match p.terminal(x) {
+        Some(tc) => cost += tc,
+        None => feasible = false,
+    }
+    Forward {
+        controls,
+        states,
+        cost: if feasible { cost } else { BIG },
+        value0: t.value_at(0, x0),
+        feasible,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn locate_snaps_and_interpolates() {
+        let g = Grid::new(0.5, 1.0, 101);
+        assert_eq!(g.locate(0.75 + 5e-10), Some((50, 0.0)));
+        assert_eq!(g.locate(1.0), Some((100, 0.0)));
+        assert_eq!(g.locate(0.5 - 5e-10), Some((0, 0.0)));
+        assert_eq!(g.locate(0.4), None);
+        let (lo, w) = g.locate(0.7525).unwrap();
+        assert_eq!(lo, 50);
+        assert!((w - 0.5).abs() < 1e-9);
+        let mut v = vec![0.0; 102];
+        v[100] = 3.0;
+        v[101] = BIG; // padding is never weighted
+        assert_eq!(interp(&v, 100, 0.0), 3.0);
+        v[51] = BIG;
+        assert!(interp(&v, 50, 1e-9) >= INFEASIBLE);
+        assert_eq!(interp(&v, 50, 0.0), 0.0);
+    }
+}

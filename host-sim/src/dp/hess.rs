@@ -1,0 +1,612 @@
+//! The HESS problem of MODEL.md §10 on the generic engine: state SoC_sc on `dp.soc_points` nodes
+//! over the SC window, control u on `dp.control_points` points over ±rating, stage cost J_k from
+//! the plant step at V_oc(k) of the battery-only run of the same vehicle (SC mass included),
+//! terminal set |SoC_sc,N − soc_final| ≤ soc_final_tol on the exact next state.
+//!
+//! Fast path: everything independent of k (SC side, next-state interpolation, feasibility) is
+//! precomputed once per candidate; per step only the battery side runs, in blocks of
+//! [`LANES`] controls with run-time selected AVX-512 / AVX2 / portable code, and blocks whose
+//! lower bound exceeds the best value found are skipped (exact branch and bound: J_k is
+//! unimodal in P_bat, the interpolated cost-to-go is bounded below by the minimum of the nodes it
+//! mixes).
+
+use super::engine::{interp, reference_best, Grid, Problem, BIG, INFEASIBLE};
+use super::kernel::{eval_block_tables, stage_cost, BlockTables, StepCoeffs, LANES};
+use crate::plant::{Plant, PlantState};
+use crate::presets::{AgingMode, CurrentLaw, DpConfig};
+use crate::supercap::ScPack;
+use anyhow::{bail, Result};
+use serde::Serialize;
+
+/// How each minimisation over the controls is done. All give the same optimum; `Scalar` steps
+/// [`Plant::step_at`] for every transition (the reference), `Exhaustive` evaluates every control
+/// with the fast kernel, `Pruned` adds exact branch and bound.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+pub enum KernelMode {
+    Pruned,
+    Exhaustive,
+    Scalar,
+}
+
+/// Instruction set of the fast kernel, detected at run time.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+pub enum Isa {
+    Avx512,
+    Avx2,
+    Portable,
+}
+
+impl Isa {
+    /// The best the running CPU supports (`HESS_DP_ISA=avx512|avx2|portable` caps it).
+    pub fn detect() -> Isa {
+        let cap = std::env::var("HESS_DP_ISA").unwrap_or_default();
+        #[cfg(target_arch = "x86_64")]
+        {
+            if cap != "avx2"
+                && cap != "portable"
+                && is_x86_feature_detected!("avx512f")
+                && is_x86_feature_detected!("avx512dq")
+                && is_x86_feature_detected!("avx512vl")
+            {
+                return Isa::Avx512;
+            }
+            if cap != "portable" && is_x86_feature_detected!("avx2") {
+                return Isa::Avx2;
+            }
+        }
+        let _ = cap;
+        Isa::Portable
+    }
+}
+
+/// Relative slack of the pruning test, covering rounding in the bounds (far above it, far below
+/// any cost difference that matters).
+const PRUNE_SLACK: f64 = 1e-9;
+
+/// The HESS DP problem of one vehicle + SC pack on one cycle.
+pub struct HessProblem<'a> {
+    pub plant: &'a Plant,
+    sc: ScPack,
+    grid: Grid,
+    /// Controls, padded with zeros to a whole number of blocks.
+    u: Vec<f64>,
+    m: usize,
+    m_pad: usize,
+    n_blocks: usize,
+    p_d_w: Vec<f64>,
+    voc_v: Vec<f64>,
+    base: StepCoeffs,
+    tables: BlockTables,
+    /// Per block: range of the bus power over every node and control of the block.
+    blk_bus_min: Vec<f64>,
+    blk_bus_max: Vec<f64>,
+    /// Per (node, block): node range touched by feasible controls (empty: lo > hi).
+    blk_nlo: Vec<u32>,
+    blk_nhi: Vec<u32>,
+    /// Per (node, block): some control is feasible and ends in the terminal set.
+    blk_term: Vec<bool>,
+    soc_final: f64,
+    soc_final_tol: f64,
+    pub mode: KernelMode,
+    pub isa: Isa,
+    zeros: Vec<f64>,
+}
+
+/// What one step prepares: coefficients, per-block stage-cost bounds, the next cost-to-go and a
+/// sparse table for its range minima.
+pub struct HessStep {
+    k: usize,
+    c: StepCoeffs,
+    v_next: Option<Vec<f64>>,
+    lbj: Vec<f64>,
+    rmq: Vec<f64>,
+}
+
+impl<'a> HessProblem<'a> {
+    /// `voc_v[k]`: the battery OCV of the battery-only run of this vehicle (SC mass included);
+    /// `p_d_w[k]`: the demand of the same run.
+    pub fn new(
+        plant: &'a Plant,
+        dp: &DpConfig,
+        p_d_w: Vec<f64>,
+        voc_v: Vec<f64>,
+        mode: KernelMode,
+    ) -> Result<HessProblem<'a>> {
+        let Some(sc) = plant.sc.clone() else {
+            bail!("the DP needs an SC pack");
+        };
+        if plant.aging.p.mode != AgingMode::Frozen {
+            bail!("the DP needs a Markov aging model: set aging.mode = \"frozen\" (MODEL.md §7); mode \"exact\" carries hidden state");
+        }
+        if p_d_w.len() != voc_v.len() || p_d_w.is_empty() {
+            bail!("the DP needs a non-empty demand with one V_oc per step");
+        }
+        if plant.cost.electricity_cny_kwh < 0.0 {
+            bail!("the DP's bounds need a non-negative electricity price");
+        }
+        let grid = Grid::new(sc.soc_min, sc.soc_max, dp.soc_points);
+        let m = dp.control_points;
+        let rating = plant.dcdc.rating_w;
+        let m_pad = m.div_ceil(LANES) * LANES;
+        let n_blocks = m_pad / LANES;
+        let mut u: Vec<f64> = (0..m)
+            .map(|j| {
+                if j + 1 == m {
+                    rating
+                } else {
+                    -rating + 2.0 * rating * j as f64 / (m - 1) as f64
+                }
+            })
+            .collect();
+        u.resize(m_pad, 0.0);
+        let n = grid.n;
+        let b = &plant.battery;
+        let a = &plant.aging;
+        let zrt = a.p.z * a.gas_constant * a.p.temp_k;
+        let base = StepCoeffs {
+            p_d_w: 0.0,
+            voc_v: 0.0,
+            voc2: 0.0,
+            four_r: 4.0 * b.r_ohm,
+            r_ohm: b.r_ohm,
+            a_deg: plant.cost.battery_asset_cny / plant.cost.eol_loss * a.p.coeff / b.np as f64
+                * plant.ts_s
+                / 3600.0
+                * a.p.q_ref.powf(a.p.q_ref_exponent)
+                * a.p.rate_multiplier,
+            e0: -a.p.activation_j_mol / zrt,
+            e1: a.p.c_rate_j_mol / b.q_ah / zrt,
+            ce: plant.cost.electricity_cny_kwh * plant.ts_s / 3.6e6,
+            exact_law: b.law == CurrentLaw::Exact,
+        };
+        let size = n * m_pad;
+        let mut t = BlockTables {
+            bus_w: vec![0.0; size],
+            pen: vec![BIG; size],
+            pen_term: vec![BIG; size],
+            lo: vec![0; size],
+            w1: vec![0.0; size],
+        };
+        let mut blk_bus_min = vec![f64::INFINITY; n_blocks];
+        let mut blk_bus_max = vec![f64::NEG_INFINITY; n_blocks];
+        let mut blk_nlo = vec![u32::MAX; n * n_blocks];
+        let mut blk_nhi = vec![0u32; n * n_blocks];
+        let mut blk_term = vec![false; n * n_blocks];
+        for i in 0..n {
+            let soc = grid.node(i);
+            for j in 0..m {
+                let o = i * m_pad + j;
+                let bb = j / LANES;
+                // The SC side from the plant's own functions (MODEL.md §5, §6).
+                let i_sc = sc.current_a(soc, u[j]);
+                let bus = plant.dcdc.bus_power_w(sc.terminal_power_w(i_sc, u[j]));
+                t.bus_w[o] = bus;
+                blk_bus_min[bb] = blk_bus_min[bb].min(bus);
+                blk_bus_max[bb] = blk_bus_max[bb].max(bus);
+                let Ok((next, _, _)) = plant.sc_side(soc, u[j]) else {
+                    continue;
+                };
+                let Some((lo, w)) = grid.locate(next) else {
+                    continue;
+                };
+                t.pen[o] = 0.0;
+                t.lo[o] = lo as u32;
+                t.w1[o] = w;
+                let nb = i * n_blocks + bb;
+                blk_nlo[nb] = blk_nlo[nb].min(lo as u32);
+                blk_nhi[nb] = blk_nhi[nb].max(lo as u32 + u32::from(w > 0.0));
+                if (next - dp.soc_final).abs() <= dp.soc_final_tol {
+                    t.pen_term[o] = 0.0;
+                    blk_term[nb] = true;
+                }
+            }
+        }
+        Ok(HessProblem {
+            plant,
+            sc,
+            grid,
+            u,
+            m,
+            m_pad,
+            n_blocks,
+            p_d_w,
+            voc_v,
+            base,
+            tables: t,
+            blk_bus_min,
+            blk_bus_max,
+            blk_nlo,
+            blk_nhi,
+            blk_term,
+            soc_final: dp.soc_final,
+            soc_final_tol: dp.soc_final_tol,
+            mode,
+            isa: Isa::detect(),
+            zeros: vec![0.0; n + 1],
+        })
+    }
+
+    /// The control values [W] (without padding).
+    pub fn controls_w(&self) -> &[f64] {
+        &self.u[..self.m]
+    }
+
+    pub fn voc_v(&self) -> &[f64] {
+        &self.voc_v
+    }
+
+    /// The step coefficients of step k.
+    pub fn coeffs(&self, k: usize) -> StepCoeffs {
+        let voc = self.voc_v[k];
+        StepCoeffs {
+            p_d_w: self.p_d_w[k],
+            voc_v: voc,
+            voc2: voc * voc,
+            ..self.base
+        }
+    }
+
+    /// Stage cost and exact next state through the fast kernel's arithmetic (for the
+    /// kernel-vs-plant agreement test): `None` if infeasible.
+    pub fn kernel_stage(&self, k: usize, x: f64, u_w: f64) -> Option<(f64, f64)> {
+        let c = self.coeffs(k);
+        let (bus, next) = self.sc_side_lane(x, u_w)?;
+        let j = stage_cost(&c, c.p_d_w - bus, u_w);
+        (j < INFEASIBLE).then_some((j, next))
+    }
+
+    /// The SC side at a continuous state, the arithmetic of [`Plant::sc_side`] without its
+    /// error plumbing: (bus power, next SoC), `None` outside the limits of MODEL.md §5.
+    #[inline(always)]
+    fn sc_side_lane(&self, x: f64, u: f64) -> Option<(f64, f64)> {
+        let sc = &self.sc;
+        let i_sc = sc.current_a(x, u);
+        let bus = self.plant.dcdc.bus_power_w(sc.terminal_power_w(i_sc, u));
+        let sq = sc.soc_sq_next(x, u, self.plant.ts_s);
+        let ok = u.abs() <= self.plant.dcdc.rating_w
+            && sq >= sc.soc_min * sc.soc_min
+            && sq <= sc.soc_max * sc.soc_max
+            && i_sc.abs() <= sc.i_max_a;
+        ok.then(|| (bus, sq.sqrt()))
+    }
+
+    /// min of f(P) = J(P, u = 0) over [p_lo, p_hi] for the unimodal f of step `c`, given its
+    /// minimiser `p_star`.
+    fn f_min(c: &StepCoeffs, p_lo: f64, p_hi: f64, p_star: f64) -> f64 {
+        if p_star >= p_lo && p_star <= p_hi {
+            stage_cost(c, p_star, 0.0)
+        } else {
+            stage_cost(c, p_lo, 0.0).min(stage_cost(c, p_hi, 0.0))
+        }
+    }
+
+    /// Range minimum of the next cost-to-go over nodes [a, b].
+    #[inline(always)]
+    fn rmq(&self, s: &HessStep, a: usize, b: usize) -> f64 {
+        let n = self.grid.n;
+        let len = b - a + 1;
+        let l = (usize::BITS - 1 - len.leading_zeros()) as usize;
+        s.rmq[l * n + a].min(s.rmq[l * n + b + 1 - (1 << l)])
+    }
+
+    /// Lower bound of the cost-to-go part of block `b` at node `i`.
+    #[inline(always)]
+    fn lbv_node(&self, s: &HessStep, i: usize, b: usize) -> f64 {
+        let nb = i * self.n_blocks + b;
+        if s.v_next.is_none() {
+            return if self.blk_term[nb] { 0.0 } else { BIG };
+        }
+        let (lo, hi) = (self.blk_nlo[nb], self.blk_nhi[nb]);
+        if lo > hi {
+            BIG
+        } else {
+            self.rmq(s, lo as usize, hi as usize)
+        }
+    }
+
+    #[inline(always)]
+    fn node_best<const EXACT: bool>(&self, s: &HessStep, i: usize) -> (f64, u32) {
+        let terminal = s.v_next.is_none();
+        let v: &[f64] = s.v_next.as_deref().unwrap_or(&self.zeros);
+        let mut best = (f64::INFINITY, 0u32);
+        let mut out = [0.0; LANES];
+        let mut eval = |b: usize, best: &mut (f64, u32)| {
+            let o = i * self.m_pad + b * LANES;
+            let u = &self.u[b * LANES..(b + 1) * LANES];
+            eval_block_tables::<EXACT>(&s.c, &self.tables, o, u, v, terminal, &mut out);
+            for (l, &val) in out.iter().enumerate() {
+                let j = (b * LANES + l) as u32;
+                if val < best.0 || (val == best.0 && j < best.1) {
+                    *best = (val, j);
+                }
+            }
+        };
+        if self.mode == KernelMode::Exhaustive {
+            for b in 0..self.n_blocks {
+                eval(b, &mut best);
+            }
+        } else {
+            let mut first = (f64::INFINITY, 0);
+            for b in 0..self.n_blocks {
+                let lb = s.lbj[b] + self.lbv_node(s, i, b);
+                if lb < first.0 {
+                    first = (lb, b);
+                }
+            }
+            eval(first.1, &mut best);
+            for b in 0..self.n_blocks {
+                if b == first.1 {
+                    continue;
+                }
+                let lb = s.lbj[b] + self.lbv_node(s, i, b);
+                if lb <= best.0 + PRUNE_SLACK * best.0.abs() {
+                    eval(b, &mut best);
+                }
+            }
+        }
+        (best.0.min(BIG), best.1)
+    }
+
+    /// The values of one block at a continuous state `x` (forward pass).
+    #[inline(always)]
+    fn eval_block_at(&self, s: &HessStep, x: f64, b: usize, out: &mut [f64; LANES]) {
+        let v: &[f64] = s.v_next.as_deref().unwrap_or(&self.zeros);
+        for (l, o) in out.iter_mut().enumerate() {
+            let j = b * LANES + l;
+            *o = BIG;
+            if j >= self.m {
+                continue;
+            }
+            let u = self.u[j];
+            let Some((bus, next)) = self.sc_side_lane(x, u) else {
+                continue;
+            };
+            let tail = match &s.v_next {
+                None => {
+                    if (next - self.soc_final).abs() <= self.soc_final_tol {
+                        0.0
+                    } else {
+                        continue;
+                    }
+                }
+                Some(_) => match self.grid.locate(next) {
+                    Some((lo, w)) => interp(v, lo, w),
+                    None => continue,
+                },
+            };
+            *o = (stage_cost(&s.c, s.c.p_d_w - bus, u) + tail).min(BIG);
+        }
+    }
+
+    /// Lower bound of block `b`'s cost-to-go part at a continuous state `x`: the exact next
+    /// states of the block's controls lie between those of its first and last control.
+    fn lbv_at(&self, s: &HessStep, x: f64, b: usize) -> f64 {
+        let j0 = b * LANES;
+        let j1 = ((b + 1) * LANES).min(self.m) - 1;
+        let ts = self.plant.ts_s;
+        let (smin2, smax2) = (self.sc.soc_min.powi(2), self.sc.soc_max.powi(2));
+        let sq_hi = self.sc.soc_sq_next(x, self.u[j0], ts);
+        let sq_lo = self.sc.soc_sq_next(x, self.u[j1], ts);
+        if sq_hi < smin2 || sq_lo > smax2 {
+            return BIG;
+        }
+        let next_lo = sq_lo.max(smin2).sqrt();
+        let next_hi = sq_hi.min(smax2).sqrt();
+        match &s.v_next {
+            None => {
+                let ok = next_hi >= self.soc_final - self.soc_final_tol - 1e-12
+                    && next_lo <= self.soc_final + self.soc_final_tol + 1e-12;
+                if ok {
+                    0.0
+                } else {
+                    BIG
+                }
+            }
+            Some(_) => {
+                let h = self.grid.step();
+                let n = self.grid.n;
+                let a =
+                    (((next_lo - self.grid.lo) / h - 1e-6).floor().max(0.0) as usize).min(n - 1);
+                let z = (((next_hi - self.grid.lo) / h + 1e-6).ceil().max(0.0) as usize).min(n - 1);
+                self.rmq(s, a, z.max(a))
+            }
+        }
+    }
+
+    fn best_at_state(&self, s: &HessStep, x: f64) -> (f64, u32) {
+        let mut best = (f64::INFINITY, 0u32);
+        let mut out = [0.0; LANES];
+        let mut eval = |b: usize, best: &mut (f64, u32)| {
+            self.eval_block_at(s, x, b, &mut out);
+            for (l, &val) in out.iter().enumerate() {
+                let j = (b * LANES + l) as u32;
+                if val < best.0 || (val == best.0 && j < best.1) {
+                    *best = (val, j);
+                }
+            }
+        };
+        if self.mode == KernelMode::Exhaustive {
+            for b in 0..self.n_blocks {
+                eval(b, &mut best);
+            }
+        } else {
+            let lbs: Vec<f64> = (0..self.n_blocks)
+                .map(|b| s.lbj[b] + self.lbv_at(s, x, b))
+                .collect();
+            let first = (0..self.n_blocks)
+                .min_by(|&a, &b| lbs[a].total_cmp(&lbs[b]))
+                .unwrap_or(0);
+            eval(first, &mut best);
+            for (b, &lb) in lbs.iter().enumerate() {
+                if b != first && lb <= best.0 + PRUNE_SLACK * best.0.abs() {
+                    eval(b, &mut best);
+                }
+            }
+        }
+        (best.0.min(BIG), best.1)
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f,avx512dq,avx512vl,avx2,fma")]
+unsafe fn node_best_avx512<const EXACT: bool>(
+    p: &HessProblem,
+    s: &HessStep,
+    i: usize,
+) -> (f64, u32) {
+    p.node_best::<EXACT>(s, i)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+unsafe fn node_best_avx2<const EXACT: bool>(p: &HessProblem, s: &HessStep, i: usize) -> (f64, u32) {
+    p.node_best::<EXACT>(s, i)
+}
+
+impl Problem for HessProblem<'_> {
+    type Step = HessStep;
+
+    fn grid(&self) -> Grid {
+        self.grid
+    }
+    fn n_controls(&self) -> usize {
+        self.m
+    }
+    fn n_steps(&self) -> usize {
+        self.p_d_w.len()
+    }
+
+    /// The scalar plant step at V_oc(k) (MODEL.md §4–§8).
+    fn stage(&self, k: usize, x: f64, j: usize) -> Option<(f64, f64)> {
+        let state = PlantState {
+            soc_bat: self.plant.battery.soc0,
+            soc_sc: x,
+            q_loss: self.plant.aging.p.q_loss0,
+        };
+        self.plant
+            .step_at(self.voc_v[k], &state, self.u[j], self.p_d_w[k])
+            .ok()
+            .map(|o| (o.cost_cny(), o.soc_sc_next))
+    }
+
+    fn terminal(&self, x: f64) -> Option<f64> {
+        ((x - self.soc_final).abs() <= self.soc_final_tol).then_some(0.0)
+    }
+
+    fn prepare(&self, k: usize, v_next: Option<&[f64]>) -> HessStep {
+        let c = self.coeffs(k);
+        let mut s = HessStep {
+            k,
+            c,
+            v_next: v_next.map(|v| v.to_vec()),
+            lbj: Vec::new(),
+            rmq: Vec::new(),
+        };
+        if self.mode != KernelMode::Pruned {
+            return s;
+        }
+        // Minimiser of the unimodal f(P) = J(P, u = 0) by golden-section search over the
+        // battery powers this step can ask for.
+        let bus_lo = self
+            .blk_bus_min
+            .iter()
+            .copied()
+            .fold(f64::INFINITY, f64::min);
+        let bus_hi = self
+            .blk_bus_max
+            .iter()
+            .copied()
+            .fold(f64::NEG_INFINITY, f64::max);
+        let p_max = c.voc2 / c.four_r;
+        let (mut a, mut b) = (c.p_d_w - bus_hi, (c.p_d_w - bus_lo).min(p_max));
+        if a < b {
+            let g = (5f64.sqrt() - 1.0) / 2.0;
+            let (mut x1, mut x2) = (b - g * (b - a), a + g * (b - a));
+            let (mut f1, mut f2) = (stage_cost(&c, x1, 0.0), stage_cost(&c, x2, 0.0));
+            for _ in 0..60 {
+                if f1 <= f2 {
+                    b = x2;
+                    (x2, f2) = (x1, f1);
+                    x1 = b - g * (b - a);
+                    f1 = stage_cost(&c, x1, 0.0);
+                } else {
+                    a = x1;
+                    (x1, f1) = (x2, f2);
+                    x2 = a + g * (b - a);
+                    f2 = stage_cost(&c, x2, 0.0);
+                }
+            }
+        }
+        let p_star = 0.5 * (a + b);
+        s.lbj = (0..self.n_blocks)
+            .map(|bb| {
+                let lo = c.p_d_w - self.blk_bus_max[bb];
+                let hi = c.p_d_w - self.blk_bus_min[bb];
+                let u_min = self.u[bb * LANES];
+                let f = Self::f_min(&c, lo, hi, p_star);
+                // f may be BIG (whole block beyond the pack limit): keep it BIG.
+                f + c.ce * u_min
+            })
+            .collect();
+        if let Some(v) = &s.v_next {
+            let n = self.grid.n;
+            let levels = (usize::BITS - n.leading_zeros()) as usize;
+            let mut st = vec![BIG; levels * n];
+            st[..n].copy_from_slice(&v[..n]);
+            for l in 1..levels {
+                let half = 1 << (l - 1);
+                for a in 0..n {
+                    let r = if a + half < n {
+                        st[(l - 1) * n + a + half]
+                    } else {
+                        BIG
+                    };
+                    st[l * n + a] = st[(l - 1) * n + a].min(r);
+                }
+            }
+            s.rmq = st;
+        }
+        s
+    }
+
+    fn best_at_node(&self, s: &HessStep, i: usize) -> (f64, u32) {
+        if self.mode == KernelMode::Scalar {
+            return reference_best(self, s.k, self.grid.node(i), s.v_next.as_deref());
+        }
+        let exact = s.c.exact_law;
+        match self.isa {
+            #[cfg(target_arch = "x86_64")]
+            // SAFETY: Isa::detect() returned Avx512 only after checking these features.
+            Isa::Avx512 => unsafe {
+                if exact {
+                    node_best_avx512::<true>(self, s, i)
+                } else {
+                    node_best_avx512::<false>(self, s, i)
+                }
+            },
+            #[cfg(target_arch = "x86_64")]
+            // SAFETY: Isa::detect() returned Avx2 only after checking the feature.
+            Isa::Avx2 => unsafe {
+                if exact {
+                    node_best_avx2::<true>(self, s, i)
+                } else {
+                    node_best_avx2::<false>(self, s, i)
+                }
+            },
+            _ => {
+                if exact {
+                    self.node_best::<true>(s, i)
+                } else {
+                    self.node_best::<false>(s, i)
+                }
+            }
+        }
+    }
+
+    fn best_at(&self, s: &HessStep, x: f64) -> (f64, u32) {
+        if self.mode == KernelMode::Scalar {
+            return reference_best(self, s.k, x, s.v_next.as_deref());
+        }
+        self.best_at_state(s, x)
+    }
+}
