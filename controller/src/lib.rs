@@ -12,6 +12,9 @@
     )
 )]
 
+#[cfg(all(feature = "arm-dsp", not(target_arch = "arm")))]
+compile_error!("feature `arm-dsp` needs an Arm target with the DSP extension (e.g. thumbv7em)");
+
 pub mod activation;
 pub mod limiter;
 pub mod observation;

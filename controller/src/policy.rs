@@ -112,22 +112,29 @@ pub const INPUT_Q_SHIFT: u32 = 11;
 /// Largest |input| the integer path represents; the observation mapping clamps P̃_d to this.
 pub const INPUT_ABS_MAX: f32 = 15.0;
 /// Pre-activations are clamped to ±2^20 in Q12 (±256), far beyond tanh's saturation at 8.
-const PREACT_Q12_LIMIT: i64 = 1 << 20;
+const PREACT_Q12_LIMIT: i32 = 1 << 20;
 
-/// Fixed-point rescale `(acc · mult + 2^(shift−1)) >> shift` from an accumulator to Q12.
+/// Fixed-point rescale from an accumulator to Q12: `factor = mult · 2^−(32 + post_shift)`,
+/// applied as the high word of the 64-bit product (one `SMULL`) and a rounding right shift,
+/// then saturated to ±2^20 (one `SSAT`).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct Requant {
     pub mult: i32,
-    pub shift: u32,
+    pub post_shift: u32,
 }
 
 impl Requant {
     /// All-zero rescale (maps everything to 0); zero so a `static` `QuantMlp::ZERO` sits in `.bss`.
-    const ZERO: Self = Self { mult: 0, shift: 0 };
+    const ZERO: Self = Self {
+        mult: 0,
+        post_shift: 0,
+    };
 
-    /// Represent `factor` (> 0) as `mult · 2^−shift` with `mult` in [2^30, 2^31).
+    /// Represent `factor` as `mult · 2^−(32 + post_shift)` with `mult` in [2^30, 2^31) and
+    /// a total shift in 32..=62, i.e. factor in [2^−32, 0.25) ≈ [2.3e-10, 0.25) — far wider
+    /// than any real network needs (factor = weight LSB · input LSB · 4096 ≈ 1e-5).
     fn from_factor(factor: f64) -> Result<Self, QuantError> {
-        if !(factor.is_finite() && factor > 0.0) {
+        if !(factor.is_finite() && factor > 0.0 && factor < 0.25) {
             return Err(QuantError::ScaleOutOfRange);
         }
         let mut shift = 0_u32;
@@ -135,29 +142,30 @@ impl Requant {
         while m < (1u64 << 30) as f64 {
             m *= 2.0;
             shift += 1;
-            if shift > 62 {
-                return Err(QuantError::ScaleOutOfRange);
-            }
-        }
-        if m >= (1u64 << 31) as f64 || shift == 0 {
-            return Err(QuantError::ScaleOutOfRange);
         }
         let mut mult = libm::round(m) as i64;
         if mult >= 1 << 31 {
             mult >>= 1;
             shift -= 1;
         }
+        if !(32..=62).contains(&shift) {
+            return Err(QuantError::ScaleOutOfRange);
+        }
         Ok(Self {
             mult: mult as i32,
-            shift,
+            post_shift: shift - 32,
         })
     }
 
     #[inline(always)]
     fn apply(self, acc: i32) -> i32 {
-        let wide = i64::from(acc) * i64::from(self.mult);
-        let rounded = (wide + ((1_i64 << self.shift) >> 1)) >> self.shift;
-        rounded.clamp(-PREACT_Q12_LIMIT, PREACT_Q12_LIMIT) as i32
+        let hi = ((i64::from(acc) * i64::from(self.mult)) >> 32) as i32;
+        let r = if self.post_shift == 0 {
+            hi
+        } else {
+            ((hi >> (self.post_shift - 1)) + 1) >> 1
+        };
+        r.clamp(-PREACT_Q12_LIMIT, PREACT_Q12_LIMIT - 1)
     }
 }
 
@@ -173,13 +181,13 @@ pub enum QuantError {
 /// Integer actor: int16 weights with one scale per layer, i32 biases in accumulator units.
 #[derive(Clone, Debug, PartialEq)]
 pub struct QuantMlp<const I: usize, const H1: usize, const H2: usize> {
-    pub w1: [[i16; I]; H1],
+    pub w1: [Row<I>; H1],
     pub b1: [i32; H1],
     pub r1: Requant,
-    pub w2: [[i16; H1]; H2],
+    pub w2: [Row<H1>; H2],
     pub b2: [i32; H2],
     pub r2: Requant,
-    pub w3: [i16; H2],
+    pub w3: Row<H2>,
     pub b3: i32,
     pub r3: Requant,
     /// Real value of one weight LSB per layer (for inspection and error analysis).
@@ -189,11 +197,64 @@ pub struct QuantMlp<const I: usize, const H1: usize, const H2: usize> {
 /// The paper's actor, integer path.
 pub type QuantActor = QuantMlp<N_IN, N_H1, N_H2>;
 
-/// i16 × i16 dot product in i32, left to right from `bias` (no overflow, see `from_f32`).
+/// A row of int16 weights (or activations), 4-byte aligned so pairs load as one 32-bit word and
+/// the DSP build can use `SMLAD` (two 16×16 multiply-accumulates per instruction).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[repr(C, align(4))]
+pub struct Row<const N: usize>(pub [i16; N]);
+
+impl<const N: usize> Row<N> {
+    /// All zero.
+    pub const ZERO: Self = Self([0; N]);
+}
+
 #[inline(always)]
-fn dot_i16<const N: usize>(bias: i32, w: &[i16; N], x: &[i16; N]) -> i32 {
+fn pack(lo: i16, hi: i16) -> u32 {
+    u32::from(lo as u16) | (u32::from(hi as u16) << 16)
+}
+
+/// `acc + lo(a)·lo(b) + hi(a)·hi(b)` on signed 16-bit halves, wrapping like the Arm `SMLAD`
+/// instruction (which the `arm-dsp` feature uses; the portable version is bit-identical).
+#[inline(always)]
+fn mac2(acc: i32, a: u32, b: u32) -> i32 {
+    #[cfg(feature = "arm-dsp")]
+    {
+        let r: i32;
+        // SAFETY: SMLAD only reads and writes the named registers (ARMv7E-M DSP extension).
+        unsafe {
+            core::arch::asm!(
+                "smlad {r}, {a}, {b}, {acc}",
+                r = lateout(reg) r,
+                a = in(reg) a,
+                b = in(reg) b,
+                acc = in(reg) acc,
+                options(pure, nomem, nostack, preserves_flags)
+            );
+        }
+        r
+    }
+    #[cfg(not(feature = "arm-dsp"))]
+    {
+        let p_lo = i32::from(a as u16 as i16) * i32::from(b as u16 as i16);
+        let p_hi = i32::from((a >> 16) as u16 as i16) * i32::from((b >> 16) as u16 as i16);
+        acc.wrapping_add(p_lo).wrapping_add(p_hi)
+    }
+}
+
+/// i16 × i16 dot product in i32 from `bias`, two products at a time (exact: no overflow by
+/// construction, see [`QuantMlp::quantise_from`], so the summation order does not matter).
+#[inline(always)]
+fn dot_i16<const N: usize>(bias: i32, w: &Row<N>, x: &Row<N>) -> i32 {
     let mut acc = bias;
-    for (a, b) in w.iter().zip(x.iter()) {
+    let wc = w.0.chunks_exact(2);
+    let xc = x.0.chunks_exact(2);
+    let tail = wc.remainder().iter().zip(xc.remainder().iter());
+    for (wp, xp) in wc.zip(xc) {
+        if let ([w0, w1], [x0, x1]) = (wp, xp) {
+            acc = mac2(acc, pack(*w0, *w1), pack(*x0, *x1));
+        }
+    }
+    for (a, b) in tail {
         acc = acc.wrapping_add(i32::from(*a) * i32::from(*b));
     }
     acc
@@ -252,13 +313,13 @@ fn q_bias(b: f32, s: f64, in_lsb: f64) -> i32 {
 impl<const I: usize, const H1: usize, const H2: usize> QuantMlp<I, H1, H2> {
     /// All-zero network (commands 0); `const` so it can sit in `.bss`.
     pub const ZERO: Self = Self {
-        w1: [[0; I]; H1],
+        w1: [Row::ZERO; H1],
         b1: [0; H1],
         r1: Requant::ZERO,
-        w2: [[0; H1]; H2],
+        w2: [Row::ZERO; H2],
         b2: [0; H2],
         r2: Requant::ZERO,
-        w3: [0; H2],
+        w3: Row::ZERO,
         b3: 0,
         r3: Requant::ZERO,
         weight_scale: [0.0; 3],
@@ -298,7 +359,7 @@ impl<const I: usize, const H1: usize, const H2: usize> QuantMlp<I, H1, H2> {
             hid_max,
         )?;
         for (qr, r) in self.w1.iter_mut().zip(net.w1.iter()) {
-            for (q, w) in qr.iter_mut().zip(r.iter()) {
+            for (q, w) in qr.0.iter_mut().zip(r.iter()) {
                 *q = q_weight(*w, s1);
             }
         }
@@ -306,14 +367,14 @@ impl<const I: usize, const H1: usize, const H2: usize> QuantMlp<I, H1, H2> {
             *q = q_bias(*b, s1, in1_lsb);
         }
         for (qr, r) in self.w2.iter_mut().zip(net.w2.iter()) {
-            for (q, w) in qr.iter_mut().zip(r.iter()) {
+            for (q, w) in qr.0.iter_mut().zip(r.iter()) {
                 *q = q_weight(*w, s2);
             }
         }
         for (q, b) in self.b2.iter_mut().zip(net.b2.iter()) {
             *q = q_bias(*b, s2, hid_lsb);
         }
-        for (q, w) in self.w3.iter_mut().zip(net.w3.iter()) {
+        for (q, w) in self.w3.0.iter_mut().zip(net.w3.iter()) {
             *q = q_weight(*w, s3);
         }
         self.b3 = q_bias(net.b3, s3, hid_lsb);
@@ -326,16 +387,16 @@ impl<const I: usize, const H1: usize, const H2: usize> QuantMlp<I, H1, H2> {
 
     /// Network output in Q12 (|result| ≤ 4096).
     pub fn forward_q12(&self, x: &[f32; I]) -> i32 {
-        let mut xq = [0_i16; I];
-        for (q, v) in xq.iter_mut().zip(x.iter()) {
+        let mut xq = Row::<I>::ZERO;
+        for (q, v) in xq.0.iter_mut().zip(x.iter()) {
             *q = quantise_input(*v);
         }
-        let mut h1 = [0_i16; H1];
-        for (h, (row, b)) in h1.iter_mut().zip(self.w1.iter().zip(self.b1.iter())) {
+        let mut h1 = Row::<H1>::ZERO;
+        for (h, (row, b)) in h1.0.iter_mut().zip(self.w1.iter().zip(self.b1.iter())) {
             *h = tanh_q12(self.r1.apply(dot_i16(*b, row, &xq))) as i16;
         }
-        let mut h2 = [0_i16; H2];
-        for (h, (row, b)) in h2.iter_mut().zip(self.w2.iter().zip(self.b2.iter())) {
+        let mut h2 = Row::<H2>::ZERO;
+        for (h, (row, b)) in h2.0.iter_mut().zip(self.w2.iter().zip(self.b2.iter())) {
             *h = tanh_q12(self.r2.apply(dot_i16(*b, row, &h1))) as i16;
         }
         tanh_q12(self.r3.apply(dot_i16(self.b3, &self.w3, &h2)))
@@ -471,14 +532,14 @@ mod tests {
 
     #[test]
     fn requant_represents_factor() {
-        for f in [1.0e-6, 3.7e-3, 0.5, 0.999, 1.0e-9] {
+        for f in [1.0e-6, 3.7e-3, 0.2, 0.1, 1.0e-9] {
             let r = Requant::from_factor(f).unwrap();
-            let back = f64::from(r.mult) / (2.0_f64).powi(r.shift as i32);
+            let back = f64::from(r.mult) / (2.0_f64).powi(32 + r.post_shift as i32);
             assert!(((back - f) / f).abs() < 1.0e-9, "{f}");
         }
         assert!(Requant::from_factor(0.0).is_err());
         assert!(Requant::from_factor(f64::NAN).is_err());
-        assert!(Requant::from_factor(4.0e9).is_err());
+        assert!(Requant::from_factor(0.5).is_err());
         assert!(Requant::from_factor(1.0e-12).is_err());
     }
 
@@ -490,13 +551,21 @@ mod tests {
         q.quantise_from(&net).unwrap();
         let x_max = i64::from(quantise_input(1.0e9));
         for (row, b) in q.w1.iter().zip(q.b1.iter()) {
-            let worst: i64 =
-                i64::from(*b).abs() + row.iter().map(|w| i64::from(*w).abs() * x_max).sum::<i64>();
+            let worst: i64 = i64::from(*b).abs()
+                + row
+                    .0
+                    .iter()
+                    .map(|w| i64::from(*w).abs() * x_max)
+                    .sum::<i64>();
             assert!(worst < i64::from(i32::MAX));
         }
         for (row, b) in q.w2.iter().zip(q.b2.iter()) {
-            let worst: i64 =
-                i64::from(*b).abs() + row.iter().map(|w| i64::from(*w).abs() * 4096).sum::<i64>();
+            let worst: i64 = i64::from(*b).abs()
+                + row
+                    .0
+                    .iter()
+                    .map(|w| i64::from(*w).abs() * 4096)
+                    .sum::<i64>();
             assert!(worst < i64::from(i32::MAX));
         }
         let y = q.forward_q12(&[f32::MAX, f32::MIN, 1.0, 0.0]);

@@ -8,6 +8,8 @@
  * at b<k> included, the one at e<k> excluded) are one sample. Written to FILE (or stderr) as
  * "pair <k> samples <n> min <a> max <b> total <t>" lines, then one "sample <k> <count>" line per
  * window. Single vCPU (Cortex-M) only. Thumb addresses: pass the symbol address with bit 0 clear.
+ * Optional hist=FILE: per-address execution counts (whole run, addresses below 1 MiB) for
+ * profiling, as "0xADDR count" lines.
  */
 #include <inttypes.h>
 #include <stdio.h>
@@ -29,6 +31,9 @@ static int open_flag[MAX_PAIRS];
 static uint64_t n_samples[MAX_PAIRS], min_s[MAX_PAIRS], max_s[MAX_PAIRS], total_s[MAX_PAIRS];
 static uint32_t *samples[MAX_PAIRS];
 static char out_path[1024];
+static char hist_path[1024];
+#define HIST_SLOTS (1u << 19) /* 1 MiB of Thumb code, 2-byte granules */
+static uint64_t *hist;
 
 static void on_begin(unsigned int vcpu, void *ud)
 {
@@ -66,6 +71,9 @@ static void on_tb_trans(qemu_plugin_id_t id, struct qemu_plugin_tb *tb)
         struct qemu_plugin_insn *insn = qemu_plugin_tb_get_insn(tb, i);
         uint64_t pc = qemu_plugin_insn_vaddr(insn);
         qemu_plugin_register_vcpu_insn_exec_inline(insn, QEMU_PLUGIN_INLINE_ADD_U64, &insn_count, 1);
+        if (hist && pc / 2 < HIST_SLOTS) {
+            qemu_plugin_register_vcpu_insn_exec_inline(insn, QEMU_PLUGIN_INLINE_ADD_U64, &hist[pc / 2], 1);
+        }
         for (int k = 0; k < n_pairs; k++) {
             if (pc == begin_addr[k]) {
                 qemu_plugin_register_vcpu_insn_exec_cb(insn, on_begin, QEMU_PLUGIN_CB_NO_REGS,
@@ -97,6 +105,15 @@ static void at_plugin_exit(qemu_plugin_id_t id, void *ud)
         }
     }
     if (f) fclose(f);
+    if (hist) {
+        FILE *h = fopen(hist_path, "w");
+        if (h) {
+            for (uint64_t i = 0; i < HIST_SLOTS; i++) {
+                if (hist[i]) fprintf(h, "0x%" PRIx64 " %" PRIu64 "\n", i * 2, hist[i]);
+            }
+            fclose(h);
+        }
+    }
 }
 
 QEMU_PLUGIN_EXPORT int qemu_plugin_install(qemu_plugin_id_t id, const qemu_info_t *info, int argc, char **argv)
@@ -113,6 +130,10 @@ QEMU_PLUGIN_EXPORT int qemu_plugin_install(qemu_plugin_id_t id, const qemu_info_
             int k = a[1] - '0';
             end_addr[k] = strtoull(a + 3, NULL, 0) & ~1ULL;
             seen_e |= 1 << k;
+        } else if (strncmp(a, "hist=", 5) == 0) {
+            snprintf(hist_path, sizeof hist_path, "%s", a + 5);
+            hist = calloc(HIST_SLOTS, sizeof(uint64_t));
+            if (!hist) return -1;
         } else if (strncmp(a, "out=", 4) == 0) {
             snprintf(out_path, sizeof out_path, "%s", a + 4);
         } else {
