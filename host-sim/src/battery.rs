@@ -7,6 +7,9 @@ use crate::presets::{CurrentLaw, Era, Preset};
 pub struct BatteryPack {
     pub ns: u32,
     pub np: u32,
+    /// 1/(3600·Q_bat) [1/As] and 1/Ns, precomputed for the hot path.
+    inv_q_as: f64,
+    inv_ns: f64,
     /// Pack capacity Q_bat = Q_cell·Np (× the era's capacity factor) [Ah].
     pub q_ah: f64,
     /// Pack resistance R_bat = r_cell·Ns/Np [Ω].
@@ -14,8 +17,8 @@ pub struct BatteryPack {
     pub v_nom_pack: f64,
     pub v_cell_min: f64,
     pub v_cell_max: f64,
-    pub ocv_soc: Vec<f64>,
-    pub ocv_v: Vec<f64>,
+    /// Per-cell OCV table (MODEL.md §4).
+    pub ocv: Table1d,
     pub law: CurrentLaw,
     pub mass_kg: f64,
     pub volume_m3: f64,
@@ -33,12 +36,13 @@ impl BatteryPack {
             ns: b.ns,
             np: b.np,
             q_ah: b.cell_ah * np * era.battery_capacity_factor,
+            inv_ns: 1.0 / ns,
+            inv_q_as: 1.0 / (3600.0 * b.cell_ah * np * era.battery_capacity_factor),
             r_ohm: c.r_cell_ohm * ns / np,
             v_nom_pack: c.v_nom * ns,
             v_cell_min: c.v_min,
             v_cell_max: c.v_max,
-            ocv_soc: c.ocv_soc.clone(),
-            ocv_v: c.ocv_v.clone(),
+            ocv: Table1d::new(&c.ocv_soc, &c.ocv_v),
             law: c.current_law,
             mass_kg: ns * np * b.cell_kg * b.k_m,
             volume_m3: ns * np * b.cell_m3 / c.k_vol,
@@ -56,7 +60,7 @@ impl BatteryPack {
 
     /// MODEL.md §4 V_oc = Ns·OCV(SoC), linear interpolation, held constant outside the table.
     pub fn ocv_v(&self, soc: f64) -> f64 {
-        self.ns as f64 * interp(&self.ocv_soc, &self.ocv_v, soc)
+        self.ns as f64 * self.ocv.eval(soc)
     }
 
     /// MODEL.md §4 pack limit: the most power the pack can give at any current, V_oc²/(4R).
@@ -85,12 +89,12 @@ impl BatteryPack {
 
     /// MODEL.md §4 SoC_bat(k+1) = SoC_bat(k) − I·Ts/(3600·Q_bat).
     pub fn soc_next(&self, soc: f64, i_a: f64, ts_s: f64) -> f64 {
-        soc - i_a * ts_s / (3600.0 * self.q_ah)
+        soc - i_a * ts_s * self.inv_q_as
     }
 
     /// Terminal voltage per cell, V = (V_oc − I·R)/Ns (reported, not enforced).
     pub fn cell_terminal_v(&self, voc: f64, i_a: f64) -> f64 {
-        (voc - i_a * self.r_ohm) / self.ns as f64
+        (voc - i_a * self.r_ohm) * self.inv_ns
     }
 
     /// Stored energy at nominal voltage, Q·V_nom [kWh].
@@ -99,18 +103,69 @@ impl BatteryPack {
     }
 }
 
-/// Piecewise-linear interpolation on a strictly rising table, clamped at the ends.
-pub fn interp(xs: &[f64], ys: &[f64], x: f64) -> f64 {
-    let n = xs.len();
-    if x <= xs[0] {
-        return ys[0];
+/// A piecewise-linear table y(x) on strictly rising x, held constant outside its range.
+///
+/// The segment is found through a small uniform lookup table plus a short forward scan, which gives
+/// exactly the segment a binary search would (the plant step is the hot path of every run).
+#[derive(Debug, Clone)]
+pub struct Table1d {
+    xs: Vec<f64>,
+    ys: Vec<f64>,
+    /// Segment slopes (y[j] − y[j−1])/(x[j] − x[j−1]), index j.
+    slopes: Vec<f64>,
+    /// For each of `LUT` equal cells of [x0, xn]: the first index j ≥ 1 with xs[j] > cell start.
+    lut: Vec<usize>,
+    inv_cell: f64,
+}
+
+const LUT: usize = 64;
+
+impl Table1d {
+    /// `xs` strictly rising with ≥ 2 points and `ys` of the same length (checked by the presets).
+    pub fn new(xs: &[f64], ys: &[f64]) -> Table1d {
+        let n = xs.len();
+        let (x0, xn) = (xs[0], xs[n - 1]);
+        let cell = (xn - x0) / LUT as f64;
+        let lut = (0..LUT)
+            .map(|c| {
+                let start = x0 + c as f64 * cell;
+                xs.partition_point(|&v| v <= start).clamp(1, n - 1)
+            })
+            .collect();
+        let mut slopes = vec![0.0; n];
+        for j in 1..n {
+            slopes[j] = (ys[j] - ys[j - 1]) / (xs[j] - xs[j - 1]);
+        }
+        Table1d {
+            xs: xs.to_vec(),
+            ys: ys.to_vec(),
+            slopes,
+            lut,
+            inv_cell: 1.0 / cell,
+        }
     }
-    if x >= xs[n - 1] {
-        return ys[n - 1];
+
+    /// Linear interpolation, clamped at the ends.
+    pub fn eval(&self, x: f64) -> f64 {
+        let (xs, ys) = (&self.xs, &self.ys);
+        let n = xs.len();
+        if x.is_nan() || x <= xs[0] {
+            return ys[0];
+        }
+        if x >= xs[n - 1] {
+            return ys[n - 1];
+        }
+        let c = (((x - xs[0]) * self.inv_cell) as usize).min(LUT - 1);
+        let mut j = self.lut[c];
+        // the cell start may round past x by an ulp: step back, then forward to the segment
+        while j > 1 && xs[j - 1] > x {
+            j -= 1;
+        }
+        while xs[j] <= x {
+            j += 1;
+        }
+        ys[j - 1] + self.slopes[j] * (x - xs[j - 1])
     }
-    let j = xs.partition_point(|&v| v <= x).clamp(1, n - 1);
-    let (x0, x1, y0, y1) = (xs[j - 1], xs[j], ys[j - 1], ys[j]);
-    y0 + (y1 - y0) * (x - x0) / (x1 - x0)
 }
 
 #[cfg(test)]
@@ -136,6 +191,33 @@ mod tests {
             assert!((b.internal_power_w(p, i) - voc * i).abs() <= 1e-9 * (voc * i).abs().max(1.0));
         }
         assert!(b.current_a(voc, 1.0001 * b.max_power_w(voc)).is_none());
+    }
+
+    /// The lookup-table search gives exactly what a binary search gives.
+    #[test]
+    fn table_matches_binary_search() {
+        let b = pack();
+        let xs = [
+            0.0, 0.05, 0.1, 0.15, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9, 0.95, 1.0,
+        ];
+        for i in 0..=200_000 {
+            let x = -0.1 + 1.2 * i as f64 / 200_000.0;
+            let j = xs.partition_point(|&v| v <= x).clamp(1, xs.len() - 1);
+            let y = if x <= 0.0 {
+                b.ocv.ys[0]
+            } else if x >= 1.0 {
+                b.ocv.ys[13]
+            } else {
+                let (x0, x1, y0, y1) = (xs[j - 1], xs[j], b.ocv.ys[j - 1], b.ocv.ys[j]);
+                y0 + (y1 - y0) * (x - x0) / (x1 - x0)
+            };
+            // same segment; the precomputed slope moves the result by at most a few ulp
+            assert!(
+                (b.ocv.eval(x) - y).abs() <= 4.0 * f64::EPSILON * y.abs(),
+                "x = {x}"
+            );
+        }
+        assert_eq!(b.ocv.eval(f64::NAN), b.ocv.ys[0]);
     }
 
     #[test]

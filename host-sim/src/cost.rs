@@ -27,12 +27,12 @@ impl CostModel {
 
     /// MODEL.md §8 C_deg = V_asset·ΔQ/0.2.
     pub fn degradation_cny(&self, dq_loss: f64) -> f64 {
-        self.battery_asset_cny * dq_loss / self.eol_loss
+        self.battery_asset_cny / self.eol_loss * dq_loss
     }
 
     /// MODEL.md §8 C_ele = price·(P_bat,int + u)·Ts/3.6e6 (both storages' internal power).
     pub fn electricity_cny(&self, internal_power_w: f64, ts_s: f64) -> f64 {
-        self.electricity_cny_kwh * internal_power_w * ts_s / 3.6e6
+        self.electricity_cny_kwh / 3.6e6 * (internal_power_w * ts_s)
     }
 }
 

@@ -187,3 +187,99 @@ pub fn compute(preset: &Preset, cycle: &Cycle, added_mass_kg: f64) -> Result<Dem
         added_mass_kg,
     })
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::cycle::CycleSource;
+
+    fn cycle(rows: &str) -> Cycle {
+        Cycle::from_csv_str("t.csv", rows, CycleSource::Generated).unwrap()
+    }
+
+    /// The AMT picks, among envelope-feasible gears, the one with the smallest P_d, brute-forced here
+    /// against every gear's own evaluation.
+    #[test]
+    fn amt_gear_minimises_demand() {
+        let p = Preset::load("truck").unwrap();
+        let c = Cycle::builtin("chtc_ht").unwrap();
+        let d = compute(&p, &c, 0.0).unwrap();
+        let motor = Motor::from_preset(&p);
+        let drive = Driveline {
+            motor: &motor,
+            eta_dcac: p.powertrain.eta_dcac,
+            p_aux_w: 0.0,
+            r_w_m: p.vehicle.r_w_m,
+        };
+        let veh = Vehicle::from_preset(&p);
+        let ratios = veh.overall_ratios();
+        let mut shifts = 0;
+        for (k, s) in d.steps.iter().enumerate() {
+            let kin = c.step_kinematics(k);
+            let f = veh.tractive_force_n(
+                veh.mass_kg(kin.payload_kg, 0.0),
+                kin.v_mean_ms,
+                kin.accel_ms2,
+                kin.grade_rad,
+            );
+            let evals: Vec<GearEval> = ratios
+                .iter()
+                .map(|&r| drive.evaluate(f * p.vehicle.r_w_m, kin.v_mean_ms, r))
+                .collect();
+            if let Some(best) = evals
+                .iter()
+                .filter(|e| e.within_envelope)
+                .map(|e| e.p_d_w)
+                .reduce(f64::min)
+            {
+                assert_eq!(s.p_d_w, best, "step {k}");
+                let first = evals
+                    .iter()
+                    .position(|e| e.within_envelope && e.p_d_w == best)
+                    .unwrap();
+                assert_eq!(
+                    s.gear as usize,
+                    first + 1,
+                    "ties go to the lower gear, step {k}"
+                );
+            }
+            if k > 0 && s.gear != d.steps[k - 1].gear {
+                shifts += 1;
+            }
+        }
+        assert!(shifts > 10, "the AMT shifts on CHTC-HT ({shifts})");
+    }
+
+    /// Traction beyond the envelope is a trace miss, braking beyond it goes to the friction brakes.
+    #[test]
+    fn envelope_accounting() {
+        let p = Preset::load("sedan").unwrap();
+        // 0 → 40 km/h in 1 s (11 m/s²) and back
+        let d = compute(&p, &cycle("time_s,speed_kmh\n0,0\n1,40\n2,0\n"), 0.0).unwrap();
+        assert!(d.steps[0].trace_miss_w > 0.0 && d.steps[0].friction_w == 0.0);
+        assert!(d.steps[1].friction_w > 0.0 && d.steps[1].trace_miss_w == 0.0);
+        assert!(
+            d.steps[1].p_d_w < 0.0,
+            "the envelope's share is still regenerated"
+        );
+        // at standstill the motor is off: P_d = P_aux = 0
+        let d = compute(&p, &cycle("time_s,speed_kmh\n0,0\n1,0\n"), 0.0).unwrap();
+        assert_eq!(d.steps[0].p_d_w, 0.0);
+    }
+
+    /// The SC mass enters the demand (MODEL.md §9): heavier vehicle, more traction power.
+    #[test]
+    fn added_mass_raises_demand() {
+        let p = Preset::load("bus").unwrap();
+        let c = Cycle::builtin("china_city_bus").unwrap();
+        let e = |m| {
+            compute(&p, &c, m)
+                .unwrap()
+                .steps
+                .iter()
+                .map(|s| s.p_d_w.max(0.0))
+                .sum::<f64>()
+        };
+        assert!(e(90.0) > e(0.0));
+    }
+}
