@@ -35,6 +35,8 @@ enum Cmd {
     },
     /// Simulate one vehicle on one cycle with a strategy (battery-only by default).
     Simulate(SimulateArgs),
+    /// Software-in-the-loop: the on-board controller crate against the plant (summary as `simulate`).
+    Sil(SilArgs),
     /// SC sizing arithmetic (MODEL.md §9).
     Sizing {
         #[command(subcommand)]
@@ -157,6 +159,90 @@ struct SimulateArgs {
     out: Option<PathBuf>,
     #[arg(long)]
     json: bool,
+}
+
+#[derive(clap::Args)]
+struct SilArgs {
+    /// Built-in vehicle (sedan, suv, bus, truck) or a TOML file.
+    #[arg(long)]
+    vehicle: String,
+    /// Built-in cycle or a CSV file (default: the vehicle's default cycle).
+    #[arg(long)]
+    cycle: Option<String>,
+    /// Controller weights blob (e.g. firmware-example/weights/placeholder.bin).
+    #[arg(long)]
+    weights: PathBuf,
+    /// SC pack, e.g. 109s1p (default: the paper's size for the vehicle).
+    #[arg(long)]
+    sc: Option<String>,
+    /// Actor arithmetic: f32 or int.
+    #[arg(long, default_value = "f32")]
+    path: String,
+    /// Initial SC state of charge.
+    #[arg(long, default_value_t = 0.75)]
+    soc_sc0: f64,
+    /// Price era (default: the preset's default era).
+    #[arg(long)]
+    era: Option<String>,
+    /// Write the per-step trace CSV here.
+    #[arg(long)]
+    out: Option<PathBuf>,
+    #[arg(long)]
+    json: bool,
+}
+
+fn sil(a: SilArgs) -> Result<()> {
+    let path = match a.path.as_str() {
+        "f32" => controller::Path::F32,
+        "int" => controller::Path::Int,
+        other => bail!("--path {other}: expected f32 or int"),
+    };
+    let (r, stats) = hess::strategy::sil::run(&hess::strategy::sil::SilRun {
+        vehicle: &a.vehicle,
+        cycle: a.cycle.as_deref(),
+        sc: a.sc.as_deref(),
+        weights: &a.weights,
+        soc_sc0: a.soc_sc0,
+        era: a.era.as_deref(),
+        path,
+        record_trace: a.out.is_some(),
+    })?;
+    if let Some(out) = &a.out {
+        write_atomic(out, csv_string(&r.trace)?.as_bytes())?;
+    }
+    if a.json {
+        return print_json(&r.summary);
+    }
+    let s = &r.summary;
+    println!(
+        "{} on {} — {} (SC: {}, era {})",
+        s.vehicle,
+        s.cycle,
+        s.strategy,
+        s.sc.as_deref().unwrap_or("none"),
+        s.era
+    );
+    println!(
+        "  operation cost       {:.3} CNY/100 km over {:.3} km",
+        s.cost_per_100km, s.distance_km
+    );
+    println!(
+        "  SoC_sc               {:.4} → {:.4} (min {:.4}, max {:.4}); plant had to project {} commands",
+        s.soc_sc_initial.unwrap_or(f64::NAN),
+        s.final_soc_sc.unwrap_or(f64::NAN),
+        s.min_soc_sc.unwrap_or(f64::NAN),
+        s.max_soc_sc.unwrap_or(f64::NAN),
+        s.sc_limited_steps
+    );
+    println!(
+        "  controller           {} steps: {} faults, limits active: rating {}, SC current {}, SoC window {}",
+        stats.steps,
+        stats.fault_steps,
+        stats.rating_limited_steps,
+        stats.current_limited_steps,
+        stats.soc_window_limited_steps
+    );
+    Ok(())
 }
 
 #[derive(clap::Args)]
@@ -392,6 +478,7 @@ fn run(cli: Cli) -> Result<()> {
             }
         }
         Cmd::Simulate(a) => simulate(a)?,
+        Cmd::Sil(a) => sil(a)?,
         Cmd::Sizing {
             cmd: SizingCmd::Candidates { vehicle, json },
         } => {

@@ -3,6 +3,8 @@
 //! A new strategy is one file implementing [`Strategy`]; the simulation loop is written once
 //! ([`crate::simulate::run`]).
 
+pub mod sil;
+
 use crate::plant::Plant;
 use serde::Serialize;
 
