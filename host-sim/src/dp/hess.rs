@@ -39,7 +39,15 @@ pub enum Isa {
 impl Isa {
     /// The best the running CPU supports (`HESS_DP_ISA=avx512|avx2|portable` caps it).
     pub fn detect() -> Isa {
-        let cap = std::env::var("HESS_DP_ISA").unwrap_or_default();
+        Self::detect_capped(&std::env::var("HESS_DP_ISA").unwrap_or_default())
+    }
+
+    /// The best the CPU supports, ignoring HESS_DP_ISA.
+    pub fn detect_unrestricted() -> Isa {
+        Self::detect_capped("")
+    }
+
+    fn detect_capped(cap: &str) -> Isa {
         #[cfg(target_arch = "x86_64")]
         {
             if cap != "avx2"
@@ -88,7 +96,7 @@ pub struct HessProblem<'a> {
     soc_final: f64,
     soc_final_tol: f64,
     pub mode: KernelMode,
-    pub isa: Isa,
+    isa: Isa,
     zeros: Vec<f64>,
 }
 
@@ -224,6 +232,21 @@ impl<'a> HessProblem<'a> {
             isa: Isa::detect(),
             zeros: vec![0.0; n + 1],
         })
+    }
+
+    /// Use instruction set `isa`, capped at what the CPU supports (so never unsafe).
+    pub fn set_isa(&mut self, isa: Isa) {
+        let rank = |i: Isa| match i {
+            Isa::Portable => 0,
+            Isa::Avx2 => 1,
+            Isa::Avx512 => 2,
+        };
+        let best = Isa::detect_unrestricted();
+        self.isa = if rank(isa) <= rank(best) { isa } else { best };
+    }
+
+    pub fn isa(&self) -> Isa {
+        self.isa
     }
 
     /// The control values [W] (without padding).

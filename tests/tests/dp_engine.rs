@@ -1,0 +1,213 @@
+//! The DP engine against brute-force enumeration (MODEL.md §10).
+
+use hess::cycle::Cycle;
+use hess::dp::engine::{self, Grid, Problem, BIG, INFEASIBLE};
+use hess::dp::{DpSetup, HessProblem, KernelMode};
+use hess::presets::{DpConfig, Preset};
+
+/// Deterministic pseudo-random numbers in [0, 1) (SplitMix64).
+fn rand01(seed: u64) -> f64 {
+    let mut z = seed.wrapping_add(0x9e37_79b9_7f4a_7c15);
+    z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+    ((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 53) as f64
+}
+
+/// A toy problem whose transitions land exactly on nodes (x' = x + u on integers), with random
+/// costs, random infeasible transitions and the terminal set {3}: the DP optimum must equal the
+/// brute-force optimum exactly.
+struct Toy {
+    steps: usize,
+}
+
+impl Toy {
+    const CONTROLS: [f64; 5] = [-2.0, -1.0, 0.0, 1.0, 2.0];
+    fn cost(k: usize, x: f64, j: usize) -> Option<f64> {
+        let seed = (k * 1000 + (x as usize) * 10 + j) as u64;
+        let r = rand01(seed);
+        // about one transition in eight is infeasible; a few costs tie on purpose
+        (r >= 0.125).then(|| (r * 8.0).floor() / 4.0)
+    }
+}
+
+impl Problem for Toy {
+    type Step = (usize, Option<Vec<f64>>);
+    fn grid(&self) -> Grid {
+        Grid::new(0.0, 6.0, 7)
+    }
+    fn n_controls(&self) -> usize {
+        5
+    }
+    fn n_steps(&self) -> usize {
+        self.steps
+    }
+    fn stage(&self, k: usize, x: f64, j: usize) -> Option<(f64, f64)> {
+        let next = x + Self::CONTROLS[j];
+        if !(0.0..=6.0).contains(&next) {
+            return None;
+        }
+        Self::cost(k, x, j).map(|c| (c, next))
+    }
+    fn terminal(&self, x: f64) -> Option<f64> {
+        (x == 3.0).then_some(0.0)
+    }
+    fn prepare(&self, k: usize, v_next: Option<&[f64]>) -> Self::Step {
+        (k, v_next.map(|v| v.to_vec()))
+    }
+    fn best_at_node(&self, s: &Self::Step, i: usize) -> (f64, u32) {
+        engine::reference_best(self, s.0, self.grid().node(i), s.1.as_deref())
+    }
+    fn best_at(&self, s: &Self::Step, x: f64) -> (f64, u32) {
+        engine::reference_best(self, s.0, x, s.1.as_deref())
+    }
+}
+
+/// Cheapest cost over every control sequence from `x` at step `k` (None if none is feasible).
+fn brute<P: Problem>(p: &P, k: usize, x: f64) -> Option<f64> {
+    if k == p.n_steps() {
+        return p.terminal(x);
+    }
+    (0..p.n_controls())
+        .filter_map(|j| {
+            let (c, next) = p.stage(k, x, j)?;
+            brute(p, k + 1, next).map(|rest| c + rest)
+        })
+        .min_by(f64::total_cmp)
+}
+
+#[test]
+fn toy_dp_equals_brute_force() {
+    let p = Toy { steps: 6 };
+    let t = engine::backward(&p);
+    let mut infeasible_starts = 0;
+    for i in 0..7 {
+        let x0 = i as f64;
+        let f = engine::forward(&p, &t, x0);
+        match brute(&p, 0, x0) {
+            Some(b) => {
+                assert_eq!(t.value[0][i], b, "V_0({i})");
+                assert!(f.feasible);
+                assert_eq!(f.cost, b, "forward cost from {i}");
+                assert_eq!(f.value0, b);
+            }
+            None => {
+                infeasible_starts += 1;
+                assert!(t.value[0][i] >= INFEASIBLE);
+                assert!(!f.feasible);
+            }
+        }
+    }
+    assert!(infeasible_starts < 7, "the toy must have feasible starts");
+}
+
+/// Ties go to the smallest control: with all costs equal the policy is the first feasible control.
+#[test]
+fn ties_go_to_the_smallest_control() {
+    struct Flat;
+    impl Problem for Flat {
+        type Step = (usize, Option<Vec<f64>>);
+        fn grid(&self) -> Grid {
+            Grid::new(0.0, 4.0, 5)
+        }
+        fn n_controls(&self) -> usize {
+            3
+        }
+        fn n_steps(&self) -> usize {
+            2
+        }
+        fn stage(&self, _k: usize, x: f64, j: usize) -> Option<(f64, f64)> {
+            let next = x + j as f64 - 1.0;
+            (0.0..=4.0).contains(&next).then_some((1.0, next))
+        }
+        fn terminal(&self, _x: f64) -> Option<f64> {
+            Some(0.0)
+        }
+        fn prepare(&self, k: usize, v: Option<&[f64]>) -> Self::Step {
+            (k, v.map(|v| v.to_vec()))
+        }
+        fn best_at_node(&self, s: &Self::Step, i: usize) -> (f64, u32) {
+            engine::reference_best(self, s.0, self.grid().node(i), s.1.as_deref())
+        }
+        fn best_at(&self, s: &Self::Step, x: f64) -> (f64, u32) {
+            engine::reference_best(self, s.0, x, s.1.as_deref())
+        }
+    }
+    let t = engine::backward(&Flat);
+    assert_eq!(t.policy[0], vec![1, 0, 0, 0, 0]);
+    assert_eq!(t.value[0][..5], [2.0; 5]);
+}
+
+fn tiny_dp() -> DpConfig {
+    DpConfig {
+        soc_points: 101,
+        control_points: 17,
+        soc_final: 0.75,
+        soc_final_tol: 0.001,
+        soc0: vec![0.75],
+    }
+}
+
+/// The HESS problem on tiny grids and a short horizon: every control sequence is enumerated
+/// through the scalar plant. The DP's forward trajectory is one of them, so it can never beat the
+/// brute-force optimum, and it must come within the interpolation error of it.
+#[test]
+fn hess_tiny_dp_matches_brute_force() {
+    let preset = Preset::load("bus").unwrap();
+    let cycle = Cycle::builtin("china_city_bus").unwrap();
+    let setup = DpSetup::new(&preset, &cycle, "166s1p".parse().unwrap(), None).unwrap();
+    let steps = 4;
+    for start in [40usize, 200, 600] {
+        let mut dp = tiny_dp();
+        // a generous terminal set so that several sequences are feasible
+        dp.soc_final_tol = 0.02;
+        let pd = setup.p_d_w[start..start + steps].to_vec();
+        let voc = setup.voc_v[start..start + steps].to_vec();
+        for mode in [
+            KernelMode::Scalar,
+            KernelMode::Exhaustive,
+            KernelMode::Pruned,
+        ] {
+            let p = HessProblem::new(&setup.scenario.plant, &dp, pd.clone(), voc.clone(), mode)
+                .unwrap();
+            let t = engine::backward(&p);
+            for x0 in [0.65, 0.75, 0.85] {
+                let best = brute(&p, 0, x0).expect("a feasible sequence exists");
+                let f = engine::forward(&p, &t, x0);
+                assert!(f.feasible, "{mode:?} start {start} x0 {x0}");
+                assert!(f.cost >= best - 1e-12 * best.abs(), "{} < {best}", f.cost);
+                let gap = (f.cost - best) / best.abs();
+                // Measured: 0 for most cases, at most 7e-3 where the trajectory is driven hard
+                // against the terminal set (the interpolation error of 17 controls on 4 steps).
+                assert!(
+                    gap <= 1e-2,
+                    "{mode:?} start {start} x0 {x0}: forward {} vs brute {best} (gap {gap:e})",
+                    f.cost
+                );
+            }
+        }
+    }
+}
+
+/// Infeasible everywhere (a terminal set nothing reaches) is reported as infeasible, not NaN.
+#[test]
+fn unreachable_terminal_set_is_infeasible() {
+    let preset = Preset::load("bus").unwrap();
+    let cycle = Cycle::builtin("china_city_bus").unwrap();
+    let setup = DpSetup::new(&preset, &cycle, "166s1p".parse().unwrap(), None).unwrap();
+    let mut dp = tiny_dp();
+    dp.soc_final = 0.5;
+    dp.soc_final_tol = 0.0;
+    let p = HessProblem::new(
+        &setup.scenario.plant,
+        &dp,
+        setup.p_d_w[..3].to_vec(),
+        setup.voc_v[..3].to_vec(),
+        KernelMode::Pruned,
+    )
+    .unwrap();
+    let t = engine::backward(&p);
+    let f = engine::forward(&p, &t, 1.0);
+    assert!(!f.feasible);
+    assert!(t.value[0].iter().all(|v| !v.is_nan()));
+    assert!(t.value[0][100] >= INFEASIBLE && t.value[0][100] <= BIG);
+}
