@@ -52,27 +52,23 @@ pub const Q12_ONE: i32 = 1 << 12;
 const TABLE_STEP_SHIFT: u32 = 7;
 
 /// tanh of a Q12 value, returned in Q12 (|result| ≤ 4096), by table lookup with linear
-/// interpolation. Table step 1/32: interpolation error ≤ h²/8·max|tanh''| ≈ 9.4e-5, plus the
-/// table's own rounding (½ LSB = 1.2e-4) and the output rounding; the unit test
-/// `int_tanh_error_bound` checks ≤ [`TANH_Q12_MAX_ABS_ERROR`] against f64 tanh.
+/// interpolation over [−8, 8) (513 entries, beyond that tanh is 4096 in Q12 anyway). Table step
+/// 1/32: interpolation error ≤ h²/8·max|tanh''| ≈ 9.4e-5, plus the table's own rounding
+/// (½ LSB = 1.2e-4) and the output rounding; the unit test `int_tanh_error_bound` checks
+/// ≤ [`TANH_Q12_MAX_ABS_ERROR`] against f64 tanh. Branch-free on Cortex-M4 (one `SSAT`).
 #[inline]
 pub fn tanh_q12(z: i32) -> i32 {
-    let neg = z < 0;
-    let mag = z.unsigned_abs();
-    let idx = (mag >> TABLE_STEP_SHIFT) as usize;
-    let frac = (mag & ((1 << TABLE_STEP_SHIFT) - 1)) as i32;
-    let y = match (TANH_Q12.get(idx), TANH_Q12.get(idx + 1)) {
+    const HALF_SPAN: i32 = 256 << TABLE_STEP_SHIFT; // 8.0 in Q12
+    let u = (z.clamp(-HALF_SPAN, HALF_SPAN - 1) + HALF_SPAN) as u32; // 0 ..= 65535
+    let idx = (u >> TABLE_STEP_SHIFT) as usize; // 0 ..= 511
+    let frac = (u & ((1 << TABLE_STEP_SHIFT) - 1)) as i32;
+    match (TANH_Q12.get(idx), TANH_Q12.get(idx + 1)) {
         (Some(&lo), Some(&hi)) => {
             let lo = i32::from(lo);
             let hi = i32::from(hi);
             lo + (((hi - lo) * frac + (1 << (TABLE_STEP_SHIFT - 1))) >> TABLE_STEP_SHIFT)
         }
-        _ => Q12_ONE,
-    };
-    if neg {
-        -y
-    } else {
-        y
+        _ => 0,
     }
 }
 
@@ -89,7 +85,7 @@ mod tests {
     #[test]
     fn table_matches_tanh() {
         for (i, &v) in TANH_Q12.iter().enumerate() {
-            let exact = (i as f64 / 32.0).tanh() * 4096.0;
+            let exact = ((i as f64 - 256.0) / 32.0).tanh() * 4096.0;
             assert_eq!(i32::from(v), exact.round() as i32, "entry {i}");
         }
     }

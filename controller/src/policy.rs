@@ -111,12 +111,10 @@ impl<const I: usize, const H1: usize, const H2: usize> Mlp<I, H1, H2> {
 pub const INPUT_Q_SHIFT: u32 = 11;
 /// Largest |input| the integer path represents; the observation mapping clamps P̃_d to this.
 pub const INPUT_ABS_MAX: f32 = 15.0;
-/// Pre-activations are clamped to ±2^20 in Q12 (±256), far beyond tanh's saturation at 8.
-const PREACT_Q12_LIMIT: i32 = 1 << 20;
 
 /// Fixed-point rescale from an accumulator to Q12: `factor = mult · 2^−(32 + post_shift)`,
-/// applied as the high word of the 64-bit product (one `SMULL`) and a rounding right shift,
-/// then saturated to ±2^20 (one `SSAT`).
+/// applied as the high word of the 64-bit product (one `SMMUL`) and a rounding right shift.
+/// (No saturation needed: |result| < 2^30, and [`tanh_q12`] saturates its input.)
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct Requant {
     pub mult: i32,
@@ -131,10 +129,10 @@ impl Requant {
     };
 
     /// Represent `factor` as `mult · 2^−(32 + post_shift)` with `mult` in [2^30, 2^31) and
-    /// a total shift in 32..=62, i.e. factor in [2^−32, 0.25) ≈ [2.3e-10, 0.25) — far wider
+    /// a total shift in 33..=62, i.e. factor in [2^−32, 0.125) ≈ [2.3e-10, 0.125) — far wider
     /// than any real network needs (factor = weight LSB · input LSB · 4096 ≈ 1e-5).
     fn from_factor(factor: f64) -> Result<Self, QuantError> {
-        if !(factor.is_finite() && factor > 0.0 && factor < 0.25) {
+        if !(factor.is_finite() && factor > 0.0 && factor < 0.125) {
             return Err(QuantError::ScaleOutOfRange);
         }
         let mut shift = 0_u32;
@@ -148,7 +146,7 @@ impl Requant {
             mult >>= 1;
             shift -= 1;
         }
-        if !(32..=62).contains(&shift) {
+        if !(33..=62).contains(&shift) {
             return Err(QuantError::ScaleOutOfRange);
         }
         Ok(Self {
@@ -160,12 +158,8 @@ impl Requant {
     #[inline(always)]
     fn apply(self, acc: i32) -> i32 {
         let hi = ((i64::from(acc) * i64::from(self.mult)) >> 32) as i32;
-        let r = if self.post_shift == 0 {
-            hi
-        } else {
-            ((hi >> (self.post_shift - 1)) + 1) >> 1
-        };
-        r.clamp(-PREACT_Q12_LIMIT, PREACT_Q12_LIMIT - 1)
+        // post_shift ≥ 1 by construction (`from_factor`); the mask only keeps the shift defined.
+        ((hi >> (self.post_shift.wrapping_sub(1) & 31)) + 1) >> 1
     }
 }
 
@@ -243,11 +237,16 @@ fn mac2(acc: i32, a: u32, b: u32) -> i32 {
 
 /// i16 × i16 dot product in i32 from `bias`, two products at a time (exact: no overflow by
 /// construction, see [`QuantMlp::quantise_from`], so the summation order does not matter).
+/// `skip` leading elements were already accumulated (by the DSP kernel) and are left out.
 #[inline(always)]
-fn dot_i16<const N: usize>(bias: i32, w: &Row<N>, x: &Row<N>) -> i32 {
+fn dot_i16_portable<const N: usize>(bias: i32, w: &Row<N>, x: &Row<N>, skip: usize) -> i32 {
     let mut acc = bias;
-    let wc = w.0.chunks_exact(2);
-    let xc = x.0.chunks_exact(2);
+    let (w, x) = match (w.0.get(skip..), x.0.get(skip..)) {
+        (Some(w), Some(x)) => (w, x),
+        _ => return acc,
+    };
+    let wc = w.chunks_exact(2);
+    let xc = x.chunks_exact(2);
     let tail = wc.remainder().iter().zip(xc.remainder().iter());
     for (wp, xp) in wc.zip(xc) {
         if let ([w0, w1], [x0, x1]) = (wp, xp) {
@@ -258,6 +257,151 @@ fn dot_i16<const N: usize>(bias: i32, w: &Row<N>, x: &Row<N>) -> i32 {
         acc = acc.wrapping_add(i32::from(*a) * i32::from(*b));
     }
     acc
+}
+
+/// Dot product: the DSP build streams 8 elements per block with `LDRD` (post-increment) and
+/// `SMLAD` — 8 instructions per 8 multiply-accumulates; the rest (and every other build) takes
+/// the portable path. Both give the same exact integer.
+#[inline(always)]
+fn dot_i16<const N: usize>(bias: i32, w: &Row<N>, x: &Row<N>) -> i32 {
+    #[cfg(feature = "arm-dsp")]
+    {
+        let mut acc = bias;
+        let mut wp = w.0.as_ptr();
+        let mut xp = x.0.as_ptr();
+        for _ in 0..N / 8 {
+            // SAFETY: each block reads 16 bytes from `wp` and from `xp`, and there are N/8 blocks,
+            // so every read lies inside the two `[i16; N]` arrays; `Row` is 4-byte aligned and
+            // blocks start at multiples of 16 bytes, as LDRD requires. Only the named registers
+            // and the two (incremented) pointers change.
+            unsafe {
+                core::arch::asm!(
+                    "ldrd {a}, {b}, [{wp}], #8",
+                    "ldrd {c}, {d}, [{xp}], #8",
+                    "smlad {acc}, {a}, {c}, {acc}",
+                    "smlad {acc}, {b}, {d}, {acc}",
+                    "ldrd {a}, {b}, [{wp}], #8",
+                    "ldrd {c}, {d}, [{xp}], #8",
+                    "smlad {acc}, {a}, {c}, {acc}",
+                    "smlad {acc}, {b}, {d}, {acc}",
+                    wp = inout(reg) wp,
+                    xp = inout(reg) xp,
+                    acc = inout(reg) acc,
+                    a = out(reg) _,
+                    b = out(reg) _,
+                    c = out(reg) _,
+                    d = out(reg) _,
+                    options(readonly, nostack, preserves_flags)
+                );
+            }
+        }
+        let mut done = N / 8 * 8;
+        if N % 8 >= 4 {
+            // SAFETY: as above, one more 8-byte block inside both arrays (N − done ≥ 4), at a
+            // multiple of 16 bytes from the 4-byte aligned start.
+            unsafe {
+                core::arch::asm!(
+                    "ldrd {a}, {b}, [{wp}]",
+                    "ldrd {c}, {d}, [{xp}]",
+                    "smlad {acc}, {a}, {c}, {acc}",
+                    "smlad {acc}, {b}, {d}, {acc}",
+                    wp = in(reg) wp,
+                    xp = in(reg) xp,
+                    acc = inout(reg) acc,
+                    a = out(reg) _,
+                    b = out(reg) _,
+                    c = out(reg) _,
+                    d = out(reg) _,
+                    options(readonly, nostack, preserves_flags)
+                );
+            }
+            done += 4;
+        }
+        dot_i16_portable(acc, w, x, done)
+    }
+    #[cfg(not(feature = "arm-dsp"))]
+    {
+        dot_i16_portable(bias, w, x, 0)
+    }
+}
+
+/// Two rows against the same input: `(b0 + w0·x, b1 + w1·x)`. The DSP build loads each input
+/// word once for both rows (7 instructions per 8 multiply-accumulates); results equal
+/// [`dot_i16`]'s exactly.
+#[inline(always)]
+fn dot2_i16<const N: usize>(b0: i32, b1: i32, w0: &Row<N>, w1: &Row<N>, x: &Row<N>) -> (i32, i32) {
+    #[cfg(feature = "arm-dsp")]
+    {
+        if N % 8 == 0 {
+            let (mut a0, mut a1) = (b0, b1);
+            let mut p0 = w0.0.as_ptr();
+            let mut p1 = w1.0.as_ptr();
+            let mut xp = x.0.as_ptr();
+            for _ in 0..N / 8 {
+                // SAFETY: each block reads 16 bytes from each of `p0`, `p1`, `xp`; N/8 blocks stay
+                // inside the three `[i16; N]` arrays (4-byte aligned `Row`s, 16-byte steps).
+                unsafe {
+                    core::arch::asm!(
+                        "ldrd {c}, {d}, [{xp}], #8",
+                        "ldrd {a}, {b}, [{p0}], #8",
+                        "smlad {a0}, {a}, {c}, {a0}",
+                        "smlad {a0}, {b}, {d}, {a0}",
+                        "ldrd {a}, {b}, [{p1}], #8",
+                        "smlad {a1}, {a}, {c}, {a1}",
+                        "smlad {a1}, {b}, {d}, {a1}",
+                        "ldrd {c}, {d}, [{xp}], #8",
+                        "ldrd {a}, {b}, [{p0}], #8",
+                        "smlad {a0}, {a}, {c}, {a0}",
+                        "smlad {a0}, {b}, {d}, {a0}",
+                        "ldrd {a}, {b}, [{p1}], #8",
+                        "smlad {a1}, {a}, {c}, {a1}",
+                        "smlad {a1}, {b}, {d}, {a1}",
+                        xp = inout(reg) xp,
+                        p0 = inout(reg) p0,
+                        p1 = inout(reg) p1,
+                        a0 = inout(reg) a0,
+                        a1 = inout(reg) a1,
+                        a = out(reg) _,
+                        b = out(reg) _,
+                        c = out(reg) _,
+                        d = out(reg) _,
+                        options(readonly, nostack, preserves_flags)
+                    );
+                }
+            }
+            return (a0, a1);
+        }
+    }
+    (dot_i16(b0, w0, x), dot_i16(b1, w1, x))
+}
+
+/// One integer layer `out = tanh_q12(requant(W·x + b))`, two rows at a time.
+#[inline(always)]
+fn layer_i16<const N: usize, const M: usize>(
+    w: &[Row<N>; M],
+    b: &[i32; M],
+    r: Requant,
+    x: &Row<N>,
+    out: &mut Row<M>,
+) {
+    let mut rows = w.chunks_exact(2);
+    let mut biases = b.chunks_exact(2);
+    let mut outs = out.0.chunks_exact_mut(2);
+    for ((rw, rb), ro) in (&mut rows).zip(&mut biases).zip(&mut outs) {
+        if let ([w0, w1], [b0, b1], [o0, o1]) = (rw, rb, ro) {
+            let (a0, a1) = dot2_i16(*b0, *b1, w0, w1, x);
+            *o0 = tanh_q12(r.apply(a0)) as i16;
+            *o1 = tanh_q12(r.apply(a1)) as i16;
+        }
+    }
+    let rest = rows
+        .remainder()
+        .iter()
+        .zip(biases.remainder().iter())
+        .zip(outs.into_remainder().iter_mut());
+    for ((row, bias), o) in rest {
+        *o = tanh_q12(r.apply(dot_i16(*bias, row, x))) as i16;
+    }
 }
 
 /// Quantise one input to Q11, saturating at ±[`INPUT_ABS_MAX`] (NaN → 0, but the limiter's fault
@@ -396,9 +540,7 @@ impl<const I: usize, const H1: usize, const H2: usize> QuantMlp<I, H1, H2> {
             *h = tanh_q12(self.r1.apply(dot_i16(*b, row, &xq))) as i16;
         }
         let mut h2 = Row::<H2>::ZERO;
-        for (h, (row, b)) in h2.0.iter_mut().zip(self.w2.iter().zip(self.b2.iter())) {
-            *h = tanh_q12(self.r2.apply(dot_i16(*b, row, &h1))) as i16;
-        }
+        layer_i16(&self.w2, &self.b2, self.r2, &h1, &mut h2);
         tanh_q12(self.r3.apply(dot_i16(self.b3, &self.w3, &h2)))
     }
 
@@ -532,14 +674,14 @@ mod tests {
 
     #[test]
     fn requant_represents_factor() {
-        for f in [1.0e-6, 3.7e-3, 0.2, 0.1, 1.0e-9] {
+        for f in [1.0e-6, 3.7e-3, 0.1, 0.06, 1.0e-9] {
             let r = Requant::from_factor(f).unwrap();
             let back = f64::from(r.mult) / (2.0_f64).powi(32 + r.post_shift as i32);
             assert!(((back - f) / f).abs() < 1.0e-9, "{f}");
         }
         assert!(Requant::from_factor(0.0).is_err());
         assert!(Requant::from_factor(f64::NAN).is_err());
-        assert!(Requant::from_factor(0.5).is_err());
+        assert!(Requant::from_factor(0.125).is_err());
         assert!(Requant::from_factor(1.0e-12).is_err());
     }
 
