@@ -24,7 +24,7 @@ pub mod weights;
 
 pub use limiter::{ActiveLimits, Fault, Field, LimitedCommand, Limiter, LimiterConfig};
 pub use observation::{Measurement, Normalisation};
-pub use policy::{Actor, Mlp, QuantActor, QuantMlp, N_H1, N_H2, N_IN};
+pub use policy::{Actor, ActorView, Mlp, MlpView, QuantActor, QuantMlp, N_H1, N_H2, N_IN};
 pub use weights::{Meta, Policy, PolicyBlob, WeightsError};
 
 /// Which arithmetic evaluates the actor.
@@ -46,16 +46,36 @@ pub fn step(
     m: &Measurement,
     path: Path,
 ) -> LimitedCommand {
-    if let Err(f) = limiter.validate(m) {
-        // `limit` repeats the check and returns the safe command with this fault.
-        let _ = f;
+    step_view(
+        &policy.meta.norm,
+        policy.meta.action_scale_w,
+        &policy.net.as_view(),
+        quant,
+        limiter,
+        m,
+        path,
+    )
+}
+
+/// [`step`] on borrowed f32 weights (e.g. used in place from a blob in flash, see
+/// [`weights::view`]); the one implementation of a control step.
+pub fn step_view(
+    norm: &Normalisation,
+    action_scale_w: f32,
+    net: &ActorView<'_>,
+    quant: Option<&QuantActor>,
+    limiter: &mut Limiter,
+    m: &Measurement,
+    path: Path,
+) -> LimitedCommand {
+    if limiter.validate(m).is_err() {
+        // `limit` repeats the check and returns the safe command with the fault flag.
         return limiter.limit(0.0, m);
     }
-    let s = observation::state(m, &policy.meta.norm, limiter.config().v_sc_max_v);
-    let scale = policy.meta.action_scale_w;
+    let s = observation::state(m, norm, limiter.config().v_sc_max_v);
     let u = match (path, quant) {
-        (Path::F32, _) => policy.net.forward(&s, scale),
-        (Path::Int, Some(q)) => q.forward(&s, scale),
+        (Path::F32, _) => net.forward(&s, action_scale_w),
+        (Path::Int, Some(q)) => q.forward(&s, action_scale_w),
         (Path::Int, None) => f32::NAN,
     };
     limiter.limit(u, m)

@@ -30,6 +30,8 @@ pub struct Mlp<const I: usize, const H1: usize, const H2: usize> {
 
 /// The paper's actor.
 pub type Actor = Mlp<N_IN, N_H1, N_H2>;
+/// Borrowed weights of the paper's actor.
+pub type ActorView<'a> = MlpView<'a, N_IN, N_H1, N_H2>;
 
 /// Dot product accumulated left to right starting from `bias` (the order is part of the contract).
 #[inline(always)]
@@ -57,20 +59,24 @@ impl<const I: usize, const H1: usize, const H2: usize> Mlp<I, H1, H2> {
 
     /// Network output in [-1, 1] (before scaling by the action scale).
     pub fn forward_unit(&self, x: &[f32; I]) -> f32 {
-        let mut h1 = [0.0_f32; H1];
-        for (h, (row, b)) in h1.iter_mut().zip(self.w1.iter().zip(self.b1.iter())) {
-            *h = tanh_fast(dot_f32(*b, row, x));
-        }
-        let mut h2 = [0.0_f32; H2];
-        for (h, (row, b)) in h2.iter_mut().zip(self.w2.iter().zip(self.b2.iter())) {
-            *h = tanh_fast(dot_f32(*b, row, &h1));
-        }
-        tanh_fast(dot_f32(self.b3, &self.w3, &h2))
+        self.as_view().forward_unit(x)
     }
 
     /// Command in W: `action_scale_w · tanh(…)`, so |result| ≤ action_scale_w for finite input.
     pub fn forward(&self, x: &[f32; I], action_scale_w: f32) -> f32 {
         self.forward_unit(x) * action_scale_w
+    }
+
+    /// Borrow the weights as a view (the one implementation of inference works on views).
+    pub fn as_view(&self) -> MlpView<'_, I, H1, H2> {
+        MlpView {
+            w1: &self.w1,
+            b1: &self.b1,
+            w2: &self.w2,
+            b2: &self.b2,
+            w3: &self.w3,
+            b3: self.b3,
+        }
     }
 
     /// Visit every parameter in the weights-format order (w1 row-major, b1, w2, b2, w3, b3).
@@ -104,6 +110,38 @@ impl<const I: usize, const H1: usize, const H2: usize> Mlp<I, H1, H2> {
             f(v)?;
         }
         f(&mut self.b3)
+    }
+}
+
+/// Borrowed f32 actor weights: from an owned [`Mlp`] ([`Mlp::as_view`]) or straight from a
+/// validated blob in flash ([`crate::weights::view`]), which saves the 18 KB RAM copy on an MCU.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct MlpView<'a, const I: usize, const H1: usize, const H2: usize> {
+    pub w1: &'a [[f32; I]; H1],
+    pub b1: &'a [f32; H1],
+    pub w2: &'a [[f32; H1]; H2],
+    pub b2: &'a [f32; H2],
+    pub w3: &'a [f32; H2],
+    pub b3: f32,
+}
+
+impl<const I: usize, const H1: usize, const H2: usize> MlpView<'_, I, H1, H2> {
+    /// Network output in [-1, 1] (before scaling by the action scale).
+    pub fn forward_unit(&self, x: &[f32; I]) -> f32 {
+        let mut h1 = [0.0_f32; H1];
+        for (h, (row, b)) in h1.iter_mut().zip(self.w1.iter().zip(self.b1.iter())) {
+            *h = tanh_fast(dot_f32(*b, row, x));
+        }
+        let mut h2 = [0.0_f32; H2];
+        for (h, (row, b)) in h2.iter_mut().zip(self.w2.iter().zip(self.b2.iter())) {
+            *h = tanh_fast(dot_f32(*b, row, &h1));
+        }
+        tanh_fast(dot_f32(self.b3, self.w3, &h2))
+    }
+
+    /// Command in W: `action_scale_w · tanh(…)`.
+    pub fn forward(&self, x: &[f32; I], action_scale_w: f32) -> f32 {
+        self.forward_unit(x) * action_scale_w
     }
 }
 
@@ -475,6 +513,11 @@ impl<const I: usize, const H1: usize, const H2: usize> QuantMlp<I, H1, H2> {
     /// accumulator inside i32 for the largest possible input (Q11 inputs ≤ 15·2048, Q12
     /// activations ≤ 4096), so the i32 sums never wrap and the result is exact integer math.
     pub fn quantise_from(&mut self, net: &Mlp<I, H1, H2>) -> Result<(), QuantError> {
+        self.quantise_from_view(&net.as_view())
+    }
+
+    /// [`Self::quantise_from`] for borrowed weights (e.g. a blob in flash).
+    pub fn quantise_from_view(&mut self, net: &MlpView<'_, I, H1, H2>) -> Result<(), QuantError> {
         let in1_lsb = 1.0 / f64::from(1_u32 << INPUT_Q_SHIFT);
         let in1_max = f64::from(INPUT_ABS_MAX) * f64::from(1_u32 << INPUT_Q_SHIFT);
         let hid_lsb = 1.0 / f64::from(Q12_ONE);

@@ -11,6 +11,7 @@
 //! | μ of P_d, σ of P_d (W, MODEL.md §11) | 2 × `f32` |
 //! | action scale (W, output = scale · tanh) | `f32` |
 //! | provenance (UTF-8, ≤ [`PROVENANCE_CAP`] bytes) | `str` |
+//! | padding: 0–3 zero bytes so the parameters start at a multiple of 4 bytes | `[u8]` |
 //! | parameters: w1 (row-major `[n_h1][n_in]`), b1, w2 (`[n_h2][n_h1]`), b2, w3, b3 | `f32` each |
 //! | CRC-32/ISO-HDLC of all preceding bytes | 4 raw bytes, little endian |
 //!
@@ -18,9 +19,11 @@
 //! into caller-provided (static) storage, so the stack stays small (a `from_bytes` of the whole
 //! struct would need tens of KiB). It validates everything (length, CRC, version, shapes, finite
 //! values) in a first pass before writing anything, so on error the target is untouched.
+//! [`view`] instead borrows the parameters in place (no copy: f32 little endian, 4-byte aligned
+//! thanks to the padding), for an MCU that keeps the blob in flash.
 
 use crate::observation::Normalisation;
-use crate::policy::Mlp;
+use crate::policy::{Mlp, MlpView};
 use core::fmt;
 
 /// First four bytes of every blob.
@@ -97,6 +100,8 @@ pub enum WeightsError {
     InvalidValue { field: &'static str },
     /// Encoding: the output buffer is too small.
     BufferTooSmall,
+    /// [`view`]: the blob is not 4-byte aligned in memory (or the target is big endian).
+    Misaligned,
 }
 
 impl fmt::Display for WeightsError {
@@ -128,6 +133,10 @@ impl fmt::Display for WeightsError {
             }
             Self::InvalidValue { field } => write!(f, "invalid value in field `{field}`"),
             Self::BufferTooSmall => write!(f, "output buffer too small for the weights blob"),
+            Self::Misaligned => write!(
+                f,
+                "weights blob is not 4-byte aligned in memory (or the target is big endian)"
+            ),
         }
     }
 }
@@ -269,6 +278,11 @@ fn parse_header<const I: usize, const H1: usize, const H2: usize>(
         return Err(WeightsError::Corrupt {
             field: "provenance",
         });
+    }
+    let (pad, rest) = take::<&[u8]>(rest, "padding")?;
+    let params_at = bytes.len() - CRC_LEN - rest.len();
+    if pad.len() > 3 || pad.iter().any(|b| *b != 0) || params_at & 3 != 0 {
+        return Err(WeightsError::Corrupt { field: "padding" });
     }
     let header = Header {
         version,
@@ -439,6 +453,11 @@ pub fn encode<const I: usize, const H1: usize, const H2: usize>(
     put(&m.norm.p_d_std_w, out, &mut pos)?;
     put(&m.action_scale_w, out, &mut pos)?;
     put(&m.provenance.as_str(), out, &mut pos)?;
+    let zeros = [0_u8; 3];
+    let pad = zeros
+        .get(..padding_len(pos))
+        .ok_or(WeightsError::BufferTooSmall)?;
+    put(&pad, out, &mut pos)?;
     let mut res = Ok(());
     policy.net.for_each_param(|v| {
         if res.is_ok() {
@@ -466,12 +485,19 @@ fn varint_len(mut v: u64) -> usize {
     n
 }
 
+/// Padding bytes after a header of `header_len` bytes: the 1-byte length prefix plus the padding
+/// bring the parameters to a multiple of 4.
+fn padding_len(header_len: usize) -> usize {
+    (4 - (header_len + 1) % 4) % 4
+}
+
 /// Exact encoded size of `policy` in bytes.
 pub fn encoded_len<const I: usize, const H1: usize, const H2: usize>(
     policy: &PolicyBlob<I, H1, H2>,
 ) -> usize {
     let prov = policy.meta.provenance.len();
-    let fixed = MAGIC.len()
+    // Everything before the padding, except the total-length field.
+    let head = MAGIC.len()
         + varint_len(u64::from(FORMAT_VERSION))
         + [I, H1, H2, 1]
             .iter()
@@ -479,15 +505,61 @@ pub fn encoded_len<const I: usize, const H1: usize, const H2: usize>(
             .sum::<usize>()
         + 3 * 4
         + varint_len(prov as u64)
-        + prov
-        + 4 * Mlp::<I, H1, H2>::PARAMS
-        + CRC_LEN;
-    // The length field counts itself: find the fixed point (at most one extra byte step).
-    let mut total = fixed + 1;
-    while fixed + varint_len(total as u64) != total {
-        total = fixed + varint_len(total as u64);
+        + prov;
+    let tail = 4 * Mlp::<I, H1, H2>::PARAMS + CRC_LEN;
+    // The length field counts itself and moves the padding: iterate to the fixed point.
+    let mut total = head + tail + 1;
+    for _ in 0..8 {
+        let h = head + varint_len(total as u64);
+        let next = h + 1 + padding_len(h) + tail;
+        if next == total {
+            break;
+        }
+        total = next;
     }
     total
+}
+
+/// Validate `bytes` completely and borrow its parameters in place (no copy). Needs the blob to
+/// start at a 4-byte aligned address (embed it in a `#[repr(align(4))]` wrapper) and a
+/// little-endian target; otherwise [`WeightsError::Misaligned`].
+pub fn view<const I: usize, const H1: usize, const H2: usize>(
+    bytes: &[u8],
+) -> Result<(Header, &str, MlpView<'_, I, H1, H2>), WeightsError> {
+    let (header, prov, rest) = parse_header::<I, H1, H2>(bytes)?;
+    walk_params::<I, H1, H2>(rest, |_, _| ())?;
+    if cfg!(target_endian = "big") {
+        return Err(WeightsError::Misaligned);
+    }
+    let (w1, rest) = cast::<[[f32; I]; H1]>(rest)?;
+    let (b1, rest) = cast::<[f32; H1]>(rest)?;
+    let (w2, rest) = cast::<[[f32; H1]; H2]>(rest)?;
+    let (b2, rest) = cast::<[f32; H2]>(rest)?;
+    let (w3, rest) = cast::<[f32; H2]>(rest)?;
+    let (b3, _) = cast::<f32>(rest)?;
+    Ok((
+        header,
+        prov,
+        MlpView {
+            w1,
+            b1,
+            w2,
+            b2,
+            w3,
+            b3: *b3,
+        },
+    ))
+}
+
+fn cast<T: bytemuck::Pod>(bytes: &[u8]) -> Result<(&T, &[u8]), WeightsError> {
+    let (head, rest) =
+        bytes
+            .split_at_checked(core::mem::size_of::<T>())
+            .ok_or(WeightsError::Corrupt {
+                field: "parameters",
+            })?;
+    let v = bytemuck::try_from_bytes::<T>(head).map_err(|_| WeightsError::Misaligned)?;
+    Ok((v, rest))
 }
 
 #[cfg(test)]
@@ -535,6 +607,29 @@ mod tests {
         assert_eq!(*q, *p);
         assert_eq!(h.shape, [4, 64, 64, 1]);
         assert_eq!(h.total_len, b.len());
+    }
+
+    #[test]
+    fn view_borrows_the_same_weights() {
+        let p = sample();
+        let b = blob(&p);
+        // Copy into a 4-byte aligned buffer, as the firmware's wrapper does.
+        let mut words = vec![0_u32; b.len().div_ceil(4)];
+        let aligned: &mut [u8] = bytemuck::cast_slice_mut(&mut words);
+        let aligned = &mut aligned[..b.len()];
+        aligned.copy_from_slice(&b);
+        let (h, prov, v) = view::<4, 64, 64>(aligned).unwrap();
+        assert_eq!(prov, "unit test");
+        assert_eq!(h.action_scale_w, 50_000.0);
+        assert_eq!(v, p.net.as_view());
+        // One byte off alignment: refused, not misread.
+        let mut off = vec![0_u32; b.len().div_ceil(4) + 1];
+        let bytes: &mut [u8] = bytemuck::cast_slice_mut(&mut off);
+        bytes[1..1 + b.len()].copy_from_slice(&b);
+        assert_eq!(
+            view::<4, 64, 64>(&bytes[1..1 + b.len()]).map(|_| ()),
+            Err(WeightsError::Misaligned)
+        );
     }
 
     #[test]

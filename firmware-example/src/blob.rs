@@ -1,39 +1,56 @@
-//! The weights blob, embedded with `include_bytes!`, decoded once into static storage.
+//! The weights blob, embedded with `include_bytes!` (4-byte aligned), validated once at boot.
+//! The f32 weights are used in place from flash ([`controller::weights::view`], no 18 KB RAM
+//! copy); the integer actor is quantised from them into static RAM.
 
 use controller::policy::QuantError;
-use controller::weights::{decode_into, WeightsError};
-use controller::{Policy, QuantActor};
+use controller::weights::{view, WeightsError};
+use controller::{ActorView, Normalisation, QuantActor, N_H1, N_H2, N_IN};
 use core::sync::atomic::{AtomicBool, Ordering};
 
-/// The policy blob built into this firmware (the placeholder fit until the trainer lands).
-pub static BLOB: &[u8] = include_bytes!("../weights/placeholder.bin");
+/// Forces 4-byte alignment of the embedded bytes so the f32 parameters can be borrowed in place.
+#[repr(C, align(4))]
+struct Aligned<B: ?Sized>(B);
 
-static mut POLICY: Policy = Policy::ZERO;
+static ALIGNED: &Aligned<[u8]> = &Aligned(*include_bytes!("../weights/placeholder.bin"));
+
+/// The policy blob built into this firmware (the placeholder fit until the trainer lands).
+pub static BLOB: &[u8] = &ALIGNED.0;
+
 static mut QUANT: QuantActor = QuantActor::ZERO;
 static TAKEN: AtomicBool = AtomicBool::new(false);
 
 /// Why the embedded policy could not be loaded.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum LoadError {
-    /// [`load`] was called twice (the statics are handed out once).
+    /// [`load`] was called twice (the static integer actor is handed out once).
     AlreadyLoaded,
     Weights(WeightsError),
     Quant(QuantError),
 }
 
-/// Decode [`BLOB`] into the static f32 policy and quantise it into the static integer actor.
-pub fn load() -> Result<(&'static Policy, &'static QuantActor), LoadError> {
+/// The loaded policy: f32 weights in flash, integer actor in RAM.
+#[derive(Clone, Copy)]
+pub struct Loaded {
+    pub norm: Normalisation,
+    pub action_scale_w: f32,
+    pub net: ActorView<'static>,
+    pub quant: &'static QuantActor,
+}
+
+/// Validate [`BLOB`] (length, CRC, version, shapes, finite values), borrow its f32 weights and
+/// quantise them into the static integer actor.
+pub fn load() -> Result<Loaded, LoadError> {
     if TAKEN.swap(true, Ordering::AcqRel) {
         return Err(LoadError::AlreadyLoaded);
     }
-    // SAFETY: the swap above makes this the only place that ever takes these references.
-    let (policy, quant) = unsafe {
-        (
-            &mut *core::ptr::addr_of_mut!(POLICY),
-            &mut *core::ptr::addr_of_mut!(QUANT),
-        )
-    };
-    decode_into(BLOB, policy).map_err(LoadError::Weights)?;
-    quant.quantise_from(&policy.net).map_err(LoadError::Quant)?;
-    Ok((policy, quant))
+    let (header, _provenance, net) = view::<N_IN, N_H1, N_H2>(BLOB).map_err(LoadError::Weights)?;
+    // SAFETY: the swap above makes this the only place that ever takes this reference.
+    let quant = unsafe { &mut *core::ptr::addr_of_mut!(QUANT) };
+    quant.quantise_from_view(&net).map_err(LoadError::Quant)?;
+    Ok(Loaded {
+        norm: header.norm,
+        action_scale_w: header.action_scale_w,
+        net,
+        quant,
+    })
 }

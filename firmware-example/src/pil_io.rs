@@ -6,8 +6,9 @@
 //! (rating W, C F, V_max V, I_max A, Ts s, slew W/s (≤ 0: none), |P_d| max W), then per record
 //! 5 × f32: P_d W, SoC_bat, V_sc V, distance m, expected trip m.
 //!
-//! Output `pil_out.bin`: `b"PILO"`, u32 record count, u32 decoder stack bytes, u32 flash blob
-//! bytes, then per record: f32 u (f32 path), u32 status word, f32 u (int path), u32 status word,
+//! Output `pil_out.bin`: `b"PILO"`, u32 record count, u32 stack bytes of the boot-time load
+//! (validate + borrow + quantise), u32 stack bytes of the streaming decoder core
+//! (`weights::inspect`), u32 blob bytes, then per record: f32 u (f32 path), u32 status word, f32 u (int path), u32 status word,
 //! u32 SysTick ticks of the f32 step, u32 SysTick ticks of the int step.
 
 use controller::{LimiterConfig, Measurement};
@@ -17,6 +18,7 @@ pub const OUT_MAGIC: [u8; 4] = *b"PILO";
 pub const CONFIG_BYTES: usize = 7 * 4;
 pub const RECORD_IN_BYTES: usize = 5 * 4;
 pub const RECORD_OUT_BYTES: usize = 6 * 4;
+pub const OUT_HEADER_BYTES: usize = 5 * 4;
 
 fn f32_at(b: &[u8], i: usize) -> f32 {
     let mut w = [0_u8; 4];

@@ -123,7 +123,7 @@ fn input_file(cfg: &LimiterConfig, ms: &[Measurement]) -> Vec<u8> {
 /// One firmware output record: (u_f32 bits, status, u_int bits, status).
 type Rec = [u32; 4];
 
-fn run_qemu(elf: &Path, dir: &Path, input: &[u8]) -> (Vec<Rec>, u32) {
+fn run_qemu(elf: &Path, dir: &Path, input: &[u8]) -> (Vec<Rec>, u32, u32) {
     std::fs::write(dir.join("pil_in.bin"), input).unwrap();
     let _ = std::fs::remove_file(dir.join("pil_out.bin"));
     let mut child = Command::new("qemu-system-arm")
@@ -154,15 +154,15 @@ fn run_qemu(elf: &Path, dir: &Path, input: &[u8]) -> (Vec<Rec>, u32) {
     assert_eq!(&out[..4], b"PILO");
     let word = |i: usize| u32::from_le_bytes(out[i..i + 4].try_into().unwrap());
     let n = word(4) as usize;
-    let decode_stack = word(8);
-    assert_eq!(out.len(), 16 + 24 * n, "output length");
+    let (load_stack, decoder_stack) = (word(8), word(12));
+    assert_eq!(out.len(), 20 + 24 * n, "output length");
     let recs = (0..n)
         .map(|k| {
-            let o = 16 + 24 * k;
+            let o = 20 + 24 * k;
             [word(o), word(o + 4), word(o + 8), word(o + 12)]
         })
         .collect();
-    (recs, decode_stack)
+    (recs, load_stack, decoder_stack)
 }
 
 /// The host build's answer for the same sequence (fresh limiter per path, like the firmware).
@@ -298,7 +298,7 @@ fn pil_matches_host_bit_for_bit() {
         ..cfg
     };
     for c in [cfg, slewed] {
-        let (fw, decode_stack) = run_qemu(&elf, &dir, &input_file(&c, &ms));
+        let (fw, load_stack, decode_stack) = run_qemu(&elf, &dir, &input_file(&c, &ms));
         let host = host_reference(&c, &ms);
         assert_eq!(fw.len(), host.len());
         let mut faults = 0;
@@ -325,11 +325,12 @@ fn pil_matches_host_bit_for_bit() {
             "weights decoder used {decode_stack} B of stack"
         );
         println!(
-            "PIL: {} records (slew {:?}) identical on both paths; {} faults; decoder stack {} B",
+            "PIL: {} records (slew {:?}) identical on both paths; {} faults; stack: decoder {} B, boot load {} B",
             ms.len(),
             c.slew_w_per_s,
             faults,
-            decode_stack
+            decode_stack,
+            load_stack
         );
         assert!(faults >= 20, "adversarial inputs must trip the fault path");
     }

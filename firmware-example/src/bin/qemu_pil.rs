@@ -5,7 +5,7 @@
 #![no_std]
 #![no_main]
 
-use controller::{step, Limiter, Path};
+use controller::{step_view, Limiter, Path};
 use cortex_m_rt::entry;
 use firmware_example::{blob, cycle_timer, markers, pil_io, stack_probe};
 use semihosting::fs::File;
@@ -21,8 +21,21 @@ fn run() -> Result<(), i32> {
     let mut cp = cortex_m::Peripherals::take().ok_or(EXIT_IO)?;
     cycle_timer::start(&mut cp.SYST);
 
+    // Stack of the streaming decoder core (the validation pass `decode_into` also runs) ...
+    let (checked, inspect_stack) = stack_probe::measure(|| {
+        controller::weights::inspect::<
+            { controller::N_IN },
+            { controller::N_H1 },
+            { controller::N_H2 },
+        >(blob::BLOB)
+        .is_ok()
+    });
+    if !checked {
+        return Err(EXIT_WEIGHTS);
+    }
+    // ... and of what this firmware does at boot: validate, borrow, quantise.
     let (loaded, decode_stack) = stack_probe::measure(blob::load);
-    let (policy, quant) = loaded.map_err(|_| EXIT_WEIGHTS)?;
+    let p = loaded.map_err(|_| EXIT_WEIGHTS)?;
 
     let mut input = File::open(c"pil_in.bin").map_err(|_| EXIT_IO)?;
     let mut head = [0_u8; 8];
@@ -38,11 +51,12 @@ fn run() -> Result<(), i32> {
     let mut lim_int = lim_f32;
 
     let mut output = File::create(c"pil_out.bin").map_err(|_| EXIT_IO)?;
-    let mut out_head = [0_u8; 16];
+    let mut out_head = [0_u8; pil_io::OUT_HEADER_BYTES];
     out_head[..4].copy_from_slice(&pil_io::OUT_MAGIC);
     out_head[4..8].copy_from_slice(&n.to_le_bytes());
     out_head[8..12].copy_from_slice(&(decode_stack as u32).to_le_bytes());
-    out_head[12..16].copy_from_slice(&(blob::BLOB.len() as u32).to_le_bytes());
+    out_head[12..16].copy_from_slice(&(inspect_stack as u32).to_le_bytes());
+    out_head[16..20].copy_from_slice(&(blob::BLOB.len() as u32).to_le_bytes());
     output.write_all(&out_head).map_err(|_| EXIT_IO)?;
 
     let mut rec = [0_u8; pil_io::RECORD_IN_BYTES];
@@ -52,11 +66,27 @@ fn run() -> Result<(), i32> {
 
         let t0 = cycle_timer::now();
         markers::hess_mark_begin_f32();
-        let a = step(policy, Some(quant), &mut lim_f32, &m, Path::F32);
+        let a = step_view(
+            &p.norm,
+            p.action_scale_w,
+            &p.net,
+            Some(p.quant),
+            &mut lim_f32,
+            &m,
+            Path::F32,
+        );
         markers::hess_mark_end_f32();
         let t1 = cycle_timer::now();
         markers::hess_mark_begin_int();
-        let b = step(policy, Some(quant), &mut lim_int, &m, Path::Int);
+        let b = step_view(
+            &p.norm,
+            p.action_scale_w,
+            &p.net,
+            Some(p.quant),
+            &mut lim_int,
+            &m,
+            Path::Int,
+        );
         markers::hess_mark_end_int();
         let t2 = cycle_timer::now();
 

@@ -6,7 +6,7 @@
 #![no_std]
 #![no_main]
 
-use controller::{step, LimitedCommand, Limiter, LimiterConfig, Measurement, Path};
+use controller::{step_view, LimitedCommand, Limiter, LimiterConfig, Measurement, Path};
 use core::cell::RefCell;
 use cortex_m::interrupt::Mutex;
 use cortex_m::peripheral::syst::SystClkSource;
@@ -28,8 +28,7 @@ pub static MEASUREMENT: Mutex<RefCell<Option<Measurement>>> = Mutex::new(RefCell
 pub static COMMAND: Mutex<RefCell<Option<LimitedCommand>>> = Mutex::new(RefCell::new(None));
 
 struct State {
-    policy: &'static controller::Policy,
-    quant: &'static controller::QuantActor,
+    policy: blob::Loaded,
     limiter: Limiter,
 }
 
@@ -54,13 +53,9 @@ fn main() -> ! {
         }
     };
     // A blob that does not decode leaves the converter idle (no command is ever published).
-    if let (Ok((policy, quant)), Ok(limiter)) = (blob::load(), Limiter::new(CONFIG)) {
+    if let (Ok(policy), Ok(limiter)) = (blob::load(), Limiter::new(CONFIG)) {
         cortex_m::interrupt::free(|cs| {
-            STATE.borrow(cs).replace(Some(State {
-                policy,
-                quant,
-                limiter,
-            }));
+            STATE.borrow(cs).replace(Some(State { policy, limiter }));
         });
         cp.SYST.set_clock_source(SystClkSource::Core);
         cp.SYST.set_reload(CORE_HZ / TICK_HZ - 1);
@@ -84,7 +79,16 @@ fn SysTick() {
     cortex_m::interrupt::free(|cs| {
         let m = *MEASUREMENT.borrow(cs).borrow();
         if let (Some(m), Some(s)) = (m, STATE.borrow(cs).borrow_mut().as_mut()) {
-            let c = step(s.policy, Some(s.quant), &mut s.limiter, &m, PATH);
+            let p = &s.policy;
+            let c = step_view(
+                &p.norm,
+                p.action_scale_w,
+                &p.net,
+                Some(p.quant),
+                &mut s.limiter,
+                &m,
+                PATH,
+            );
             COMMAND.borrow(cs).replace(Some(c));
         }
     });
