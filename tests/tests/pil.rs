@@ -66,13 +66,14 @@ fn missing_tools() -> Option<String> {
     None
 }
 
-/// Build the QEMU firmware (release) into its own target dir and return the ELF path.
+/// Build the firmware (release, both binaries: so CI also compiles the STM32G474 build) into its
+/// own target dir and return the QEMU ELF path.
 fn build_firmware() -> PathBuf {
     let target_dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("pil-firmware");
     let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
     let out = Command::new(cargo)
         .current_dir(repo().join("firmware-example"))
-        .args(["build", "--release", "--bin", "qemu-pil"])
+        .args(["build", "--release", "--bins"])
         .env("CARGO_TARGET_DIR", &target_dir)
         .env_remove("RUSTFLAGS")
         .env_remove("CARGO_ENCODED_RUSTFLAGS")
@@ -84,7 +85,9 @@ fn build_firmware() -> PathBuf {
         "firmware build failed:\n{}",
         String::from_utf8_lossy(&out.stderr)
     );
-    target_dir.join("thumbv7em-none-eabihf/release/qemu-pil")
+    let dir = target_dir.join("thumbv7em-none-eabihf/release");
+    assert!(dir.join("stm32g474").is_file(), "STM32G474 build missing");
+    dir.join("qemu-pil")
 }
 
 fn put_f32(b: &mut Vec<u8>, v: f32) {
