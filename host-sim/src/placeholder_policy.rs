@@ -311,6 +311,28 @@ mod tests {
         assert_eq!(reference_unit(&c, &[100.0, 0.5, 0.75, 0.0]), 0.9);
     }
 
+    /// The committed blob is exactly what `hess-weights placeholder` produces (about a minute in
+    /// release, so behind HESS_SLOW_TESTS=1, which CI sets).
+    #[test]
+    fn committed_blob_is_reproducible() {
+        if std::env::var("HESS_SLOW_TESTS").map_or(true, |v| v != "1") {
+            eprintln!("skipped: set HESS_SLOW_TESTS=1 to refit the placeholder (about 1 min)");
+            return;
+        }
+        let (policy, _) = fit(&PlaceholderConfig::default()).unwrap();
+        let mut buf = vec![0_u8; controller::weights::encoded_len(&*policy)];
+        let n = controller::weights::encode(&*policy, &mut buf).unwrap();
+        let committed = std::fs::read(
+            std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+                .join("../firmware-example/weights/placeholder.bin"),
+        )
+        .unwrap();
+        assert!(
+            buf[..n] == committed[..],
+            "placeholder fit no longer reproduces the committed blob"
+        );
+    }
+
     #[test]
     fn small_fit_reduces_error() {
         let c = PlaceholderConfig {
