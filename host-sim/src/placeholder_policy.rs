@@ -315,7 +315,7 @@ mod tests {
     /// release, so behind HESS_SLOW_TESTS=1, which CI sets).
     #[test]
     fn committed_blob_is_reproducible() {
-        if std::env::var("HESS_SLOW_TESTS").map_or(true, |v| v != "1") {
+        if !matches!(std::env::var("HESS_SLOW_TESTS").as_deref(), Ok("1")) {
             eprintln!("skipped: set HESS_SLOW_TESTS=1 to refit the placeholder (about 1 min)");
             return;
         }
