@@ -336,6 +336,12 @@ fn pil_matches_host_bit_for_bit() {
             load_stack
         );
         assert!(faults >= 20, "adversarial inputs must trip the fault path");
+        let n_trace = ms.len() - adversarial(&cfg).len();
+        let worst = host[..n_trace]
+            .iter()
+            .map(|r| (f32::from_bits(r[0]) - f32::from_bits(r[2])).abs() / c.rating_w)
+            .fold(0.0_f32, f32::max);
+        println!("PIL: int vs f32 command on the SIL trace: max |Δu| = {worst:.3e} of the rating");
     }
     std::fs::remove_dir_all(&dir).ok();
 }
