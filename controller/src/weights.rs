@@ -206,14 +206,22 @@ fn parse_header<const I: usize, const H1: usize, const H2: usize>(
     if *magic != MAGIC {
         return Err(WeightsError::BadMagic);
     }
-    let (version, rest) = take::<u16>(rest, "version")?;
+    // Before the length field is known, running out of bytes means the blob is truncated.
+    let short = |e: WeightsError| match e {
+        WeightsError::Corrupt { .. } if rest.len() < 8 => WeightsError::Truncated {
+            needed: bytes.len() + 1,
+            found: bytes.len(),
+        },
+        e => e,
+    };
+    let (version, rest) = take::<u16>(rest, "version").map_err(short)?;
     if version != FORMAT_VERSION {
         return Err(WeightsError::WrongVersion {
             found: version,
             supported: FORMAT_VERSION,
         });
     }
-    let (total, rest) = take::<u32>(rest, "total_len")?;
+    let (total, rest) = take::<u32>(rest, "total_len").map_err(short)?;
     let total = total as usize;
     if bytes.len() < total {
         return Err(WeightsError::Truncated {
@@ -641,10 +649,15 @@ mod tests {
             decode_into(&b[..b.len() - 1], &mut q),
             Err(WeightsError::Truncated { .. })
         ));
-        assert!(matches!(
-            decode_into(&b[..2], &mut q),
-            Err(WeightsError::Truncated { .. })
-        ));
+        for n in [2, 4, 5, 6] {
+            assert!(
+                matches!(
+                    decode_into(&b[..n], &mut q),
+                    Err(WeightsError::Truncated { .. })
+                ),
+                "{n} bytes"
+            );
+        }
         let mut longer = b.clone();
         longer.push(0);
         assert!(matches!(
