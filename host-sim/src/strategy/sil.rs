@@ -181,6 +181,9 @@ pub fn run(r: &SilRun<'_>) -> Result<(RunResult, SilStats)> {
     }
     let mut sil = Sil::from_file(r.weights, r.path)?;
     let scen = Scenario::new(&preset, &cycle, Some(sc), r.era)?;
+    // The strategy cannot report errors from `reset`; refuse a bad converter/pack here instead.
+    let cfg = Sil::limiter_config(&scen.plant).ok_or_else(|| anyhow!("SIL needs an SC pack"))?;
+    Limiter::new(cfg).map_err(|e| anyhow!("{}: invalid controller limits: {e:?}", r.vehicle))?;
     let result = scen.run(&mut sil, r.soc_sc0, r.record_trace);
     Ok((result, sil.stats))
 }
