@@ -129,6 +129,111 @@ pub fn inspect(path: &Path) -> anyhow::Result<BlobSummary> {
     })
 }
 
+/// The blob's content as JSON (for training tools outside Rust): `w1[j][i]` is the weight from
+/// input `i` to neuron `j`; `w2` likewise; `w3[i]` from hidden-2 neuron `i` to the output.
+#[derive(Clone, Debug, Serialize, serde::Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct WeightsJson {
+    pub p_d_mean_w: f32,
+    pub p_d_std_w: f32,
+    pub action_scale_w: f32,
+    pub provenance: String,
+    pub w1: Vec<Vec<f32>>,
+    pub b1: Vec<f32>,
+    pub w2: Vec<Vec<f32>>,
+    pub b2: Vec<f32>,
+    pub w3: Vec<f32>,
+    pub b3: f32,
+}
+
+impl WeightsJson {
+    /// Copy of a decoded policy.
+    pub fn from_policy(p: &Policy) -> Self {
+        let n = &p.net;
+        WeightsJson {
+            p_d_mean_w: p.meta.norm.p_d_mean_w,
+            p_d_std_w: p.meta.norm.p_d_std_w,
+            action_scale_w: p.meta.action_scale_w,
+            provenance: p.meta.provenance.as_str().to_owned(),
+            w1: n.w1.iter().map(|r| r.to_vec()).collect(),
+            b1: n.b1.to_vec(),
+            w2: n.w2.iter().map(|r| r.to_vec()).collect(),
+            b2: n.b2.to_vec(),
+            w3: n.w3.to_vec(),
+            b3: n.b3,
+        }
+    }
+
+    /// Build a policy, checking every shape (errors name the field and the sizes).
+    pub fn to_policy(&self) -> anyhow::Result<Box<Policy>> {
+        fn fill<const N: usize>(
+            dst: &mut [f32; N],
+            src: &[f32],
+            field: &str,
+        ) -> anyhow::Result<()> {
+            anyhow::ensure!(
+                src.len() == N,
+                "field `{field}`: {} values, expected {N}",
+                src.len()
+            );
+            dst.copy_from_slice(src);
+            Ok(())
+        }
+        let mut p = Box::new(Policy::ZERO);
+        p.meta.norm.p_d_mean_w = self.p_d_mean_w;
+        p.meta.norm.p_d_std_w = self.p_d_std_w;
+        p.meta.action_scale_w = self.action_scale_w;
+        p.meta.provenance.push_str(&self.provenance).map_err(|()| {
+            anyhow::anyhow!(
+                "field `provenance`: {} bytes, at most {}",
+                self.provenance.len(),
+                weights::PROVENANCE_CAP
+            )
+        })?;
+        anyhow::ensure!(
+            self.w1.len() == p.net.w1.len(),
+            "field `w1`: {} rows, expected {}",
+            self.w1.len(),
+            p.net.w1.len()
+        );
+        for (k, (d, s)) in p.net.w1.iter_mut().zip(&self.w1).enumerate() {
+            fill(d, s, &format!("w1[{k}]"))?;
+        }
+        fill(&mut p.net.b1, &self.b1, "b1")?;
+        anyhow::ensure!(
+            self.w2.len() == p.net.w2.len(),
+            "field `w2`: {} rows, expected {}",
+            self.w2.len(),
+            p.net.w2.len()
+        );
+        for (k, (d, s)) in p.net.w2.iter_mut().zip(&self.w2).enumerate() {
+            fill(d, s, &format!("w2[{k}]"))?;
+        }
+        fill(&mut p.net.b2, &self.b2, "b2")?;
+        fill(&mut p.net.w3, &self.w3, "w3")?;
+        p.net.b3 = self.b3;
+        Ok(p)
+    }
+}
+
+/// Write the JSON form of a blob.
+pub fn blob_to_json(path: &Path) -> anyhow::Result<String> {
+    let p = read_blob(path)?;
+    Ok(serde_json::to_string_pretty(&WeightsJson::from_policy(&p))?)
+}
+
+/// Encode a JSON weights file (see [`WeightsJson`]) into a blob at `out` (atomic write).
+pub fn json_to_blob(json: &Path, out: &Path) -> anyhow::Result<usize> {
+    let text = std::fs::read_to_string(json)
+        .with_context(|| format!("{}: cannot read", json.display()))?;
+    let w: WeightsJson =
+        serde_json::from_str(&text).map_err(|e| anyhow::anyhow!("{}: {e}", json.display()))?;
+    let p = w
+        .to_policy()
+        .map_err(|e| anyhow::anyhow!("{}: {e}", json.display()))?;
+    write_blob(out, &p).map_err(|e| anyhow::anyhow!("{}: {e}", json.display()))
+}
+
 /// Human-readable rendering of a [`BlobSummary`].
 pub fn render(s: &BlobSummary) -> String {
     format!(
@@ -178,5 +283,17 @@ mod tests {
         let s = inspect(&path).unwrap();
         assert!(!s.placeholder);
         assert_eq!(s.shape, [4, 64, 64, 1]);
+        // JSON round trip, and a clear error for a wrong shape.
+        let json = dir.path().join("w.json");
+        std::fs::write(&json, blob_to_json(&path).unwrap()).unwrap();
+        let back = dir.path().join("back.bin");
+        json_to_blob(&json, &back).unwrap();
+        assert_eq!(std::fs::read(&back).unwrap(), std::fs::read(&path).unwrap());
+        let mut w: WeightsJson =
+            serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+        w.b2.pop();
+        std::fs::write(&json, serde_json::to_string(&w).unwrap()).unwrap();
+        let e = json_to_blob(&json, &back).unwrap_err().to_string();
+        assert!(e.contains("w.json") && e.contains("`b2`"), "{e}");
     }
 }

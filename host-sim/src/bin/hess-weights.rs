@@ -3,7 +3,7 @@
 //! only parses arguments and prints.
 #[path = "../placeholder_policy.rs"]
 mod placeholder_policy;
-// Some helpers (read_blob) serve the library users (SIL, tests), not this binary.
+// Some helpers serve library users (SIL, tests) rather than this binary.
 #[allow(dead_code)]
 #[path = "../weights_cli.rs"]
 mod weights_cli;
@@ -39,6 +39,14 @@ enum Cmd {
         #[arg(long)]
         json: bool,
     },
+    /// Print a blob's weights as JSON (fields of `WeightsJson` in weights_cli.rs).
+    ToJson { file: PathBuf },
+    /// Encode a JSON weights file into a blob (validated like every blob; atomic write).
+    FromJson {
+        json: PathBuf,
+        #[arg(long)]
+        out: PathBuf,
+    },
 }
 
 fn run() -> anyhow::Result<()> {
@@ -66,6 +74,11 @@ fn run() -> anyhow::Result<()> {
             } else {
                 print!("{}", weights_cli::render(&s));
             }
+        }
+        Cmd::ToJson { file } => println!("{}", weights_cli::blob_to_json(&file)?),
+        Cmd::FromJson { json, out } => {
+            let n = weights_cli::json_to_blob(&json, &out)?;
+            println!("wrote {} ({n} bytes)", out.display());
         }
     }
     Ok(())
