@@ -1,4 +1,4 @@
-//! STM32G474 (Cortex-M4F, 170 MHz) build: the controller runs from the SysTick exception once per
+//! STM32G474 (Cortex-M4F) build: the controller runs from the SysTick exception once per
 //! control period Ts = 1 s (SysTick at 1 kHz, every 1000th tick). Measurements come in through
 //! [`MEASUREMENT`] and the command goes out through [`COMMAND`]: those two mailboxes are where the
 //! converter's ADC/CAN driver and PWM loop plug in (board-specific, not part of this example).
@@ -13,8 +13,9 @@ use cortex_m::peripheral::syst::SystClkSource;
 use cortex_m_rt::{entry, exception};
 use firmware_example::blob;
 
-/// Core clock after the board's clock setup (HSI16 × PLL → 170 MHz).
-const CORE_HZ: u32 = 170_000_000;
+/// Core clock: the reset default HSI16 (this example does no clock tree setup; a board bring-up
+/// that switches to the PLL, e.g. 170 MHz, must change this so Ts stays 1 s).
+const CORE_HZ: u32 = 16_000_000;
 /// SysTick rate and the number of ticks per control period (Ts = 1 s, MODEL.md).
 const TICK_HZ: u32 = 1_000;
 const TICKS_PER_STEP: u32 = TICK_HZ;
