@@ -45,11 +45,13 @@ impl Grid {
             return None;
         }
         let pos = (x - self.lo) / self.step();
-        let near = (pos.round().max(0.0) as usize).min(self.n - 1);
+        // `as usize` saturates at 0 and truncates, i.e. floor for pos ≥ 0 (no libm call, so this
+        // inlines into the vectorised kernels); pos + 0.5 truncated is round-half-up.
+        let near = ((pos + 0.5) as usize).min(self.n - 1);
         if (x - self.node(near)).abs() <= SNAP {
             return Some((near, 0.0));
         }
-        let lo = (pos.floor().max(0.0) as usize).min(self.n - 2);
+        let lo = (pos as usize).min(self.n - 2);
         let w = ((x - self.node(lo)) / (self.node(lo + 1) - self.node(lo))).clamp(0.0, 1.0);
         Some((lo, w))
     }

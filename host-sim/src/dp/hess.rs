@@ -6,12 +6,12 @@
 //! Fast path: everything independent of k (SC side, next-state interpolation, feasibility) is
 //! precomputed once per candidate; per step only the battery side runs, in blocks of
 //! [`LANES`] controls with run-time selected AVX-512 / AVX2 / portable code, and blocks whose
-//! lower bound exceeds the best value found are skipped (exact branch and bound: J_k is
-//! unimodal in P_bat, the interpolated cost-to-go is bounded below by the minimum of the nodes it
-//! mixes).
+//! lower bound exceeds the best value found are skipped (exact branch and bound: J_k has a
+//! closed-form lower bound per block, see [`HessProblem::lb_stage`]; the interpolated cost-to-go
+//! is bounded below by the minimum of the nodes it mixes).
 
 use super::engine::{interp, reference_best, Grid, Problem, BIG, INFEASIBLE};
-use super::kernel::{eval_block_tables, stage_cost, BlockTables, StepCoeffs, LANES};
+use super::kernel::{battery_parts, eval_block_tables, stage_cost, BlockTables, StepCoeffs, LANES};
 use crate::plant::{Plant, PlantState};
 use crate::presets::{AgingMode, CurrentLaw, DpConfig};
 use crate::supercap::ScPack;
@@ -37,32 +37,37 @@ pub enum Isa {
 }
 
 impl Isa {
-    /// The best the running CPU supports (`HESS_DP_ISA=avx512|avx2|portable` caps it).
+    /// The kernel to use on the running CPU: AVX2 where available (on the development machine,
+    /// a Xeon with AVX-512, the AVX2 build of the kernel measured faster than the AVX-512 one,
+    /// see `benches/dp.rs`), else portable. `HESS_DP_ISA=avx512|avx2|portable` chooses, capped at
+    /// what the CPU supports.
     pub fn detect() -> Isa {
-        Self::detect_capped(&std::env::var("HESS_DP_ISA").unwrap_or_default())
+        let want = std::env::var("HESS_DP_ISA").unwrap_or_default();
+        let best = Self::detect_unrestricted();
+        match (want.as_str(), best) {
+            ("avx512", b) => b,
+            ("portable", _) => Isa::Portable,
+            (_, Isa::Avx512) => Isa::Avx2,
+            (_, b) => b,
+        }
     }
 
-    /// The best the CPU supports, ignoring HESS_DP_ISA.
+    /// The best instruction set the CPU supports.
     pub fn detect_unrestricted() -> Isa {
-        Self::detect_capped("")
-    }
-
-    fn detect_capped(cap: &str) -> Isa {
         #[cfg(target_arch = "x86_64")]
         {
-            if cap != "avx2"
-                && cap != "portable"
-                && is_x86_feature_detected!("avx512f")
+            if is_x86_feature_detected!("avx512f")
                 && is_x86_feature_detected!("avx512dq")
                 && is_x86_feature_detected!("avx512vl")
+                && is_x86_feature_detected!("avx2")
+                && is_x86_feature_detected!("fma")
             {
                 return Isa::Avx512;
             }
-            if cap != "portable" && is_x86_feature_detected!("avx2") {
+            if is_x86_feature_detected!("avx2") && is_x86_feature_detected!("fma") {
                 return Isa::Avx2;
             }
         }
-        let _ = cap;
         Isa::Portable
     }
 }
@@ -88,9 +93,10 @@ pub struct HessProblem<'a> {
     /// Per block: range of the bus power over every node and control of the block.
     blk_bus_min: Vec<f64>,
     blk_bus_max: Vec<f64>,
-    /// Per (node, block): node range touched by feasible controls (empty: lo > hi).
-    blk_nlo: Vec<u32>,
-    blk_nhi: Vec<u32>,
+    /// Per (node, block): table offsets of the first and last SC-feasible control (the feasible
+    /// controls of a block are contiguous; u32::MAX if none).
+    blk_first: Vec<u32>,
+    blk_last: Vec<u32>,
     /// Per (node, block): some control is feasible and ends in the terminal set.
     blk_term: Vec<bool>,
     soc_final: f64,
@@ -177,8 +183,8 @@ impl<'a> HessProblem<'a> {
         };
         let mut blk_bus_min = vec![f64::INFINITY; n_blocks];
         let mut blk_bus_max = vec![f64::NEG_INFINITY; n_blocks];
-        let mut blk_nlo = vec![u32::MAX; n * n_blocks];
-        let mut blk_nhi = vec![0u32; n * n_blocks];
+        let mut blk_first = vec![u32::MAX; n * n_blocks];
+        let mut blk_last = vec![u32::MAX; n * n_blocks];
         let mut blk_term = vec![false; n * n_blocks];
         for i in 0..n {
             let soc = grid.node(i);
@@ -201,8 +207,10 @@ impl<'a> HessProblem<'a> {
                 t.lo[o] = lo as u32;
                 t.w1[o] = w;
                 let nb = i * n_blocks + bb;
-                blk_nlo[nb] = blk_nlo[nb].min(lo as u32);
-                blk_nhi[nb] = blk_nhi[nb].max(lo as u32 + u32::from(w > 0.0));
+                if blk_first[nb] == u32::MAX {
+                    blk_first[nb] = o as u32;
+                }
+                blk_last[nb] = o as u32;
                 if (next - dp.soc_final).abs() <= dp.soc_final_tol {
                     t.pen_term[o] = 0.0;
                     blk_term[nb] = true;
@@ -223,8 +231,8 @@ impl<'a> HessProblem<'a> {
             tables: t,
             blk_bus_min,
             blk_bus_max,
-            blk_nlo,
-            blk_nhi,
+            blk_first,
+            blk_last,
             blk_term,
             soc_final: dp.soc_final,
             soc_final_tol: dp.soc_final_tol,
@@ -293,13 +301,48 @@ impl<'a> HessProblem<'a> {
         ok.then(|| (bus, sq.sqrt()))
     }
 
-    /// min of f(P) = J(P, u = 0) over [p_lo, p_hi] for the unimodal f of step `c`, given its
-    /// minimiser `p_star`.
-    fn f_min(c: &StepCoeffs, p_lo: f64, p_hi: f64, p_star: f64) -> f64 {
-        if p_star >= p_lo && p_star <= p_hi {
-            stage_cost(c, p_star, 0.0)
+    /// Lower bound of J_k over the controls of one block, whose battery powers lie in [lo, hi].
+    ///
+    /// Every SC loss is ≥ 0, so u ≥ h(bus) with h the lossless inverse of the converter (bus/η
+    /// discharging, η·bus charging), and J = C_deg(P) + ce·(P_int(P) + u) ≥ C_deg(P) + E(P) with
+    /// E(P) = ce·(P_int(P) + h(P_d − P)). C_deg is smallest at the P closest to 0 (|I| grows with
+    /// |P|); E is convex (P_int convex, h(P_d − P) convex with the kink at P = P_d), minimised
+    /// where P_int'(P) equals the slope of h. Both minima are closed forms; their sum bounds J.
+    fn lb_stage(&self, c: &StepCoeffs, lo: f64, hi: f64) -> f64 {
+        let p_max = c.voc2 / c.four_r;
+        let hi = hi.min(p_max);
+        if !(lo <= hi) {
+            return BIG;
+        }
+        let eta = self.plant.dcdc.efficiency;
+        let h = |bus: f64| if bus >= 0.0 { bus / eta } else { bus * eta };
+        let e = |p: f64| battery_parts(c, p).map(|(_, pi)| c.ce * (pi + h(c.p_d_w - p)));
+        let deg = battery_parts(c, 0f64.clamp(lo, hi)).map_or(BIG, |(d, _)| d);
+        // P_int'(P) = s: exact law V/√(V² − 4RP) = s, P/V_oc law 1 + 2RP/V² = s.
+        let stationary = |s: f64| {
+            if c.exact_law {
+                c.voc2 * (1.0 - 1.0 / (s * s)) / c.four_r
+            } else {
+                (s - 1.0) * c.voc2 / (2.0 * c.r_ohm)
+            }
+        };
+        let p1 = stationary(1.0 / eta); // bus ≥ 0 side: P ≤ P_d
+        let p2 = stationary(eta); // bus < 0 side: P > P_d
+        let p_min = if p1 <= c.p_d_w {
+            p1
+        } else if p2 >= c.p_d_w {
+            p2
         } else {
-            stage_cost(c, p_lo, 0.0).min(stage_cost(c, p_hi, 0.0))
+            c.p_d_w
+        };
+        let ele = [p_min.clamp(lo, hi), lo, hi]
+            .into_iter()
+            .filter_map(e)
+            .fold(f64::INFINITY, f64::min);
+        if ele.is_finite() {
+            deg + ele
+        } else {
+            BIG
         }
     }
 
@@ -319,52 +362,85 @@ impl<'a> HessProblem<'a> {
         if s.v_next.is_none() {
             return if self.blk_term[nb] { 0.0 } else { BIG };
         }
-        let (lo, hi) = (self.blk_nlo[nb], self.blk_nhi[nb]);
-        if lo > hi {
-            BIG
+        let (first, last) = (self.blk_first[nb], self.blk_last[nb]);
+        if first == u32::MAX {
+            return BIG;
+        }
+        // The next state falls from the first feasible control to the last; the interpolated
+        // cost-to-go is piecewise linear in it, so its minimum over the block is at an end or at a
+        // node in between.
+        let v = s.v_next.as_deref().unwrap_or(&self.zeros);
+        let t = &self.tables;
+        let (fa, la) = (first as usize, last as usize);
+        let (lo_a, lo_z) = (t.lo[fa] as usize, t.lo[la] as usize);
+        let ends = interp(v, lo_a, t.w1[fa]).min(interp(v, lo_z, t.w1[la]));
+        if lo_z < lo_a {
+            ends.min(self.rmq(s, lo_z + 1, lo_a))
         } else {
-            self.rmq(s, lo as usize, hi as usize)
+            ends
         }
     }
 
     #[inline(always)]
+    fn eval_node_block<const EXACT: bool>(
+        &self,
+        s: &HessStep,
+        v: &[f64],
+        i: usize,
+        b: usize,
+        best: &mut (f64, u32),
+    ) {
+        let mut out = [0.0; LANES];
+        let o = i * self.m_pad + b * LANES;
+        let u = &self.u[b * LANES..(b + 1) * LANES];
+        eval_block_tables::<EXACT>(&s.c, &self.tables, o, u, v, s.v_next.is_none(), &mut out);
+        fold_best(&out, b, best);
+    }
+
+    #[inline(always)]
     fn node_best<const EXACT: bool>(&self, s: &HessStep, i: usize) -> (f64, u32) {
-        let terminal = s.v_next.is_none();
+        const MAX_BLOCKS: usize = 64;
+        const CHUNK: usize = 4;
         let v: &[f64] = s.v_next.as_deref().unwrap_or(&self.zeros);
         let mut best = (f64::INFINITY, 0u32);
-        let mut out = [0.0; LANES];
-        let mut eval = |b: usize, best: &mut (f64, u32)| {
-            let o = i * self.m_pad + b * LANES;
-            let u = &self.u[b * LANES..(b + 1) * LANES];
-            eval_block_tables::<EXACT>(&s.c, &self.tables, o, u, v, terminal, &mut out);
-            for (l, &val) in out.iter().enumerate() {
-                let j = (b * LANES + l) as u32;
-                if val < best.0 || (val == best.0 && j < best.1) {
-                    *best = (val, j);
-                }
+        let nb = self.n_blocks;
+        if self.mode == KernelMode::Exhaustive || nb > MAX_BLOCKS {
+            for b in 0..nb {
+                self.eval_node_block::<EXACT>(s, v, i, b, &mut best);
             }
-        };
-        if self.mode == KernelMode::Exhaustive {
-            for b in 0..self.n_blocks {
-                eval(b, &mut best);
+            return (best.0.min(BIG), best.1);
+        }
+        let mut lb = [0.0f64; MAX_BLOCKS];
+        let mut first = (f64::INFINITY, 0);
+        for (b, l) in lb.iter_mut().enumerate().take(nb) {
+            *l = s.lbj[b] + self.lbv_node(s, i, b);
+            if *l < first.0 {
+                first = (*l, b);
             }
-        } else {
-            let mut first = (f64::INFINITY, 0);
-            for b in 0..self.n_blocks {
-                let lb = s.lbj[b] + self.lbv_node(s, i, b);
-                if lb < first.0 {
-                    first = (lb, b);
-                }
+        }
+        self.eval_node_block::<EXACT>(s, v, i, first.1, &mut best);
+        // The survivors are evaluated without re-testing the bound in between, so the
+        // evaluations are independent and overlap in the pipeline.
+        let cut = best.0 + PRUNE_SLACK * best.0.abs();
+        let mut list = [0u8; MAX_BLOCKS];
+        let mut n_list = 0;
+        for b in 0..nb {
+            if b != first.1 && lb[b] <= cut {
+                list[n_list] = b as u8;
+                n_list += 1;
             }
-            eval(first.1, &mut best);
-            for b in 0..self.n_blocks {
-                if b == first.1 {
-                    continue;
-                }
-                let lb = s.lbj[b] + self.lbv_node(s, i, b);
-                if lb <= best.0 + PRUNE_SLACK * best.0.abs() {
-                    eval(b, &mut best);
-                }
+        }
+        let terminal = s.v_next.is_none();
+        let mut vals = [[0.0f64; LANES]; CHUNK];
+        for chunk in list[..n_list].chunks(CHUNK) {
+            for (q, &b) in chunk.iter().enumerate() {
+                let b = b as usize;
+                let o = i * self.m_pad + b * LANES;
+                let u = &self.u[b * LANES..(b + 1) * LANES];
+                eval_block_tables::<EXACT>(&s.c, &self.tables, o, u, v, terminal, &mut vals[q]);
+            }
+            for (q, &b) in chunk.iter().enumerate() {
+                fold_best(&vals[q], b as usize, &mut best);
             }
         }
         (best.0.min(BIG), best.1)
@@ -428,25 +504,21 @@ impl<'a> HessProblem<'a> {
             Some(_) => {
                 let h = self.grid.step();
                 let n = self.grid.n;
-                let a =
-                    (((next_lo - self.grid.lo) / h - 1e-6).floor().max(0.0) as usize).min(n - 1);
-                let z = (((next_hi - self.grid.lo) / h + 1e-6).ceil().max(0.0) as usize).min(n - 1);
+                // truncation toward 0 = floor here (saturating at 0); +1 covers the ceiling
+                let a = (((next_lo - self.grid.lo) / h - 1e-6) as usize).min(n - 1);
+                let z = (((next_hi - self.grid.lo) / h + 1e-6) as usize + 1).min(n - 1);
                 self.rmq(s, a, z.max(a))
             }
         }
     }
 
+    #[inline(always)]
     fn best_at_state(&self, s: &HessStep, x: f64) -> (f64, u32) {
         let mut best = (f64::INFINITY, 0u32);
         let mut out = [0.0; LANES];
         let mut eval = |b: usize, best: &mut (f64, u32)| {
             self.eval_block_at(s, x, b, &mut out);
-            for (l, &val) in out.iter().enumerate() {
-                let j = (b * LANES + l) as u32;
-                if val < best.0 || (val == best.0 && j < best.1) {
-                    *best = (val, j);
-                }
-            }
+            fold_best(&out, b, best);
         };
         if self.mode == KernelMode::Exhaustive {
             for b in 0..self.n_blocks {
@@ -470,6 +542,17 @@ impl<'a> HessProblem<'a> {
     }
 }
 
+/// Fold the values of block `b` into `best`: smaller value wins, ties to the smaller control.
+#[inline(always)]
+fn fold_best(out: &[f64; LANES], b: usize, best: &mut (f64, u32)) {
+    for (l, &val) in out.iter().enumerate() {
+        let j = (b * LANES + l) as u32;
+        if val < best.0 || (val == best.0 && j < best.1) {
+            *best = (val, j);
+        }
+    }
+}
+
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f,avx512dq,avx512vl,avx2,fma")]
 unsafe fn node_best_avx512<const EXACT: bool>(
@@ -484,6 +567,12 @@ unsafe fn node_best_avx512<const EXACT: bool>(
 #[target_feature(enable = "avx2,fma")]
 unsafe fn node_best_avx2<const EXACT: bool>(p: &HessProblem, s: &HessStep, i: usize) -> (f64, u32) {
     p.node_best::<EXACT>(s, i)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+unsafe fn best_at_state_avx2(p: &HessProblem, s: &HessStep, x: f64) -> (f64, u32) {
+    p.best_at_state(s, x)
 }
 
 impl Problem for HessProblem<'_> {
@@ -528,47 +617,11 @@ impl Problem for HessProblem<'_> {
         if self.mode != KernelMode::Pruned {
             return s;
         }
-        // Minimiser of the unimodal f(P) = J(P, u = 0) by golden-section search over the
-        // battery powers this step can ask for.
-        let bus_lo = self
-            .blk_bus_min
-            .iter()
-            .copied()
-            .fold(f64::INFINITY, f64::min);
-        let bus_hi = self
-            .blk_bus_max
-            .iter()
-            .copied()
-            .fold(f64::NEG_INFINITY, f64::max);
-        let p_max = c.voc2 / c.four_r;
-        let (mut a, mut b) = (c.p_d_w - bus_hi, (c.p_d_w - bus_lo).min(p_max));
-        if a < b {
-            let g = (5f64.sqrt() - 1.0) / 2.0;
-            let (mut x1, mut x2) = (b - g * (b - a), a + g * (b - a));
-            let (mut f1, mut f2) = (stage_cost(&c, x1, 0.0), stage_cost(&c, x2, 0.0));
-            for _ in 0..60 {
-                if f1 <= f2 {
-                    b = x2;
-                    (x2, f2) = (x1, f1);
-                    x1 = b - g * (b - a);
-                    f1 = stage_cost(&c, x1, 0.0);
-                } else {
-                    a = x1;
-                    (x1, f1) = (x2, f2);
-                    x2 = a + g * (b - a);
-                    f2 = stage_cost(&c, x2, 0.0);
-                }
-            }
-        }
-        let p_star = 0.5 * (a + b);
         s.lbj = (0..self.n_blocks)
             .map(|bb| {
                 let lo = c.p_d_w - self.blk_bus_max[bb];
                 let hi = c.p_d_w - self.blk_bus_min[bb];
-                let u_min = self.u[bb * LANES];
-                let f = Self::f_min(&c, lo, hi, p_star);
-                // f may be BIG (whole block beyond the pack limit): keep it BIG.
-                f + c.ce * u_min
+                self.lb_stage(&c, lo, hi)
             })
             .collect();
         if let Some(v) = &s.v_next {
@@ -630,6 +683,11 @@ impl Problem for HessProblem<'_> {
         if self.mode == KernelMode::Scalar {
             return reference_best(self, s.k, x, s.v_next.as_deref());
         }
-        self.best_at_state(s, x)
+        match self.isa {
+            #[cfg(target_arch = "x86_64")]
+            // SAFETY: Isa::detect() returned Avx2 or better only after checking AVX2.
+            Isa::Avx512 | Isa::Avx2 => unsafe { best_at_state_avx2(self, s, x) },
+            _ => self.best_at_state(s, x),
+        }
     }
 }

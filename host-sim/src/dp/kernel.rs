@@ -18,7 +18,7 @@ pub const BIG: f64 = 1e300;
 pub const INFEASIBLE: f64 = 1e280;
 
 /// exp(x) by Cody–Waite range reduction and a degree-13 Taylor polynomial: branch-free and
-/// vectorisable (libm's exp is a call that blocks auto-vectorisation). Relative error ≤ 4e-16
+/// vectorisable (libm's exp is a call that blocks auto-vectorisation). Relative error ≤ 5e-16
 /// on [-700, 700] (checked against `f64::exp` in the unit tests); arguments are clamped there.
 #[inline(always)]
 pub fn exp_poly(x: f64) -> f64 {
@@ -31,21 +31,24 @@ pub fn exp_poly(x: f64) -> f64 {
     let t = x * LOG2E + MAGIC;
     let n = t - MAGIC;
     let r = (x - n * LN2_HI) - n * LN2_LO;
-    // Horner on 1/k!, k = 0..=13 (|r| ≤ 0.347, truncation error < 1e-17 relative).
-    let mut p = 1.0 / 6_227_020_800.0;
-    p = p * r + 1.0 / 479_001_600.0;
-    p = p * r + 1.0 / 39_916_800.0;
-    p = p * r + 1.0 / 3_628_800.0;
-    p = p * r + 1.0 / 362_880.0;
-    p = p * r + 1.0 / 40_320.0;
-    p = p * r + 1.0 / 5_040.0;
-    p = p * r + 1.0 / 720.0;
-    p = p * r + 1.0 / 120.0;
-    p = p * r + 1.0 / 24.0;
-    p = p * r + 1.0 / 6.0;
-    p = p * r + 0.5;
-    p = p * r + 1.0;
-    p = p * r + 1.0;
+    // Estrin's scheme on 1/k!, k = 0..=13 (|r| ≤ 0.347, truncation error < 1e-17 relative):
+    // a dependency depth of ~8 operations instead of Horner's 26.
+    let r2 = r * r;
+    let r4 = r2 * r2;
+    let r8 = r4 * r4;
+    let q0 = 1.0 + r;
+    let q1 = 0.5 + r * (1.0 / 6.0);
+    let q2 = 1.0 / 24.0 + r * (1.0 / 120.0);
+    let q3 = 1.0 / 720.0 + r * (1.0 / 5_040.0);
+    let q4 = 1.0 / 40_320.0 + r * (1.0 / 362_880.0);
+    let q5 = 1.0 / 3_628_800.0 + r * (1.0 / 39_916_800.0);
+    let q6 = 1.0 / 479_001_600.0 + r * (1.0 / 6_227_020_800.0);
+    let s0 = q0 + r2 * q1;
+    let s1 = q2 + r2 * q3;
+    let s2 = q4 + r2 * q5;
+    let t0 = s0 + r4 * s1;
+    let t1 = s2 + r4 * q6;
+    let p = t0 + r8 * t1;
     let ni = (t.to_bits() as i64).wrapping_sub(MAGIC.to_bits() as i64);
     let scale = f64::from_bits(((ni + 1023) as u64) << 52);
     p * scale
@@ -98,6 +101,26 @@ fn stage_cost_law<const EXACT: bool>(c: &StepCoeffs, p: f64, u: f64) -> f64 {
     } else {
         cost
     }
+}
+
+/// The two parts of J for battery power `p` (for the pruning bounds): degradation cost and the
+/// battery's internal power P_bat,int; `None` beyond the pack limit.
+#[inline(always)]
+pub fn battery_parts(c: &StepCoeffs, p: f64) -> Option<(f64, f64)> {
+    let disc = c.voc2 - c.four_r * p;
+    if disc < 0.0 {
+        return None;
+    }
+    let i = if c.exact_law {
+        2.0 * p / (c.voc_v + disc.sqrt())
+    } else {
+        p / c.voc_v
+    };
+    let ai = i.abs();
+    Some((
+        c.a_deg * ai * exp_poly(c.e0 + c.e1 * ai),
+        p + i * i * c.r_ohm,
+    ))
 }
 
 /// The SC side of one grid state for a block of controls, precomputed once per candidate.
@@ -169,7 +192,7 @@ mod tests {
             let (a, b) = (exp_poly(x), x.exp());
             worst = worst.max(((a - b) / b).abs());
         }
-        assert!(worst < 4e-16, "worst relative error {worst:e}");
+        assert!(worst < 5e-16, "worst relative error {worst:e}");
         assert_eq!(exp_poly(0.0), 1.0);
     }
 }
