@@ -188,16 +188,16 @@ impl<'a> HessProblem<'a> {
         let mut blk_term = vec![false; n * n_blocks];
         for i in 0..n {
             let soc = grid.node(i);
-            for j in 0..m {
+            for (j, &uj) in u.iter().enumerate().take(m) {
                 let o = i * m_pad + j;
                 let bb = j / LANES;
                 // The SC side from the plant's own functions (MODEL.md §5, §6).
-                let i_sc = sc.current_a(soc, u[j]);
-                let bus = plant.dcdc.bus_power_w(sc.terminal_power_w(i_sc, u[j]));
+                let i_sc = sc.current_a(soc, uj);
+                let bus = plant.dcdc.bus_power_w(sc.terminal_power_w(i_sc, uj));
                 t.bus_w[o] = bus;
                 blk_bus_min[bb] = blk_bus_min[bb].min(bus);
                 blk_bus_max[bb] = blk_bus_max[bb].max(bus);
-                let Ok((next, _, _)) = plant.sc_side(soc, u[j]) else {
+                let Ok((next, _, _)) = plant.sc_side(soc, uj) else {
                     continue;
                 };
                 let Some((lo, w)) = grid.locate(next) else {
@@ -311,7 +311,7 @@ impl<'a> HessProblem<'a> {
     fn lb_stage(&self, c: &StepCoeffs, lo: f64, hi: f64) -> f64 {
         let p_max = c.voc2 / c.four_r;
         let hi = hi.min(p_max);
-        if !(lo <= hi) {
+        if lo.is_nan() || hi.is_nan() || lo > hi {
             return BIG;
         }
         let eta = self.plant.dcdc.efficiency;
@@ -424,8 +424,8 @@ impl<'a> HessProblem<'a> {
         let cut = best.0 + PRUNE_SLACK * best.0.abs();
         let mut list = [0u8; MAX_BLOCKS];
         let mut n_list = 0;
-        for b in 0..nb {
-            if b != first.1 && lb[b] <= cut {
+        for (b, &l) in lb.iter().enumerate().take(nb) {
+            if b != first.1 && l <= cut {
                 list[n_list] = b as u8;
                 n_list += 1;
             }

@@ -1,5 +1,6 @@
 //! `hess reproduce`: the paper's tables recomputed, with the paper's value beside ours.
 
+pub mod figures;
 pub mod paper;
 
 use crate::cycle::Cycle;
@@ -174,7 +175,31 @@ pub struct ReproduceReport {
 pub fn reproduce(out: &Path) -> Result<ReproduceReport> {
     let t4 = table4()?;
     let bo = battery_only_table()?;
-    let mut files = Vec::new();
+    // DP and sizing (MODEL.md §9–§10): the resumable sweep lives under out/size.
+    let sweep = crate::size::run_paper(&crate::size::SizeOptions {
+        out_dir: out.join("size"),
+        rule: crate::size::DEFAULT_RULE.parse()?,
+        era: None,
+        fresh: false,
+        progress: false,
+    })?;
+    let selection = crate::size::selection_rows(&sweep);
+    let dp = crate::size::dp_table()?;
+    let dp_rows: Vec<_> = dp.iter().map(|(r, _)| r.clone()).collect();
+    let mut figs = vec!["fig5_mass_volume.svg".to_string()];
+    figures::fig5(&["sedan", "suv", "bus", "truck"], &out.join(&figs[0]))?;
+    for r in &sweep {
+        let name = format!("fig6_{}_{}.svg", r.vehicle, r.cycle);
+        figures::fig6(r, &out.join(&name))?;
+        figs.push(name);
+    }
+    for (r, trace) in &dp {
+        let name = format!("fig8_{}_{}.svg", r.vehicle, r.cycle);
+        let title = format!("{} {} (SC {}, SoC_sc 0.75)", r.vehicle, r.cycle, r.sc);
+        figures::fig8(trace, &title, &out.join(&name))?;
+        figs.push(name);
+    }
+    let mut files = figs;
     let mut put = |name: &str, text: String| -> Result<()> {
         write_atomic(&out.join(name), text.as_bytes())?;
         files.push(name.to_string());
@@ -184,10 +209,19 @@ pub fn reproduce(out: &Path) -> Result<ReproduceReport> {
     put("table4_physicals.md", table4_markdown(&t4))?;
     put("battery_only.csv", csv_string(&bo)?)?;
     put("battery_only.md", battery_only_markdown(&bo))?;
+    put("dp_tab_comp.csv", csv_string(&dp_rows)?)?;
+    put("dp_tab_comp.md", crate::size::dp_markdown(&dp_rows))?;
+    put("size_selection.csv", csv_string(&selection)?)?;
+    put("size_selection.md", crate::size::selection_markdown(&selection))?;
     let mut report = String::from("# hess reproduction report\n\nModel: MODEL.md defaults (built-in presets). Paper values are labelled \"paper\".\n\n");
     report.push_str(&table4_markdown(&t4));
     report.push('\n');
     report.push_str(&battery_only_markdown(&bo));
+    report.push('\n');
+    report.push_str(&crate::size::dp_markdown(&dp_rows));
+    report.push('\n');
+    report.push_str(&crate::size::selection_markdown(&selection));
+    report.push_str("\nFigures: fig5_mass_volume.svg (paper Fig. 5), fig6_*.svg (Fig. 6), fig8_*.svg (Fig. 8); per-candidate sweep results under size/.\n");
     put("report.md", report)?;
     Ok(ReproduceReport {
         out_dir: out.display().to_string(),

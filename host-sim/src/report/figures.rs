@@ -1,0 +1,313 @@
+//! SVG figures (plotters): paper Fig. 5 (mass and volume of the SC candidates), Fig. 6 (capacity
+//! loss and SC cost against total cells for the three initial SoC) and Fig. 8 (DP power split and
+//! SoC trajectories). Each figure is rendered into memory and written atomically.
+
+use crate::output::write_atomic;
+use crate::presets::Preset;
+use crate::simulate::TraceRow;
+use crate::size::ScenarioResult;
+use crate::sizing::{candidate_configs, pack_physicals};
+use anyhow::{anyhow, Result};
+use plotters::prelude::*;
+use std::path::Path;
+
+fn pe<E: std::fmt::Debug>(e: E) -> anyhow::Error {
+    anyhow!("plotting: {e:?}")
+}
+
+const PALETTE: [RGBColor; 6] = [
+    RGBColor(31, 119, 180),
+    RGBColor(255, 127, 14),
+    RGBColor(44, 160, 44),
+    RGBColor(214, 39, 40),
+    RGBColor(148, 103, 189),
+    RGBColor(140, 86, 75),
+];
+
+/// (min, max) padded by 5 % (and never empty).
+fn range(vals: impl Iterator<Item = f64>) -> (f64, f64) {
+    let (lo, hi) = vals
+        .filter(|v| v.is_finite())
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| {
+            (a.min(v), b.max(v))
+        });
+    if !lo.is_finite() {
+        return (0.0, 1.0);
+    }
+    let pad = ((hi - lo) * 0.05).max(hi.abs() * 1e-3).max(1e-12);
+    (lo - pad, hi + pad)
+}
+
+/// Paper Fig. 5: SC pack mass and volume of every candidate of every vehicle, against total cells.
+pub fn fig5(vehicles: &[&str], path: &Path) -> Result<()> {
+    let mut data = Vec::new();
+    for v in vehicles {
+        let p = Preset::load(v)?;
+        let pts: Vec<(f64, f64, f64)> = candidate_configs(&p)
+            .into_iter()
+            .map(|c| {
+                let ph = pack_physicals(&p, c);
+                (c.cells() as f64, ph.mass_kg, ph.volume_m3)
+            })
+            .collect();
+        data.push((v.to_string(), pts));
+    }
+    let mut svg = String::new();
+    {
+        let root = SVGBackend::with_string(&mut svg, (1000, 800)).into_drawing_area();
+        root.fill(&WHITE).map_err(pe)?;
+        let (top, bottom) = root.split_vertically(400);
+        let all = || data.iter().flat_map(|(_, p)| p.iter());
+        let (x0, x1) = range(all().map(|p| p.0));
+        for (area, which, label) in [
+            (&top, 1, "SC pack mass [kg]"),
+            (&bottom, 2, "SC pack volume [m³]"),
+        ] {
+            let (y0, y1) = range(all().map(|p| if which == 1 { p.1 } else { p.2 }));
+            let mut chart = ChartBuilder::on(area)
+                .caption(
+                    format!("Fig. 5: {label} of every sizing candidate (MODEL.md §9)"),
+                    ("sans-serif", 18),
+                )
+                .margin(12)
+                .x_label_area_size(40)
+                .y_label_area_size(70)
+                .build_cartesian_2d(x0..x1, y0..y1)
+                .map_err(pe)?;
+            chart
+                .configure_mesh()
+                .x_desc("total cells Ns·Np")
+                .y_desc(label)
+                .draw()
+                .map_err(pe)?;
+            for (k, (name, pts)) in data.iter().enumerate() {
+                let c = PALETTE[k % PALETTE.len()];
+                chart
+                    .draw_series(pts.iter().map(|p| {
+                        Circle::new((p.0, if which == 1 { p.1 } else { p.2 }), 3, c.filled())
+                    }))
+                    .map_err(pe)?
+                    .label(format!("{name} ({} candidates)", pts.len()))
+                    .legend(move |(x, y)| Circle::new((x, y), 4, c.filled()));
+            }
+            chart
+                .configure_series_labels()
+                .position(SeriesLabelPosition::UpperLeft)
+                .background_style(WHITE.mix(0.85))
+                .border_style(BLACK)
+                .draw()
+                .map_err(pe)?;
+        }
+        root.present().map_err(pe)?;
+    }
+    write_atomic(path, svg.as_bytes())
+}
+
+/// Paper Fig. 6 for one scenario: capacity loss (each initial SoC) and SC cost against total cells,
+/// with the selected size and the paper's choice marked.
+pub fn fig6(r: &ScenarioResult, path: &Path) -> Result<()> {
+    let cands: Vec<_> = r.candidates.iter().filter(|c| c.feasible).collect();
+    let mut svg = String::new();
+    {
+        let root = SVGBackend::with_string(&mut svg, (1000, 800)).into_drawing_area();
+        root.fill(&WHITE).map_err(pe)?;
+        let (top, bottom) = root.split_vertically(430);
+        let (x0, x1) = range(cands.iter().map(|c| c.cells as f64));
+        let (y0, y1) = range(
+            cands
+                .iter()
+                .flat_map(|c| c.per_soc0.iter().map(|s| s.capacity_loss_pct)),
+        );
+        let mut chart = ChartBuilder::on(&top)
+            .caption(
+                format!(
+                    "Fig. 6: {} — DP capacity loss vs SC size (battery-only {:.3e} %)",
+                    r.label, r.battery_only.capacity_loss_pct
+                ),
+                ("sans-serif", 18),
+            )
+            .margin(12)
+            .x_label_area_size(40)
+            .y_label_area_size(80)
+            .build_cartesian_2d(x0..x1, y0..y1)
+            .map_err(pe)?;
+        chart
+            .configure_mesh()
+            .x_desc("total cells Ns·Np")
+            .y_desc("capacity loss over the cycle [%]")
+            .y_label_formatter(&|v| format!("{v:.2e}"))
+            .draw()
+            .map_err(pe)?;
+        let n_soc = cands.first().map_or(0, |c| c.per_soc0.len());
+        for q in 0..n_soc {
+            let c = PALETTE[q % PALETTE.len()];
+            let soc0 = cands[0].per_soc0[q].soc_sc0;
+            chart
+                .draw_series(cands.iter().map(|cd| {
+                    Circle::new(
+                        (cd.cells as f64, cd.per_soc0[q].capacity_loss_pct),
+                        2,
+                        c.filled(),
+                    )
+                }))
+                .map_err(pe)?
+                .label(format!("SoC_sc,0 = {soc0:.2}"))
+                .legend(move |(x, y)| Circle::new((x, y), 4, c.filled()));
+        }
+        for (which, colour, name) in [
+            (&r.selected_candidate, BLACK, "selected"),
+            (&r.paper_candidate, RED, "paper Table 4"),
+        ] {
+            if let Some(c) = which {
+                chart
+                    .draw_series(std::iter::once(Cross::new(
+                        (c.cells as f64, c.mean_capacity_loss_pct),
+                        8,
+                        colour.stroke_width(2),
+                    )))
+                    .map_err(pe)?
+                    .label(format!("{name}: {} (mean over SoC_sc,0)", c.sc))
+                    .legend(move |(x, y)| Cross::new((x, y), 5, colour.stroke_width(2)));
+            }
+        }
+        chart
+            .configure_series_labels()
+            .position(SeriesLabelPosition::UpperRight)
+            .background_style(WHITE.mix(0.85))
+            .border_style(BLACK)
+            .draw()
+            .map_err(pe)?;
+        let (c0, c1) = range(cands.iter().map(|c| c.sc_cost_cny));
+        let mut chart = ChartBuilder::on(&bottom)
+            .caption(
+                format!("SC initial cost, era {}", r.era),
+                ("sans-serif", 16),
+            )
+            .margin(12)
+            .x_label_area_size(40)
+            .y_label_area_size(80)
+            .build_cartesian_2d(x0..x1, c0..c1)
+            .map_err(pe)?;
+        chart
+            .configure_mesh()
+            .x_desc("total cells Ns·Np")
+            .y_desc("SC cost [CNY]")
+            .draw()
+            .map_err(pe)?;
+        chart
+            .draw_series(
+                cands
+                    .iter()
+                    .map(|c| Circle::new((c.cells as f64, c.sc_cost_cny), 2, PALETTE[3].filled())),
+            )
+            .map_err(pe)?;
+        root.present().map_err(pe)?;
+    }
+    write_atomic(path, svg.as_bytes())
+}
+
+/// Paper Fig. 8: the DP's power split (P_d, battery and SC bus-side power) and the SoC
+/// trajectories of one re-simulated run.
+pub fn fig8(trace: &[TraceRow], title: &str, path: &Path) -> Result<()> {
+    if trace.is_empty() {
+        return Err(anyhow!("fig8: empty trace"));
+    }
+    let t1 = trace.last().map_or(1.0, |r| r.time_s + 1.0);
+    let kw = |w: f64| w / 1000.0;
+    let series: [(&str, Vec<(f64, f64)>); 3] = [
+        (
+            "P_d",
+            trace.iter().map(|r| (r.time_s, kw(r.p_d_w))).collect(),
+        ),
+        (
+            "P_bat",
+            trace.iter().map(|r| (r.time_s, kw(r.p_bat_w))).collect(),
+        ),
+        (
+            "SC to bus (P_d − P_bat)",
+            trace
+                .iter()
+                .map(|r| (r.time_s, kw(r.p_d_w - r.shortfall_w - r.p_bat_w)))
+                .collect(),
+        ),
+    ];
+    let mut svg = String::new();
+    {
+        let root = SVGBackend::with_string(&mut svg, (1200, 800)).into_drawing_area();
+        root.fill(&WHITE).map_err(pe)?;
+        let (top, bottom) = root.split_vertically(460);
+        let (y0, y1) = range(series.iter().flat_map(|(_, s)| s.iter().map(|p| p.1)));
+        let mut chart = ChartBuilder::on(&top)
+            .caption(
+                format!("Fig. 8: {title} — DP power split"),
+                ("sans-serif", 18),
+            )
+            .margin(12)
+            .x_label_area_size(40)
+            .y_label_area_size(70)
+            .build_cartesian_2d(0.0..t1, y0..y1)
+            .map_err(pe)?;
+        chart
+            .configure_mesh()
+            .x_desc("time [s]")
+            .y_desc("power [kW]")
+            .draw()
+            .map_err(pe)?;
+        for (k, (name, s)) in series.iter().enumerate() {
+            let c = PALETTE[k];
+            chart
+                .draw_series(LineSeries::new(s.iter().copied(), c.stroke_width(1)))
+                .map_err(pe)?
+                .label(*name)
+                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], c));
+        }
+        chart
+            .configure_series_labels()
+            .position(SeriesLabelPosition::UpperRight)
+            .background_style(WHITE.mix(0.85))
+            .border_style(BLACK)
+            .draw()
+            .map_err(pe)?;
+        let soc: [(&str, Vec<(f64, f64)>); 2] = [
+            (
+                "SoC_sc",
+                trace.iter().map(|r| (r.time_s, r.soc_sc)).collect(),
+            ),
+            (
+                "SoC_bat",
+                trace.iter().map(|r| (r.time_s, r.soc_bat)).collect(),
+            ),
+        ];
+        let (s0, s1) = range(soc.iter().flat_map(|(_, s)| s.iter().map(|p| p.1)));
+        let mut chart = ChartBuilder::on(&bottom)
+            .caption("state of charge", ("sans-serif", 16))
+            .margin(12)
+            .x_label_area_size(40)
+            .y_label_area_size(70)
+            .build_cartesian_2d(0.0..t1, s0..s1)
+            .map_err(pe)?;
+        chart
+            .configure_mesh()
+            .x_desc("time [s]")
+            .y_desc("SoC")
+            .draw()
+            .map_err(pe)?;
+        for (k, (name, s)) in soc.iter().enumerate() {
+            let c = PALETTE[k + 3];
+            chart
+                .draw_series(LineSeries::new(s.iter().copied(), c.stroke_width(2)))
+                .map_err(pe)?
+                .label(*name)
+                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], c));
+        }
+        chart
+            .configure_series_labels()
+            .position(SeriesLabelPosition::LowerRight)
+            .background_style(WHITE.mix(0.85))
+            .border_style(BLACK)
+            .draw()
+            .map_err(pe)?;
+        root.present().map_err(pe)?;
+    }
+    write_atomic(path, svg.as_bytes())
+}
