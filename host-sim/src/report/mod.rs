@@ -212,7 +212,10 @@ pub fn reproduce(out: &Path) -> Result<ReproduceReport> {
     put("dp_tab_comp.csv", csv_string(&dp_rows)?)?;
     put("dp_tab_comp.md", crate::size::dp_markdown(&dp_rows))?;
     put("size_selection.csv", csv_string(&selection)?)?;
-    put("size_selection.md", crate::size::selection_markdown(&selection))?;
+    put(
+        "size_selection.md",
+        crate::size::selection_markdown(&selection),
+    )?;
     let mut report = String::from("# hess reproduction report\n\nModel: MODEL.md defaults (built-in presets). Paper values are labelled \"paper\".\n\n");
     report.push_str(&table4_markdown(&t4));
     report.push('\n');
