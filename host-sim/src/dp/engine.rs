@@ -176,43 +176,55 @@ pub struct Forward {
 }
 
 pub fn forward<P: Problem>(p: &P, t: &Tables, x0: f64) -> Forward {
+    forward_many(p, t, &[x0]).remove(0)
+}
+
+/// Forward passes from several initial states in lockstep, preparing each step once.
+pub fn forward_many<P: Problem>(p: &P, t: &Tables, x0: &[f64]) -> Vec<Forward> {
     let steps = p.n_steps();
-    let mut x = x0;
-    let mut states = vec![x0];
-    let mut controls = Vec::with_capacity(steps);
-    let mut cost = 0.0;
-    let mut feasible = true;
+    let mut runs: Vec<Forward> = x0
+        .iter()
+        .map(|&x| Forward {
+            controls: Vec::with_capacity(steps),
+            states: vec![x],
+            cost: 0.0,
+            value0: t.value_at(0, x),
+            feasible: true,
+        })
+        .collect();
     for k in 0..steps {
         let v_next = t.value.get(k + 1).map(|v| v.as_slice());
         let step = p.prepare(k, v_next);
-        let (v, j) = p.best_at(&step, x);
-        if v >= INFEASIBLE {
-            feasible = false;
-        }
-        controls.push(j);
-        match p.stage(k, x, j as usize) {
-            Some((c, next)) => {
-                cost += c;
-                x = next;
+        for f in runs.iter_mut() {
+            let x = *f.states.last().unwrap_or(&0.0);
+            let (v, j) = p.best_at(&step, x);
+            if v >= INFEASIBLE {
+                f.feasible = false;
             }
-            None => {
-                feasible = false;
-                cost = BIG;
+            f.controls.push(j);
+            match p.stage(k, x, j as usize) {
+                Some((c, next)) => {
+                    f.cost += c;
+                    f.states.push(next);
+                }
+                None => {
+                    f.feasible = false;
+                    f.states.push(x);
+                }
             }
         }
-        states.push(x);
     }
-    match p.terminal(x) {
-        Some(tc) => cost += tc,
-        None => feasible = false,
+    for f in runs.iter_mut() {
+        let x = *f.states.last().unwrap_or(&0.0);
+        match p.terminal(x) {
+            Some(tc) => f.cost += tc,
+            None => f.feasible = false,
+        }
+        if !f.feasible {
+            f.cost = BIG;
+        }
     }
-    Forward {
-        controls,
-        states,
-        cost: if feasible { cost } else { BIG },
-        value0: t.value_at(0, x0),
-        feasible,
-    }
+    runs
 }
 
 #[cfg(test)]

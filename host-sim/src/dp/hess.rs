@@ -7,11 +7,11 @@
 //! precomputed once per candidate; per step only the battery side runs, in blocks of
 //! [`LANES`] controls with run-time selected AVX-512 / AVX2 / portable code, and blocks whose
 //! lower bound exceeds the best value found are skipped (exact branch and bound: J_k has a
-//! closed-form lower bound per block, see [`HessProblem::lb_stage`]; the interpolated cost-to-go
+//! closed-form lower bound per block, see [`HessProblem::lb_stages`]; the interpolated cost-to-go
 //! is bounded below by the minimum of the nodes it mixes).
 
 use super::engine::{interp, reference_best, Grid, Problem, BIG, INFEASIBLE};
-use super::kernel::{battery_parts, eval_block_tables, stage_cost, BlockTables, StepCoeffs, LANES};
+use super::kernel::{eval_block_tables, stage_cost, BlockTables, StepCoeffs, LANES};
 use crate::plant::{Plant, PlantState};
 use crate::presets::{AgingMode, CurrentLaw, DpConfig};
 use crate::supercap::ScPack;
@@ -301,24 +301,21 @@ impl<'a> HessProblem<'a> {
         ok.then(|| (bus, sq.sqrt()))
     }
 
-    /// Lower bound of J_k over the controls of one block, whose battery powers lie in [lo, hi].
+    /// Lower bound of J_k over the controls of each block, whose battery powers lie in [lo, hi] (the range
+    /// of P_d − bus over the block); evaluated lane-wise over the blocks.
     ///
     /// Every SC loss is ≥ 0, so u ≥ h(bus) with h the lossless inverse of the converter (bus/η
     /// discharging, η·bus charging), and J = C_deg(P) + ce·(P_int(P) + u) ≥ C_deg(P) + E(P) with
     /// E(P) = ce·(P_int(P) + h(P_d − P)). C_deg is smallest at the P closest to 0 (|I| grows with
     /// |P|); E is convex (P_int convex, h(P_d − P) convex with the kink at P = P_d), minimised
     /// where P_int'(P) equals the slope of h. Both minima are closed forms; their sum bounds J.
-    fn lb_stage(&self, c: &StepCoeffs, lo: f64, hi: f64) -> f64 {
-        let p_max = c.voc2 / c.four_r;
-        let hi = hi.min(p_max);
-        if lo.is_nan() || hi.is_nan() || lo > hi {
-            return BIG;
-        }
+    ///
+    /// Blocks wholly beyond the pack limit get BIG.
+    #[inline(always)]
+    fn lb_stages(&self, c: &StepCoeffs) -> Vec<f64> {
+        let nb = self.n_blocks;
         let eta = self.plant.dcdc.efficiency;
-        let h = |bus: f64| if bus >= 0.0 { bus / eta } else { bus * eta };
-        let e = |p: f64| battery_parts(c, p).map(|(_, pi)| c.ce * (pi + h(c.p_d_w - p)));
-        let deg = battery_parts(c, 0f64.clamp(lo, hi)).map_or(BIG, |(d, _)| d);
-        // P_int'(P) = s: exact law V/√(V² − 4RP) = s, P/V_oc law 1 + 2RP/V² = s.
+        let p_max = c.voc2 / c.four_r;
         let stationary = |s: f64| {
             if c.exact_law {
                 c.voc2 * (1.0 - 1.0 / (s * s)) / c.four_r
@@ -326,8 +323,7 @@ impl<'a> HessProblem<'a> {
                 (s - 1.0) * c.voc2 / (2.0 * c.r_ohm)
             }
         };
-        let p1 = stationary(1.0 / eta); // bus ≥ 0 side: P ≤ P_d
-        let p2 = stationary(eta); // bus < 0 side: P > P_d
+        let (p1, p2) = (stationary(1.0 / eta), stationary(eta));
         let p_min = if p1 <= c.p_d_w {
             p1
         } else if p2 >= c.p_d_w {
@@ -335,15 +331,49 @@ impl<'a> HessProblem<'a> {
         } else {
             c.p_d_w
         };
-        let ele = [p_min.clamp(lo, hi), lo, hi]
-            .into_iter()
-            .filter_map(e)
-            .fold(f64::INFINITY, f64::min);
-        if ele.is_finite() {
-            deg + ele
-        } else {
-            BIG
+        // points per block: [deg at P closest to 0, E at clamp(p_min), E at lo, E at hi]
+        let mut pts = vec![0.0; 4 * nb];
+        let mut valid = vec![false; nb];
+        for b in 0..nb {
+            let lo = c.p_d_w - self.blk_bus_max[b];
+            let hi = (c.p_d_w - self.blk_bus_min[b]).min(p_max);
+            valid[b] = !(lo.is_nan() || hi.is_nan() || lo > hi);
+            let (lo, hi) = if valid[b] { (lo, hi) } else { (0.0, 0.0) };
+            pts[4 * b] = 0f64.clamp(lo, hi);
+            pts[4 * b + 1] = p_min.clamp(lo, hi);
+            pts[4 * b + 2] = lo;
+            pts[4 * b + 3] = hi;
         }
+        let mut deg = vec![0.0; 4 * nb];
+        let mut ele = vec![0.0; 4 * nb];
+        for q in 0..4 * nb {
+            let p = pts[q];
+            let disc = c.voc2 - c.four_r * p;
+            let sq = disc.max(0.0).sqrt();
+            let i = if c.exact_law {
+                2.0 * p / (c.voc_v + sq)
+            } else {
+                p / c.voc_v
+            };
+            let ai = i.abs();
+            let d = c.a_deg * ai * super::kernel::exp_poly(c.e0 + c.e1 * ai);
+            let bus = c.p_d_w - p;
+            let h = if bus >= 0.0 { bus / eta } else { bus * eta };
+            let e = c.ce * ((p + i * i * c.r_ohm) + h);
+            let ok = disc >= 0.0;
+            deg[q] = if ok { d } else { BIG };
+            ele[q] = if ok { e } else { f64::INFINITY };
+        }
+        (0..nb)
+            .map(|b| {
+                let e = ele[4 * b + 1].min(ele[4 * b + 2]).min(ele[4 * b + 3]);
+                if valid[b] && e.is_finite() {
+                    deg[4 * b] + e
+                } else {
+                    BIG
+                }
+            })
+            .collect()
     }
 
     /// Range minimum of the next cost-to-go over nodes [a, b].
@@ -449,31 +479,57 @@ impl<'a> HessProblem<'a> {
     /// The values of one block at a continuous state `x` (forward pass).
     #[inline(always)]
     fn eval_block_at(&self, s: &HessStep, x: f64, b: usize, out: &mut [f64; LANES]) {
+        // Branch-free restatement of `sc_side_lane` + `Grid::locate` + `interp` per lane (same
+        // operations in the same order, so the same bits), so the lanes vectorise.
         let v: &[f64] = s.v_next.as_deref().unwrap_or(&self.zeros);
-        for (l, o) in out.iter_mut().enumerate() {
-            let j = b * LANES + l;
-            *o = BIG;
-            if j >= self.m {
-                continue;
+        let terminal = s.v_next.is_none();
+        let sc = &self.sc;
+        let (rating, eta, ts) = (
+            self.plant.dcdc.rating_w,
+            self.plant.dcdc.efficiency,
+            self.plant.ts_s,
+        );
+        let den = sc.capacitance_f * sc.v_max * sc.v_max;
+        let (smin2, smax2) = (sc.soc_min * sc.soc_min, sc.soc_max * sc.soc_max);
+        let g = self.grid;
+        let (n, h) = (g.n, g.step());
+        let node = |i: usize| {
+            if i + 1 == n {
+                g.hi
+            } else {
+                g.lo + i as f64 * h
             }
-            let u = self.u[j];
-            let Some((bus, next)) = self.sc_side_lane(x, u) else {
-                continue;
-            };
-            let tail = match &s.v_next {
-                None => {
-                    if (next - self.soc_final).abs() <= self.soc_final_tol {
-                        0.0
-                    } else {
-                        continue;
-                    }
+        };
+        let u: &[f64; LANES] = self.u[b * LANES..(b + 1) * LANES].try_into().unwrap();
+        for l in 0..LANES {
+            let u = u[l];
+            let i_sc = u / (x * sc.v_max);
+            let p_sc = u - i_sc * i_sc * sc.r_ohm;
+            let bus = if p_sc >= 0.0 { eta * p_sc } else { p_sc / eta };
+            let sq = x * x - 2.0 * u * ts / den;
+            let ok = (b * LANES + l) < self.m
+                && u.abs() <= rating
+                && sq >= smin2
+                && sq <= smax2
+                && i_sc.abs() <= sc.i_max_a;
+            let next = sq.max(0.0).sqrt();
+            let tail = if terminal {
+                if (next - self.soc_final).abs() <= self.soc_final_tol {
+                    0.0
+                } else {
+                    BIG
                 }
-                Some(_) => match self.grid.locate(next) {
-                    Some((lo, w)) => interp(v, lo, w),
-                    None => continue,
-                },
+            } else {
+                let pos = (next - g.lo) / h;
+                let near = ((pos + 0.5) as usize).min(n - 1);
+                let snapped = (next - node(near)).abs() <= super::engine::SNAP;
+                let lo_i = (pos as usize).min(n - 2);
+                let w = ((next - node(lo_i)) / (node(lo_i + 1) - node(lo_i))).clamp(0.0, 1.0);
+                let (lo, w) = if snapped { (near, 0.0) } else { (lo_i, w) };
+                interp(v, lo, w)
             };
-            *o = (stage_cost(&s.c, s.c.p_d_w - bus, u) + tail).min(BIG);
+            let total = (stage_cost(&s.c, s.c.p_d_w - bus, u) + tail).min(BIG);
+            out[l] = if ok { total } else { BIG };
         }
     }
 
@@ -525,14 +581,24 @@ impl<'a> HessProblem<'a> {
                 eval(b, &mut best);
             }
         } else {
-            let lbs: Vec<f64> = (0..self.n_blocks)
-                .map(|b| s.lbj[b] + self.lbv_at(s, x, b))
-                .collect();
-            let first = (0..self.n_blocks)
-                .min_by(|&a, &b| lbs[a].total_cmp(&lbs[b]))
-                .unwrap_or(0);
+            const MAX_BLOCKS: usize = 64;
+            if self.n_blocks > MAX_BLOCKS {
+                for b in 0..self.n_blocks {
+                    eval(b, &mut best);
+                }
+                return (best.0.min(BIG), best.1);
+            }
+            let mut lbs = [0.0f64; MAX_BLOCKS];
+            let mut first = (f64::INFINITY, 0);
+            for (b, l) in lbs.iter_mut().enumerate().take(self.n_blocks) {
+                *l = s.lbj[b] + self.lbv_at(s, x, b);
+                if *l < first.0 {
+                    first = (*l, b);
+                }
+            }
+            let first = first.1;
             eval(first, &mut best);
-            for (b, &lb) in lbs.iter().enumerate() {
+            for (b, &lb) in lbs.iter().enumerate().take(self.n_blocks) {
                 if b != first && lb <= best.0 + PRUNE_SLACK * best.0.abs() {
                     eval(b, &mut best);
                 }
@@ -573,6 +639,12 @@ unsafe fn node_best_avx2<const EXACT: bool>(p: &HessProblem, s: &HessStep, i: us
 #[target_feature(enable = "avx2,fma")]
 unsafe fn best_at_state_avx2(p: &HessProblem, s: &HessStep, x: f64) -> (f64, u32) {
     p.best_at_state(s, x)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+unsafe fn lb_stages_avx2(p: &HessProblem, c: &StepCoeffs) -> Vec<f64> {
+    p.lb_stages(c)
 }
 
 impl Problem for HessProblem<'_> {
@@ -617,13 +689,12 @@ impl Problem for HessProblem<'_> {
         if self.mode != KernelMode::Pruned {
             return s;
         }
-        s.lbj = (0..self.n_blocks)
-            .map(|bb| {
-                let lo = c.p_d_w - self.blk_bus_max[bb];
-                let hi = c.p_d_w - self.blk_bus_min[bb];
-                self.lb_stage(&c, lo, hi)
-            })
-            .collect();
+        s.lbj = match self.isa {
+            #[cfg(target_arch = "x86_64")]
+            // SAFETY: Isa::detect() returned Avx2 or better only after checking AVX2.
+            Isa::Avx512 | Isa::Avx2 => unsafe { lb_stages_avx2(self, &c) },
+            _ => self.lb_stages(&c),
+        };
         if let Some(v) = &s.v_next {
             let n = self.grid.n;
             let levels = (usize::BITS - n.leading_zeros()) as usize;

@@ -84,10 +84,11 @@ pub fn solve(
         }
     }
     let tables = engine::backward(&p);
+    let forwards = engine::forward_many(&p, &tables, soc0);
     let trajs = soc0
         .iter()
-        .map(|&x0| {
-            let f = engine::forward(&p, &tables, x0);
+        .zip(forwards)
+        .map(|(&x0, f)| {
             let u_w: Vec<f64> = f
                 .controls
                 .iter()
