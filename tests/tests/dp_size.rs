@@ -2,7 +2,7 @@
 //! Pareto front; the Sedan sweep (62 candidates) runs by default.
 
 use hess::size::{self, Rule, SizeOptions};
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 fn scratch(name: &str) -> PathBuf {
     let d = std::env::temp_dir().join(format!("hess-dp-size-{}-{name}", std::process::id()));
@@ -10,9 +10,9 @@ fn scratch(name: &str) -> PathBuf {
     d
 }
 
-fn opts(dir: &PathBuf, fresh: bool) -> SizeOptions {
+fn opts(dir: &Path, fresh: bool) -> SizeOptions {
     SizeOptions {
-        out_dir: dir.clone(),
+        out_dir: dir.to_path_buf(),
         rule: size::DEFAULT_RULE.parse().unwrap(),
         era: None,
         fresh,
