@@ -283,7 +283,9 @@ struct SizeArgs {
     /// Results directory (one file per finished candidate; a rerun resumes).
     #[arg(long, default_value = "results/size")]
     out: PathBuf,
-    /// Selection rule: min-loss | min-cost | fewest-cells-within=PCT (see `hess size --help`).
+    /// Selection rule. min-loss: smallest battery capacity loss (mean over the initial SoC);
+    /// min-cost: smallest operation cost (mean); fewest-cells-within=PCT: the fewest cells whose
+    /// capacity-loss reduction is at least (100 − PCT) % of the best candidate's.
     #[arg(long, default_value = hess::size::DEFAULT_RULE)]
     rule: String,
     /// Price era (default: the preset's default era).
