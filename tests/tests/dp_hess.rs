@@ -241,3 +241,35 @@ fn exact_aging_is_refused() {
     let e = s.problem(KernelMode::Pruned).err().unwrap().to_string();
     assert!(e.contains("frozen"), "{e}");
 }
+
+/// Pruning is exact on the smallest, the paper's and the largest candidate of every scenario:
+/// pruned and exhaustive backward passes give bit-identical tables, and identical forward
+/// controls from every initial SoC.
+#[test]
+fn pruning_is_exact_across_candidates() {
+    if !slow() {
+        eprintln!("skipped (set HESS_SLOW_TESTS=1)");
+        return;
+    }
+    for sc in SCENARIOS {
+        let p = Preset::load(sc.vehicle).unwrap();
+        let all = hess::sizing::candidate_configs(&p);
+        let picks = [
+            all[0].to_string(),
+            sc.paper_sc.to_string(),
+            all[all.len() - 1].to_string(),
+        ];
+        for cand in picks {
+            let s = setup(sc.vehicle, sc.cycle, &cand);
+            let ex = s.problem(KernelMode::Exhaustive).unwrap();
+            let pr = s.problem(KernelMode::Pruned).unwrap();
+            let (te, tp) = (engine::backward(&ex), engine::backward(&pr));
+            assert_eq!(te.value, tp.value, "{} {cand}", sc.label);
+            assert_eq!(te.policy, tp.policy, "{} {cand}", sc.label);
+            for x0 in [0.5, 0.75, 0.95] {
+                let (fe, fp) = (engine::forward(&ex, &te, x0), engine::forward(&pr, &tp, x0));
+                assert_eq!(fe.controls, fp.controls, "{} {cand} {x0}", sc.label);
+            }
+        }
+    }
+}
