@@ -3,7 +3,8 @@
 //! sweep candidate. A transition is one (state, control, step) triple: 101 × 251 × steps per pass.
 //!
 //! `cargo bench -p host-sim --bench dp` (single-threaded; the sweep runs one pass per core).
-//! `HESS_BENCH_REPS=N` sets the repetitions (default 5, best time reported).
+//! `HESS_BENCH_REPS=N` sets the repetitions (default 5, best time reported);
+//! `HESS_BENCH_SKIP_SLOW=1` skips the exhaustive and scalar reference passes.
 use hess::cycle::Cycle;
 use hess::dp::{self, engine, DpSetup, Isa, KernelMode};
 use hess::presets::Preset;
@@ -26,15 +27,21 @@ fn main() {
         .ok()
         .and_then(|s| s.parse().ok())
         .unwrap_or(5);
-    let preset = Preset::load("bus").unwrap();
-    let cycle = Cycle::builtin("china_city_bus").unwrap();
-    let sc = "166s1p".parse().unwrap();
+    // HESS_BENCH_CASE="truck chtc_ht 200s5p" benches another vehicle / cycle / pack.
+    let case =
+        std::env::var("HESS_BENCH_CASE").unwrap_or_else(|_| "bus china_city_bus 166s1p".into());
+    let parts: Vec<&str> = case.split_whitespace().collect();
+    assert_eq!(parts.len(), 3, "HESS_BENCH_CASE = \"vehicle cycle NsXp\"");
+    let skip_slow = std::env::var("HESS_BENCH_SKIP_SLOW").is_ok_and(|v| v == "1");
+    let preset = Preset::load(parts[0]).unwrap();
+    let cycle = Cycle::builtin(parts[1]).unwrap();
+    let sc = parts[2].parse().unwrap();
     let t_setup = best_of(reps, || DpSetup::new(&preset, &cycle, sc, None).unwrap());
     let setup = DpSetup::new(&preset, &cycle, sc, None).unwrap();
     let steps = setup.p_d_w.len();
     let transitions = (preset.dp.soc_points * preset.dp.control_points * steps) as f64;
     println!(
-        "Bus 166s1p on china_city_bus: {} states × {} controls × {steps} steps = {:.3e} transitions per backward pass",
+        "{case}: {} states × {} controls × {steps} steps = {:.3e} transitions per backward pass",
         preset.dp.soc_points, preset.dp.control_points, transitions
     );
     println!("detected ISA: {:?}", Isa::detect());
@@ -49,6 +56,9 @@ fn main() {
     );
     for isa in [Isa::Avx512, Isa::Avx2, Isa::Portable] {
         for mode in [KernelMode::Pruned, KernelMode::Exhaustive] {
+            if mode == KernelMode::Exhaustive && skip_slow {
+                continue;
+            }
             let mut p = setup.problem(mode).unwrap();
             p.set_isa(isa);
             if p.isa() != isa {
@@ -63,7 +73,7 @@ fn main() {
             );
         }
     }
-    let t = best_of(1, || {
+    let t = best_of(usize::from(!skip_slow), || {
         engine::backward(&setup.problem(KernelMode::Scalar).unwrap())
     });
     println!(

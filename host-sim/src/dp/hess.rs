@@ -557,13 +557,20 @@ impl<'a> HessProblem<'a> {
                     BIG
                 }
             }
-            Some(_) => {
-                let h = self.grid.step();
-                let n = self.grid.n;
-                // truncation toward 0 = floor here (saturating at 0); +1 covers the ceiling
-                let a = (((next_lo - self.grid.lo) / h - 1e-6) as usize).min(n - 1);
-                let z = (((next_hi - self.grid.lo) / h + 1e-6) as usize + 1).min(n - 1);
-                self.rmq(s, a, z.max(a))
+            Some(v) => {
+                // V_interp is piecewise linear: its minimum over [next_lo, next_hi] is at an end
+                // or at a node inside.
+                let (Some((a, wa)), Some((z, wz))) =
+                    (self.grid.locate(next_lo), self.grid.locate(next_hi))
+                else {
+                    return BIG;
+                };
+                let ends = interp(v, a, wa).min(interp(v, z, wz));
+                if a < z {
+                    ends.min(self.rmq(s, a + 1, z))
+                } else {
+                    ends
+                }
             }
         }
     }
