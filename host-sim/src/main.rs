@@ -61,6 +61,9 @@ enum Cmd {
     Reproduce {
         #[arg(long, default_value = "results")]
         out: PathBuf,
+        /// Skip the SC sizing sweep (3,700 DP passes, minutes); the DP table and Fig. 5/8 remain.
+        #[arg(long)]
+        skip_sizing: bool,
     },
 }
 
@@ -622,8 +625,8 @@ fn run(cli: Cli) -> Result<()> {
                 print!("{}", hess::size::text(&r));
             }
         }
-        Cmd::Reproduce { out } => {
-            let r = hess::report::reproduce(&out)
+        Cmd::Reproduce { out, skip_sizing } => {
+            let r = hess::report::reproduce_with(&out, !skip_sizing)
                 .with_context(|| format!("reproduce into {}", out.display()))?;
             for f in &r.files {
                 println!("wrote {}/{f}", r.out_dir);

@@ -812,6 +812,9 @@ pub fn selection_rows(results: &[ScenarioResult]) -> Vec<SelectionRow> {
 }
 
 pub fn selection_markdown(rows: &[SelectionRow]) -> String {
+    if rows.is_empty() {
+        return "## SC size selection (paper Table 4 choice beside ours)\n\nNot run (`hess reproduce --skip-sizing`); `hess size --paper` runs the sweep.\n".into();
+    }
     let mut md = String::from(
         "## SC size selection (paper Table 4 choice beside ours)\n\n\
          Every candidate of MODEL.md §9 × SoC_sc,0 ∈ {0.50, 0.75, 0.95}, DP re-simulated. Reductions are the \

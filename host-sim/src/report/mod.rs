@@ -173,16 +173,26 @@ pub struct ReproduceReport {
 /// Write every reproduced table under `out` (Markdown + CSV, each file atomically), with an index
 /// `report.md`.
 pub fn reproduce(out: &Path) -> Result<ReproduceReport> {
+    reproduce_with(out, true)
+}
+
+/// [`reproduce`], optionally without the sizing sweep (`sizing = false`: no Fig. 6 and no
+/// selection table; everything else is written).
+pub fn reproduce_with(out: &Path, sizing: bool) -> Result<ReproduceReport> {
     let t4 = table4()?;
     let bo = battery_only_table()?;
     // DP and sizing (MODEL.md §9–§10): the resumable sweep lives under out/size.
-    let sweep = crate::size::run_paper(&crate::size::SizeOptions {
-        out_dir: out.join("size"),
-        rule: crate::size::DEFAULT_RULE.parse()?,
-        era: None,
-        fresh: false,
-        progress: false,
-    })?;
+    let sweep = if sizing {
+        crate::size::run_paper(&crate::size::SizeOptions {
+            out_dir: out.join("size"),
+            rule: crate::size::DEFAULT_RULE.parse()?,
+            era: None,
+            fresh: false,
+            progress: false,
+        })?
+    } else {
+        Vec::new()
+    };
     let selection = crate::size::selection_rows(&sweep);
     let dp = crate::size::dp_table()?;
     let dp_rows: Vec<_> = dp.iter().map(|(r, _)| r.clone()).collect();
