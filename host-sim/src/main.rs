@@ -10,6 +10,12 @@ use hess::scenario::Scenario;
 use hess::supercap::ScConfig;
 use std::path::PathBuf;
 
+// Weight-blob tools (library code owned by the controller track; not yet in the `hess` lib).
+#[path = "placeholder_policy.rs"]
+mod placeholder_policy;
+#[path = "weights_cli.rs"]
+mod weights_cli;
+
 #[derive(Parser)]
 #[command(
     name = "hess",
@@ -57,6 +63,11 @@ enum Cmd {
     Dp(DpArgs),
     /// SC sizing sweep: DP for every candidate × initial SoC (MODEL.md §9).
     Size(SizeArgs),
+    /// Controller weight blobs: fit the placeholder, inspect, convert to and from JSON.
+    Weights {
+        #[command(subcommand)]
+        cmd: WeightsCmd,
+    },
     /// Reproduce the paper's tables on built-in defaults into a results directory.
     Reproduce {
         #[arg(long, default_value = "results")]
@@ -65,6 +76,62 @@ enum Cmd {
         #[arg(long)]
         skip_sizing: bool,
     },
+}
+
+#[derive(Subcommand)]
+enum WeightsCmd {
+    /// Fit the placeholder policy (seed 42, about a minute) and write its blob.
+    Placeholder {
+        #[arg(long, default_value = "firmware-example/weights/placeholder.bin")]
+        out: PathBuf,
+        #[arg(long)]
+        json: bool,
+    },
+    /// Validate a blob; print its header, provenance and integer-vs-f32 error.
+    Inspect {
+        file: PathBuf,
+        #[arg(long)]
+        json: bool,
+    },
+    /// Print a blob's weights as JSON.
+    ToJson { file: PathBuf },
+    /// Encode a JSON weights file into a blob (validated, atomic write).
+    FromJson {
+        json: PathBuf,
+        #[arg(long)]
+        out: PathBuf,
+    },
+}
+
+fn weights(cmd: WeightsCmd) -> Result<()> {
+    match cmd {
+        WeightsCmd::Placeholder { out, json } => {
+            let (policy, report) = placeholder_policy::fit(&Default::default())?;
+            let n = weights_cli::write_blob(&out, &policy)?;
+            if json {
+                return print_json(&report);
+            }
+            println!(
+                "wrote {} ({n} bytes): test rms {:.4}, max {:.4} of the rating",
+                out.display(),
+                report.test_rms,
+                report.test_max_abs
+            );
+        }
+        WeightsCmd::Inspect { file, json } => {
+            let s = weights_cli::inspect(&file)?;
+            if json {
+                return print_json(&s);
+            }
+            print!("{}", weights_cli::render(&s));
+        }
+        WeightsCmd::ToJson { file } => println!("{}", weights_cli::blob_to_json(&file)?),
+        WeightsCmd::FromJson { json, out } => {
+            let n = weights_cli::json_to_blob(&json, &out)?;
+            println!("wrote {} ({n} bytes)", out.display());
+        }
+    }
+    Ok(())
 }
 
 #[derive(Subcommand)]
@@ -484,6 +551,7 @@ fn run(cli: Cli) -> Result<()> {
         }
         Cmd::Simulate(a) => simulate(a)?,
         Cmd::Sil(a) => sil(a)?,
+        Cmd::Weights { cmd } => weights(cmd)?,
         Cmd::Sizing {
             cmd: SizingCmd::Candidates { vehicle, json },
         } => {

@@ -311,7 +311,7 @@ mod tests {
         assert_eq!(reference_unit(&c, &[100.0, 0.5, 0.75, 0.0]), 0.9);
     }
 
-    /// The committed blob is exactly what `hess-weights placeholder` produces (about a minute in
+    /// The committed blob is exactly what `hess weights placeholder` produces (about a minute in
     /// release, so behind HESS_SLOW_TESTS=1, which CI sets).
     #[test]
     fn committed_blob_is_reproducible() {
