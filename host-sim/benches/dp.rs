@@ -73,14 +73,16 @@ fn main() {
             );
         }
     }
-    let t = best_of(usize::from(!skip_slow), || {
-        engine::backward(&setup.problem(KernelMode::Scalar).unwrap())
-    });
-    println!(
-        "backward Scalar (Plant::step_at per transition): {:.1} ms = {:.0} M transitions/s per core",
-        t * 1e3,
-        transitions / t / 1e6
-    );
+    if !skip_slow {
+        let t = best_of(1, || {
+            engine::backward(&setup.problem(KernelMode::Scalar).unwrap())
+        });
+        println!(
+            "backward Scalar (Plant::step_at per transition): {:.1} ms = {:.0} M transitions/s per core",
+            t * 1e3,
+            transitions / t / 1e6
+        );
+    }
     let p = setup.problem(KernelMode::Pruned).unwrap();
     let tables = engine::backward(&p);
     let t_fwd = best_of(reps, || engine::forward(&p, &tables, 0.75));

@@ -97,6 +97,13 @@ pub struct HessProblem<'a> {
     /// controls of a block are contiguous; u32::MAX if none).
     blk_first: Vec<u32>,
     blk_last: Vec<u32>,
+    /// The same as interpolation data, structure of arrays per (node, block): lower node and
+    /// weight at the first (`f`) and last (`l`) feasible control, and 0 or BIG if none is.
+    blk_fl: Vec<u32>,
+    blk_fw: Vec<f64>,
+    blk_ll: Vec<u32>,
+    blk_lw: Vec<f64>,
+    blk_pen: Vec<f64>,
     /// Per (node, block): some control is feasible and ends in the terminal set.
     blk_term: Vec<bool>,
     soc_final: f64,
@@ -217,6 +224,18 @@ impl<'a> HessProblem<'a> {
                 }
             }
         }
+        let q = n * n_blocks;
+        let (mut blk_fl, mut blk_fw) = (vec![0u32; q], vec![0.0; q]);
+        let (mut blk_ll, mut blk_lw) = (vec![0u32; q], vec![0.0; q]);
+        let mut blk_pen = vec![BIG; q];
+        for k in 0..q {
+            if blk_first[k] != u32::MAX {
+                let (f, l) = (blk_first[k] as usize, blk_last[k] as usize);
+                (blk_fl[k], blk_fw[k]) = (t.lo[f], t.w1[f]);
+                (blk_ll[k], blk_lw[k]) = (t.lo[l], t.w1[l]);
+                blk_pen[k] = 0.0;
+            }
+        }
         Ok(HessProblem {
             plant,
             sc,
@@ -233,6 +252,11 @@ impl<'a> HessProblem<'a> {
             blk_bus_max,
             blk_first,
             blk_last,
+            blk_fl,
+            blk_fw,
+            blk_ll,
+            blk_lw,
+            blk_pen,
             blk_term,
             soc_final: dp.soc_final,
             soc_final_tol: dp.soc_final_tol,
@@ -441,11 +465,31 @@ impl<'a> HessProblem<'a> {
             return (best.0.min(BIG), best.1);
         }
         let mut lb = [0.0f64; MAX_BLOCKS];
+        if s.v_next.is_none() {
+            for (b, l) in lb.iter_mut().enumerate().take(nb) {
+                *l = s.lbj[b] + self.lbv_node(s, i, b);
+            }
+        } else {
+            // lbv_node's bound from the structure-of-arrays copy (same operands, same value)
+            let q0 = i * nb;
+            let fl = &self.blk_fl[q0..q0 + nb];
+            let fw = &self.blk_fw[q0..q0 + nb];
+            let ll = &self.blk_ll[q0..q0 + nb];
+            let lw = &self.blk_lw[q0..q0 + nb];
+            let pen = &self.blk_pen[q0..q0 + nb];
+            for b in 0..nb {
+                let (a, z) = (fl[b] as usize, ll[b] as usize);
+                let mut m = interp(v, a, fw[b]).min(interp(v, z, lw[b]));
+                for &vk in &v[z + 1..=a.max(z)] {
+                    m = m.min(vk);
+                }
+                lb[b] = s.lbj[b] + m + pen[b];
+            }
+        }
         let mut first = (f64::INFINITY, 0);
-        for (b, l) in lb.iter_mut().enumerate().take(nb) {
-            *l = s.lbj[b] + self.lbv_node(s, i, b);
-            if *l < first.0 {
-                first = (*l, b);
+        for (b, &l) in lb.iter().enumerate().take(nb) {
+            if l < first.0 {
+                first = (l, b);
             }
         }
         self.eval_node_block::<EXACT>(s, v, i, first.1, &mut best);
