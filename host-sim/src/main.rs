@@ -11,10 +11,7 @@ use hess::supercap::ScConfig;
 use std::path::PathBuf;
 
 // Weight-blob tools (library code owned by the controller track; not yet in the `hess` lib).
-#[path = "placeholder_policy.rs"]
-mod placeholder_policy;
-#[path = "weights_cli.rs"]
-mod weights_cli;
+use hess::{placeholder_policy, weights_cli};
 
 #[derive(Parser)]
 #[command(
@@ -705,6 +702,13 @@ fn run(cli: Cli) -> Result<()> {
 }
 
 fn main() {
+    // Behave like other command-line tools when the reader goes away (`hess … | head`): die
+    // quietly on SIGPIPE instead of panicking inside println!.
+    #[cfg(unix)]
+    // SAFETY: called before any other thread exists; restores the default disposition.
+    unsafe {
+        libc::signal(libc::SIGPIPE, libc::SIG_DFL);
+    }
     if let Err(e) = run(Cli::parse()) {
         eprintln!("error: {e:#}");
         std::process::exit(1);

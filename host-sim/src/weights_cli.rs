@@ -14,18 +14,7 @@ pub fn write_blob(path: &Path, policy: &Policy) -> anyhow::Result<usize> {
     let n = weights::encode(policy, &mut buf)
         .map_err(|e| anyhow::anyhow!("{}: cannot encode weights: {e}", path.display()))?;
     buf.truncate(n);
-    let dir = path.parent().filter(|d| !d.as_os_str().is_empty());
-    let dir = dir.unwrap_or_else(|| Path::new("."));
-    std::fs::create_dir_all(dir).with_context(|| format!("{}: cannot create", dir.display()))?;
-    let tmp = dir.join(format!(
-        ".{}.tmp",
-        path.file_name()
-            .map(|s| s.to_string_lossy().into_owned())
-            .unwrap_or_else(|| "weights".into())
-    ));
-    std::fs::write(&tmp, &buf).with_context(|| format!("{}: cannot write", tmp.display()))?;
-    std::fs::rename(&tmp, path)
-        .with_context(|| format!("{}: cannot rename into place", path.display()))?;
+    crate::output::write_atomic(path, &buf)?;
     Ok(n)
 }
 

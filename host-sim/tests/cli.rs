@@ -377,7 +377,7 @@ fn failed_output_leaves_no_partial_file() {
 fn reproduce_writes_tables() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("results");
-    ok_stdout(&["reproduce", "--out", out.to_str().unwrap()]);
+    ok_stdout(&["reproduce", "--skip-sizing", "--out", out.to_str().unwrap()]);
     for f in [
         "table4_physicals.md",
         "table4_physicals.csv",
@@ -389,4 +389,49 @@ fn reproduce_writes_tables() {
     }
     let md = std::fs::read_to_string(out.join("battery_only.md")).unwrap();
     assert!(md.contains("paper") && md.contains("stand-in"));
+}
+
+/// The README's main job end to end (runs the whole sizing sweep: minutes, so behind the flag).
+#[test]
+fn reproduce_main_job() {
+    if std::env::var_os("HESS_SLOW_TESTS").is_none() {
+        eprintln!("skipped: set HESS_SLOW_TESTS=1 to run the full `hess reproduce`");
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("results");
+    ok_stdout(&["reproduce", "--out", out.to_str().unwrap()]);
+    let report = std::fs::read_to_string(out.join("report.md")).unwrap();
+    assert!(report.contains("paper"));
+    for entry in std::fs::read_dir(&out).unwrap() {
+        let p = entry.unwrap().path();
+        if p.is_file() {
+            assert!(
+                std::fs::metadata(&p).unwrap().len() > 0,
+                "{} is empty",
+                p.display()
+            );
+        }
+    }
+}
+
+#[test]
+fn broken_pipe_is_quiet() {
+    use std::io::Read;
+    let mut child = Command::new(env!("CARGO_BIN_EXE_hess"))
+        .args(["cycle", "mine", "--kind", "uphill"])
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    drop(child.stdout.take()); // the reader goes away at once
+    let mut err = String::new();
+    child
+        .stderr
+        .take()
+        .unwrap()
+        .read_to_string(&mut err)
+        .unwrap();
+    child.wait().unwrap();
+    assert!(!err.contains("panicked"), "{err}");
 }
