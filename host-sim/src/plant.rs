@@ -162,6 +162,7 @@ impl Plant {
     /// The simulator's step: the command is first projected into the SC's feasible range (the
     /// returned limit says which bound was active), and a battery beyond its pack limit gives its
     /// maximum power V_oc²/(4R) with the rest recorded as shortfall (MODEL.md §6).
+    #[inline]
     pub fn step_saturating(
         &self,
         state: &PlantState,
@@ -223,6 +224,7 @@ impl Plant {
 
     /// Battery internal power, losses, aging and cost of a step whose powers are settled.
     #[allow(clippy::too_many_arguments)]
+    #[inline]
     fn finish(
         &self,
         voc_v: f64,
