@@ -274,21 +274,12 @@ fn sil(a: SilArgs) -> Result<()> {
         path,
         record_trace: a.out.is_some(),
     })?;
-    if let Some(out) = &a.out {
-        write_atomic(out, csv_string(&r.trace)?.as_bytes())?;
-    }
+    write_trace(a.out.as_deref(), &r)?;
     if a.json {
         return print_json(&r.summary);
     }
     let s = &r.summary;
-    println!(
-        "{} on {} — {} (SC: {}, era {})",
-        s.vehicle,
-        s.cycle,
-        s.strategy,
-        s.sc.as_deref().unwrap_or("none"),
-        s.era
-    );
+    print_run_header(s);
     println!(
         "  operation cost       {:.3} CNY/100 km over {:.3} km",
         s.cost_per_100km, s.distance_km
@@ -373,6 +364,26 @@ fn print_json<T: serde::Serialize>(v: &T) -> Result<()> {
     Ok(())
 }
 
+/// Write a run's trace CSV if asked (atomically).
+fn write_trace(out: Option<&std::path::Path>, r: &hess::simulate::RunResult) -> Result<()> {
+    match out {
+        Some(path) => write_atomic(path, csv_string(&r.trace)?.as_bytes()),
+        None => Ok(()),
+    }
+}
+
+/// The first line of a run's text summary.
+fn print_run_header(s: &hess::simulate::RunSummary) {
+    println!(
+        "{} on {} — {} (SC: {}, era {})",
+        s.vehicle,
+        s.cycle,
+        s.strategy,
+        s.sc.as_deref().unwrap_or("none"),
+        s.era
+    );
+}
+
 fn parse_sc(s: &str) -> Result<ScConfig> {
     Ok(s.parse::<ScConfig>()?)
 }
@@ -397,21 +408,12 @@ fn simulate(a: SimulateArgs) -> Result<()> {
     }
     let scen = Scenario::new(&preset, &cycle, sc, a.era.as_deref())?;
     let r = scen.run(strategy.as_mut(), a.soc_sc0, a.out.is_some());
-    if let Some(path) = &a.out {
-        write_atomic(path, csv_string(&r.trace)?.as_bytes())?;
-    }
+    write_trace(a.out.as_deref(), &r)?;
     if a.json {
         return print_json(&r.summary);
     }
     let s = &r.summary;
-    println!(
-        "{} on {} — {} (SC: {}, era {})",
-        s.vehicle,
-        s.cycle,
-        s.strategy,
-        s.sc.as_deref().unwrap_or("none"),
-        s.era
-    );
+    print_run_header(s);
     println!(
         "  distance             {:.3} km over {} s",
         s.distance_km, s.duration_s
@@ -662,9 +664,7 @@ fn run(cli: Cli) -> Result<()> {
                 a.era.as_deref(),
                 a.out.is_some(),
             )?;
-            if let Some(path) = &a.out {
-                write_atomic(path, csv_string(&run.trace)?.as_bytes())?;
-            }
+            write_trace(a.out.as_deref(), &run)?;
             if a.json {
                 print_json(&r)?;
             } else {
