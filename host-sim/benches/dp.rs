@@ -65,7 +65,17 @@ fn main() {
                 println!("{isa:?}: not supported by this CPU");
                 break;
             }
-            let t = best_of(reps, || engine::backward(&p));
+            // A fresh problem per repetition, so that the per-step J bounds (computed once per
+            // candidate, on first use) are timed too.
+            let t = (0..reps)
+                .map(|_| {
+                    let mut p = setup.problem(mode).unwrap();
+                    p.set_isa(isa);
+                    let t = Instant::now();
+                    black_box(engine::backward(&p));
+                    t.elapsed().as_secs_f64()
+                })
+                .fold(f64::INFINITY, f64::min);
             println!(
                 "backward {isa:?}/{mode:?}: {:.2} ms = {:.0} M transitions/s per core",
                 t * 1e3,

@@ -17,6 +17,7 @@ use crate::presets::{AgingMode, CurrentLaw, DpConfig};
 use crate::supercap::ScPack;
 use anyhow::{bail, Result};
 use serde::Serialize;
+use std::sync::OnceLock;
 
 /// How each minimisation over the controls is done. All give the same optimum; `Scalar` steps
 /// [`Plant::step_at`] for every transition (the reference), `Exhaustive` evaluates every control
@@ -111,6 +112,9 @@ pub struct HessProblem<'a> {
     pub mode: KernelMode,
     isa: Isa,
     zeros: Vec<f64>,
+    /// [`Self::lb_stages`] of every step (steps × blocks): J_k's bounds do not depend on the
+    /// cost-to-go, so the backward pass and the forward passes share one computation.
+    lbj_all: OnceLock<Vec<f64>>,
 }
 
 /// What one step prepares: coefficients, per-block stage-cost bounds, the next cost-to-go and a
@@ -263,6 +267,7 @@ impl<'a> HessProblem<'a> {
             mode,
             isa: Isa::detect(),
             zeros: vec![0.0; n + 1],
+            lbj_all: OnceLock::new(),
         })
     }
 
@@ -740,12 +745,21 @@ impl Problem for HessProblem<'_> {
         if self.mode != KernelMode::Pruned {
             return s;
         }
-        s.lbj = match self.isa {
-            #[cfg(target_arch = "x86_64")]
-            // SAFETY: Isa::detect() returned Avx2 or better only after checking AVX2.
-            Isa::Avx512 | Isa::Avx2 => unsafe { lb_stages_avx2(self, &c) },
-            _ => self.lb_stages(&c),
-        };
+        let nb = self.n_blocks;
+        let all = self.lbj_all.get_or_init(|| {
+            let mut all = Vec::with_capacity(self.p_d_w.len() * nb);
+            for k in 0..self.p_d_w.len() {
+                let c = self.coeffs(k);
+                all.extend(match self.isa {
+                    #[cfg(target_arch = "x86_64")]
+                    // SAFETY: Isa::detect() returned Avx2 or better only after checking AVX2.
+                    Isa::Avx512 | Isa::Avx2 => unsafe { lb_stages_avx2(self, &c) },
+                    _ => self.lb_stages(&c),
+                });
+            }
+            all
+        });
+        s.lbj = all[k * nb..(k + 1) * nb].to_vec();
         if let Some(v) = &s.v_next {
             let n = self.grid.n;
             let levels = (usize::BITS - n.leading_zeros()) as usize;
