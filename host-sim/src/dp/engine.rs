@@ -82,6 +82,12 @@ pub trait Problem: Sync {
     fn best_at_node(&self, step: &Self::Step, i: usize) -> (f64, u32);
     /// The same at an arbitrary (continuous) state `x`.
     fn best_at(&self, step: &Self::Step, x: f64) -> (f64, u32);
+    /// [`Problem::best_at`] with a likely optimal control `hint` (the backward policy at the
+    /// nearest node) that a problem may try first; the result must not depend on it.
+    fn best_at_hint(&self, step: &Self::Step, x: f64, hint: u32) -> (f64, u32) {
+        let _ = hint;
+        self.best_at(step, x)
+    }
 }
 
 /// The reference minimisation (every control through [`Problem::stage`]); problems without a fast
@@ -197,7 +203,10 @@ pub fn forward_many<P: Problem>(p: &P, t: &Tables, x0: &[f64]) -> Vec<Forward> {
         let step = p.prepare(k, v_next);
         for f in runs.iter_mut() {
             let x = *f.states.last().unwrap_or(&0.0);
-            let (v, j) = p.best_at(&step, x);
+            let hint = t.grid.locate(x).map_or(u32::MAX, |(lo, w)| {
+                t.policy[k][if w > 0.5 { lo + 1 } else { lo }]
+            });
+            let (v, j) = p.best_at_hint(&step, x, hint);
             if v >= INFEASIBLE {
                 f.feasible = false;
             }

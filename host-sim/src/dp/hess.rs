@@ -585,8 +585,11 @@ impl<'a> HessProblem<'a> {
     /// Lower bound of block `b`'s cost-to-go part at a continuous state `x`: the exact next
     /// states of the block's controls lie between those of its first and last control.
     fn lbv_at(&self, s: &HessStep, x: f64, b: usize) -> f64 {
-        let j0 = b * LANES;
-        let j1 = ((b + 1) * LANES).min(self.m) - 1;
+        self.lbv_range(s, x, b * LANES, ((b + 1) * LANES).min(self.m) - 1)
+    }
+
+    /// The same for the controls j0..=j1.
+    fn lbv_range(&self, s: &HessStep, x: f64, j0: usize, j1: usize) -> f64 {
         let ts = self.plant.ts_s;
         let (smin2, smax2) = (self.sc.soc_min.powi(2), self.sc.soc_max.powi(2));
         let sq_hi = self.sc.soc_sq_next(x, self.u[j0], ts);
@@ -625,13 +628,54 @@ impl<'a> HessProblem<'a> {
     }
 
     #[inline(always)]
-    fn best_at_state(&self, s: &HessStep, x: f64) -> (f64, u32) {
+    fn best_at_state(&self, s: &HessStep, x: f64, hint: u32) -> (f64, u32) {
         let mut best = (f64::INFINITY, 0u32);
         let mut out = [0.0; LANES];
         let mut eval = |b: usize, best: &mut (f64, u32)| {
             self.eval_block_at(s, x, b, &mut out);
             fold_best(&out, b, best);
         };
+        const MAX_GUIDED: usize = 64;
+        let g = hint as usize / LANES;
+        if self.mode == KernelMode::Pruned && g < self.n_blocks && self.n_blocks <= MAX_GUIDED {
+            // The hinted block first; its value prunes blocks on the cheap bound J bound + the
+            // bound of the cost-to-go over every control, before their own bound is computed.
+            eval(g, &mut best);
+            let cut = if best.0 < INFEASIBLE {
+                best.0 + PRUNE_SLACK * best.0.abs()
+            } else {
+                f64::INFINITY
+            };
+            let vr = self.lbv_range(s, x, 0, self.m - 1);
+            let mut lbs = [0.0f64; MAX_GUIDED];
+            let mut list = [0u8; MAX_GUIDED];
+            let mut n_list = 0;
+            let mut first = (f64::INFINITY, usize::MAX);
+            for (b, &lj) in s.lbj.iter().enumerate().take(self.n_blocks) {
+                if b == g || lj + vr > cut {
+                    continue;
+                }
+                let l = lj + self.lbv_at(s, x, b);
+                if l <= cut {
+                    lbs[b] = l;
+                    list[n_list] = b as u8;
+                    n_list += 1;
+                    if l < first.0 {
+                        first = (l, b);
+                    }
+                }
+            }
+            if n_list > 0 {
+                eval(first.1, &mut best);
+                for &b in &list[..n_list] {
+                    let b = b as usize;
+                    if b != first.1 && lbs[b] <= best.0 + PRUNE_SLACK * best.0.abs() {
+                        eval(b, &mut best);
+                    }
+                }
+            }
+            return (best.0.min(BIG), best.1);
+        }
         if self.mode == KernelMode::Exhaustive {
             for b in 0..self.n_blocks {
                 eval(b, &mut best);
@@ -693,8 +737,8 @@ unsafe fn node_best_avx2<const EXACT: bool>(p: &HessProblem, s: &HessStep, i: us
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-unsafe fn best_at_state_avx2(p: &HessProblem, s: &HessStep, x: f64) -> (f64, u32) {
-    p.best_at_state(s, x)
+unsafe fn best_at_state_avx2(p: &HessProblem, s: &HessStep, x: f64, hint: u32) -> (f64, u32) {
+    p.best_at_state(s, x, hint)
 }
 
 #[cfg(target_arch = "x86_64")]
@@ -816,14 +860,18 @@ impl Problem for HessProblem<'_> {
     }
 
     fn best_at(&self, s: &HessStep, x: f64) -> (f64, u32) {
+        self.best_at_hint(s, x, u32::MAX)
+    }
+
+    fn best_at_hint(&self, s: &HessStep, x: f64, hint: u32) -> (f64, u32) {
         if self.mode == KernelMode::Scalar {
             return reference_best(self, s.k, x, s.v_next.as_deref());
         }
         match self.isa {
             #[cfg(target_arch = "x86_64")]
             // SAFETY: Isa::detect() returned Avx2 or better only after checking AVX2.
-            Isa::Avx512 | Isa::Avx2 => unsafe { best_at_state_avx2(self, s, x) },
-            _ => self.best_at_state(s, x),
+            Isa::Avx512 | Isa::Avx2 => unsafe { best_at_state_avx2(self, s, x, hint) },
+            _ => self.best_at_state(s, x, hint),
         }
     }
 }
