@@ -17,6 +17,7 @@ use crate::presets::{AgingMode, CurrentLaw, DpConfig};
 use crate::supercap::ScPack;
 use anyhow::{bail, Result};
 use serde::Serialize;
+use std::cell::Cell;
 use std::sync::OnceLock;
 
 /// How each minimisation over the controls is done. All give the same optimum; `Scalar` steps
@@ -107,6 +108,13 @@ pub struct HessProblem<'a> {
     blk_pen: Vec<f64>,
     /// Per (node, block): some control is feasible and ends in the terminal set.
     blk_term: Vec<bool>,
+    /// Per (node, block): the nodes [lo, hi] that the interpolated cost-to-go of any SC-feasible
+    /// control in this block or after it (`sfx`), or in this block or before it (`pfx`), mixes
+    /// (lo > hi if none): the bound that ends the scan away from the incumbent.
+    sfx_lo: Vec<u32>,
+    sfx_hi: Vec<u32>,
+    pfx_lo: Vec<u32>,
+    pfx_hi: Vec<u32>,
     soc_final: f64,
     soc_final_tol: f64,
     pub mode: KernelMode,
@@ -125,6 +133,11 @@ pub struct HessStep {
     v_next: Option<Vec<f64>>,
     lbj: Vec<f64>,
     rmq: Vec<f64>,
+    /// min of `lbj` over the blocks from b on (`sfx`) and up to b (`pfx`).
+    sfx_j: Vec<f64>,
+    pfx_j: Vec<f64>,
+    /// The block of the previous node's best control, tried first at the next node.
+    guess: Cell<u32>,
 }
 
 impl<'a> HessProblem<'a> {
@@ -229,6 +242,30 @@ impl<'a> HessProblem<'a> {
             }
         }
         let q = n * n_blocks;
+        let (mut sfx_lo, mut sfx_hi) = (vec![u32::MAX; q], vec![0u32; q]);
+        let (mut pfx_lo, mut pfx_hi) = (vec![u32::MAX; q], vec![0u32; q]);
+        for i in 0..n {
+            // per block: the node range of its own feasible controls
+            let mut own = vec![(u32::MAX, 0u32); n_blocks];
+            for j in 0..m {
+                let o = i * m_pad + j;
+                if t.pen[o] == 0.0 {
+                    let e = &mut own[j / LANES];
+                    e.0 = e.0.min(t.lo[o]);
+                    e.1 = e.1.max((t.lo[o] + 1).min(n as u32 - 1));
+                }
+            }
+            let mut acc = (u32::MAX, 0u32);
+            for bb in (0..n_blocks).rev() {
+                acc = (acc.0.min(own[bb].0), acc.1.max(own[bb].1));
+                (sfx_lo[i * n_blocks + bb], sfx_hi[i * n_blocks + bb]) = acc;
+            }
+            let mut acc = (u32::MAX, 0u32);
+            for bb in 0..n_blocks {
+                acc = (acc.0.min(own[bb].0), acc.1.max(own[bb].1));
+                (pfx_lo[i * n_blocks + bb], pfx_hi[i * n_blocks + bb]) = acc;
+            }
+        }
         let (mut blk_fl, mut blk_fw) = (vec![0u32; q], vec![0.0; q]);
         let (mut blk_ll, mut blk_lw) = (vec![0u32; q], vec![0.0; q]);
         let mut blk_pen = vec![BIG; q];
@@ -262,6 +299,10 @@ impl<'a> HessProblem<'a> {
             blk_lw,
             blk_pen,
             blk_term,
+            sfx_lo,
+            sfx_hi,
+            pfx_lo,
+            pfx_hi,
             soc_final: dp.soc_final,
             soc_final_tol: dp.soc_final_tol,
             mode,
@@ -469,6 +510,11 @@ impl<'a> HessProblem<'a> {
             }
             return (best.0.min(BIG), best.1);
         }
+        if s.v_next.is_some() {
+            if let Some(r) = self.node_best_scan::<EXACT>(s, v, i) {
+                return r;
+            }
+        }
         let mut lb = [0.0f64; MAX_BLOCKS];
         if s.v_next.is_none() {
             for (b, l) in lb.iter_mut().enumerate().take(nb) {
@@ -522,7 +568,91 @@ impl<'a> HessProblem<'a> {
                 fold_best(&vals[q], b as usize, &mut best);
             }
         }
+        s.guess.set(best.1 / LANES as u32);
         (best.0.min(BIG), best.1)
+    }
+
+    /// [`Self::node_best`] before the last step, scanning outward from the block of the previous
+    /// node's best control: each block's own bound is computed only while the bound of all
+    /// blocks beyond it (min of their J bounds + min of the cost-to-go over every node they
+    /// reach) is still within the incumbent; blocks within are evaluated at once, so the
+    /// incumbent improves as the scan goes. Exact: a block is dropped only if a lower bound of
+    /// all its values exceeds a value that is attained. `None` without a feasible guess.
+    #[inline(always)]
+    fn node_best_scan<const EXACT: bool>(
+        &self,
+        s: &HessStep,
+        v: &[f64],
+        i: usize,
+    ) -> Option<(f64, u32)> {
+        let nb = self.n_blocks;
+        let g = s.guess.get() as usize;
+        if g >= nb {
+            return None;
+        }
+        let mut best = (f64::INFINITY, 0u32);
+        self.eval_node_block::<EXACT>(s, v, i, g, &mut best);
+        if best.0 >= INFEASIBLE {
+            return None;
+        }
+        let q0 = i * nb;
+        let lbv = |b: usize| {
+            let q = q0 + b;
+            let (a, z) = (self.blk_fl[q] as usize, self.blk_ll[q] as usize);
+            let mut m = interp(v, a, self.blk_fw[q]).min(interp(v, z, self.blk_lw[q]));
+            for &vk in &v[z + 1..=a.max(z)] {
+                m = m.min(vk);
+            }
+            s.lbj[b] + m + self.blk_pen[q]
+        };
+        let range_min = |lo: u32, hi: u32| {
+            if lo > hi {
+                BIG
+            } else {
+                self.rmq(s, lo as usize, hi as usize)
+            }
+        };
+        // The survivors are collected against the guess's value and evaluated afterwards, so
+        // that their evaluations are independent and overlap in the pipeline.
+        let cut = best.0 + PRUNE_SLACK * best.0.abs();
+        const MAX_BLOCKS: usize = 64;
+        const CHUNK: usize = 4;
+        let mut list = [0u8; MAX_BLOCKS];
+        let mut n_list = 0;
+        for b in g + 1..nb {
+            let q = q0 + b;
+            if s.sfx_j[b] + range_min(self.sfx_lo[q], self.sfx_hi[q]) > cut {
+                break;
+            }
+            if lbv(b) <= cut {
+                list[n_list] = b as u8;
+                n_list += 1;
+            }
+        }
+        for b in (0..g).rev() {
+            let q = q0 + b;
+            if s.pfx_j[b] + range_min(self.pfx_lo[q], self.pfx_hi[q]) > cut {
+                break;
+            }
+            if lbv(b) <= cut {
+                list[n_list] = b as u8;
+                n_list += 1;
+            }
+        }
+        let mut vals = [[0.0f64; LANES]; CHUNK];
+        for chunk in list[..n_list].chunks(CHUNK) {
+            for (q, &b) in chunk.iter().enumerate() {
+                let b = b as usize;
+                let o = i * self.m_pad + b * LANES;
+                let u = &self.u[b * LANES..(b + 1) * LANES];
+                eval_block_tables::<EXACT>(&s.c, &self.tables, o, u, v, false, &mut vals[q]);
+            }
+            for (q, &b) in chunk.iter().enumerate() {
+                fold_best(&vals[q], b as usize, &mut best);
+            }
+        }
+        s.guess.set(best.1 / LANES as u32);
+        Some((best.0.min(BIG), best.1))
     }
 
     /// The values of one block at a continuous state `x` (forward pass).
@@ -785,6 +915,9 @@ impl Problem for HessProblem<'_> {
             v_next: v_next.map(|v| v.to_vec()),
             lbj: Vec::new(),
             rmq: Vec::new(),
+            sfx_j: Vec::new(),
+            pfx_j: Vec::new(),
+            guess: Cell::new(u32::MAX),
         };
         if self.mode != KernelMode::Pruned {
             return s;
@@ -804,6 +937,22 @@ impl Problem for HessProblem<'_> {
             all
         });
         s.lbj = all[k * nb..(k + 1) * nb].to_vec();
+        let mut acc = f64::INFINITY;
+        let mut sfx: Vec<f64> = (s.lbj.iter().rev())
+            .map(|&l| {
+                acc = acc.min(l);
+                acc
+            })
+            .collect();
+        sfx.reverse();
+        acc = f64::INFINITY;
+        let pfx: Vec<f64> = (s.lbj.iter())
+            .map(|&l| {
+                acc = acc.min(l);
+                acc
+            })
+            .collect();
+        (s.sfx_j, s.pfx_j) = (sfx, pfx);
         if let Some(v) = &s.v_next {
             let n = self.grid.n;
             let levels = (usize::BITS - n.leading_zeros()) as usize;
