@@ -138,6 +138,13 @@ pub struct HessStep {
     pfx_j: Vec<f64>,
     /// The block of the previous node's best control, tried first at the next node.
     guess: Cell<u32>,
+    /// Per block: a tangent of g(P) = C_deg(P) + ce·P_bat,int(P) at P0, g(P0) + g'(P0)·(P − P0),
+    /// and the magnitude of its terms (for the rounding slack); `tan_g1` is NaN where the
+    /// block's battery powers are not all ≥ 0 (see [`HessProblem::tangents`]).
+    tan_p0: Vec<f64>,
+    tan_g0: Vec<f64>,
+    tan_g1: Vec<f64>,
+    tan_scale: Vec<f64>,
 }
 
 impl<'a> HessProblem<'a> {
@@ -446,6 +453,73 @@ impl<'a> HessProblem<'a> {
             .collect()
     }
 
+    /// Tangents of g(P) = C_deg(P) + ce·P_bat,int(P) (J = g(P_bat) + ce·u, MODEL.md §4, §7, §8)
+    /// at the middle of each block's battery-power range. For P ≥ 0 the current I(P) is convex
+    /// and increasing (I'' = 2R/D^{3/2} > 0 for the exact law, linear otherwise), C_deg is convex
+    /// and increasing in I ≥ 0 and P_int = P + I²R is convex, so g is convex on [0, P_max] and
+    /// lies above every tangent: a per-control lower bound of J with no square root or exp.
+    fn tangents(&self, s: &mut HessStep) {
+        let c = &s.c;
+        let nb = self.n_blocks;
+        let p_max = c.voc2 / c.four_r;
+        let rating = self.plant.dcdc.rating_w;
+        s.tan_p0 = vec![0.0; nb];
+        s.tan_g0 = vec![0.0; nb];
+        s.tan_g1 = vec![f64::NAN; nb];
+        s.tan_scale = vec![0.0; nb];
+        for b in 0..nb {
+            let lo = c.p_d_w - self.blk_bus_max[b];
+            let hi = (c.p_d_w - self.blk_bus_min[b]).min(p_max);
+            if !(lo >= 0.0 && hi >= lo) {
+                continue;
+            }
+            let p0 = 0.5 * (lo + hi);
+            let d = c.voc2 - c.four_r * p0;
+            if d.is_nan() || d <= 0.0 {
+                continue;
+            }
+            let sq = d.sqrt();
+            let (i, di) = if c.exact_law {
+                (2.0 * p0 / (c.voc_v + sq), 1.0 / sq)
+            } else {
+                (p0 / c.voc_v, 1.0 / c.voc_v)
+            };
+            let ex = (c.e0 + c.e1 * i).exp();
+            let g0 = c.a_deg * i * ex + c.ce * (p0 + i * i * c.r_ohm);
+            let g1 = c.a_deg * ex * (1.0 + c.e1 * i) * di + c.ce * (1.0 + 2.0 * i * c.r_ohm * di);
+            s.tan_p0[b] = p0;
+            s.tan_g0[b] = g0;
+            s.tan_g1[b] = g1;
+            s.tan_scale[b] = g0.abs() + (g1 * (hi - lo)).abs() + c.ce * rating;
+        }
+    }
+
+    /// Whether block `b` at node `i` may hold a value ≤ `cut`, by the tangent bound of
+    /// [`Self::tangents`] plus the exact interpolated cost-to-go of each control.
+    #[inline(always)]
+    fn tangent_admits(&self, s: &HessStep, v: &[f64], i: usize, b: usize, cut: f64) -> bool {
+        let g1 = s.tan_g1[b];
+        if g1.is_nan() {
+            return true;
+        }
+        let o = i * self.m_pad + b * LANES;
+        let t = &self.tables;
+        let bus: &[f64; LANES] = t.bus_w[o..o + LANES].try_into().unwrap();
+        let pen: &[f64; LANES] = t.pen[o..o + LANES].try_into().unwrap();
+        let lo: &[u32; LANES] = t.lo[o..o + LANES].try_into().unwrap();
+        let w1: &[f64; LANES] = t.w1[o..o + LANES].try_into().unwrap();
+        let u: &[f64; LANES] = self.u[b * LANES..(b + 1) * LANES].try_into().unwrap();
+        let (g0, p0, ce, pd) = (s.tan_g0[b], s.tan_p0[b], s.c.ce, s.c.p_d_w);
+        let mut m = f64::INFINITY;
+        for l in 0..LANES {
+            let k = lo[l] as usize;
+            let vv = (1.0 - w1[l]) * v[k] + w1[l] * v[k + 1];
+            let val = g0 + g1 * ((pd - bus[l]) - p0) + ce * u[l] + pen[l] + vv;
+            m = m.min(val);
+        }
+        m <= cut + PRUNE_SLACK * (s.tan_scale[b] + cut.abs())
+    }
+
     /// Range minimum of the next cost-to-go over nodes [a, b].
     #[inline(always)]
     fn rmq(&self, s: &HessStep, a: usize, b: usize) -> f64 {
@@ -624,7 +698,7 @@ impl<'a> HessProblem<'a> {
             if s.sfx_j[b] + range_min(self.sfx_lo[q], self.sfx_hi[q]) > cut {
                 break;
             }
-            if lbv(b) <= cut {
+            if lbv(b) <= cut && self.tangent_admits(s, v, i, b, cut) {
                 list[n_list] = b as u8;
                 n_list += 1;
             }
@@ -634,7 +708,7 @@ impl<'a> HessProblem<'a> {
             if s.pfx_j[b] + range_min(self.pfx_lo[q], self.pfx_hi[q]) > cut {
                 break;
             }
-            if lbv(b) <= cut {
+            if lbv(b) <= cut && self.tangent_admits(s, v, i, b, cut) {
                 list[n_list] = b as u8;
                 n_list += 1;
             }
@@ -918,6 +992,10 @@ impl Problem for HessProblem<'_> {
             sfx_j: Vec::new(),
             pfx_j: Vec::new(),
             guess: Cell::new(u32::MAX),
+            tan_p0: Vec::new(),
+            tan_g0: Vec::new(),
+            tan_g1: Vec::new(),
+            tan_scale: Vec::new(),
         };
         if self.mode != KernelMode::Pruned {
             return s;
@@ -953,6 +1031,7 @@ impl Problem for HessProblem<'_> {
             })
             .collect();
         (s.sfx_j, s.pfx_j) = (sfx, pfx);
+        self.tangents(&mut s);
         if let Some(v) = &s.v_next {
             let n = self.grid.n;
             let levels = (usize::BITS - n.leading_zeros()) as usize;
