@@ -646,6 +646,18 @@ impl<'a> HessProblem<'a> {
         (best.0.min(BIG), best.1)
     }
 
+    /// The full bound of block `b` at the node whose (node, block) entries start at `q0`.
+    #[inline(always)]
+    fn lb_block(&self, s: &HessStep, v: &[f64], q0: usize, b: usize) -> f64 {
+        let q = q0 + b;
+        let (a, z) = (self.blk_fl[q] as usize, self.blk_ll[q] as usize);
+        let mut m = interp(v, a, self.blk_fw[q]).min(interp(v, z, self.blk_lw[q]));
+        for &vk in &v[z + 1..=a.max(z)] {
+            m = m.min(vk);
+        }
+        s.lbj[b] + m + self.blk_pen[q]
+    }
+
     /// [`Self::node_best`] before the last step, scanning outward from the block of the previous
     /// node's best control: each block's own bound is computed only while the bound of all
     /// blocks beyond it (min of their J bounds + min of the cost-to-go over every node they
@@ -670,15 +682,7 @@ impl<'a> HessProblem<'a> {
             return None;
         }
         let q0 = i * nb;
-        let lbv = |b: usize| {
-            let q = q0 + b;
-            let (a, z) = (self.blk_fl[q] as usize, self.blk_ll[q] as usize);
-            let mut m = interp(v, a, self.blk_fw[q]).min(interp(v, z, self.blk_lw[q]));
-            for &vk in &v[z + 1..=a.max(z)] {
-                m = m.min(vk);
-            }
-            s.lbj[b] + m + self.blk_pen[q]
-        };
+        let lbv = |b: usize| self.lb_block(s, v, q0, b);
         let range_min = |lo: u32, hi: u32| {
             if lo > hi {
                 BIG
