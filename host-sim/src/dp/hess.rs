@@ -574,7 +574,6 @@ impl<'a> HessProblem<'a> {
     #[inline(always)]
     fn node_best<const EXACT: bool>(&self, s: &HessStep, i: usize) -> (f64, u32) {
         const MAX_BLOCKS: usize = 64;
-        const CHUNK: usize = 4;
         let v: &[f64] = s.v_next.as_deref().unwrap_or(&self.zeros);
         let mut best = (f64::INFINITY, 0u32);
         let nb = self.n_blocks;
@@ -618,8 +617,6 @@ impl<'a> HessProblem<'a> {
             }
         }
         self.eval_node_block::<EXACT>(s, v, i, first.1, &mut best);
-        // The survivors are evaluated without re-testing the bound in between, so the
-        // evaluations are independent and overlap in the pipeline.
         let cut = best.0 + PRUNE_SLACK * best.0.abs();
         let mut list = [0u8; MAX_BLOCKS];
         let mut n_list = 0;
@@ -630,18 +627,7 @@ impl<'a> HessProblem<'a> {
             }
         }
         let terminal = s.v_next.is_none();
-        let mut vals = [[0.0f64; LANES]; CHUNK];
-        for chunk in list[..n_list].chunks(CHUNK) {
-            for (q, &b) in chunk.iter().enumerate() {
-                let b = b as usize;
-                let o = i * self.m_pad + b * LANES;
-                let u = &self.u[b * LANES..(b + 1) * LANES];
-                eval_block_tables::<EXACT>(&s.c, &self.tables, o, u, v, terminal, &mut vals[q]);
-            }
-            for (q, &b) in chunk.iter().enumerate() {
-                fold_best(&vals[q], b as usize, &mut best);
-            }
-        }
+        self.eval_survivors::<EXACT>(s, v, i, &list[..n_list], terminal, &mut best);
         s.guess.set(best.1 / LANES as u32);
         (best.0.min(BIG), best.1)
     }
@@ -656,6 +642,34 @@ impl<'a> HessProblem<'a> {
             m = m.min(vk);
         }
         s.lbj[b] + m + self.blk_pen[q]
+    }
+
+    /// Evaluate the surviving blocks `list` of node `i` and fold them into `best`. The survivors
+    /// are evaluated in chunks without re-testing the bound in between, so the evaluations are
+    /// independent and overlap in the pipeline.
+    #[inline(always)]
+    fn eval_survivors<const EXACT: bool>(
+        &self,
+        s: &HessStep,
+        v: &[f64],
+        i: usize,
+        list: &[u8],
+        terminal: bool,
+        best: &mut (f64, u32),
+    ) {
+        const CHUNK: usize = 4;
+        let mut vals = [[0.0f64; LANES]; CHUNK];
+        for chunk in list.chunks(CHUNK) {
+            for (q, &b) in chunk.iter().enumerate() {
+                let b = b as usize;
+                let o = i * self.m_pad + b * LANES;
+                let u = &self.u[b * LANES..(b + 1) * LANES];
+                eval_block_tables::<EXACT>(&s.c, &self.tables, o, u, v, terminal, &mut vals[q]);
+            }
+            for (q, &b) in chunk.iter().enumerate() {
+                fold_best(&vals[q], b as usize, best);
+            }
+        }
     }
 
     /// [`Self::node_best`] before the last step, scanning outward from the block of the previous
@@ -694,7 +708,6 @@ impl<'a> HessProblem<'a> {
         // that their evaluations are independent and overlap in the pipeline.
         let cut = best.0 + PRUNE_SLACK * best.0.abs();
         const MAX_BLOCKS: usize = 64;
-        const CHUNK: usize = 4;
         let mut list = [0u8; MAX_BLOCKS];
         let mut n_list = 0;
         for b in g + 1..nb {
@@ -717,18 +730,7 @@ impl<'a> HessProblem<'a> {
                 n_list += 1;
             }
         }
-        let mut vals = [[0.0f64; LANES]; CHUNK];
-        for chunk in list[..n_list].chunks(CHUNK) {
-            for (q, &b) in chunk.iter().enumerate() {
-                let b = b as usize;
-                let o = i * self.m_pad + b * LANES;
-                let u = &self.u[b * LANES..(b + 1) * LANES];
-                eval_block_tables::<EXACT>(&s.c, &self.tables, o, u, v, false, &mut vals[q]);
-            }
-            for (q, &b) in chunk.iter().enumerate() {
-                fold_best(&vals[q], b as usize, &mut best);
-            }
-        }
+        self.eval_survivors::<EXACT>(s, v, i, &list[..n_list], false, &mut best);
         s.guess.set(best.1 / LANES as u32);
         Some((best.0.min(BIG), best.1))
     }
