@@ -231,83 +231,92 @@ pub fn fig8(trace: &[TraceRow], title: &str, path: &Path) -> Result<()> {
                 .collect(),
         ),
     ];
+    let soc: [(&str, Vec<(f64, f64)>); 2] = [
+        (
+            "SoC_sc",
+            trace.iter().map(|r| (r.time_s, r.soc_sc)).collect(),
+        ),
+        (
+            "SoC_bat",
+            trace.iter().map(|r| (r.time_s, r.soc_bat)).collect(),
+        ),
+    ];
     let mut svg = String::new();
     {
         let root = SVGBackend::with_string(&mut svg, (1200, 800)).into_drawing_area();
         root.fill(&WHITE).map_err(pe)?;
         let (top, bottom) = root.split_vertically(460);
-        let (y0, y1) = range(series.iter().flat_map(|(_, s)| s.iter().map(|p| p.1)));
-        let mut chart = ChartBuilder::on(&top)
-            .caption(
-                format!("Fig. 8: {title} — DP power split"),
-                ("sans-serif", 18),
-            )
-            .margin(12)
-            .x_label_area_size(40)
-            .y_label_area_size(70)
-            .build_cartesian_2d(0.0..t1, y0..y1)
-            .map_err(pe)?;
-        chart
-            .configure_mesh()
-            .x_desc("time [s]")
-            .y_desc("power [kW]")
-            .draw()
-            .map_err(pe)?;
-        for (k, (name, s)) in series.iter().enumerate() {
-            let c = PALETTE[k];
-            chart
-                .draw_series(LineSeries::new(s.iter().copied(), c.stroke_width(1)))
-                .map_err(pe)?
-                .label(*name)
-                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], c));
-        }
-        chart
-            .configure_series_labels()
-            .position(SeriesLabelPosition::UpperRight)
-            .background_style(WHITE.mix(0.85))
-            .border_style(BLACK)
-            .draw()
-            .map_err(pe)?;
-        let soc: [(&str, Vec<(f64, f64)>); 2] = [
-            (
-                "SoC_sc",
-                trace.iter().map(|r| (r.time_s, r.soc_sc)).collect(),
-            ),
-            (
-                "SoC_bat",
-                trace.iter().map(|r| (r.time_s, r.soc_bat)).collect(),
-            ),
-        ];
-        let (s0, s1) = range(soc.iter().flat_map(|(_, s)| s.iter().map(|p| p.1)));
-        let mut chart = ChartBuilder::on(&bottom)
-            .caption("state of charge", ("sans-serif", 16))
-            .margin(12)
-            .x_label_area_size(40)
-            .y_label_area_size(70)
-            .build_cartesian_2d(0.0..t1, s0..s1)
-            .map_err(pe)?;
-        chart
-            .configure_mesh()
-            .x_desc("time [s]")
-            .y_desc("SoC")
-            .draw()
-            .map_err(pe)?;
-        for (k, (name, s)) in soc.iter().enumerate() {
-            let c = PALETTE[k + 3];
-            chart
-                .draw_series(LineSeries::new(s.iter().copied(), c.stroke_width(2)))
-                .map_err(pe)?
-                .label(*name)
-                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], c));
-        }
-        chart
-            .configure_series_labels()
-            .position(SeriesLabelPosition::LowerRight)
-            .background_style(WHITE.mix(0.85))
-            .border_style(BLACK)
-            .draw()
-            .map_err(pe)?;
+        let power = Panel {
+            caption: format!("Fig. 8: {title} — DP power split"),
+            caption_px: 18,
+            y_desc: "power [kW]",
+            palette_offset: 0,
+            stroke: 1,
+            legend: SeriesLabelPosition::UpperRight,
+        };
+        time_panel(&top, power, t1, &series)?;
+        let state = Panel {
+            caption: "state of charge".into(),
+            caption_px: 16,
+            y_desc: "SoC",
+            palette_offset: 3,
+            stroke: 2,
+            legend: SeriesLabelPosition::LowerRight,
+        };
+        time_panel(&bottom, state, t1, &soc)?;
         root.present().map_err(pe)?;
     }
     write_atomic(path, svg.as_bytes())
+}
+
+/// How one time-series panel of Fig. 8 looks.
+struct Panel {
+    caption: String,
+    caption_px: u32,
+    y_desc: &'static str,
+    palette_offset: usize,
+    stroke: u32,
+    legend: SeriesLabelPosition,
+}
+
+/// Draw named (t, y) series over [0, t1] into `area`, with a mesh and a legend.
+fn time_panel<DB: DrawingBackend>(
+    area: &DrawingArea<DB, plotters::coord::Shift>,
+    p: Panel,
+    t1: f64,
+    series: &[(&str, Vec<(f64, f64)>)],
+) -> Result<()>
+where
+    DB::ErrorType: 'static,
+{
+    let (y0, y1) = range(series.iter().flat_map(|(_, s)| s.iter().map(|q| q.1)));
+    let mut chart = ChartBuilder::on(area)
+        .caption(&p.caption, ("sans-serif", p.caption_px))
+        .margin(12)
+        .x_label_area_size(40)
+        .y_label_area_size(70)
+        .build_cartesian_2d(0.0..t1, y0..y1)
+        .map_err(pe)?;
+    chart
+        .configure_mesh()
+        .x_desc("time [s]")
+        .y_desc(p.y_desc)
+        .draw()
+        .map_err(pe)?;
+    for (k, (name, s)) in series.iter().enumerate() {
+        let c = PALETTE[k + p.palette_offset];
+        chart
+            .draw_series(LineSeries::new(s.iter().copied(), c.stroke_width(p.stroke)))
+            .map_err(pe)?
+            .label(*name)
+            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], c));
+    }
+    chart
+        .configure_series_labels()
+        .position(p.legend)
+        .background_style(WHITE.mix(0.85))
+        .border_style(BLACK)
+        .draw()
+        .map_err(pe)?;
+    Ok(())
 }
