@@ -10,14 +10,16 @@
 //! closed-form lower bound per block, see [`HessProblem::lb_stages`]; the interpolated cost-to-go
 //! is bounded below by the minimum of the nodes it mixes).
 
-use super::engine::{interp, reference_best, Grid, Problem, BIG, INFEASIBLE};
-use super::kernel::{eval_block_tables, stage_cost, BlockTables, StepCoeffs, LANES};
+use super::engine::{reference_best, Grid, Problem, BIG, INFEASIBLE};
+use super::kernel::{
+    battery_parts_lane, eval_block_tables, stage_cost, BlockTables, StepCoeffs, LANES,
+};
 use crate::plant::{Plant, PlantState};
 use crate::presets::{AgingMode, CurrentLaw, DpConfig};
 use crate::supercap::ScPack;
 use anyhow::{bail, Result};
 use serde::Serialize;
-use std::cell::Cell;
+use std::cell::{Cell, OnceCell};
 use std::sync::OnceLock;
 
 /// How each minimisation over the controls is done. All give the same optimum; `Scalar` steps
@@ -92,15 +94,12 @@ pub struct HessProblem<'a> {
     voc_v: Vec<f64>,
     base: StepCoeffs,
     tables: BlockTables,
-    /// Per block: range of the bus power over every node and control of the block.
-    blk_bus_min: Vec<f64>,
-    blk_bus_max: Vec<f64>,
-    /// Per (node, block): table offsets of the first and last SC-feasible control (the feasible
-    /// controls of a block are contiguous; u32::MAX if none).
-    blk_first: Vec<u32>,
-    blk_last: Vec<u32>,
-    /// The same as interpolation data, structure of arrays per (node, block): lower node and
-    /// weight at the first (`f`) and last (`l`) feasible control, and 0 or BIG if none is.
+    /// Per control: range of the bus power over every node (padding: NaN).
+    ctl_bus_min: Vec<f64>,
+    ctl_bus_max: Vec<f64>,
+    /// Per (node, block), structure of arrays: interpolation data (lower node and weight) of the
+    /// first (`f`) and last (`l`) SC-feasible control (the feasible controls of a block are
+    /// contiguous), and 0, or BIG if none is feasible.
     blk_fl: Vec<u32>,
     blk_fw: Vec<f64>,
     blk_ll: Vec<u32>,
@@ -108,21 +107,22 @@ pub struct HessProblem<'a> {
     blk_pen: Vec<f64>,
     /// Per (node, block): some control is feasible and ends in the terminal set.
     blk_term: Vec<bool>,
-    /// Per (node, block): the nodes [lo, hi] that the interpolated cost-to-go of any SC-feasible
-    /// control in this block or after it (`sfx`), or in this block or before it (`pfx`), mixes
-    /// (lo > hi if none): the bound that ends the scan away from the incumbent.
-    sfx_lo: Vec<u32>,
-    sfx_hi: Vec<u32>,
-    pfx_lo: Vec<u32>,
-    pfx_hi: Vec<u32>,
+    /// Per (node, block): the two entries of a step's sparse range-minimum table that cover the
+    /// nodes strictly between the first and last feasible control's next states (both the
+    /// table's BIG sentinel if there are none). Static, so the per-step bound table of
+    /// [`HessProblem::lbv_table`] is branch-free.
+    blk_o1: Vec<u32>,
+    blk_o2: Vec<u32>,
     soc_final: f64,
     soc_final_tol: f64,
     pub mode: KernelMode,
     isa: Isa,
     zeros: Vec<f64>,
-    /// [`Self::lb_stages`] of every step (steps × blocks): J_k's bounds do not depend on the
+    /// m_pad zeros: the J bounds where none are computed (non-pruned modes).
+    zeros_ctl: Vec<f64>,
+    /// [`Self::lb_controls`] of every step (steps × padded controls): J_k's bounds do not depend on the
     /// cost-to-go, so the backward pass and the forward passes share one computation.
-    lbj_all: OnceLock<Vec<f64>>,
+    lj_all: OnceLock<Vec<f64>>,
 }
 
 /// What one step prepares: coefficients, per-block stage-cost bounds, the next cost-to-go and a
@@ -132,19 +132,19 @@ pub struct HessStep {
     c: StepCoeffs,
     v_next: Option<Vec<f64>>,
     lbj: Vec<f64>,
-    rmq: Vec<f64>,
-    /// min of `lbj` over the blocks from b on (`sfx`) and up to b (`pfx`).
-    sfx_j: Vec<f64>,
-    pfx_j: Vec<f64>,
+    /// Per (node, block): lower bound of every value of the block before the last step (J bound +
+    /// bound of the interpolated cost-to-go + SC infeasibility), see [`HessProblem::lbv_table`];
+    /// built on the first node search (forward passes never need it).
+    lbv: OnceCell<Vec<f64>>,
+    /// Scratch of the forward pass's minimisation at a continuous state.
+    lanes: Cell<StateLanes>,
     /// The block of the previous node's best control, tried first at the next node.
     guess: Cell<u32>,
-    /// Per block: a tangent of g(P) = C_deg(P) + ce·P_bat,int(P) at P0, g(P0) + g'(P0)·(P − P0),
-    /// and the magnitude of its terms (for the rounding slack); `tan_g1` is NaN where the
-    /// block's battery powers are not all ≥ 0 (see [`HessProblem::tangents`]).
-    tan_p0: Vec<f64>,
-    tan_g0: Vec<f64>,
-    tan_g1: Vec<f64>,
-    tan_scale: Vec<f64>,
+    /// Per control: lower bound of J_k at every node ([`HessProblem::lb_controls`]).
+    lj: Vec<f64>,
+    /// Absolute part of the pruning slack: the magnitude of the stage costs, so that rounding in
+    /// the bounds never prunes a control whose value ties the incumbent.
+    slack_abs: f64,
 }
 
 impl<'a> HessProblem<'a> {
@@ -212,8 +212,8 @@ impl<'a> HessProblem<'a> {
             lo: vec![0; size],
             w1: vec![0.0; size],
         };
-        let mut blk_bus_min = vec![f64::INFINITY; n_blocks];
-        let mut blk_bus_max = vec![f64::NEG_INFINITY; n_blocks];
+        let mut ctl_bus_min = vec![f64::INFINITY; m_pad];
+        let mut ctl_bus_max = vec![f64::NEG_INFINITY; m_pad];
         let mut blk_first = vec![u32::MAX; n * n_blocks];
         let mut blk_last = vec![u32::MAX; n * n_blocks];
         let mut blk_term = vec![false; n * n_blocks];
@@ -226,8 +226,8 @@ impl<'a> HessProblem<'a> {
                 let i_sc = sc.current_a(soc, uj);
                 let bus = plant.dcdc.bus_power_w(sc.terminal_power_w(i_sc, uj));
                 t.bus_w[o] = bus;
-                blk_bus_min[bb] = blk_bus_min[bb].min(bus);
-                blk_bus_max[bb] = blk_bus_max[bb].max(bus);
+                ctl_bus_min[j] = ctl_bus_min[j].min(bus);
+                ctl_bus_max[j] = ctl_bus_max[j].max(bus);
                 let Ok((next, _, _)) = plant.sc_side(soc, uj) else {
                     continue;
                 };
@@ -249,30 +249,6 @@ impl<'a> HessProblem<'a> {
             }
         }
         let q = n * n_blocks;
-        let (mut sfx_lo, mut sfx_hi) = (vec![u32::MAX; q], vec![0u32; q]);
-        let (mut pfx_lo, mut pfx_hi) = (vec![u32::MAX; q], vec![0u32; q]);
-        for i in 0..n {
-            // per block: the node range of its own feasible controls
-            let mut own = vec![(u32::MAX, 0u32); n_blocks];
-            for j in 0..m {
-                let o = i * m_pad + j;
-                if t.pen[o] == 0.0 {
-                    let e = &mut own[j / LANES];
-                    e.0 = e.0.min(t.lo[o]);
-                    e.1 = e.1.max((t.lo[o] + 1).min(n as u32 - 1));
-                }
-            }
-            let mut acc = (u32::MAX, 0u32);
-            for bb in (0..n_blocks).rev() {
-                acc = (acc.0.min(own[bb].0), acc.1.max(own[bb].1));
-                (sfx_lo[i * n_blocks + bb], sfx_hi[i * n_blocks + bb]) = acc;
-            }
-            let mut acc = (u32::MAX, 0u32);
-            for bb in 0..n_blocks {
-                acc = (acc.0.min(own[bb].0), acc.1.max(own[bb].1));
-                (pfx_lo[i * n_blocks + bb], pfx_hi[i * n_blocks + bb]) = acc;
-            }
-        }
         let (mut blk_fl, mut blk_fw) = (vec![0u32; q], vec![0.0; q]);
         let (mut blk_ll, mut blk_lw) = (vec![0u32; q], vec![0.0; q]);
         let mut blk_pen = vec![BIG; q];
@@ -282,6 +258,19 @@ impl<'a> HessProblem<'a> {
                 (blk_fl[k], blk_fw[k]) = (t.lo[f], t.w1[f]);
                 (blk_ll[k], blk_lw[k]) = (t.lo[l], t.w1[l]);
                 blk_pen[k] = 0.0;
+            }
+        }
+        let levels = rmq_levels(n);
+        let sentinel = (levels * n) as u32;
+        let (mut blk_o1, mut blk_o2) = (vec![sentinel; q], vec![sentinel; q]);
+        for k in 0..q {
+            let (a, z) = (blk_fl[k] as usize, blk_ll[k] as usize);
+            if blk_first[k] != u32::MAX && z < a {
+                // nodes z+1..=a, as in `Self::rmq`
+                let len = a - z;
+                let l = (usize::BITS - 1 - len.leading_zeros()) as usize;
+                blk_o1[k] = (l * n + z + 1) as u32;
+                blk_o2[k] = (l * n + a + 1 - (1 << l)) as u32;
             }
         }
         Ok(HessProblem {
@@ -296,26 +285,23 @@ impl<'a> HessProblem<'a> {
             voc_v,
             base,
             tables: t,
-            blk_bus_min,
-            blk_bus_max,
-            blk_first,
-            blk_last,
+            ctl_bus_min,
+            ctl_bus_max,
             blk_fl,
             blk_fw,
             blk_ll,
             blk_lw,
             blk_pen,
             blk_term,
-            sfx_lo,
-            sfx_hi,
-            pfx_lo,
-            pfx_hi,
+            blk_o1,
+            blk_o2,
             soc_final: dp.soc_final,
             soc_final_tol: dp.soc_final_tol,
             mode,
             isa: Isa::detect(),
             zeros: vec![0.0; n + 1],
-            lbj_all: OnceLock::new(),
+            zeros_ctl: vec![0.0; m_pad],
+            lj_all: OnceLock::new(),
         })
     }
 
@@ -378,180 +364,62 @@ impl<'a> HessProblem<'a> {
         ok.then(|| (bus, sq.sqrt()))
     }
 
-    /// Lower bound of J_k over the controls of each block, whose battery powers lie in [lo, hi] (the range
-    /// of P_d − bus over the block); evaluated lane-wise over the blocks.
-    ///
-    /// Every SC loss is ≥ 0, so u ≥ h(bus) with h the lossless inverse of the converter (bus/η
-    /// discharging, η·bus charging), and J = C_deg(P) + ce·(P_int(P) + u) ≥ C_deg(P) + E(P) with
-    /// E(P) = ce·(P_int(P) + h(P_d − P)). C_deg is smallest at the P closest to 0 (|I| grows with
-    /// |P|); E is convex (P_int convex, h(P_d − P) convex with the kink at P = P_d), minimised
-    /// where P_int'(P) equals the slope of h. Both minima are closed forms; their sum bounds J.
-    ///
-    /// Blocks wholly beyond the pack limit get BIG.
+    /// Lower bound of J_k of each control over every node: its battery power lies in
+    /// [lo, hi] = P_d − (the range of its bus power over the nodes), capped at the pack limit.
+    /// J = C_deg(P) + ce·(P_int(P) + u) (MODEL.md §4, §7, §8); C_deg is smallest at the P closest
+    /// to 0 (|I| grows with |P|, and C_deg with |I| since `c_rate_j_mol` ≥ 0), and P_int is
+    /// increasing (dP_int/dP = V_oc/√D > 0), so J ≥ C_deg(clamp(0, lo, hi)) + ce·(P_int(lo) + u).
+    /// Tight where the SC losses barely depend on SoC_sc (large packs). BIG for padding and for
+    /// controls beyond the pack limit at every node. Branch-free, so it vectorises.
     #[inline(always)]
-    fn lb_stages(&self, c: &StepCoeffs) -> Vec<f64> {
-        let nb = self.n_blocks;
-        let eta = self.plant.dcdc.efficiency;
+    fn lb_controls(&self, c: &StepCoeffs, out: &mut [f64]) {
         let p_max = c.voc2 / c.four_r;
-        let stationary = |s: f64| {
-            if c.exact_law {
-                c.voc2 * (1.0 - 1.0 / (s * s)) / c.four_r
+        for (j, o) in out.iter_mut().enumerate().take(self.m_pad) {
+            let lo = c.p_d_w - self.ctl_bus_max[j];
+            let hi = (c.p_d_w - self.ctl_bus_min[j]).min(p_max);
+            let ok = j < self.m && lo <= hi;
+            let p0 = if 0.0 < lo {
+                lo
+            } else if 0.0 > hi {
+                hi
             } else {
-                (s - 1.0) * c.voc2 / (2.0 * c.r_ohm)
-            }
-        };
-        let (p1, p2) = (stationary(1.0 / eta), stationary(eta));
-        let p_min = if p1 <= c.p_d_w {
-            p1
-        } else if p2 >= c.p_d_w {
-            p2
-        } else {
-            c.p_d_w
-        };
-        // points per block: [deg at P closest to 0, E at clamp(p_min), E at lo, E at hi]
-        let mut pts = vec![0.0; 4 * nb];
-        let mut valid = vec![false; nb];
-        for b in 0..nb {
-            let lo = c.p_d_w - self.blk_bus_max[b];
-            let hi = (c.p_d_w - self.blk_bus_min[b]).min(p_max);
-            valid[b] = !(lo.is_nan() || hi.is_nan() || lo > hi);
-            let (lo, hi) = if valid[b] { (lo, hi) } else { (0.0, 0.0) };
-            pts[4 * b] = 0f64.clamp(lo, hi);
-            pts[4 * b + 1] = p_min.clamp(lo, hi);
-            pts[4 * b + 2] = lo;
-            pts[4 * b + 3] = hi;
-        }
-        let mut deg = vec![0.0; 4 * nb];
-        let mut ele = vec![0.0; 4 * nb];
-        for q in 0..4 * nb {
-            let p = pts[q];
-            let disc = c.voc2 - c.four_r * p;
-            let sq = disc.max(0.0).sqrt();
-            let i = if c.exact_law {
-                2.0 * p / (c.voc_v + sq)
-            } else {
-                p / c.voc_v
+                0.0
             };
-            let ai = i.abs();
-            let d = c.a_deg * ai * super::kernel::exp_poly(c.e0 + c.e1 * ai);
-            let bus = c.p_d_w - p;
-            let h = if bus >= 0.0 { bus / eta } else { bus * eta };
-            let e = c.ce * ((p + i * i * c.r_ohm) + h);
-            let ok = disc >= 0.0;
-            deg[q] = if ok { d } else { BIG };
-            ele[q] = if ok { e } else { f64::INFINITY };
-        }
-        (0..nb)
-            .map(|b| {
-                let e = ele[4 * b + 1].min(ele[4 * b + 2]).min(ele[4 * b + 3]);
-                if valid[b] && e.is_finite() {
-                    deg[4 * b] + e
-                } else {
-                    BIG
-                }
-            })
-            .collect()
-    }
-
-    /// Tangents of g(P) = C_deg(P) + ce·P_bat,int(P) (J = g(P_bat) + ce·u, MODEL.md §4, §7, §8)
-    /// at the middle of each block's battery-power range. For P ≥ 0 the current I(P) is convex
-    /// and increasing (I'' = 2R/D^{3/2} > 0 for the exact law, linear otherwise), C_deg is convex
-    /// and increasing in I ≥ 0 and P_int = P + I²R is convex, so g is convex on [0, P_max] and
-    /// lies above every tangent: a per-control lower bound of J with no square root or exp.
-    fn tangents(&self, s: &mut HessStep) {
-        let c = &s.c;
-        let nb = self.n_blocks;
-        let p_max = c.voc2 / c.four_r;
-        let rating = self.plant.dcdc.rating_w;
-        s.tan_p0 = vec![0.0; nb];
-        s.tan_g0 = vec![0.0; nb];
-        s.tan_g1 = vec![f64::NAN; nb];
-        s.tan_scale = vec![0.0; nb];
-        for b in 0..nb {
-            let lo = c.p_d_w - self.blk_bus_max[b];
-            let hi = (c.p_d_w - self.blk_bus_min[b]).min(p_max);
-            if !(lo >= 0.0 && hi >= lo) {
-                continue;
-            }
-            let p0 = 0.5 * (lo + hi);
-            let d = c.voc2 - c.four_r * p0;
-            if d.is_nan() || d <= 0.0 {
-                continue;
-            }
-            let sq = d.sqrt();
-            let (i, di) = if c.exact_law {
-                (2.0 * p0 / (c.voc_v + sq), 1.0 / sq)
-            } else {
-                (p0 / c.voc_v, 1.0 / c.voc_v)
-            };
-            let ex = (c.e0 + c.e1 * i).exp();
-            let g0 = c.a_deg * i * ex + c.ce * (p0 + i * i * c.r_ohm);
-            let g1 = c.a_deg * ex * (1.0 + c.e1 * i) * di + c.ce * (1.0 + 2.0 * i * c.r_ohm * di);
-            s.tan_p0[b] = p0;
-            s.tan_g0[b] = g0;
-            s.tan_g1[b] = g1;
-            s.tan_scale[b] = g0.abs() + (g1 * (hi - lo)).abs() + c.ce * rating;
+            let (p0, lo) = if ok { (p0, lo) } else { (0.0, 0.0) };
+            let (deg, _) = battery_parts_lane(c, p0);
+            let (_, p_int) = battery_parts_lane(c, lo);
+            let bound = deg + c.ce * (p_int + self.u[j]);
+            *o = if ok { bound } else { BIG };
         }
     }
 
-    /// Whether block `b` at node `i` may hold a value ≤ `cut`, by the tangent bound of
-    /// [`Self::tangents`] plus the exact interpolated cost-to-go of each control.
+    /// Whether block `b` at node `i` may hold a value ≤ `cut`: the per-control J bound of
+    /// [`Self::lb_controls`] plus the exact interpolated cost-to-go of each control.
     #[inline(always)]
-    fn tangent_admits(&self, s: &HessStep, v: &[f64], i: usize, b: usize, cut: f64) -> bool {
-        let g1 = s.tan_g1[b];
-        if g1.is_nan() {
-            return true;
-        }
+    fn lanes_admit(&self, s: &HessStep, v: &[f64], i: usize, b: usize, cut: f64) -> bool {
         let o = i * self.m_pad + b * LANES;
         let t = &self.tables;
-        let bus: &[f64; LANES] = t.bus_w[o..o + LANES].try_into().unwrap();
         let pen: &[f64; LANES] = t.pen[o..o + LANES].try_into().unwrap();
         let lo: &[u32; LANES] = t.lo[o..o + LANES].try_into().unwrap();
         let w1: &[f64; LANES] = t.w1[o..o + LANES].try_into().unwrap();
-        let u: &[f64; LANES] = self.u[b * LANES..(b + 1) * LANES].try_into().unwrap();
-        let (g0, p0, ce, pd) = (s.tan_g0[b], s.tan_p0[b], s.c.ce, s.c.p_d_w);
+        let lj: &[f64; LANES] = s.lj[b * LANES..(b + 1) * LANES].try_into().unwrap();
         let mut m = f64::INFINITY;
         for l in 0..LANES {
             let k = lo[l] as usize;
             let vv = (1.0 - w1[l]) * v[k] + w1[l] * v[k + 1];
-            let val = g0 + g1 * ((pd - bus[l]) - p0) + ce * u[l] + pen[l] + vv;
-            m = m.min(val);
+            let val = lj[l] + pen[l] + vv;
+            m = if val < m { val } else { m };
         }
-        m <= cut + PRUNE_SLACK * (s.tan_scale[b] + cut.abs())
+        m <= cut
     }
 
-    /// Range minimum of the next cost-to-go over nodes [a, b].
+    /// Lower bound of the terminal rule's part of block `b` at node `i` (last step).
     #[inline(always)]
-    fn rmq(&self, s: &HessStep, a: usize, b: usize) -> f64 {
-        let n = self.grid.n;
-        let len = b - a + 1;
-        let l = (usize::BITS - 1 - len.leading_zeros()) as usize;
-        s.rmq[l * n + a].min(s.rmq[l * n + b + 1 - (1 << l)])
-    }
-
-    /// Lower bound of the cost-to-go part of block `b` at node `i`.
-    #[inline(always)]
-    fn lbv_node(&self, s: &HessStep, i: usize, b: usize) -> f64 {
-        let nb = i * self.n_blocks + b;
-        if s.v_next.is_none() {
-            return if self.blk_term[nb] { 0.0 } else { BIG };
-        }
-        let (first, last) = (self.blk_first[nb], self.blk_last[nb]);
-        if first == u32::MAX {
-            return BIG;
-        }
-        // The next state falls from the first feasible control to the last; the interpolated
-        // cost-to-go is piecewise linear in it, so its minimum over the block is at an end or at a
-        // node in between.
-        let v = s.v_next.as_deref().unwrap_or(&self.zeros);
-        let t = &self.tables;
-        let (fa, la) = (first as usize, last as usize);
-        let (lo_a, lo_z) = (t.lo[fa] as usize, t.lo[la] as usize);
-        let ends = interp(v, lo_a, t.w1[fa]).min(interp(v, lo_z, t.w1[la]));
-        if lo_z < lo_a {
-            ends.min(self.rmq(s, lo_z + 1, lo_a))
+    fn terminal_lb(&self, i: usize, b: usize) -> f64 {
+        if self.blk_term[i * self.n_blocks + b] {
+            0.0
         } else {
-            ends
+            BIG
         }
     }
 
@@ -583,65 +451,90 @@ impl<'a> HessProblem<'a> {
             }
             return (best.0.min(BIG), best.1);
         }
-        if s.v_next.is_some() {
-            if let Some(r) = self.node_best_scan::<EXACT>(s, v, i) {
-                return r;
-            }
-        }
+        let terminal = s.v_next.is_none();
         let mut lb = [0.0f64; MAX_BLOCKS];
-        if s.v_next.is_none() {
+        if terminal {
             for (b, l) in lb.iter_mut().enumerate().take(nb) {
-                *l = s.lbj[b] + self.lbv_node(s, i, b);
+                *l = s.lbj[b] + self.terminal_lb(i, b);
             }
         } else {
-            // lbv_node's bound from the structure-of-arrays copy (same operands, same value)
-            let q0 = i * nb;
-            let fl = &self.blk_fl[q0..q0 + nb];
-            let fw = &self.blk_fw[q0..q0 + nb];
-            let ll = &self.blk_ll[q0..q0 + nb];
-            let lw = &self.blk_lw[q0..q0 + nb];
-            let pen = &self.blk_pen[q0..q0 + nb];
-            for b in 0..nb {
-                let (a, z) = (fl[b] as usize, ll[b] as usize);
-                let mut m = interp(v, a, fw[b]).min(interp(v, z, lw[b]));
-                for &vk in &v[z + 1..=a.max(z)] {
-                    m = m.min(vk);
+            let lbv = s.lbv.get_or_init(|| {
+                let st = &sparse_min_table(v, self.grid.n);
+                match self.isa {
+                    #[cfg(target_arch = "x86_64")]
+                    // SAFETY: Isa::detect() returned Avx2 or better only after checking AVX2.
+                    Isa::Avx512 | Isa::Avx2 => unsafe { lbv_table_avx2(self, &s.lbj, v, st) },
+                    _ => self.lbv_table(&s.lbj, v, st),
                 }
-                lb[b] = s.lbj[b] + m + pen[b];
-            }
+            });
+            lb[..nb].copy_from_slice(&lbv[i * nb..(i + 1) * nb]);
         }
-        let mut first = (f64::INFINITY, 0);
-        for (b, &l) in lb.iter().enumerate().take(nb) {
-            if l < first.0 {
-                first = (l, b);
+        // Start from the block of the previous node's best control (right ~95 % of the time),
+        // else from the smallest bound.
+        let g = s.guess.get() as usize;
+        let first = if g < nb && lb[g] < INFEASIBLE {
+            g
+        } else {
+            let mut first = (f64::INFINITY, 0);
+            for (b, &l) in lb.iter().enumerate().take(nb) {
+                if l < first.0 {
+                    first = (l, b);
+                }
             }
-        }
-        self.eval_node_block::<EXACT>(s, v, i, first.1, &mut best);
-        let cut = best.0 + PRUNE_SLACK * best.0.abs();
+            first.1
+        };
+        self.eval_node_block::<EXACT>(s, v, i, first, &mut best);
+        let cut = best.0 + PRUNE_SLACK * (best.0.abs() + s.slack_abs);
+        // Survivors are collected against the first block's value and evaluated afterwards, so
+        // that their evaluations are independent and overlap in the pipeline.
         let mut list = [0u8; MAX_BLOCKS];
         let mut n_list = 0;
         for (b, &l) in lb.iter().enumerate().take(nb) {
-            if b != first.1 && l <= cut {
+            if b != first && l <= cut && (terminal || self.lanes_admit(s, v, i, b, cut)) {
                 list[n_list] = b as u8;
                 n_list += 1;
             }
         }
-        let terminal = s.v_next.is_none();
         self.eval_survivors::<EXACT>(s, v, i, &list[..n_list], terminal, &mut best);
         s.guess.set(best.1 / LANES as u32);
         (best.0.min(BIG), best.1)
     }
 
-    /// The full bound of block `b` at the node whose (node, block) entries start at `q0`.
+    /// The per-step table of block bounds before the last step: for every (node, block), the J
+    /// bound of the block + the smallest interpolated cost-to-go any of its SC-feasible controls
+    /// can reach (an end of its next-state range, or a node in between: V_interp is piecewise
+    /// linear) + BIG if none is feasible. Branch-free over static offsets, so it vectorises.
     #[inline(always)]
-    fn lb_block(&self, s: &HessStep, v: &[f64], q0: usize, b: usize) -> f64 {
-        let q = q0 + b;
-        let (a, z) = (self.blk_fl[q] as usize, self.blk_ll[q] as usize);
-        let mut m = interp(v, a, self.blk_fw[q]).min(interp(v, z, self.blk_lw[q]));
-        for &vk in &v[z + 1..=a.max(z)] {
-            m = m.min(vk);
+    fn lbv_table(&self, lbj: &[f64], v: &[f64], st: &[f64]) -> Vec<f64> {
+        let (n, nb) = (self.grid.n, self.n_blocks);
+        let q = n * nb;
+        let mut out = vec![0.0; q];
+        // Every index below is checked here once: interpolation nodes lo + 1 ≤ n − 1 + 1 and
+        // table offsets ≤ the sentinel.
+        assert!(v.len() > n && st.len() > rmq_levels(n) * n && lbj.len() == nb);
+        let (fl, fw) = (&self.blk_fl[..q], &self.blk_fw[..q]);
+        let (ll, lw) = (&self.blk_ll[..q], &self.blk_lw[..q]);
+        let (o1, o2, pen) = (&self.blk_o1[..q], &self.blk_o2[..q], &self.blk_pen[..q]);
+        for i in 0..n {
+            for b in 0..nb {
+                let k = i * nb + b;
+                // SAFETY: k < q (all slices above are q long); the node indices are < n and the
+                // offsets ≤ the sentinel (construction in `new`), within the lengths asserted.
+                let o = unsafe {
+                    let ia = *fl.get_unchecked(k) as usize;
+                    let iz = *ll.get_unchecked(k) as usize;
+                    let (wa, wz) = (*fw.get_unchecked(k), *lw.get_unchecked(k));
+                    let ea = (1.0 - wa) * *v.get_unchecked(ia) + wa * *v.get_unchecked(ia + 1);
+                    let ez = (1.0 - wz) * *v.get_unchecked(iz) + wz * *v.get_unchecked(iz + 1);
+                    let r1 = *st.get_unchecked(*o1.get_unchecked(k) as usize);
+                    let r2 = *st.get_unchecked(*o2.get_unchecked(k) as usize);
+                    let m = ea.min(ez).min(r1.min(r2));
+                    *lbj.get_unchecked(b) + m + *pen.get_unchecked(k)
+                };
+                out[k] = o;
+            }
         }
-        s.lbj[b] + m + self.blk_pen[q]
+        out
     }
 
     /// Evaluate the surviving blocks `list` of node `i` and fold them into `best`. The survivors
@@ -672,74 +565,14 @@ impl<'a> HessProblem<'a> {
         }
     }
 
-    /// [`Self::node_best`] before the last step, scanning outward from the block of the previous
-    /// node's best control: each block's own bound is computed only while the bound of all
-    /// blocks beyond it (min of their J bounds + min of the cost-to-go over every node they
-    /// reach) is still within the incumbent; blocks within are evaluated at once, so the
-    /// incumbent improves as the scan goes. Exact: a block is dropped only if a lower bound of
-    /// all its values exceeds a value that is attained. `None` without a feasible guess.
+    /// The SC side of every control at a continuous state `x` (forward pass), lane-wise: bus
+    /// power, 0 or BIG for SC feasibility, the cost-to-go part (interpolated, or the terminal
+    /// rule at the last step) and a lower bound of each control's value (the J bound of
+    /// [`Self::lb_controls`] + the cost-to-go part). Branch-free restatement of `sc_side_lane` +
+    /// `Grid::locate` + `interp` (same operations in the same order, so the same bits), so the
+    /// lanes vectorise.
     #[inline(always)]
-    fn node_best_scan<const EXACT: bool>(
-        &self,
-        s: &HessStep,
-        v: &[f64],
-        i: usize,
-    ) -> Option<(f64, u32)> {
-        let nb = self.n_blocks;
-        let g = s.guess.get() as usize;
-        if g >= nb {
-            return None;
-        }
-        let mut best = (f64::INFINITY, 0u32);
-        self.eval_node_block::<EXACT>(s, v, i, g, &mut best);
-        if best.0 >= INFEASIBLE {
-            return None;
-        }
-        let q0 = i * nb;
-        let lbv = |b: usize| self.lb_block(s, v, q0, b);
-        let range_min = |lo: u32, hi: u32| {
-            if lo > hi {
-                BIG
-            } else {
-                self.rmq(s, lo as usize, hi as usize)
-            }
-        };
-        // The survivors are collected against the guess's value and evaluated afterwards, so
-        // that their evaluations are independent and overlap in the pipeline.
-        let cut = best.0 + PRUNE_SLACK * best.0.abs();
-        const MAX_BLOCKS: usize = 64;
-        let mut list = [0u8; MAX_BLOCKS];
-        let mut n_list = 0;
-        for b in g + 1..nb {
-            let q = q0 + b;
-            if s.sfx_j[b] + range_min(self.sfx_lo[q], self.sfx_hi[q]) > cut {
-                break;
-            }
-            if lbv(b) <= cut && self.tangent_admits(s, v, i, b, cut) {
-                list[n_list] = b as u8;
-                n_list += 1;
-            }
-        }
-        for b in (0..g).rev() {
-            let q = q0 + b;
-            if s.pfx_j[b] + range_min(self.pfx_lo[q], self.pfx_hi[q]) > cut {
-                break;
-            }
-            if lbv(b) <= cut && self.tangent_admits(s, v, i, b, cut) {
-                list[n_list] = b as u8;
-                n_list += 1;
-            }
-        }
-        self.eval_survivors::<EXACT>(s, v, i, &list[..n_list], false, &mut best);
-        s.guess.set(best.1 / LANES as u32);
-        Some((best.0.min(BIG), best.1))
-    }
-
-    /// The values of one block at a continuous state `x` (forward pass).
-    #[inline(always)]
-    fn eval_block_at(&self, s: &HessStep, x: f64, b: usize, out: &mut [f64; LANES]) {
-        // Branch-free restatement of `sc_side_lane` + `Grid::locate` + `interp` per lane (same
-        // operations in the same order, so the same bits), so the lanes vectorise.
+    fn state_lanes(&self, s: &HessStep, x: f64, lanes: &mut StateLanes) {
         let v: &[f64] = s.v_next.as_deref().unwrap_or(&self.zeros);
         let terminal = s.v_next.is_none();
         let sc = &self.sc;
@@ -759,19 +592,45 @@ impl<'a> HessProblem<'a> {
                 g.lo + i as f64 * h
             }
         };
-        let u: &[f64; LANES] = self.u[b * LANES..(b + 1) * LANES].try_into().unwrap();
-        for l in 0..LANES {
-            let u = u[l];
+        let mp = self.m_pad;
+        lanes.bus.resize(mp, 0.0);
+        lanes.pen.resize(mp, BIG);
+        lanes.tail.resize(mp, BIG);
+        lanes.lb.resize(mp, BIG);
+        let lj: &[f64] = if s.lj.len() == mp {
+            &s.lj
+        } else {
+            &self.zeros_ctl
+        };
+        let (u_all, lj) = (&self.u[..mp], &lj[..mp]);
+        let (bus_o, pen_o) = (&mut lanes.bus[..mp], &mut lanes.pen[..mp]);
+        let (tail_o, lb_o) = (&mut lanes.tail[..mp], &mut lanes.lb[..mp]);
+        // every interpolation index below is ≤ n − 1, and v has n + 1 entries
+        assert!(v.len() > n && n >= 2);
+        let top = (n - 1) as f64;
+        // Pass 1, pure arithmetic (vectorises): the SC side and the grid position of the next
+        // state; `tail_o` holds the next state and `lb_o` its position meanwhile.
+        for j in 0..mp {
+            let u = u_all[j];
             let i_sc = u / (x * sc.v_max);
             let p_sc = u - i_sc * i_sc * sc.r_ohm;
             let bus = if p_sc >= 0.0 { eta * p_sc } else { p_sc / eta };
             let sq = x * x - 2.0 * u * ts / den;
-            let ok = (b * LANES + l) < self.m
-                && u.abs() <= rating
-                && sq >= smin2
-                && sq <= smax2
-                && i_sc.abs() <= sc.i_max_a;
+            let ok =
+                (u.abs() <= rating) & (sq >= smin2) & (sq <= smax2) & (i_sc.abs() <= sc.i_max_a);
             let next = sq.max(0.0).sqrt();
+            bus_o[j] = bus;
+            pen_o[j] = if ok { 0.0 } else { BIG };
+            tail_o[j] = next;
+            lb_o[j] = ((next - g.lo) / h).max(0.0).min(top);
+        }
+        for p in &mut pen_o[self.m..] {
+            *p = BIG;
+        }
+        // Pass 2: the cost-to-go part (`Grid::locate` + `interp`, or the terminal rule) and the
+        // lane bound.
+        for j in 0..mp {
+            let next = tail_o[j];
             let tail = if terminal {
                 if (next - self.soc_final).abs() <= self.soc_final_tol {
                     0.0
@@ -779,143 +638,82 @@ impl<'a> HessProblem<'a> {
                     BIG
                 }
             } else {
-                let pos = (next - g.lo) / h;
-                let near = ((pos + 0.5) as usize).min(n - 1);
+                // Clamping the position to [0, n − 1] (pass 1) gives `Grid::locate`'s indices
+                // for every state on the grid (`as usize` saturates at 0) and keeps the others
+                // in bounds.
+                let pos = lb_o[j];
+                // SAFETY: 0 ≤ pos + 0.5 ≤ n − 0.5 fits an i32 (n is a grid size).
+                let near = unsafe { (pos + 0.5).to_int_unchecked::<i32>() }.min(n as i32 - 1);
+                let near = near as usize;
                 let snapped = (next - node(near)).abs() <= super::engine::SNAP;
-                let lo_i = (pos as usize).min(n - 2);
+                // SAFETY: as above.
+                let lo_i = unsafe { pos.to_int_unchecked::<i32>() }.min(n as i32 - 2) as usize;
                 let w = ((next - node(lo_i)) / (node(lo_i + 1) - node(lo_i))).clamp(0.0, 1.0);
                 let (lo, w) = if snapped { (near, 0.0) } else { (lo_i, w) };
-                interp(v, lo, w)
+                // SAFETY: lo ≤ n − 1 < v.len() − 1 (asserted above).
+                unsafe { (1.0 - w) * *v.get_unchecked(lo) + w * *v.get_unchecked(lo + 1) }
             };
-            let total = (stage_cost(&s.c, s.c.p_d_w - bus, u) + tail).min(BIG);
-            out[l] = if ok { total } else { BIG };
+            tail_o[j] = tail;
+            lb_o[j] = lj[j] + pen_o[j] + tail;
         }
     }
 
-    /// Lower bound of block `b`'s cost-to-go part at a continuous state `x`: the exact next
-    /// states of the block's controls lie between those of its first and last control.
-    fn lbv_at(&self, s: &HessStep, x: f64, b: usize) -> f64 {
-        self.lbv_range(s, x, b * LANES, ((b + 1) * LANES).min(self.m) - 1)
+    /// The values of block `b` from [`Self::state_lanes`].
+    #[inline(always)]
+    fn eval_state_block(&self, s: &HessStep, lanes: &StateLanes, b: usize) -> [f64; LANES] {
+        let r = b * LANES..(b + 1) * LANES;
+        let bus: &[f64; LANES] = lanes.bus[r.clone()].try_into().unwrap();
+        let pen: &[f64; LANES] = lanes.pen[r.clone()].try_into().unwrap();
+        let tail: &[f64; LANES] = lanes.tail[r.clone()].try_into().unwrap();
+        let u: &[f64; LANES] = self.u[r].try_into().unwrap();
+        let mut out = [0.0; LANES];
+        for l in 0..LANES {
+            let total = (stage_cost(&s.c, s.c.p_d_w - bus[l], u[l]) + tail[l]).min(BIG);
+            out[l] = if pen[l] == 0.0 { total } else { BIG };
+        }
+        out
     }
 
-    /// The same for the controls j0..=j1.
-    fn lbv_range(&self, s: &HessStep, x: f64, j0: usize, j1: usize) -> f64 {
-        let ts = self.plant.ts_s;
-        let (smin2, smax2) = (self.sc.soc_min.powi(2), self.sc.soc_max.powi(2));
-        let sq_hi = self.sc.soc_sq_next(x, self.u[j0], ts);
-        let sq_lo = self.sc.soc_sq_next(x, self.u[j1], ts);
-        if sq_hi < smin2 || sq_lo > smax2 {
-            return BIG;
-        }
-        let next_lo = sq_lo.max(smin2).sqrt();
-        let next_hi = sq_hi.min(smax2).sqrt();
-        match &s.v_next {
-            None => {
-                let ok = next_hi >= self.soc_final - self.soc_final_tol - 1e-12
-                    && next_lo <= self.soc_final + self.soc_final_tol + 1e-12;
-                if ok {
-                    0.0
-                } else {
-                    BIG
-                }
-            }
-            Some(v) => {
-                // V_interp is piecewise linear: its minimum over [next_lo, next_hi] is at an end
-                // or at a node inside.
-                let (Some((a, wa)), Some((z, wz))) =
-                    (self.grid.locate(next_lo), self.grid.locate(next_hi))
-                else {
-                    return BIG;
-                };
-                let ends = interp(v, a, wa).min(interp(v, z, wz));
-                if a < z {
-                    ends.min(self.rmq(s, a + 1, z))
-                } else {
-                    ends
-                }
-            }
-        }
-    }
-
+    /// min over the controls of J_k + cost-to-go at a continuous state `x` (forward pass): the
+    /// hinted block first, then every block whose lane bound is within the incumbent (exact).
     #[inline(always)]
     fn best_at_state(&self, s: &HessStep, x: f64, hint: u32) -> (f64, u32) {
+        let mut lanes = s.lanes.take();
+        self.state_lanes(s, x, &mut lanes);
+        let nb = self.n_blocks;
+        let lbb: Vec<f64> = (lanes.lb.chunks_exact(LANES))
+            .map(|c| c.iter().fold(BIG, |a, &x| if x < a { x } else { a }))
+            .collect();
         let mut best = (f64::INFINITY, 0u32);
-        let mut out = [0.0; LANES];
-        let mut eval = |b: usize, best: &mut (f64, u32)| {
-            self.eval_block_at(s, x, b, &mut out);
-            fold_best(&out, b, best);
-        };
-        const MAX_GUIDED: usize = 64;
         let g = hint as usize / LANES;
-        if self.mode == KernelMode::Pruned && g < self.n_blocks && self.n_blocks <= MAX_GUIDED {
-            // The hinted block first; its value prunes blocks on the cheap bound J bound + the
-            // bound of the cost-to-go over every control, before their own bound is computed.
-            eval(g, &mut best);
-            let cut = if best.0 < INFEASIBLE {
-                best.0 + PRUNE_SLACK * best.0.abs()
-            } else {
-                f64::INFINITY
-            };
-            let vr = self.lbv_range(s, x, 0, self.m - 1);
-            let mut lbs = [0.0f64; MAX_GUIDED];
-            let mut list = [0u8; MAX_GUIDED];
-            let mut n_list = 0;
-            let mut first = (f64::INFINITY, usize::MAX);
-            for (b, &lj) in s.lbj.iter().enumerate().take(self.n_blocks) {
-                if b == g || lj + vr > cut {
-                    continue;
-                }
-                let l = lj + self.lbv_at(s, x, b);
-                if l <= cut {
-                    lbs[b] = l;
-                    list[n_list] = b as u8;
-                    n_list += 1;
-                    if l < first.0 {
-                        first = (l, b);
-                    }
-                }
-            }
-            if n_list > 0 {
-                eval(first.1, &mut best);
-                for &b in &list[..n_list] {
-                    let b = b as usize;
-                    if b != first.1 && lbs[b] <= best.0 + PRUNE_SLACK * best.0.abs() {
-                        eval(b, &mut best);
-                    }
-                }
-            }
-            return (best.0.min(BIG), best.1);
-        }
-        if self.mode == KernelMode::Exhaustive {
-            for b in 0..self.n_blocks {
-                eval(b, &mut best);
-            }
+        let first = if self.mode == KernelMode::Pruned && g < nb && lbb[g] < INFEASIBLE {
+            g
         } else {
-            const MAX_BLOCKS: usize = 64;
-            if self.n_blocks > MAX_BLOCKS {
-                for b in 0..self.n_blocks {
-                    eval(b, &mut best);
-                }
-                return (best.0.min(BIG), best.1);
-            }
-            let mut lbs = [0.0f64; MAX_BLOCKS];
-            let mut first = (f64::INFINITY, 0);
-            for (b, l) in lbs.iter_mut().enumerate().take(self.n_blocks) {
-                *l = s.lbj[b] + self.lbv_at(s, x, b);
-                if *l < first.0 {
-                    first = (*l, b);
-                }
-            }
-            let first = first.1;
-            eval(first, &mut best);
-            for (b, &lb) in lbs.iter().enumerate().take(self.n_blocks) {
-                if b != first && lb <= best.0 + PRUNE_SLACK * best.0.abs() {
-                    eval(b, &mut best);
-                }
+            (0..nb).fold(0, |a, b| if lbb[b] < lbb[a] { b } else { a })
+        };
+        fold_best(&self.eval_state_block(s, &lanes, first), first, &mut best);
+        let cut = if self.mode == KernelMode::Pruned && best.0 < INFEASIBLE {
+            best.0 + PRUNE_SLACK * (best.0.abs() + s.slack_abs)
+        } else {
+            f64::INFINITY
+        };
+        for (b, &l) in lbb.iter().enumerate() {
+            if b != first && l <= cut {
+                fold_best(&self.eval_state_block(s, &lanes, b), b, &mut best);
             }
         }
+        s.lanes.set(lanes);
         (best.0.min(BIG), best.1)
     }
+}
+
+/// Per-control scratch of [`HessProblem::best_at_state`] (see [`HessProblem::state_lanes`]).
+#[derive(Debug, Default)]
+struct StateLanes {
+    bus: Vec<f64>,
+    pen: Vec<f64>,
+    tail: Vec<f64>,
+    lb: Vec<f64>,
 }
 
 /// Fold the values of block `b` into `best`: smaller value wins, ties to the smaller control.
@@ -953,8 +751,41 @@ unsafe fn best_at_state_avx2(p: &HessProblem, s: &HessStep, x: f64, hint: u32) -
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-unsafe fn lb_stages_avx2(p: &HessProblem, c: &StepCoeffs) -> Vec<f64> {
-    p.lb_stages(c)
+unsafe fn lbv_table_avx2(p: &HessProblem, lbj: &[f64], v: &[f64], st: &[f64]) -> Vec<f64> {
+    p.lbv_table(lbj, v, st)
+}
+
+/// Levels of the sparse range-minimum table over `n` nodes (ranges up to `n` long).
+fn rmq_levels(n: usize) -> usize {
+    (usize::BITS - n.leading_zeros()) as usize
+}
+
+/// The sparse range-minimum table of the first `n` entries of `v`: level l holds the minimum of
+/// the 2^l entries from each node on; the min over nodes a..=b is that of the entries
+/// (l, a) and (l, b + 1 − 2^l) with 2^l ≤ b − a + 1. One more entry, BIG, is the sentinel of
+/// `blk_o1` / `blk_o2`.
+fn sparse_min_table(v: &[f64], n: usize) -> Vec<f64> {
+    let levels = rmq_levels(n);
+    let mut st = vec![BIG; levels * n + 1];
+    st[..n].copy_from_slice(&v[..n]);
+    for l in 1..levels {
+        let half = 1 << (l - 1);
+        for a in 0..n {
+            let r = if a + half < n {
+                st[(l - 1) * n + a + half]
+            } else {
+                BIG
+            };
+            st[l * n + a] = st[(l - 1) * n + a].min(r);
+        }
+    }
+    st
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+unsafe fn lb_controls_avx2(p: &HessProblem, c: &StepCoeffs, out: &mut [f64]) {
+    p.lb_controls(c, out)
 }
 
 impl Problem for HessProblem<'_> {
@@ -994,68 +825,39 @@ impl Problem for HessProblem<'_> {
             c,
             v_next: v_next.map(|v| v.to_vec()),
             lbj: Vec::new(),
-            rmq: Vec::new(),
-            sfx_j: Vec::new(),
-            pfx_j: Vec::new(),
+            lbv: OnceCell::new(),
+            lanes: Cell::new(StateLanes::default()),
             guess: Cell::new(u32::MAX),
-            tan_p0: Vec::new(),
-            tan_g0: Vec::new(),
-            tan_g1: Vec::new(),
-            tan_scale: Vec::new(),
+            lj: Vec::new(),
+            slack_abs: 0.0,
         };
         if self.mode != KernelMode::Pruned {
             return s;
         }
-        let nb = self.n_blocks;
-        let all = self.lbj_all.get_or_init(|| {
-            let mut all = Vec::with_capacity(self.p_d_w.len() * nb);
-            for k in 0..self.p_d_w.len() {
+        let mp = self.m_pad;
+        let all = self.lj_all.get_or_init(|| {
+            let mut all = vec![0.0; self.p_d_w.len() * mp];
+            for (k, out) in all.chunks_exact_mut(mp).enumerate() {
                 let c = self.coeffs(k);
-                all.extend(match self.isa {
+                match self.isa {
                     #[cfg(target_arch = "x86_64")]
                     // SAFETY: Isa::detect() returned Avx2 or better only after checking AVX2.
-                    Isa::Avx512 | Isa::Avx2 => unsafe { lb_stages_avx2(self, &c) },
-                    _ => self.lb_stages(&c),
-                });
+                    Isa::Avx512 | Isa::Avx2 => unsafe { lb_controls_avx2(self, &c, out) },
+                    _ => self.lb_controls(&c, out),
+                }
             }
             all
         });
-        s.lbj = all[k * nb..(k + 1) * nb].to_vec();
-        let mut acc = f64::INFINITY;
-        let mut sfx: Vec<f64> = (s.lbj.iter().rev())
-            .map(|&l| {
-                acc = acc.min(l);
-                acc
-            })
-            .collect();
-        sfx.reverse();
-        acc = f64::INFINITY;
-        let pfx: Vec<f64> = (s.lbj.iter())
-            .map(|&l| {
-                acc = acc.min(l);
-                acc
-            })
-            .collect();
-        (s.sfx_j, s.pfx_j) = (sfx, pfx);
-        self.tangents(&mut s);
-        if let Some(v) = &s.v_next {
-            let n = self.grid.n;
-            let levels = (usize::BITS - n.leading_zeros()) as usize;
-            let mut st = vec![BIG; levels * n];
-            st[..n].copy_from_slice(&v[..n]);
-            for l in 1..levels {
-                let half = 1 << (l - 1);
-                for a in 0..n {
-                    let r = if a + half < n {
-                        st[(l - 1) * n + a + half]
-                    } else {
-                        BIG
-                    };
-                    st[l * n + a] = st[(l - 1) * n + a].min(r);
-                }
-            }
-            s.rmq = st;
-        }
+        s.lj = all[k * mp..(k + 1) * mp].to_vec();
+        s.lbj =
+            s.lj.chunks_exact(LANES)
+                .map(|b| b.iter().fold(BIG, |a, &x| a.min(x)))
+                .collect();
+        s.slack_abs =
+            s.lj.iter()
+                .filter(|&&x| x < BIG)
+                .fold(0.0f64, |a, &x| a.max(x.abs()))
+                + s.c.ce * self.plant.dcdc.rating_w;
         s
     }
 

@@ -123,6 +123,24 @@ pub fn battery_parts(c: &StepCoeffs, p: f64) -> Option<(f64, f64)> {
     ))
 }
 
+/// [`battery_parts`] without the pack-limit test (the discriminant is clamped at 0), branch-free
+/// for the lane loops of the pruning bounds: (C_deg, P_bat,int) at battery power `p`.
+#[inline(always)]
+pub fn battery_parts_lane(c: &StepCoeffs, p: f64) -> (f64, f64) {
+    let disc = c.voc2 - c.four_r * p;
+    let s = disc.max(0.0).sqrt();
+    let i = if c.exact_law {
+        2.0 * p / (c.voc_v + s)
+    } else {
+        p / c.voc_v
+    };
+    let ai = i.abs();
+    (
+        c.a_deg * ai * exp_poly(c.e0 + c.e1 * ai),
+        p + i * i * c.r_ohm,
+    )
+}
+
 /// The SC side of one grid state for a block of controls, precomputed once per candidate.
 /// Structure of arrays, `LANES` entries per block.
 #[derive(Debug, Clone, Default)]
