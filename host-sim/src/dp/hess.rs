@@ -373,11 +373,23 @@ impl<'a> HessProblem<'a> {
     /// controls beyond the pack limit at every node. Branch-free, so it vectorises.
     #[inline(always)]
     fn lb_controls(&self, c: &StepCoeffs, out: &mut [f64]) {
+        if c.exact_law {
+            self.lb_controls_law::<true>(c, out)
+        } else {
+            self.lb_controls_law::<false>(c, out)
+        }
+    }
+
+    #[inline(always)]
+    fn lb_controls_law<const EXACT: bool>(&self, c: &StepCoeffs, out: &mut [f64]) {
         let p_max = c.voc2 / c.four_r;
-        for (j, o) in out.iter_mut().enumerate().take(self.m_pad) {
-            let lo = c.p_d_w - self.ctl_bus_max[j];
-            let hi = (c.p_d_w - self.ctl_bus_min[j]).min(p_max);
-            let ok = j < self.m && lo <= hi;
+        let mp = self.m_pad;
+        let (out, u) = (&mut out[..mp], &self.u[..mp]);
+        let (bmin, bmax) = (&self.ctl_bus_min[..mp], &self.ctl_bus_max[..mp]);
+        for j in 0..mp {
+            let lo = c.p_d_w - bmax[j];
+            let hi = (c.p_d_w - bmin[j]).min(p_max);
+            let ok = lo <= hi;
             let p0 = if 0.0 < lo {
                 lo
             } else if 0.0 > hi {
@@ -386,10 +398,13 @@ impl<'a> HessProblem<'a> {
                 0.0
             };
             let (p0, lo) = if ok { (p0, lo) } else { (0.0, 0.0) };
-            let (deg, _) = battery_parts_lane(c, p0);
-            let (_, p_int) = battery_parts_lane(c, lo);
-            let bound = deg + c.ce * (p_int + self.u[j]);
-            *o = if ok { bound } else { BIG };
+            let (deg, _) = battery_parts_lane::<EXACT>(c, p0);
+            let (_, p_int) = battery_parts_lane::<EXACT>(c, lo);
+            let bound = deg + c.ce * (p_int + u[j]);
+            out[j] = if ok { bound } else { BIG };
+        }
+        for o in &mut out[self.m..] {
+            *o = BIG;
         }
     }
 
@@ -487,13 +502,20 @@ impl<'a> HessProblem<'a> {
         let cut = best.0 + PRUNE_SLACK * (best.0.abs() + s.slack_abs);
         // Survivors are collected against the first block's value and evaluated afterwards, so
         // that their evaluations are independent and overlap in the pipeline.
+        // Branch-free compaction (the outcomes are data-dependent, so branches mispredict):
+        // blocks within the cut by their block bound, then by their lane bounds.
+        lb[first] = f64::INFINITY;
+        let mut near = [0u8; MAX_BLOCKS];
+        let mut n_near = 0;
+        for (b, &l) in lb.iter().enumerate().take(nb) {
+            near[n_near] = b as u8;
+            n_near += (l <= cut) as usize;
+        }
         let mut list = [0u8; MAX_BLOCKS];
         let mut n_list = 0;
-        for (b, &l) in lb.iter().enumerate().take(nb) {
-            if b != first && l <= cut && (terminal || self.lanes_admit(s, v, i, b, cut)) {
-                list[n_list] = b as u8;
-                n_list += 1;
-            }
+        for &b in &near[..n_near] {
+            list[n_list] = b;
+            n_list += (terminal || self.lanes_admit(s, v, i, b as usize, cut)) as usize;
         }
         self.eval_survivors::<EXACT>(s, v, i, &list[..n_list], terminal, &mut best);
         s.guess.set(best.1 / LANES as u32);

@@ -126,10 +126,10 @@ pub fn battery_parts(c: &StepCoeffs, p: f64) -> Option<(f64, f64)> {
 /// [`battery_parts`] without the pack-limit test (the discriminant is clamped at 0), branch-free
 /// for the lane loops of the pruning bounds: (C_deg, P_bat,int) at battery power `p`.
 #[inline(always)]
-pub fn battery_parts_lane(c: &StepCoeffs, p: f64) -> (f64, f64) {
+pub fn battery_parts_lane<const EXACT: bool>(c: &StepCoeffs, p: f64) -> (f64, f64) {
     let disc = c.voc2 - c.four_r * p;
     let s = disc.max(0.0).sqrt();
-    let i = if c.exact_law {
+    let i = if EXACT {
         2.0 * p / (c.voc_v + s)
     } else {
         p / c.voc_v
