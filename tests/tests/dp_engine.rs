@@ -211,3 +211,56 @@ fn unreachable_terminal_set_is_infeasible() {
     assert!(t.value[0].iter().all(|v| !v.is_nan()));
     assert!(t.value[0][100] >= INFEASIBLE && t.value[0][100] <= BIG);
 }
+
+/// A node whose only transition mixes an infeasible node with a small weight (0.01) stays
+/// infeasible however many steps the horizon has (MODEL.md §10: infinite cost, so w·∞ = ∞ for
+/// every w > 0). A finite stand-in for ∞ that were not re-saturated would shrink by the weight at
+/// every step (1e300 · 0.01^k) and turn "feasible" after ~140 steps.
+struct Leak;
+
+impl Problem for Leak {
+    type Step = Option<Vec<f64>>;
+    fn grid(&self) -> Grid {
+        Grid::new(0.0, 3.0, 4)
+    }
+    fn n_controls(&self) -> usize {
+        1
+    }
+    fn n_steps(&self) -> usize {
+        300
+    }
+    fn stage(&self, _k: usize, x: f64, _j: usize) -> Option<(f64, f64)> {
+        // node 0 stays; every other state moves to 0.01 above the node below it
+        Some((1.0, if x < 0.5 { x } else { x - 0.99 }))
+    }
+    fn terminal(&self, x: f64) -> Option<f64> {
+        (x == 0.0).then_some(0.0)
+    }
+    fn prepare(&self, _k: usize, v_next: Option<&[f64]>) -> Self::Step {
+        v_next.map(|v| v.to_vec())
+    }
+    fn best_at_node(&self, s: &Self::Step, i: usize) -> (f64, u32) {
+        let k = if s.is_none() { self.n_steps() - 1 } else { 0 };
+        engine::reference_best(self, k, self.grid().node(i), s.as_deref())
+    }
+    fn best_at(&self, s: &Self::Step, x: f64) -> (f64, u32) {
+        let k = if s.is_none() { self.n_steps() - 1 } else { 0 };
+        engine::reference_best(self, k, x, s.as_deref())
+    }
+}
+
+#[test]
+fn infeasibility_never_decays_through_interpolation() {
+    let t = engine::backward(&Leak);
+    // node 0 reaches the terminal set by staying: one unit of cost per step
+    assert_eq!(t.value[0][0], 300.0);
+    for k in 0..300 {
+        for i in 1..4 {
+            assert!(
+                t.value[k][i] >= INFEASIBLE,
+                "step {k} node {i}: {:e}",
+                t.value[k][i]
+            );
+        }
+    }
+}

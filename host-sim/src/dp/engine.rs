@@ -123,7 +123,7 @@ pub fn reference_best<P: Problem + ?Sized>(
 }
 
 /// Cost-to-go and policy tables of a backward pass: `value[k]` has n + 1 entries (the last is
-/// padding), `policy[k][i]` the chosen control index.
+/// padding), `policy[k][i]` the chosen control index (BIG and 0 where no control is feasible).
 #[derive(Debug, Clone)]
 pub struct Tables {
     pub grid: Grid,
@@ -156,8 +156,9 @@ pub fn backward<P: Problem>(p: &P) -> Tables {
         let row = &mut head[k];
         for i in 0..n {
             let (v, j) = p.best_at_node(&step, i);
-            row[i] = v.min(BIG);
-            policy[k][i] = j;
+            // Infeasible nodes are stored canonically (BIG, control 0): which infeasible value a
+            // search meets first is no part of the result.
+            (row[i], policy[k][i]) = if v < INFEASIBLE { (v, j) } else { (BIG, 0) };
         }
         row[n] = 0.0;
     }

@@ -97,22 +97,25 @@ pub struct HessProblem<'a> {
     /// Per control: range of the bus power over every node (padding: NaN).
     ctl_bus_min: Vec<f64>,
     ctl_bus_max: Vec<f64>,
-    /// Per (node, block), structure of arrays: interpolation data (lower node and weight) of the
-    /// first (`f`) and last (`l`) SC-feasible control (the feasible controls of a block are
-    /// contiguous), and 0, or BIG if none is feasible.
-    blk_fl: Vec<u32>,
-    blk_fw: Vec<f64>,
-    blk_ll: Vec<u32>,
-    blk_lw: Vec<f64>,
+    /// Per (node, block): 0 if some control is SC-feasible, else BIG.
     blk_pen: Vec<f64>,
+    /// Per node: interpolation data and squared next state of its first (`f`, highest next
+    /// state) and last (`l`) SC-feasible control, the sparse-table offsets of the nodes strictly
+    /// between them (or the table's BIG sentinel), SoC², and whether any control is feasible.
+    node_fl: Vec<u32>,
+    node_fw: Vec<f64>,
+    node_ll: Vec<u32>,
+    node_lw: Vec<f64>,
+    node_nf2: Vec<f64>,
+    node_nl2: Vec<f64>,
+    node_o1: Vec<u32>,
+    node_o2: Vec<u32>,
+    node_x2: Vec<f64>,
+    node_ok: Vec<bool>,
+    /// Per control: SoC² − SoC_next² = 2·u·Ts/(C·V_max²) (MODEL.md §5), the same at every node.
+    ctl_de: Vec<f64>,
     /// Per (node, block): some control is feasible and ends in the terminal set.
     blk_term: Vec<bool>,
-    /// Per (node, block): the two entries of a step's sparse range-minimum table that cover the
-    /// nodes strictly between the first and last feasible control's next states (both the
-    /// table's BIG sentinel if there are none). Static, so the per-step bound table of
-    /// [`HessProblem::lbv_table`] is branch-free.
-    blk_o1: Vec<u32>,
-    blk_o2: Vec<u32>,
     soc_final: f64,
     soc_final_tol: f64,
     pub mode: KernelMode,
@@ -132,12 +135,8 @@ pub struct HessStep {
     c: StepCoeffs,
     v_next: Option<Vec<f64>>,
     lbj: Vec<f64>,
-    /// Per (node, block): lower bound of every value of the block before the last step (J bound +
-    /// bound of the interpolated cost-to-go + SC infeasibility), see [`HessProblem::lbv_table`];
-    /// built on the first node search (forward passes never need it).
-    lbv: OnceCell<Vec<f64>>,
-    /// Scratch of the forward pass's minimisation at a continuous state.
-    lanes: Cell<StateLanes>,
+    /// The energy-price bounds of [`HessProblem::price_bounds`], built on the first node search.
+    price: OnceCell<PriceBounds>,
     /// The block of the previous node's best control, tried first at the next node.
     guess: Cell<u32>,
     /// Per control: lower bound of J_k at every node ([`HessProblem::lb_controls`]).
@@ -249,31 +248,60 @@ impl<'a> HessProblem<'a> {
             }
         }
         let q = n * n_blocks;
-        let (mut blk_fl, mut blk_fw) = (vec![0u32; q], vec![0.0; q]);
-        let (mut blk_ll, mut blk_lw) = (vec![0u32; q], vec![0.0; q]);
-        let mut blk_pen = vec![BIG; q];
-        for k in 0..q {
-            if blk_first[k] != u32::MAX {
-                let (f, l) = (blk_first[k] as usize, blk_last[k] as usize);
-                (blk_fl[k], blk_fw[k]) = (t.lo[f], t.w1[f]);
-                (blk_ll[k], blk_lw[k]) = (t.lo[l], t.w1[l]);
-                blk_pen[k] = 0.0;
-            }
-        }
-        let levels = rmq_levels(n);
-        let sentinel = (levels * n) as u32;
-        let (mut blk_o1, mut blk_o2) = (vec![sentinel; q], vec![sentinel; q]);
-        for k in 0..q {
-            let (a, z) = (blk_fl[k] as usize, blk_ll[k] as usize);
-            if blk_first[k] != u32::MAX && z < a {
-                // nodes z+1..=a, as in `Self::rmq`
+        let blk_pen: Vec<f64> = (0..q)
+            .map(|k| if blk_first[k] != u32::MAX { 0.0 } else { BIG })
+            .collect();
+        let sentinel = (rmq_levels(n) * n) as u32;
+        let mut node_fl = vec![0u32; n];
+        let mut node_fw = vec![0.0; n];
+        let mut node_ll = vec![0u32; n];
+        let mut node_lw = vec![0.0; n];
+        let mut node_nf2 = vec![0.0; n];
+        let mut node_nl2 = vec![0.0; n];
+        let mut node_o1 = vec![sentinel; n];
+        let mut node_o2 = vec![sentinel; n];
+        let mut node_ok = vec![false; n];
+        let node_x2: Vec<f64> = (0..n).map(|i| grid.node(i) * grid.node(i)).collect();
+        let ts = plant.ts_s;
+        for i in 0..n {
+            let row = i * m_pad..i * m_pad + m;
+            let feasible = |j: &usize| t.pen[i * m_pad + j] == 0.0;
+            let (Some(f), Some(l)) = (row.clone().map(|o| o - i * m_pad).find(feasible), {
+                row.clone().map(|o| o - i * m_pad).rev().find(feasible)
+            }) else {
+                continue;
+            };
+            let (of, ol) = (i * m_pad + f, i * m_pad + l);
+            node_ok[i] = true;
+            (node_fl[i], node_fw[i]) = (t.lo[of], t.w1[of]);
+            (node_ll[i], node_lw[i]) = (t.lo[ol], t.w1[ol]);
+            let x = grid.node(i);
+            node_nf2[i] = sc.soc_sq_next(x, u[f], ts);
+            node_nl2[i] = sc.soc_sq_next(x, u[l], ts);
+            let (a, z) = (t.lo[of] as usize, t.lo[ol] as usize);
+            if z < a {
                 let len = a - z;
-                let l = (usize::BITS - 1 - len.leading_zeros()) as usize;
-                blk_o1[k] = (l * n + z + 1) as u32;
-                blk_o2[k] = (l * n + a + 1 - (1 << l)) as u32;
+                let lv = (usize::BITS - 1 - len.leading_zeros()) as usize;
+                node_o1[i] = (lv * n + z + 1) as u32;
+                node_o2[i] = (lv * n + a + 1 - (1 << lv)) as u32;
             }
         }
+        let ctl_de: Vec<f64> = u
+            .iter()
+            .map(|&uj| 1.0 - sc.soc_sq_next(1.0, uj, ts))
+            .collect();
         Ok(HessProblem {
+            node_fl,
+            node_fw,
+            node_ll,
+            node_lw,
+            node_nf2,
+            node_nl2,
+            node_o1,
+            node_o2,
+            node_x2,
+            node_ok,
+            ctl_de,
             plant,
             sc,
             grid,
@@ -287,14 +315,8 @@ impl<'a> HessProblem<'a> {
             tables: t,
             ctl_bus_min,
             ctl_bus_max,
-            blk_fl,
-            blk_fw,
-            blk_ll,
-            blk_lw,
             blk_pen,
             blk_term,
-            blk_o1,
-            blk_o2,
             soc_final: dp.soc_final,
             soc_final_tol: dp.soc_final_tol,
             mode,
@@ -412,6 +434,12 @@ impl<'a> HessProblem<'a> {
     /// [`Self::lb_controls`] plus the exact interpolated cost-to-go of each control.
     #[inline(always)]
     fn lanes_admit(&self, s: &HessStep, v: &[f64], i: usize, b: usize, cut: f64) -> bool {
+        self.lanes_min(s, v, i, b) <= cut
+    }
+
+    /// The smallest lane bound of block `b` at node `i` (see [`Self::lanes_admit`]).
+    #[inline(always)]
+    fn lanes_min(&self, s: &HessStep, v: &[f64], i: usize, b: usize) -> f64 {
         let o = i * self.m_pad + b * LANES;
         let t = &self.tables;
         let pen: &[f64; LANES] = t.pen[o..o + LANES].try_into().unwrap();
@@ -425,7 +453,7 @@ impl<'a> HessProblem<'a> {
             let val = lj[l] + pen[l] + vv;
             m = if val < m { val } else { m };
         }
-        m <= cut
+        m
     }
 
     /// Lower bound of the terminal rule's part of block `b` at node `i` (last step).
@@ -466,97 +494,202 @@ impl<'a> HessProblem<'a> {
             }
             return (best.0.min(BIG), best.1);
         }
-        let terminal = s.v_next.is_none();
-        let mut lb = [0.0f64; MAX_BLOCKS];
-        if terminal {
-            for (b, l) in lb.iter_mut().enumerate().take(nb) {
-                *l = s.lbj[b] + self.terminal_lb(i, b);
-            }
-        } else {
-            let lbv = s.lbv.get_or_init(|| {
-                let st = &sparse_min_table(v, self.grid.n);
-                match self.isa {
-                    #[cfg(target_arch = "x86_64")]
-                    // SAFETY: Isa::detect() returned Avx2 or better only after checking AVX2.
-                    Isa::Avx512 | Isa::Avx2 => unsafe { lbv_table_avx2(self, &s.lbj, v, st) },
-                    _ => self.lbv_table(&s.lbj, v, st),
-                }
-            });
-            lb[..nb].copy_from_slice(&lbv[i * nb..(i + 1) * nb]);
+        if s.v_next.is_some() {
+            return self.node_best_priced::<EXACT>(s, v, i);
         }
-        // Start from the block of the previous node's best control (right ~95 % of the time),
-        // else from the smallest bound.
+        // The last step: block bounds from the J bounds and the terminal rule.
+        let mut lb = [0.0f64; MAX_BLOCKS];
+        for (b, l) in lb.iter_mut().enumerate().take(nb) {
+            *l = s.lbj[b] + self.terminal_lb(i, b);
+        }
+        let mut first = (f64::INFINITY, 0);
+        for (b, &l) in lb.iter().enumerate().take(nb) {
+            if l < first.0 {
+                first = (l, b);
+            }
+        }
+        let first = first.1;
+        self.eval_node_block::<EXACT>(s, v, i, first, &mut best);
+        let cut = best.0 + PRUNE_SLACK * (best.0.abs() + s.slack_abs);
+        let mut list = [0u8; MAX_BLOCKS];
+        let mut n_list = 0;
+        for (b, &l) in lb.iter().enumerate().take(nb) {
+            list[n_list] = b as u8;
+            n_list += (b != first && l <= cut) as usize;
+        }
+        self.eval_survivors::<EXACT>(s, v, i, &list[..n_list], true, &mut best);
+        (best.0.min(BIG), best.1)
+    }
+
+    /// [`Self::node_best`] before the last step. The block of the previous node's best control
+    /// is evaluated first (right ~95 % of the time); every other block is first tested by the
+    /// energy-price bound of [`Self::price_bounds`] (one comparison per block), then lane by lane
+    /// by [`Self::lanes_admit`], and evaluated only if both admit it. Exact.
+    #[inline(always)]
+    fn node_best_priced<const EXACT: bool>(&self, s: &HessStep, v: &[f64], i: usize) -> (f64, u32) {
+        const MAX_BLOCKS: usize = 64;
+        let nb = self.n_blocks;
+        let pb = s.price.get_or_init(|| self.price_bounds(s, v));
+        let q0 = i * nb;
         let g = s.guess.get() as usize;
-        let first = if g < nb && lb[g] < INFEASIBLE {
+        let first = if g < nb && self.blk_pen[q0 + g] == 0.0 {
             g
         } else {
+            // the feasible block with the smallest price bound
             let mut first = (f64::INFINITY, 0);
-            for (b, &l) in lb.iter().enumerate().take(nb) {
+            for b in 0..nb {
+                let l = pb.a_lam[b] + self.blk_pen[q0 + b];
                 if l < first.0 {
                     first = (l, b);
                 }
             }
             first.1
         };
+        let mut best = (f64::INFINITY, 0u32);
         self.eval_node_block::<EXACT>(s, v, i, first, &mut best);
-        let cut = best.0 + PRUNE_SLACK * (best.0.abs() + s.slack_abs);
-        // Survivors are collected against the first block's value and evaluated afterwards, so
-        // that their evaluations are independent and overlap in the pipeline.
-        // Branch-free compaction (the outcomes are data-dependent, so branches mispredict):
-        // blocks within the cut by their block bound, then by their lane bounds.
-        lb[first] = f64::INFINITY;
-        let mut near = [0u8; MAX_BLOCKS];
-        let mut n_near = 0;
-        for (b, &l) in lb.iter().enumerate().take(nb) {
-            near[n_near] = b as u8;
-            n_near += (l <= cut) as usize;
+        let mut second = first;
+        if best.0 >= INFEASIBLE {
+            // The first block reaches only infeasible cost-to-go (e.g. states that cannot reach
+            // the terminal set in time): restart from the block with the smallest lane bound.
+            let mut lowest = (f64::INFINITY, first);
+            for b in (0..nb).filter(|&b| b != first) {
+                let l = self.lanes_min(s, v, i, b);
+                if l < lowest.0 {
+                    lowest = (l, b);
+                }
+            }
+            if lowest.0 >= INFEASIBLE {
+                return (best.0.min(BIG), best.1);
+            }
+            second = lowest.1;
+            self.eval_node_block::<EXACT>(s, v, i, second, &mut best);
         }
+        let cut = best.0 + PRUNE_SLACK * (best.0.abs() + s.slack_abs);
+        let thr = if best.0 < INFEASIBLE {
+            let thr_base = pb.thr_base.get_or_init(|| self.node_thresholds(v, pb));
+            cut + PRUNE_SLACK * pb.lam_abs + thr_base[i]
+        } else {
+            f64::INFINITY
+        };
+        // The blocks within the price bound as a bit set (branch-free: the outcomes are
+        // data-dependent, so branches would mispredict), then by their lane bounds.
+        let mut near = 0u64;
+        for (b, &a) in pb.a_lam.iter().enumerate() {
+            near |= ((a <= thr) as u64) << b;
+        }
+        near &= !((1u64 << first) | (1u64 << second));
         let mut list = [0u8; MAX_BLOCKS];
         let mut n_list = 0;
-        for &b in &near[..n_near] {
-            list[n_list] = b;
-            n_list += (terminal || self.lanes_admit(s, v, i, b as usize, cut)) as usize;
+        while near != 0 {
+            let b = near.trailing_zeros() as usize;
+            near &= near - 1;
+            list[n_list] = b as u8;
+            n_list += self.lanes_admit(s, v, i, b, cut) as usize;
         }
-        self.eval_survivors::<EXACT>(s, v, i, &list[..n_list], terminal, &mut best);
+        self.eval_survivors::<EXACT>(s, v, i, &list[..n_list], false, &mut best);
         s.guess.set(best.1 / LANES as u32);
         (best.0.min(BIG), best.1)
     }
 
-    /// The per-step table of block bounds before the last step: for every (node, block), the J
-    /// bound of the block + the smallest interpolated cost-to-go any of its SC-feasible controls
-    /// can reach (an end of its next-state range, or a node in between: V_interp is piecewise
-    /// linear) + BIG if none is feasible. Branch-free over static offsets, so it vectorises.
-    #[inline(always)]
-    fn lbv_table(&self, lbj: &[f64], v: &[f64], st: &[f64]) -> Vec<f64> {
-        let (n, nb) = (self.grid.n, self.n_blocks);
-        let q = n * nb;
-        let mut out = vec![0.0; q];
-        // Every index below is checked here once: interpolation nodes lo + 1 ≤ n − 1 + 1 and
-        // table offsets ≤ the sentinel.
-        assert!(v.len() > n && st.len() > rmq_levels(n) * n && lbj.len() == nb);
-        let (fl, fw) = (&self.blk_fl[..q], &self.blk_fw[..q]);
-        let (ll, lw) = (&self.blk_ll[..q], &self.blk_lw[..q]);
-        let (o1, o2, pen) = (&self.blk_o1[..q], &self.blk_o2[..q], &self.blk_pen[..q]);
-        for i in 0..n {
-            for b in 0..nb {
-                let k = i * nb + b;
-                // SAFETY: k < q (all slices above are q long); the node indices are < n and the
-                // offsets ≤ the sentinel (construction in `new`), within the lengths asserted.
-                let o = unsafe {
-                    let ia = *fl.get_unchecked(k) as usize;
-                    let iz = *ll.get_unchecked(k) as usize;
-                    let (wa, wz) = (*fw.get_unchecked(k), *lw.get_unchecked(k));
-                    let ea = (1.0 - wa) * *v.get_unchecked(ia) + wa * *v.get_unchecked(ia + 1);
-                    let ez = (1.0 - wz) * *v.get_unchecked(iz) + wz * *v.get_unchecked(iz + 1);
-                    let r1 = *st.get_unchecked(*o1.get_unchecked(k) as usize);
-                    let r2 = *st.get_unchecked(*o2.get_unchecked(k) as usize);
-                    let m = ea.min(ez).min(r1.min(r2));
-                    *lbj.get_unchecked(b) + m + *pen.get_unchecked(k)
-                };
-                out[k] = o;
+    /// Energy-price bounds of one step: with a price λ of SC energy (any λ is valid; the
+    /// least-squares slope of V_{k+1} against SoC² makes them tight) write
+    /// V(s) = λ·s² + W(s). The next state's s² = SoC² − Δ_j (MODEL.md §5), so every value of
+    /// control j at node i is J + V ≥ [lj_j − λ·Δ_j] + λ·SoC_i² + W(next), where lj_j is the
+    /// control's J bound over every node ([`Self::lb_controls`]). The bracket is node-independent
+    /// (`a_lam`, its minimum per block); W's minimum over the next states node i can reach is
+    /// attained at their ends or at a node between (V is linear between nodes, so W is concave
+    /// there for λ ≥ 0, and for λ < 0 convex and at most |λ|·h²/4 below its chords).
+    /// [`Self::node_thresholds`]: −λ·SoC_i² − min W, so a block can hold a value ≤ cut only if
+    /// `a_lam[b] ≤ cut + threshold`. Where V is close to linear in the stored energy the
+    /// bound is tight, and a single comparison per block replaces a bound over its lanes.
+    fn price_bounds(&self, s: &HessStep, v: &[f64]) -> PriceBounds {
+        let n = self.grid.n;
+        let h = self.grid.step();
+        // least-squares slope of V against SoC² over the feasible nodes
+        let (mut k, mut se, mut sv, mut see, mut sev) = (0.0, 0.0, 0.0, 0.0, 0.0);
+        for (&vi, &e) in v[..n].iter().zip(&self.node_x2) {
+            if vi < INFEASIBLE {
+                k += 1.0;
+                se += e;
+                sv += vi;
+                see += e * e;
+                sev += e * vi;
             }
         }
-        out
+        let den = k * see - se * se;
+        let lam = if k >= 2.0 && den > 0.0 {
+            (k * sev - se * sv) / den
+        } else {
+            0.0
+        };
+        let lam = if lam.is_finite() { lam } else { 0.0 };
+        let w: Vec<f64> = (0..n)
+            .map(|i| {
+                if v[i] < INFEASIBLE {
+                    v[i] - lam * self.node_x2[i]
+                } else {
+                    BIG
+                }
+            })
+            .collect();
+        let st = sparse_min_table(&w, n);
+        // chord margin of the convex pieces (λ < 0), a little generous for the last interval
+        let margin = (-lam).max(0.0) * h * h * 0.25 * (1.0 + 1e-6);
+        let a_lam = (0..self.n_blocks)
+            .map(|b| {
+                (b * LANES..(b + 1) * LANES).fold(BIG, |a, j| {
+                    let l = s.lj[j] - lam * self.ctl_de[j];
+                    if s.lj[j] < BIG && l < a {
+                        l
+                    } else {
+                        a
+                    }
+                })
+            })
+            .collect();
+        PriceBounds {
+            lam,
+            lam_abs: lam.abs(),
+            margin,
+            st,
+            a_lam,
+            thr_base: OnceCell::new(),
+        }
+    }
+
+    /// W = V − λ·s² at a continuous next state with interpolation data (lo, w) (BIG where V is
+    /// infeasible).
+    #[inline(always)]
+    fn w_at(&self, v: &[f64], pb: &PriceBounds, lo: usize, wt: f64, s2: f64) -> f64 {
+        let vi = (1.0 - wt) * v[lo] + wt * v[lo + 1];
+        if vi < INFEASIBLE {
+            vi - pb.lam * s2
+        } else {
+            BIG
+        }
+    }
+
+    /// The per-node thresholds of [`Self::price_bounds`] (backward pass).
+    fn node_thresholds(&self, v: &[f64], pb: &PriceBounds) -> Vec<f64> {
+        let (n, lam, st, margin) = (self.grid.n, pb.lam, &pb.st, pb.margin);
+        let interp_w = |lo: u32, wt: f64, s2: f64| self.w_at(v, pb, lo as usize, wt, s2);
+        (0..n)
+            .map(|i| {
+                if !self.node_ok[i] {
+                    return -BIG;
+                }
+                let ends = interp_w(self.node_fl[i], self.node_fw[i], self.node_nf2[i])
+                    .min(interp_w(self.node_ll[i], self.node_lw[i], self.node_nl2[i]));
+                let wmin = ends
+                    .min(st[self.node_o1[i] as usize])
+                    .min(st[self.node_o2[i] as usize]);
+                if wmin >= INFEASIBLE {
+                    -BIG
+                } else {
+                    -lam * self.node_x2[i] - (wmin - margin)
+                }
+            })
+            .collect()
     }
 
     /// Evaluate the surviving blocks `list` of node `i` and fold them into `best`. The survivors
@@ -587,14 +720,16 @@ impl<'a> HessProblem<'a> {
         }
     }
 
-    /// The SC side of every control at a continuous state `x` (forward pass), lane-wise: bus
-    /// power, 0 or BIG for SC feasibility, the cost-to-go part (interpolated, or the terminal
-    /// rule at the last step) and a lower bound of each control's value (the J bound of
-    /// [`Self::lb_controls`] + the cost-to-go part). Branch-free restatement of `sc_side_lane` +
-    /// `Grid::locate` + `interp` (same operations in the same order, so the same bits), so the
-    /// lanes vectorise.
+    /// The SC side of block `b`'s controls at a continuous state `x` (forward pass), lane-wise:
+    /// bus power, 0 or BIG for SC feasibility, the cost-to-go part (interpolated, or the
+    /// terminal rule at the last step) and a lower bound of each control's value (the J bound
+    /// of [`Self::lb_controls`] + the cost-to-go part). Branch-free restatement of
+    /// `sc_side_lane` + `Grid::locate` + `interp` (same operations in the same order, so the
+    /// same bits), so the lanes vectorise.
+    // The lane loops index several arrays by lane, which is what lets them vectorise.
+    #[allow(clippy::needless_range_loop)]
     #[inline(always)]
-    fn state_lanes(&self, s: &HessStep, x: f64, lanes: &mut StateLanes) {
+    fn state_block(&self, s: &HessStep, x: f64, b: usize) -> BlockLanes {
         let v: &[f64] = s.v_next.as_deref().unwrap_or(&self.zeros);
         let terminal = s.v_next.is_none();
         let sc = &self.sc;
@@ -614,45 +749,46 @@ impl<'a> HessProblem<'a> {
                 g.lo + i as f64 * h
             }
         };
-        let mp = self.m_pad;
-        lanes.bus.resize(mp, 0.0);
-        lanes.pen.resize(mp, BIG);
-        lanes.tail.resize(mp, BIG);
-        lanes.lb.resize(mp, BIG);
-        let lj: &[f64] = if s.lj.len() == mp {
+        let r = b * LANES..(b + 1) * LANES;
+        let u_b: &[f64; LANES] = self.u[r.clone()].try_into().unwrap();
+        let lj: &[f64] = if s.lj.len() == self.m_pad {
             &s.lj
         } else {
             &self.zeros_ctl
         };
-        let (u_all, lj) = (&self.u[..mp], &lj[..mp]);
-        let (bus_o, pen_o) = (&mut lanes.bus[..mp], &mut lanes.pen[..mp]);
-        let (tail_o, lb_o) = (&mut lanes.tail[..mp], &mut lanes.lb[..mp]);
+        let lj: &[f64; LANES] = lj[r].try_into().unwrap();
         // every interpolation index below is ≤ n − 1, and v has n + 1 entries
         assert!(v.len() > n && n >= 2);
         let top = (n - 1) as f64;
+        let mut o = BlockLanes {
+            bus: [0.0; LANES],
+            pen: [BIG; LANES],
+            tail: [BIG; LANES],
+            lb: [BIG; LANES],
+        };
         // Pass 1, pure arithmetic (vectorises): the SC side and the grid position of the next
-        // state; `tail_o` holds the next state and `lb_o` its position meanwhile.
-        for j in 0..mp {
-            let u = u_all[j];
+        // state; `tail` holds the next state and `lb` its position meanwhile.
+        for l in 0..LANES {
+            let u = u_b[l];
             let i_sc = u / (x * sc.v_max);
             let p_sc = u - i_sc * i_sc * sc.r_ohm;
             let bus = if p_sc >= 0.0 { eta * p_sc } else { p_sc / eta };
             let sq = x * x - 2.0 * u * ts / den;
-            let ok =
-                (u.abs() <= rating) & (sq >= smin2) & (sq <= smax2) & (i_sc.abs() <= sc.i_max_a);
+            let ok = (b * LANES + l < self.m)
+                & (u.abs() <= rating)
+                & (sq >= smin2)
+                & (sq <= smax2)
+                & (i_sc.abs() <= sc.i_max_a);
             let next = sq.max(0.0).sqrt();
-            bus_o[j] = bus;
-            pen_o[j] = if ok { 0.0 } else { BIG };
-            tail_o[j] = next;
-            lb_o[j] = ((next - g.lo) / h).max(0.0).min(top);
-        }
-        for p in &mut pen_o[self.m..] {
-            *p = BIG;
+            o.bus[l] = bus;
+            o.pen[l] = if ok { 0.0 } else { BIG };
+            o.tail[l] = next;
+            o.lb[l] = ((next - g.lo) / h).max(0.0).min(top);
         }
         // Pass 2: the cost-to-go part (`Grid::locate` + `interp`, or the terminal rule) and the
         // lane bound.
-        for j in 0..mp {
-            let next = tail_o[j];
+        for l in 0..LANES {
+            let next = o.tail[l];
             let tail = if terminal {
                 if (next - self.soc_final).abs() <= self.soc_final_tol {
                     0.0
@@ -663,7 +799,7 @@ impl<'a> HessProblem<'a> {
                 // Clamping the position to [0, n − 1] (pass 1) gives `Grid::locate`'s indices
                 // for every state on the grid (`as usize` saturates at 0) and keeps the others
                 // in bounds.
-                let pos = lb_o[j];
+                let pos = o.lb[l];
                 // SAFETY: 0 ≤ pos + 0.5 ≤ n − 0.5 fits an i32 (n is a grid size).
                 let near = unsafe { (pos + 0.5).to_int_unchecked::<i32>() }.min(n as i32 - 1);
                 let near = near as usize;
@@ -675,67 +811,142 @@ impl<'a> HessProblem<'a> {
                 // SAFETY: lo ≤ n − 1 < v.len() − 1 (asserted above).
                 unsafe { (1.0 - w) * *v.get_unchecked(lo) + w * *v.get_unchecked(lo + 1) }
             };
-            tail_o[j] = tail;
-            lb_o[j] = lj[j] + pen_o[j] + tail;
+            o.tail[l] = tail;
+            o.lb[l] = lj[l] + o.pen[l] + tail;
         }
+        o
     }
 
-    /// The values of block `b` from [`Self::state_lanes`].
+    /// The values of one block from [`Self::state_block`].
     #[inline(always)]
-    fn eval_state_block(&self, s: &HessStep, lanes: &StateLanes, b: usize) -> [f64; LANES] {
-        let r = b * LANES..(b + 1) * LANES;
-        let bus: &[f64; LANES] = lanes.bus[r.clone()].try_into().unwrap();
-        let pen: &[f64; LANES] = lanes.pen[r.clone()].try_into().unwrap();
-        let tail: &[f64; LANES] = lanes.tail[r.clone()].try_into().unwrap();
-        let u: &[f64; LANES] = self.u[r].try_into().unwrap();
+    fn eval_state_block(&self, s: &HessStep, lanes: &BlockLanes, b: usize) -> [f64; LANES] {
+        let u: &[f64; LANES] = self.u[b * LANES..(b + 1) * LANES].try_into().unwrap();
         let mut out = [0.0; LANES];
         for l in 0..LANES {
-            let total = (stage_cost(&s.c, s.c.p_d_w - bus[l], u[l]) + tail[l]).min(BIG);
-            out[l] = if pen[l] == 0.0 { total } else { BIG };
+            let total = (stage_cost(&s.c, s.c.p_d_w - lanes.bus[l], u[l]) + lanes.tail[l]).min(BIG);
+            out[l] = if lanes.pen[l] == 0.0 { total } else { BIG };
         }
         out
     }
 
+    /// Threshold of the energy-price bound at a continuous state `x`: −λ·x² − (min of W over
+    /// every next state of the SC window that x can reach), see [`Self::price_bounds`].
+    fn state_threshold(&self, v: &[f64], pb: &PriceBounds, x: f64) -> f64 {
+        let sc = &self.sc;
+        let (smin2, smax2) = (sc.soc_min * sc.soc_min, sc.soc_max * sc.soc_max);
+        let (de_lo, de_hi) = (self.ctl_de[0], self.ctl_de[self.m - 1]);
+        let s2_hi = (x * x - de_lo).min(smax2);
+        let s2_lo = (x * x - de_hi).max(smin2);
+        if s2_lo.is_nan() || s2_hi.is_nan() || s2_lo > s2_hi {
+            return -BIG;
+        }
+        let (Some((a, wa)), Some((z, wz))) = (
+            self.grid.locate(s2_lo.sqrt()),
+            self.grid.locate(s2_hi.sqrt()),
+        ) else {
+            return -BIG;
+        };
+        let mut wmin = self
+            .w_at(v, pb, a, wa, s2_lo)
+            .min(self.w_at(v, pb, z, wz, s2_hi));
+        if a < z {
+            // nodes a+1..=z
+            let n = self.grid.n;
+            let len = z - a;
+            let l = (usize::BITS - 1 - len.leading_zeros()) as usize;
+            wmin = wmin
+                .min(pb.st[l * n + a + 1])
+                .min(pb.st[l * n + z + 1 - (1 << l)]);
+        }
+        if wmin >= INFEASIBLE {
+            -BIG
+        } else {
+            -pb.lam * x * x - (wmin - pb.margin)
+        }
+    }
+
     /// min over the controls of J_k + cost-to-go at a continuous state `x` (forward pass): the
-    /// hinted block first, then every block whose lane bound is within the incumbent (exact).
+    /// hinted block first, then every block the energy-price bound and the lane bounds admit
+    /// (exact).
     #[inline(always)]
     fn best_at_state(&self, s: &HessStep, x: f64, hint: u32) -> (f64, u32) {
-        let mut lanes = s.lanes.take();
-        self.state_lanes(s, x, &mut lanes);
         let nb = self.n_blocks;
-        let lbb: Vec<f64> = (lanes.lb.chunks_exact(LANES))
-            .map(|c| c.iter().fold(BIG, |a, &x| if x < a { x } else { a }))
-            .collect();
         let mut best = (f64::INFINITY, 0u32);
+        let try_block = |b: usize, best: &mut (f64, u32), cut: f64| {
+            let lanes = self.state_block(s, x, b);
+            if lanes.lb.iter().fold(BIG, |a, &l| a.min(l)) <= cut {
+                fold_best(&self.eval_state_block(s, &lanes, b), b, best);
+            }
+        };
+        let priced = match (&s.v_next, self.mode) {
+            (Some(v), KernelMode::Pruned) if nb <= 64 => {
+                Some((v, s.price.get_or_init(|| self.price_bounds(s, v))))
+            }
+            _ => None,
+        };
+        let Some((v, pb)) = priced else {
+            // exhaustive, or the last step: lane bounds only
+            for b in 0..nb {
+                let cut = if self.mode == KernelMode::Pruned && best.0 < INFEASIBLE {
+                    best.0 + PRUNE_SLACK * (best.0.abs() + s.slack_abs)
+                } else {
+                    f64::INFINITY
+                };
+                try_block(b, &mut best, cut);
+            }
+            return (best.0.min(BIG), best.1);
+        };
         let g = hint as usize / LANES;
-        let first = if self.mode == KernelMode::Pruned && g < nb && lbb[g] < INFEASIBLE {
+        let first = if g < nb {
             g
         } else {
-            (0..nb).fold(0, |a, b| if lbb[b] < lbb[a] { b } else { a })
+            (0..nb).fold(0, |a, b| if pb.a_lam[b] < pb.a_lam[a] { b } else { a })
         };
-        fold_best(&self.eval_state_block(s, &lanes, first), first, &mut best);
-        let cut = if self.mode == KernelMode::Pruned && best.0 < INFEASIBLE {
-            best.0 + PRUNE_SLACK * (best.0.abs() + s.slack_abs)
-        } else {
-            f64::INFINITY
-        };
-        for (b, &l) in lbb.iter().enumerate() {
-            if b != first && l <= cut {
-                fold_best(&self.eval_state_block(s, &lanes, b), b, &mut best);
+        try_block(first, &mut best, f64::INFINITY);
+        let (cut, mut near) = if best.0 < INFEASIBLE {
+            let cut = best.0 + PRUNE_SLACK * (best.0.abs() + s.slack_abs);
+            let thr = cut + PRUNE_SLACK * pb.lam_abs + self.state_threshold(v, pb, x);
+            let mut near = 0u64;
+            for (b, &a) in pb.a_lam.iter().enumerate() {
+                near |= ((a <= thr) as u64) << b;
             }
+            (cut, near)
+        } else {
+            (f64::INFINITY, u64::MAX >> (64 - nb))
+        };
+        near &= !(1u64 << first);
+        while near != 0 {
+            let b = near.trailing_zeros() as usize;
+            near &= near - 1;
+            // the incumbent only improves, so the first block's cut stays valid
+            try_block(b, &mut best, cut);
         }
-        s.lanes.set(lanes);
         (best.0.min(BIG), best.1)
     }
 }
 
-/// Per-control scratch of [`HessProblem::best_at_state`] (see [`HessProblem::state_lanes`]).
-#[derive(Debug, Default)]
-struct StateLanes {
-    bus: Vec<f64>,
-    pen: Vec<f64>,
-    tail: Vec<f64>,
-    lb: Vec<f64>,
+/// The energy-price bounds of one step ([`HessProblem::price_bounds`]).
+#[derive(Debug)]
+struct PriceBounds {
+    /// The price λ, |λ| (for the rounding slack) and the chord margin of W's convex pieces.
+    lam: f64,
+    lam_abs: f64,
+    margin: f64,
+    /// Sparse range-minimum table of W at the nodes.
+    st: Vec<f64>,
+    /// Per block: min over its controls of lj_j − λ·Δ_j.
+    a_lam: Vec<f64>,
+    /// Per node: −λ·SoC² − (min of W over the next states it reaches); −BIG if none is
+    /// feasible (backward pass only).
+    thr_base: OnceCell<Vec<f64>>,
+}
+
+/// One block of controls at a continuous state ([`HessProblem::state_block`]).
+struct BlockLanes {
+    bus: [f64; LANES],
+    pen: [f64; LANES],
+    tail: [f64; LANES],
+    lb: [f64; LANES],
 }
 
 /// Fold the values of block `b` into `best`: smaller value wins, ties to the smaller control.
@@ -771,12 +982,6 @@ unsafe fn best_at_state_avx2(p: &HessProblem, s: &HessStep, x: f64, hint: u32) -
     p.best_at_state(s, x, hint)
 }
 
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma")]
-unsafe fn lbv_table_avx2(p: &HessProblem, lbj: &[f64], v: &[f64], st: &[f64]) -> Vec<f64> {
-    p.lbv_table(lbj, v, st)
-}
-
 /// Levels of the sparse range-minimum table over `n` nodes (ranges up to `n` long).
 fn rmq_levels(n: usize) -> usize {
     (usize::BITS - n.leading_zeros()) as usize
@@ -785,7 +990,7 @@ fn rmq_levels(n: usize) -> usize {
 /// The sparse range-minimum table of the first `n` entries of `v`: level l holds the minimum of
 /// the 2^l entries from each node on; the min over nodes a..=b is that of the entries
 /// (l, a) and (l, b + 1 − 2^l) with 2^l ≤ b − a + 1. One more entry, BIG, is the sentinel of
-/// `blk_o1` / `blk_o2`.
+/// `node_o1` / `node_o2`.
 fn sparse_min_table(v: &[f64], n: usize) -> Vec<f64> {
     let levels = rmq_levels(n);
     let mut st = vec![BIG; levels * n + 1];
@@ -847,8 +1052,7 @@ impl Problem for HessProblem<'_> {
             c,
             v_next: v_next.map(|v| v.to_vec()),
             lbj: Vec::new(),
-            lbv: OnceCell::new(),
-            lanes: Cell::new(StateLanes::default()),
+            price: OnceCell::new(),
             guess: Cell::new(u32::MAX),
             lj: Vec::new(),
             slack_abs: 0.0,
