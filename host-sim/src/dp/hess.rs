@@ -125,7 +125,7 @@ pub struct HessProblem<'a> {
     zeros_ctl: Vec<f64>,
     /// [`Self::lb_controls`] of every step (steps × padded controls): J_k's bounds do not depend on the
     /// cost-to-go, so the backward pass and the forward passes share one computation.
-    lj_all: OnceLock<Vec<f64>>,
+    bounds: OnceLock<Bounds>,
 }
 
 /// What one step prepares: coefficients, per-block stage-cost bounds, the next cost-to-go and a
@@ -134,13 +134,15 @@ pub struct HessStep {
     k: usize,
     c: StepCoeffs,
     v_next: Option<Vec<f64>>,
-    lbj: Vec<f64>,
-    /// The energy-price bounds of [`HessProblem::price_bounds`], built on the first node search.
-    price: OnceCell<PriceBounds>,
+    /// This step's range of [`Bounds::lbj`].
+    lbj: std::ops::Range<usize>,
+    /// The backward pass's tables of the energy-price bound ([`HessProblem::price_tables`]),
+    /// built on the first node search.
+    price: OnceCell<PriceTables>,
     /// The block of the previous node's best control, tried first at the next node.
     guess: Cell<u32>,
-    /// Per control: lower bound of J_k at every node ([`HessProblem::lb_controls`]).
-    lj: Vec<f64>,
+    /// This step's range of [`Bounds::lj`].
+    lj: std::ops::Range<usize>,
     /// Absolute part of the pruning slack: the magnitude of the stage costs, so that rounding in
     /// the bounds never prunes a control whose value ties the incumbent.
     slack_abs: f64,
@@ -323,8 +325,56 @@ impl<'a> HessProblem<'a> {
             isa: Isa::detect(),
             zeros: vec![0.0; n + 1],
             zeros_ctl: vec![0.0; m_pad],
-            lj_all: OnceLock::new(),
+            bounds: OnceLock::new(),
         })
+    }
+
+    /// The stage-cost bounds of every step ([`Bounds`]), computed on first use.
+    fn bounds(&self) -> &Bounds {
+        self.bounds.get_or_init(|| {
+            let (steps, mp, nb) = (self.p_d_w.len(), self.m_pad, self.n_blocks);
+            let mut lj = vec![0.0; steps * mp];
+            for (k, out) in lj.chunks_exact_mut(mp).enumerate() {
+                let c = self.coeffs(k);
+                match self.isa {
+                    #[cfg(target_arch = "x86_64")]
+                    // SAFETY: Isa::detect() returned Avx2 or better only after checking AVX2.
+                    Isa::Avx512 | Isa::Avx2 => unsafe { lb_controls_avx2(self, &c, out) },
+                    _ => self.lb_controls(&c, out),
+                }
+            }
+            let lbj = (lj.chunks_exact(LANES))
+                .map(|b| b.iter().fold(BIG, |a, &x| a.min(x)))
+                .collect();
+            let slack_abs = (0..steps)
+                .map(|k| {
+                    let row = &lj[k * mp..(k + 1) * mp];
+                    row.iter()
+                        .filter(|&&x| x < BIG)
+                        .fold(0.0f64, |a, &x| a.max(x.abs()))
+                        + self.coeffs(k).ce * self.plant.dcdc.rating_w
+                })
+                .collect();
+            debug_assert_eq!(nb * LANES, mp);
+            Bounds {
+                lj,
+                lbj,
+                slack_abs,
+                price: (0..steps).map(|_| OnceLock::new()).collect(),
+            }
+        })
+    }
+
+    /// Step `s`'s per-control J bounds (empty outside the pruned mode).
+    #[inline(always)]
+    fn lj(&self, s: &HessStep) -> &[f64] {
+        self.bounds.get().map_or(&[], |b| &b.lj[s.lj.clone()])
+    }
+
+    /// Step `s`'s per-block J bounds (empty outside the pruned mode).
+    #[inline(always)]
+    fn lbj(&self, s: &HessStep) -> &[f64] {
+        self.bounds.get().map_or(&[], |b| &b.lbj[s.lbj.clone()])
     }
 
     /// Use instruction set `isa`, capped at what the CPU supports (so never unsafe).
@@ -445,7 +495,7 @@ impl<'a> HessProblem<'a> {
         let pen: &[f64; LANES] = t.pen[o..o + LANES].try_into().unwrap();
         let lo: &[u32; LANES] = t.lo[o..o + LANES].try_into().unwrap();
         let w1: &[f64; LANES] = t.w1[o..o + LANES].try_into().unwrap();
-        let lj: &[f64; LANES] = s.lj[b * LANES..(b + 1) * LANES].try_into().unwrap();
+        let lj: &[f64; LANES] = self.lj(s)[b * LANES..(b + 1) * LANES].try_into().unwrap();
         let mut m = f64::INFINITY;
         for l in 0..LANES {
             let k = lo[l] as usize;
@@ -500,7 +550,7 @@ impl<'a> HessProblem<'a> {
         // The last step: block bounds from the J bounds and the terminal rule.
         let mut lb = [0.0f64; MAX_BLOCKS];
         for (b, l) in lb.iter_mut().enumerate().take(nb) {
-            *l = s.lbj[b] + self.terminal_lb(i, b);
+            *l = self.lbj(s)[b] + self.terminal_lb(i, b);
         }
         let mut first = (f64::INFINITY, 0);
         for (b, &l) in lb.iter().enumerate().take(nb) {
@@ -529,7 +579,7 @@ impl<'a> HessProblem<'a> {
     fn node_best_priced<const EXACT: bool>(&self, s: &HessStep, v: &[f64], i: usize) -> (f64, u32) {
         const MAX_BLOCKS: usize = 64;
         let nb = self.n_blocks;
-        let pb = s.price.get_or_init(|| self.price_bounds(s, v));
+        let pb = self.step_price(s, v);
         let q0 = i * nb;
         let g = s.guess.get() as usize;
         let first = if g < nb && self.blk_pen[q0 + g] == 0.0 {
@@ -566,8 +616,8 @@ impl<'a> HessProblem<'a> {
         }
         let cut = best.0 + PRUNE_SLACK * (best.0.abs() + s.slack_abs);
         let thr = if best.0 < INFEASIBLE {
-            let thr_base = pb.thr_base.get_or_init(|| self.node_thresholds(v, pb));
-            cut + PRUNE_SLACK * pb.lam_abs + thr_base[i]
+            let pt = s.price.get_or_init(|| self.price_tables(pb, v));
+            cut + PRUNE_SLACK * pb.lam_abs + pt.thr_base[i]
         } else {
             f64::INFINITY
         };
@@ -602,27 +652,58 @@ impl<'a> HessProblem<'a> {
     /// [`Self::node_thresholds`]: −λ·SoC_i² − min W, so a block can hold a value ≤ cut only if
     /// `a_lam[b] ≤ cut + threshold`. Where V is close to linear in the stored energy the
     /// bound is tight, and a single comparison per block replaces a bound over its lanes.
-    fn price_bounds(&self, s: &HessStep, v: &[f64]) -> PriceBounds {
-        let n = self.grid.n;
-        let h = self.grid.step();
-        // least-squares slope of V against SoC² over the feasible nodes
-        let (mut k, mut se, mut sv, mut see, mut sev) = (0.0, 0.0, 0.0, 0.0, 0.0);
-        for (&vi, &e) in v[..n].iter().zip(&self.node_x2) {
-            if vi < INFEASIBLE {
-                k += 1.0;
-                se += e;
-                sv += vi;
-                see += e * e;
-                sev += e * vi;
+    fn step_price(&self, s: &HessStep, v: &[f64]) -> &StepPrice {
+        let b = self.bounds();
+        b.price[s.k].get_or_init(|| {
+            let n = self.grid.n;
+            let h = self.grid.step();
+            // least-squares slope of V against SoC² over the feasible nodes
+            let (mut k, mut se, mut sv, mut see, mut sev) = (0.0, 0.0, 0.0, 0.0, 0.0);
+            for (&vi, &e) in v[..n].iter().zip(&self.node_x2) {
+                if vi < INFEASIBLE {
+                    k += 1.0;
+                    se += e;
+                    sv += vi;
+                    see += e * e;
+                    sev += e * vi;
+                }
             }
-        }
-        let den = k * see - se * se;
-        let lam = if k >= 2.0 && den > 0.0 {
-            (k * sev - se * sv) / den
-        } else {
-            0.0
-        };
-        let lam = if lam.is_finite() { lam } else { 0.0 };
+            let den = k * see - se * se;
+            let lam = if k >= 2.0 && den > 0.0 {
+                (k * sev - se * sv) / den
+            } else {
+                0.0
+            };
+            let lam = if lam.is_finite() { lam } else { 0.0 };
+            let lj = &b.lj[s.lj.clone()];
+            let a_lam = (0..self.n_blocks)
+                .map(|blk| {
+                    (blk * LANES..(blk + 1) * LANES).fold(BIG, |a, j| {
+                        let l = lj[j] - lam * self.ctl_de[j];
+                        if lj[j] < BIG && l < a {
+                            l
+                        } else {
+                            a
+                        }
+                    })
+                })
+                .collect();
+            StepPrice {
+                lam,
+                lam_abs: lam.abs(),
+                // chord margin of the convex pieces (λ < 0), a little generous for the last
+                // interval
+                margin: (-lam).max(0.0) * h * h * 0.25 * (1.0 + 1e-6),
+                a_lam,
+            }
+        })
+    }
+
+    /// The backward pass's part of [`Self::step_price`]: the per-node thresholds (−λ·SoC_i² −
+    /// min of W over the next states node i reaches, −BIG if none is feasible), from a sparse
+    /// range-minimum table of W at the nodes.
+    fn price_tables(&self, sp: &StepPrice, v: &[f64]) -> PriceTables {
+        let (n, lam, margin) = (self.grid.n, sp.lam, sp.margin);
         let w: Vec<f64> = (0..n)
             .map(|i| {
                 if v[i] < INFEASIBLE {
@@ -633,47 +714,8 @@ impl<'a> HessProblem<'a> {
             })
             .collect();
         let st = sparse_min_table(&w, n);
-        // chord margin of the convex pieces (λ < 0), a little generous for the last interval
-        let margin = (-lam).max(0.0) * h * h * 0.25 * (1.0 + 1e-6);
-        let a_lam = (0..self.n_blocks)
-            .map(|b| {
-                (b * LANES..(b + 1) * LANES).fold(BIG, |a, j| {
-                    let l = s.lj[j] - lam * self.ctl_de[j];
-                    if s.lj[j] < BIG && l < a {
-                        l
-                    } else {
-                        a
-                    }
-                })
-            })
-            .collect();
-        PriceBounds {
-            lam,
-            lam_abs: lam.abs(),
-            margin,
-            st,
-            a_lam,
-            thr_base: OnceCell::new(),
-        }
-    }
-
-    /// W = V − λ·s² at a continuous next state with interpolation data (lo, w) (BIG where V is
-    /// infeasible).
-    #[inline(always)]
-    fn w_at(&self, v: &[f64], pb: &PriceBounds, lo: usize, wt: f64, s2: f64) -> f64 {
-        let vi = (1.0 - wt) * v[lo] + wt * v[lo + 1];
-        if vi < INFEASIBLE {
-            vi - pb.lam * s2
-        } else {
-            BIG
-        }
-    }
-
-    /// The per-node thresholds of [`Self::price_bounds`] (backward pass).
-    fn node_thresholds(&self, v: &[f64], pb: &PriceBounds) -> Vec<f64> {
-        let (n, lam, st, margin) = (self.grid.n, pb.lam, &pb.st, pb.margin);
-        let interp_w = |lo: u32, wt: f64, s2: f64| self.w_at(v, pb, lo as usize, wt, s2);
-        (0..n)
+        let interp_w = |lo: u32, wt: f64, s2: f64| self.w_at(v, sp, lo as usize, wt, s2);
+        let thr_base = (0..n)
             .map(|i| {
                 if !self.node_ok[i] {
                     return -BIG;
@@ -689,7 +731,20 @@ impl<'a> HessProblem<'a> {
                     -lam * self.node_x2[i] - (wmin - margin)
                 }
             })
-            .collect()
+            .collect();
+        PriceTables { thr_base }
+    }
+
+    /// W = V − λ·s² at a continuous next state with interpolation data (lo, w) (BIG where V is
+    /// infeasible).
+    #[inline(always)]
+    fn w_at(&self, v: &[f64], pb: &StepPrice, lo: usize, wt: f64, s2: f64) -> f64 {
+        let vi = (1.0 - wt) * v[lo] + wt * v[lo + 1];
+        if vi < INFEASIBLE {
+            vi - pb.lam * s2
+        } else {
+            BIG
+        }
     }
 
     /// Evaluate the surviving blocks `list` of node `i` and fold them into `best`. The survivors
@@ -752,7 +807,7 @@ impl<'a> HessProblem<'a> {
         let r = b * LANES..(b + 1) * LANES;
         let u_b: &[f64; LANES] = self.u[r.clone()].try_into().unwrap();
         let lj: &[f64] = if s.lj.len() == self.m_pad {
-            &s.lj
+            self.lj(s)
         } else {
             &self.zeros_ctl
         };
@@ -831,7 +886,7 @@ impl<'a> HessProblem<'a> {
 
     /// Threshold of the energy-price bound at a continuous state `x`: −λ·x² − (min of W over
     /// every next state of the SC window that x can reach), see [`Self::price_bounds`].
-    fn state_threshold(&self, v: &[f64], pb: &PriceBounds, x: f64) -> f64 {
+    fn state_threshold(&self, v: &[f64], pb: &StepPrice, x: f64) -> f64 {
         let sc = &self.sc;
         let (smin2, smax2) = (sc.soc_min * sc.soc_min, sc.soc_max * sc.soc_max);
         let (de_lo, de_hi) = (self.ctl_de[0], self.ctl_de[self.m - 1]);
@@ -849,14 +904,9 @@ impl<'a> HessProblem<'a> {
         let mut wmin = self
             .w_at(v, pb, a, wa, s2_lo)
             .min(self.w_at(v, pb, z, wz, s2_hi));
-        if a < z {
-            // nodes a+1..=z
-            let n = self.grid.n;
-            let len = z - a;
-            let l = (usize::BITS - 1 - len.leading_zeros()) as usize;
-            wmin = wmin
-                .min(pb.st[l * n + a + 1])
-                .min(pb.st[l * n + z + 1 - (1 << l)]);
+        for (&vk, &e) in v[a + 1..=z.max(a)].iter().zip(&self.node_x2[a + 1..]) {
+            let wk = if vk < INFEASIBLE { vk - pb.lam * e } else { BIG };
+            wmin = wmin.min(wk);
         }
         if wmin >= INFEASIBLE {
             -BIG
@@ -879,9 +929,7 @@ impl<'a> HessProblem<'a> {
             }
         };
         let priced = match (&s.v_next, self.mode) {
-            (Some(v), KernelMode::Pruned) if nb <= 64 => {
-                Some((v, s.price.get_or_init(|| self.price_bounds(s, v))))
-            }
+            (Some(v), KernelMode::Pruned) if nb <= 64 => Some((v, self.step_price(s, v))),
             _ => None,
         };
         let Some((v, pb)) = priced else {
@@ -925,20 +973,45 @@ impl<'a> HessProblem<'a> {
     }
 }
 
-/// The energy-price bounds of one step ([`HessProblem::price_bounds`]).
+/// The energy-price bound of one step ([`HessProblem::step_price`]), shared by the backward and
+/// forward passes.
 #[derive(Debug)]
-struct PriceBounds {
+struct StepPrice {
     /// The price λ, |λ| (for the rounding slack) and the chord margin of W's convex pieces.
     lam: f64,
     lam_abs: f64,
     margin: f64,
-    /// Sparse range-minimum table of W at the nodes.
-    st: Vec<f64>,
     /// Per block: min over its controls of lj_j − λ·Δ_j.
     a_lam: Vec<f64>,
-    /// Per node: −λ·SoC² − (min of W over the next states it reaches); −BIG if none is
-    /// feasible (backward pass only).
-    thr_base: OnceCell<Vec<f64>>,
+}
+
+/// The backward pass's per-node thresholds of the energy-price bound
+/// ([`HessProblem::price_tables`]).
+#[derive(Debug)]
+struct PriceTables {
+    thr_base: Vec<f64>,
+}
+
+/// The stage-cost bounds of every step, computed once per candidate (they do not depend on the
+/// cost-to-go), and a slot per step for its energy price.
+#[derive(Debug)]
+struct Bounds {
+    /// Per (step, control): [`HessProblem::lb_controls`].
+    lj: Vec<f64>,
+    /// Per (step, block): the minimum of `lj` over the block.
+    lbj: Vec<f64>,
+    /// Per step: the magnitude of the stage costs (absolute part of the pruning slack).
+    slack_abs: Vec<f64>,
+    price: Vec<OnceLock<StepPrice>>,
+}
+
+impl Bounds {
+    fn lj_at(&self, k: usize, m_pad: usize) -> std::ops::Range<usize> {
+        k * m_pad..(k + 1) * m_pad
+    }
+    fn lbj_at(&self, k: usize, n_blocks: usize) -> std::ops::Range<usize> {
+        k * n_blocks..(k + 1) * n_blocks
+    }
 }
 
 /// One block of controls at a continuous state ([`HessProblem::state_block`]).
@@ -1051,39 +1124,18 @@ impl Problem for HessProblem<'_> {
             k,
             c,
             v_next: v_next.map(|v| v.to_vec()),
-            lbj: Vec::new(),
+            lbj: 0..0,
             price: OnceCell::new(),
             guess: Cell::new(u32::MAX),
-            lj: Vec::new(),
+            lj: 0..0,
             slack_abs: 0.0,
         };
         if self.mode != KernelMode::Pruned {
             return s;
         }
-        let mp = self.m_pad;
-        let all = self.lj_all.get_or_init(|| {
-            let mut all = vec![0.0; self.p_d_w.len() * mp];
-            for (k, out) in all.chunks_exact_mut(mp).enumerate() {
-                let c = self.coeffs(k);
-                match self.isa {
-                    #[cfg(target_arch = "x86_64")]
-                    // SAFETY: Isa::detect() returned Avx2 or better only after checking AVX2.
-                    Isa::Avx512 | Isa::Avx2 => unsafe { lb_controls_avx2(self, &c, out) },
-                    _ => self.lb_controls(&c, out),
-                }
-            }
-            all
-        });
-        s.lj = all[k * mp..(k + 1) * mp].to_vec();
-        s.lbj =
-            s.lj.chunks_exact(LANES)
-                .map(|b| b.iter().fold(BIG, |a, &x| a.min(x)))
-                .collect();
-        s.slack_abs =
-            s.lj.iter()
-                .filter(|&&x| x < BIG)
-                .fold(0.0f64, |a, &x| a.max(x.abs()))
-                + s.c.ce * self.plant.dcdc.rating_w;
+        let b = self.bounds();
+        (s.lj, s.lbj) = (b.lj_at(k, self.m_pad), b.lbj_at(k, self.n_blocks));
+        s.slack_abs = b.slack_abs[k];
         s
     }
 
