@@ -6,9 +6,9 @@
 //! Fast path: everything independent of k (SC side, next-state interpolation, feasibility) is
 //! precomputed once per candidate; per step only the battery side runs, in blocks of
 //! [`LANES`] controls with run-time selected AVX-512 / AVX2 / portable code, and blocks whose
-//! lower bound exceeds the best value found are skipped (exact branch and bound: J_k has a
-//! closed-form lower bound per block, see [`HessProblem::lb_stages`]; the interpolated cost-to-go
-//! is bounded below by the minimum of the nodes it mixes).
+//! lower bound exceeds the best value found are skipped (exact branch and bound, cheapest bound
+//! first: the energy-price bound of `HessProblem::step_price` per block, then per lane the J
+//! bound of `HessProblem::lb_controls` plus the exact interpolated cost-to-go).
 
 use super::engine::{reference_best, Grid, Problem, BIG, INFEASIBLE};
 use super::kernel::{
@@ -392,7 +392,7 @@ impl<'a> HessProblem<'a> {
         self.isa
     }
 
-    /// The control values [W] (without padding).
+    /// The control values (W) (without padding).
     pub fn controls_w(&self) -> &[f64] {
         &self.u[..self.m]
     }
@@ -905,7 +905,11 @@ impl<'a> HessProblem<'a> {
             .w_at(v, pb, a, wa, s2_lo)
             .min(self.w_at(v, pb, z, wz, s2_hi));
         for (&vk, &e) in v[a + 1..=z.max(a)].iter().zip(&self.node_x2[a + 1..]) {
-            let wk = if vk < INFEASIBLE { vk - pb.lam * e } else { BIG };
+            let wk = if vk < INFEASIBLE {
+                vk - pb.lam * e
+            } else {
+                BIG
+            };
             wmin = wmin.min(wk);
         }
         if wmin >= INFEASIBLE {
