@@ -86,45 +86,18 @@ pub fn stage_cost(c: &StepCoeffs, p_bat: f64, u: f64) -> f64 {
 
 #[inline(always)]
 fn stage_cost_law<const EXACT: bool>(c: &StepCoeffs, p: f64, u: f64) -> f64 {
-    let disc = c.voc2 - c.four_r * p;
-    let s = disc.max(0.0).sqrt();
-    let i = if EXACT {
-        2.0 * p / (c.voc_v + s)
-    } else {
-        p / c.voc_v
-    };
-    let ai = i.abs();
-    let p_int = p + i * i * c.r_ohm;
-    let cost = c.a_deg * ai * exp_poly(c.e0 + c.e1 * ai) + c.ce * (p_int + u);
-    if disc < 0.0 {
+    let (deg, p_int) = battery_parts_lane::<EXACT>(c, p);
+    let cost = deg + c.ce * (p_int + u);
+    if c.voc2 - c.four_r * p < 0.0 {
         BIG
     } else {
         cost
     }
 }
 
-/// The two parts of J for battery power `p` (for the pruning bounds): degradation cost and the
-/// battery's internal power P_bat,int; `None` beyond the pack limit.
-#[inline(always)]
-pub fn battery_parts(c: &StepCoeffs, p: f64) -> Option<(f64, f64)> {
-    let disc = c.voc2 - c.four_r * p;
-    if disc < 0.0 {
-        return None;
-    }
-    let i = if c.exact_law {
-        2.0 * p / (c.voc_v + disc.sqrt())
-    } else {
-        p / c.voc_v
-    };
-    let ai = i.abs();
-    Some((
-        c.a_deg * ai * exp_poly(c.e0 + c.e1 * ai),
-        p + i * i * c.r_ohm,
-    ))
-}
-
-/// [`battery_parts`] without the pack-limit test (the discriminant is clamped at 0), branch-free
-/// for the lane loops of the pruning bounds: (C_deg, P_bat,int) at battery power `p`.
+/// The two parts of J at battery power `p` (MODEL.md §4, §7): degradation cost C_deg and the
+/// battery's internal power P_bat,int, with the discriminant clamped at 0 (callers test the pack
+/// limit), branch-free for the lane loops.
 #[inline(always)]
 pub fn battery_parts_lane<const EXACT: bool>(c: &StepCoeffs, p: f64) -> (f64, f64) {
     let disc = c.voc2 - c.four_r * p;
