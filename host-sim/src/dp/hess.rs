@@ -80,6 +80,11 @@ impl Isa {
 /// any cost difference that matters).
 const PRUNE_SLACK: f64 = 1e-9;
 
+/// Regions of nodes with a price of their own in the backward pass, and the most nodes a
+/// region's next states may span for it to get one (see `price_tables`).
+const REGIONS: usize = 8;
+const MAX_REACH: usize = 24;
+
 /// The HESS DP problem of one vehicle + SC pack on one cycle.
 pub struct HessProblem<'a> {
     pub plant: &'a Plant,
@@ -615,16 +620,22 @@ impl<'a> HessProblem<'a> {
             self.eval_node_block::<EXACT>(s, v, i, second, &mut best);
         }
         let cut = best.0 + PRUNE_SLACK * (best.0.abs() + s.slack_abs);
+        let pt = s.price.get_or_init(|| self.price_tables(s, pb, v));
+        let r = i / pt.per;
+        let (lam, a_lam) = if pt.lam_r[r].is_nan() {
+            (pb.lam, &pb.a_lam[..])
+        } else {
+            (pt.lam_r[r], &pt.a_r[r * nb..(r + 1) * nb])
+        };
         let thr = if best.0 < INFEASIBLE {
-            let pt = s.price.get_or_init(|| self.price_tables(pb, v));
-            cut + PRUNE_SLACK * pb.lam_abs + pt.thr_base[i]
+            cut + PRUNE_SLACK * lam.abs() + pt.thr[i]
         } else {
             f64::INFINITY
         };
         // The blocks within the price bound as a bit set (branch-free: the outcomes are
         // data-dependent, so branches would mispredict), then by their lane bounds.
         let mut near = 0u64;
-        for (b, &a) in pb.a_lam.iter().enumerate() {
+        for (b, &a) in a_lam.iter().enumerate() {
             near |= ((a <= thr) as u64) << b;
         }
         near &= !((1u64 << first) | (1u64 << second));
@@ -657,37 +668,9 @@ impl<'a> HessProblem<'a> {
         b.price[s.k].get_or_init(|| {
             let n = self.grid.n;
             let h = self.grid.step();
-            // least-squares slope of V against SoC² over the feasible nodes
-            let (mut k, mut se, mut sv, mut see, mut sev) = (0.0, 0.0, 0.0, 0.0, 0.0);
-            for (&vi, &e) in v[..n].iter().zip(&self.node_x2) {
-                if vi < INFEASIBLE {
-                    k += 1.0;
-                    se += e;
-                    sv += vi;
-                    see += e * e;
-                    sev += e * vi;
-                }
-            }
-            let den = k * see - se * se;
-            let lam = if k >= 2.0 && den > 0.0 {
-                (k * sev - se * sv) / den
-            } else {
-                0.0
-            };
-            let lam = if lam.is_finite() { lam } else { 0.0 };
-            let lj = &b.lj[s.lj.clone()];
-            let a_lam = (0..self.n_blocks)
-                .map(|blk| {
-                    (blk * LANES..(blk + 1) * LANES).fold(BIG, |a, j| {
-                        let l = lj[j] - lam * self.ctl_de[j];
-                        if lj[j] < BIG && l < a {
-                            l
-                        } else {
-                            a
-                        }
-                    })
-                })
-                .collect();
+            let lam = self.price_fit(v, 0..n);
+            let mut a_lam = vec![0.0; self.n_blocks];
+            self.block_parts(&b.lj[s.lj.clone()], lam, &mut a_lam);
             StepPrice {
                 lam,
                 lam_abs: lam.abs(),
@@ -699,11 +682,54 @@ impl<'a> HessProblem<'a> {
         })
     }
 
+    /// The least-squares slope of V against SoC² over the feasible nodes in `nodes` (0 if
+    /// fewer than two).
+    fn price_fit(&self, v: &[f64], nodes: std::ops::Range<usize>) -> f64 {
+        let (mut k, mut se, mut sv, mut see, mut sev) = (0.0, 0.0, 0.0, 0.0, 0.0);
+        for (&vi, &e) in v[nodes.clone()].iter().zip(&self.node_x2[nodes]) {
+            if vi < INFEASIBLE {
+                k += 1.0;
+                se += e;
+                sv += vi;
+                see += e * e;
+                sev += e * vi;
+            }
+        }
+        let den = k * see - se * se;
+        let lam = if k >= 2.0 && den > 0.0 {
+            (k * sev - se * sv) / den
+        } else {
+            0.0
+        };
+        if lam.is_finite() {
+            lam
+        } else {
+            0.0
+        }
+    }
+
+    /// Per block: min over its controls of lj_j − λ·Δ_j (BIG − λ·Δ stays ≥ INFEASIBLE for the
+    /// infeasible ones: |λ·Δ| is a cost, far below BIG).
+    #[inline(always)]
+    fn block_parts(&self, lj: &[f64], lam: f64, out: &mut [f64]) {
+        for ((o, l), d) in out
+            .iter_mut()
+            .zip(lj.chunks_exact(LANES))
+            .zip(self.ctl_de.chunks_exact(LANES))
+        {
+            let t: [f64; LANES] = std::array::from_fn(|k| l[k] - lam * d[k]);
+            let m0 = t[0].min(t[1]).min(t[2].min(t[3]));
+            let m1 = t[4].min(t[5]).min(t[6].min(t[7]));
+            *o = m0.min(m1);
+        }
+    }
+
     /// The backward pass's part of [`Self::step_price`]: the per-node thresholds (−λ·SoC_i² −
     /// min of W over the next states node i reaches, −BIG if none is feasible), from a sparse
     /// range-minimum table of W at the nodes.
-    fn price_tables(&self, sp: &StepPrice, v: &[f64]) -> PriceTables {
-        let (n, lam, margin) = (self.grid.n, sp.lam, sp.margin);
+    fn price_tables(&self, s: &HessStep, sp: &StepPrice, v: &[f64]) -> PriceTables {
+        let n = self.grid.n;
+        let (lam, margin) = (sp.lam, sp.margin);
         let w: Vec<f64> = (0..n)
             .map(|i| {
                 if v[i] < INFEASIBLE {
@@ -715,7 +741,7 @@ impl<'a> HessProblem<'a> {
             .collect();
         let st = sparse_min_table(&w, n);
         let interp_w = |lo: u32, wt: f64, s2: f64| self.w_at(v, sp, lo as usize, wt, s2);
-        let thr_base = (0..n)
+        let mut thr: Vec<f64> = (0..n)
             .map(|i| {
                 if !self.node_ok[i] {
                     return -BIG;
@@ -732,7 +758,55 @@ impl<'a> HessProblem<'a> {
                 }
             })
             .collect();
-        PriceTables { thr_base }
+        // One price per region of nodes that reach only a few nodes (large packs), fitted over
+        // the next states the region reaches: V is closer to linear in SoC² there than over
+        // the whole grid, so W is flatter and the bound tighter (any price is valid). Regions
+        // reaching most of the grid keep the step's price, which fits them as well.
+        let per = n.div_ceil(REGIONS);
+        let nb = self.n_blocks;
+        let mut lam_r = [f64::NAN; REGIONS];
+        let mut a_r = vec![0.0; REGIONS * nb];
+        let lj = self.lj(s);
+        let h = self.grid.step();
+        for r in 0..REGIONS {
+            let nodes = r * per..((r + 1) * per).min(n);
+            if nodes.is_empty() {
+                continue;
+            }
+            let (first, last) = (nodes.start, nodes.end - 1);
+            let reach = self.node_ll[first] as usize..(self.node_fl[last] as usize + 2).min(n);
+            if reach.len() > MAX_REACH || reach.len() < 2 {
+                continue;
+            }
+            let lam = self.price_fit(v, reach);
+            let margin = (-lam).max(0.0) * h * h * 0.25 * (1.0 + 1e-6);
+            let wv = |vk: f64, s2: f64| if vk < INFEASIBLE { vk - lam * s2 } else { BIG };
+            for i in nodes {
+                if !self.node_ok[i] {
+                    continue;
+                }
+                let (a, z) = (self.node_fl[i] as usize, self.node_ll[i] as usize);
+                let vf = (1.0 - self.node_fw[i]) * v[a] + self.node_fw[i] * v[a + 1];
+                let vl = (1.0 - self.node_lw[i]) * v[z] + self.node_lw[i] * v[z + 1];
+                let mut wmin = wv(vf, self.node_nf2[i]).min(wv(vl, self.node_nl2[i]));
+                for (&vk, &e) in v[z + 1..=a.max(z)].iter().zip(&self.node_x2[z + 1..]) {
+                    wmin = wmin.min(wv(vk, e));
+                }
+                thr[i] = if wmin >= INFEASIBLE {
+                    -BIG
+                } else {
+                    -lam * self.node_x2[i] - (wmin - margin)
+                };
+            }
+            lam_r[r] = lam;
+            self.block_parts(lj, lam, &mut a_r[r * nb..(r + 1) * nb]);
+        }
+        PriceTables {
+            per,
+            lam_r,
+            a_r,
+            thr,
+        }
     }
 
     /// W = V − λ·s² at a continuous next state with interpolation data (lo, w) (BIG where V is
@@ -993,7 +1067,12 @@ struct StepPrice {
 /// ([`HessProblem::price_tables`]).
 #[derive(Debug)]
 struct PriceTables {
-    thr_base: Vec<f64>,
+    /// Nodes per region, the regions' prices (NaN: the step's) and block parts (regions ×
+    /// blocks), and per node its threshold at its region's price.
+    per: usize,
+    lam_r: [f64; REGIONS],
+    a_r: Vec<f64>,
+    thr: Vec<f64>,
 }
 
 /// The stage-cost bounds of every step, computed once per candidate (they do not depend on the
