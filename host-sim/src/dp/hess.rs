@@ -620,13 +620,8 @@ impl<'a> HessProblem<'a> {
             self.eval_node_block::<EXACT>(s, v, i, second, &mut best);
         }
         let cut = best.0 + PRUNE_SLACK * (best.0.abs() + s.slack_abs);
-        let pt = s.price.get_or_init(|| self.price_tables(s, pb, v));
-        let r = i / pt.per;
-        let (lam, a_lam) = if pt.lam_r[r].is_nan() {
-            (pb.lam, &pb.a_lam[..])
-        } else {
-            (pt.lam_r[r], &pt.a_r[r * nb..(r + 1) * nb])
-        };
+        let pt = s.price.get_or_init(|| self.price_tables(pb, v));
+        let (lam, a_lam) = pb.at_node(i, nb);
         let thr = if best.0 < INFEASIBLE {
             cut + PRUNE_SLACK * lam.abs() + pt.thr[i]
         } else {
@@ -669,15 +664,37 @@ impl<'a> HessProblem<'a> {
             let n = self.grid.n;
             let h = self.grid.step();
             let lam = self.price_fit(v, 0..n);
-            let mut a_lam = vec![0.0; self.n_blocks];
-            self.block_parts(&b.lj[s.lj.clone()], lam, &mut a_lam);
+            let nb = self.n_blocks;
+            let lj = &b.lj[s.lj.clone()];
+            let mut a_lam = vec![0.0; nb];
+            self.block_parts(lj, lam, &mut a_lam);
+            // One price per region of nodes that reach only a few nodes (large packs), fitted
+            // over the next states the region reaches: V is closer to linear in SoC² there than
+            // over the whole grid, so W is flatter and the bound tighter (any price is valid).
+            // Regions reaching most of the grid keep the step's price, which fits them as well.
+            let per = n.div_ceil(REGIONS);
+            let mut lam_r = [f64::NAN; REGIONS];
+            let mut a_r = vec![0.0; REGIONS * nb];
+            for (r, lr) in lam_r.iter_mut().enumerate() {
+                let nodes = r * per..((r + 1) * per).min(n);
+                if nodes.is_empty() {
+                    continue;
+                }
+                let (first, last) = (nodes.start, nodes.end - 1);
+                let reach = self.node_ll[first] as usize..(self.node_fl[last] as usize + 2).min(n);
+                if reach.len() > MAX_REACH || reach.len() < 2 {
+                    continue;
+                }
+                *lr = self.price_fit(v, reach);
+                self.block_parts(lj, *lr, &mut a_r[r * nb..(r + 1) * nb]);
+            }
             StepPrice {
                 lam,
-                lam_abs: lam.abs(),
-                // chord margin of the convex pieces (λ < 0), a little generous for the last
-                // interval
-                margin: (-lam).max(0.0) * h * h * 0.25 * (1.0 + 1e-6),
+                margin: chord_margin(lam, h),
                 a_lam,
+                per,
+                lam_r,
+                a_r,
             }
         })
     }
@@ -727,7 +744,7 @@ impl<'a> HessProblem<'a> {
     /// The backward pass's part of [`Self::step_price`]: the per-node thresholds (−λ·SoC_i² −
     /// min of W over the next states node i reaches, −BIG if none is feasible), from a sparse
     /// range-minimum table of W at the nodes.
-    fn price_tables(&self, s: &HessStep, sp: &StepPrice, v: &[f64]) -> PriceTables {
+    fn price_tables(&self, sp: &StepPrice, v: &[f64]) -> PriceTables {
         let n = self.grid.n;
         let (lam, margin) = (sp.lam, sp.margin);
         let w: Vec<f64> = (0..n)
@@ -758,33 +775,20 @@ impl<'a> HessProblem<'a> {
                 }
             })
             .collect();
-        // One price per region of nodes that reach only a few nodes (large packs), fitted over
-        // the next states the region reaches: V is closer to linear in SoC² there than over
-        // the whole grid, so W is flatter and the bound tighter (any price is valid). Regions
-        // reaching most of the grid keep the step's price, which fits them as well.
-        let per = n.div_ceil(REGIONS);
-        let nb = self.n_blocks;
-        let mut lam_r = [f64::NAN; REGIONS];
-        let mut a_r = vec![0.0; REGIONS * nb];
-        let lj = self.lj(s);
+        // the regions with a price of their own (see `step_price`)
         let h = self.grid.step();
-        for r in 0..REGIONS {
-            let nodes = r * per..((r + 1) * per).min(n);
-            if nodes.is_empty() {
+        for (r, &lam) in sp.lam_r.iter().enumerate() {
+            if lam.is_nan() {
                 continue;
             }
-            let (first, last) = (nodes.start, nodes.end - 1);
-            let reach = self.node_ll[first] as usize..(self.node_fl[last] as usize + 2).min(n);
-            if reach.len() > MAX_REACH || reach.len() < 2 {
-                continue;
-            }
-            let lam = self.price_fit(v, reach);
-            let margin = (-lam).max(0.0) * h * h * 0.25 * (1.0 + 1e-6);
+            let margin = chord_margin(lam, h);
             let wv = |vk: f64, s2: f64| if vk < INFEASIBLE { vk - lam * s2 } else { BIG };
-            for i in nodes {
+            let nodes = r * sp.per..((r + 1) * sp.per).min(n);
+            for (i, t) in thr.iter_mut().enumerate().take(nodes.end).skip(nodes.start) {
                 if !self.node_ok[i] {
                     continue;
                 }
+                // the ends of the node's reach, and every node between (few: MAX_REACH)
                 let (a, z) = (self.node_fl[i] as usize, self.node_ll[i] as usize);
                 let vf = (1.0 - self.node_fw[i]) * v[a] + self.node_fw[i] * v[a + 1];
                 let vl = (1.0 - self.node_lw[i]) * v[z] + self.node_lw[i] * v[z + 1];
@@ -792,21 +796,14 @@ impl<'a> HessProblem<'a> {
                 for (&vk, &e) in v[z + 1..=a.max(z)].iter().zip(&self.node_x2[z + 1..]) {
                     wmin = wmin.min(wv(vk, e));
                 }
-                thr[i] = if wmin >= INFEASIBLE {
+                *t = if wmin >= INFEASIBLE {
                     -BIG
                 } else {
                     -lam * self.node_x2[i] - (wmin - margin)
                 };
             }
-            lam_r[r] = lam;
-            self.block_parts(lj, lam, &mut a_r[r * nb..(r + 1) * nb]);
         }
-        PriceTables {
-            per,
-            lam_r,
-            a_r,
-            thr,
-        }
+        PriceTables { thr }
     }
 
     /// W = V − λ·s² at a continuous next state with interpolation data (lo, w) (BIG where V is
@@ -960,7 +957,7 @@ impl<'a> HessProblem<'a> {
 
     /// Threshold of the energy-price bound at a continuous state `x`: −λ·x² − (min of W over
     /// every next state of the SC window that x can reach), see [`Self::price_bounds`].
-    fn state_threshold(&self, v: &[f64], pb: &StepPrice, x: f64) -> f64 {
+    fn state_threshold(&self, v: &[f64], lam: f64, x: f64) -> f64 {
         let sc = &self.sc;
         let (smin2, smax2) = (sc.soc_min * sc.soc_min, sc.soc_max * sc.soc_max);
         let (de_lo, de_hi) = (self.ctl_de[0], self.ctl_de[self.m - 1]);
@@ -975,21 +972,23 @@ impl<'a> HessProblem<'a> {
         ) else {
             return -BIG;
         };
-        let mut wmin = self
-            .w_at(v, pb, a, wa, s2_lo)
-            .min(self.w_at(v, pb, z, wz, s2_hi));
-        for (&vk, &e) in v[a + 1..=z.max(a)].iter().zip(&self.node_x2[a + 1..]) {
-            let wk = if vk < INFEASIBLE {
-                vk - pb.lam * e
+        let w_at = |lo: usize, wt: f64, s2: f64| {
+            let vi = (1.0 - wt) * v[lo] + wt * v[lo + 1];
+            if vi < INFEASIBLE {
+                vi - lam * s2
             } else {
                 BIG
-            };
+            }
+        };
+        let mut wmin = w_at(a, wa, s2_lo).min(w_at(z, wz, s2_hi));
+        for (&vk, &e) in v[a + 1..=z.max(a)].iter().zip(&self.node_x2[a + 1..]) {
+            let wk = if vk < INFEASIBLE { vk - lam * e } else { BIG };
             wmin = wmin.min(wk);
         }
         if wmin >= INFEASIBLE {
             -BIG
         } else {
-            -pb.lam * x * x - (wmin - pb.margin)
+            -lam * x * x - (wmin - chord_margin(lam, self.grid.step()))
         }
     }
 
@@ -1031,9 +1030,13 @@ impl<'a> HessProblem<'a> {
         try_block(first, &mut best, f64::INFINITY);
         let (cut, mut near) = if best.0 < INFEASIBLE {
             let cut = best.0 + PRUNE_SLACK * (best.0.abs() + s.slack_abs);
-            let thr = cut + PRUNE_SLACK * pb.lam_abs + self.state_threshold(v, pb, x);
+            // the price of the region of the nearest node
+            let g = self.grid;
+            let near_node = (((x - g.lo) / g.step()).round().max(0.0) as usize).min(g.n - 1);
+            let (lam, a_lam) = pb.at_node(near_node, nb);
+            let thr = cut + PRUNE_SLACK * lam.abs() + self.state_threshold(v, lam, x);
             let mut near = 0u64;
-            for (b, &a) in pb.a_lam.iter().enumerate() {
+            for (b, &a) in a_lam.iter().enumerate() {
                 near |= ((a <= thr) as u64) << b;
             }
             (cut, near)
@@ -1055,23 +1058,42 @@ impl<'a> HessProblem<'a> {
 /// forward passes.
 #[derive(Debug)]
 struct StepPrice {
-    /// The price λ, |λ| (for the rounding slack) and the chord margin of W's convex pieces.
+    /// The price λ and the chord margin of W's convex pieces.
     lam: f64,
-    lam_abs: f64,
     margin: f64,
     /// Per block: min over its controls of lj_j − λ·Δ_j.
     a_lam: Vec<f64>,
+    /// Nodes per region, the regions' own prices (NaN: the step's) and their block parts
+    /// (regions × blocks).
+    per: usize,
+    lam_r: [f64; REGIONS],
+    a_r: Vec<f64>,
+}
+
+impl StepPrice {
+    /// The price and block parts for states near node `i`.
+    #[inline(always)]
+    fn at_node(&self, i: usize, nb: usize) -> (f64, &[f64]) {
+        let r = (i / self.per).min(REGIONS - 1);
+        if self.lam_r[r].is_nan() {
+            (self.lam, &self.a_lam)
+        } else {
+            (self.lam_r[r], &self.a_r[r * nb..(r + 1) * nb])
+        }
+    }
+}
+
+/// The chord margin of W's convex pieces for price λ (|λ|·h²/4 when λ < 0, see
+/// `HessProblem::step_price`), a little generous for the last interval.
+fn chord_margin(lam: f64, h: f64) -> f64 {
+    (-lam).max(0.0) * h * h * 0.25 * (1.0 + 1e-6)
 }
 
 /// The backward pass's per-node thresholds of the energy-price bound
 /// ([`HessProblem::price_tables`]).
 #[derive(Debug)]
 struct PriceTables {
-    /// Nodes per region, the regions' prices (NaN: the step's) and block parts (regions ×
-    /// blocks), and per node its threshold at its region's price.
-    per: usize,
-    lam_r: [f64; REGIONS],
-    a_r: Vec<f64>,
+    /// Per node: its threshold at its region's price ([`StepPrice::at_node`]).
     thr: Vec<f64>,
 }
 
