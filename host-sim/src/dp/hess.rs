@@ -591,9 +591,10 @@ impl<'a> HessProblem<'a> {
             g
         } else {
             // the feasible block with the smallest price bound
+            let a_lam = pb.at_node(i, nb).1;
             let mut first = (f64::INFINITY, 0);
-            for b in 0..nb {
-                let l = pb.a_lam[b] + self.blk_pen[q0 + b];
+            for (b, &a) in a_lam.iter().enumerate() {
+                let l = a + self.blk_pen[q0 + b];
                 if l < first.0 {
                     first = (l, b);
                 }
@@ -667,7 +668,6 @@ impl<'a> HessProblem<'a> {
             let nb = self.n_blocks;
             let lj = &b.lj[s.lj.clone()];
             let mut a_lam = vec![0.0; nb];
-            self.block_parts(lj, lam, &mut a_lam);
             // One price per region of nodes that reach only a few nodes (large packs), fitted
             // over the next states the region reaches: V is closer to linear in SoC² there than
             // over the whole grid, so W is flatter and the bound tighter (any price is valid).
@@ -687,6 +687,10 @@ impl<'a> HessProblem<'a> {
                 }
                 *lr = self.price_fit(v, reach);
                 self.block_parts(lj, *lr, &mut a_r[r * nb..(r + 1) * nb]);
+            }
+            if lam_r.iter().any(|l| l.is_nan()) {
+                // the step's price is used where a region has none of its own
+                self.block_parts(lj, lam, &mut a_lam);
             }
             StepPrice {
                 lam,
@@ -747,34 +751,37 @@ impl<'a> HessProblem<'a> {
     fn price_tables(&self, sp: &StepPrice, v: &[f64]) -> PriceTables {
         let n = self.grid.n;
         let (lam, margin) = (sp.lam, sp.margin);
-        let w: Vec<f64> = (0..n)
-            .map(|i| {
-                if v[i] < INFEASIBLE {
-                    v[i] - lam * self.node_x2[i]
-                } else {
-                    BIG
-                }
-            })
-            .collect();
-        let st = sparse_min_table(&w, n);
-        let interp_w = |lo: u32, wt: f64, s2: f64| self.w_at(v, sp, lo as usize, wt, s2);
-        let mut thr: Vec<f64> = (0..n)
-            .map(|i| {
-                if !self.node_ok[i] {
-                    return -BIG;
+        let mut thr = vec![-BIG; n];
+        // the step's price, where a region has none of its own (wide reaches: a sparse table
+        // for W's range minima)
+        if sp.lam_r.iter().any(|l| l.is_nan()) {
+            let w: Vec<f64> = (0..n)
+                .map(|i| {
+                    if v[i] < INFEASIBLE {
+                        v[i] - lam * self.node_x2[i]
+                    } else {
+                        BIG
+                    }
+                })
+                .collect();
+            let st = sparse_min_table(&w, n);
+            let interp_w = |lo: u32, wt: f64, s2: f64| self.w_at(v, sp, lo as usize, wt, s2);
+            for (i, t) in thr.iter_mut().enumerate() {
+                if !self.node_ok[i] || !sp.lam_r[(i / sp.per).min(REGIONS - 1)].is_nan() {
+                    continue;
                 }
                 let ends = interp_w(self.node_fl[i], self.node_fw[i], self.node_nf2[i])
                     .min(interp_w(self.node_ll[i], self.node_lw[i], self.node_nl2[i]));
                 let wmin = ends
                     .min(st[self.node_o1[i] as usize])
                     .min(st[self.node_o2[i] as usize]);
-                if wmin >= INFEASIBLE {
+                *t = if wmin >= INFEASIBLE {
                     -BIG
                 } else {
                     -lam * self.node_x2[i] - (wmin - margin)
-                }
-            })
-            .collect();
+                };
+            }
+        }
         // the regions with a price of their own (see `step_price`)
         let h = self.grid.step();
         for (r, &lam) in sp.lam_r.iter().enumerate() {
@@ -1025,7 +1032,10 @@ impl<'a> HessProblem<'a> {
         let first = if g < nb {
             g
         } else {
-            (0..nb).fold(0, |a, b| if pb.a_lam[b] < pb.a_lam[a] { b } else { a })
+            let a_lam = pb
+                .at_node(self.grid.locate(x).map_or(0, |(lo, _)| lo), nb)
+                .1;
+            (0..nb).fold(0, |a, b| if a_lam[b] < a_lam[a] { b } else { a })
         };
         try_block(first, &mut best, f64::INFINITY);
         let (cut, mut near) = if best.0 < INFEASIBLE {
@@ -1061,7 +1071,7 @@ struct StepPrice {
     /// The price λ and the chord margin of W's convex pieces.
     lam: f64,
     margin: f64,
-    /// Per block: min over its controls of lj_j − λ·Δ_j.
+    /// Per block: min over its controls of lj_j − λ·Δ_j (only filled if some region uses it).
     a_lam: Vec<f64>,
     /// Nodes per region, the regions' own prices (NaN: the step's) and their block parts
     /// (regions × blocks).
