@@ -83,7 +83,7 @@ const PRUNE_SLACK: f64 = 1e-9;
 /// Regions of nodes with a price of their own in the backward pass, and the most nodes a
 /// region's next states may span for it to get one (see `price_tables`).
 const REGIONS: usize = 8;
-const MAX_REACH: usize = 24;
+const MAX_REACH: usize = 48;
 
 /// The HESS DP problem of one vehicle + SC pack on one cycle.
 pub struct HessProblem<'a> {
@@ -668,7 +668,7 @@ impl<'a> HessProblem<'a> {
             let nb = self.n_blocks;
             let lj = &b.lj[s.lj.clone()];
             let mut a_lam = vec![0.0; nb];
-            // One price per region of nodes that reach only a few nodes (large packs), fitted
+            // One price per region of nodes that reach up to half the grid (all but the smallest packs), fitted
             // over the next states the region reaches: V is closer to linear in SoC² there than
             // over the whole grid, so W is flatter and the bound tighter (any price is valid).
             // Regions reaching most of the grid keep the step's price, which fits them as well.
