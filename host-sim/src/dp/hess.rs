@@ -668,10 +668,11 @@ impl<'a> HessProblem<'a> {
             let nb = self.n_blocks;
             let lj = &b.lj[s.lj.clone()];
             let mut a_lam = vec![0.0; nb];
-            // One price per region of nodes that reach up to half the grid (all but the smallest packs), fitted
-            // over the next states the region reaches: V is closer to linear in SoC² there than
-            // over the whole grid, so W is flatter and the bound tighter (any price is valid).
-            // Regions reaching most of the grid keep the step's price, which fits them as well.
+            // One price per region of nodes that reach at most MAX_REACH nodes (all but the
+            // smallest packs), fitted over the next states the region reaches: V is closer to
+            // linear in SoC² there than over the whole grid, so W is flatter and the bound
+            // tighter (any price is valid). Regions reaching most of the grid keep the step's
+            // price, which fits them as well.
             let per = n.div_ceil(REGIONS);
             let mut lam_r = [f64::NAN; REGIONS];
             let mut a_r = vec![0.0; REGIONS * nb];
@@ -795,7 +796,7 @@ impl<'a> HessProblem<'a> {
                 if !self.node_ok[i] {
                     continue;
                 }
-                // the ends of the node's reach, and every node between (few: MAX_REACH)
+                // the ends of the node's reach, and every node between (≤ MAX_REACH)
                 let (a, z) = (self.node_fl[i] as usize, self.node_ll[i] as usize);
                 let vf = (1.0 - self.node_fw[i]) * v[a] + self.node_fw[i] * v[a + 1];
                 let vl = (1.0 - self.node_lw[i]) * v[z] + self.node_lw[i] * v[z + 1];
