@@ -10,7 +10,7 @@
 //! first: the energy-price bound of `HessProblem::step_price` per block, then per lane the J
 //! bound of `HessProblem::lb_controls` plus the exact interpolated cost-to-go).
 
-use super::engine::{reference_best, Grid, Problem, BIG, INFEASIBLE};
+use super::engine::{interp, reference_best, Grid, Problem, BIG, INFEASIBLE};
 use super::kernel::{
     battery_parts_lane, eval_block_tables, stage_cost, BlockTables, StepCoeffs, LANES,
 };
@@ -133,8 +133,8 @@ pub struct HessProblem<'a> {
     bounds: OnceLock<Bounds>,
 }
 
-/// What one step prepares: coefficients, per-block stage-cost bounds, the next cost-to-go and a
-/// sparse table for its range minima.
+/// What one step prepares: coefficients, the next cost-to-go, this step's ranges of the
+/// stage-cost bounds, and (built on first use) the backward pass's price thresholds.
 pub struct HessStep {
     k: usize,
     c: StepCoeffs,
@@ -221,7 +221,6 @@ impl<'a> HessProblem<'a> {
         let mut ctl_bus_min = vec![f64::INFINITY; m_pad];
         let mut ctl_bus_max = vec![f64::NEG_INFINITY; m_pad];
         let mut blk_first = vec![u32::MAX; n * n_blocks];
-        let mut blk_last = vec![u32::MAX; n * n_blocks];
         let mut blk_term = vec![false; n * n_blocks];
         for i in 0..n {
             let soc = grid.node(i);
@@ -247,7 +246,6 @@ impl<'a> HessProblem<'a> {
                 if blk_first[nb] == u32::MAX {
                     blk_first[nb] = o as u32;
                 }
-                blk_last[nb] = o as u32;
                 if (next - dp.soc_final).abs() <= dp.soc_final_tol {
                     t.pen_term[o] = 0.0;
                     blk_term[nb] = true;
@@ -503,9 +501,7 @@ impl<'a> HessProblem<'a> {
         let lj: &[f64; LANES] = self.lj(s)[b * LANES..(b + 1) * LANES].try_into().unwrap();
         let mut m = f64::INFINITY;
         for l in 0..LANES {
-            let k = lo[l] as usize;
-            let vv = (1.0 - w1[l]) * v[k] + w1[l] * v[k + 1];
-            let val = lj[l] + pen[l] + vv;
+            let val = lj[l] + pen[l] + interp(v, lo[l] as usize, w1[l]);
             m = if val < m { val } else { m };
         }
         m
@@ -578,7 +574,7 @@ impl<'a> HessProblem<'a> {
 
     /// [`Self::node_best`] before the last step. The block of the previous node's best control
     /// is evaluated first (right ~95 % of the time); every other block is first tested by the
-    /// energy-price bound of [`Self::price_bounds`] (one comparison per block), then lane by lane
+    /// energy-price bound of [`Self::step_price`] (one comparison per block), then lane by lane
     /// by [`Self::lanes_admit`], and evaluated only if both admit it. Exact.
     #[inline(always)]
     fn node_best_priced<const EXACT: bool>(&self, s: &HessStep, v: &[f64], i: usize) -> (f64, u32) {
@@ -656,7 +652,7 @@ impl<'a> HessProblem<'a> {
     /// (`a_lam`, its minimum per block); W's minimum over the next states node i can reach is
     /// attained at their ends or at a node between (V is linear between nodes, so W is concave
     /// there for λ ≥ 0, and for λ < 0 convex and at most |λ|·h²/4 below its chords).
-    /// [`Self::node_thresholds`]: −λ·SoC_i² − min W, so a block can hold a value ≤ cut only if
+    /// [`Self::price_tables`]: −λ·SoC_i² − min W, so a block can hold a value ≤ cut only if
     /// `a_lam[b] ≤ cut + threshold`. Where V is close to linear in the stored energy the
     /// bound is tight, and a single comparison per block replaces a bound over its lanes.
     fn step_price(&self, s: &HessStep, v: &[f64]) -> &StepPrice {
@@ -766,7 +762,7 @@ impl<'a> HessProblem<'a> {
                 })
                 .collect();
             let st = sparse_min_table(&w, n);
-            let interp_w = |lo: u32, wt: f64, s2: f64| self.w_at(v, sp, lo as usize, wt, s2);
+            let interp_w = |lo: u32, wt: f64, s2: f64| w_of(interp(v, lo as usize, wt), s2, lam);
             for (i, t) in thr.iter_mut().enumerate() {
                 if !self.node_ok[i] || !sp.lam_r[(i / sp.per).min(REGIONS - 1)].is_nan() {
                     continue;
@@ -776,11 +772,7 @@ impl<'a> HessProblem<'a> {
                 let wmin = ends
                     .min(st[self.node_o1[i] as usize])
                     .min(st[self.node_o2[i] as usize]);
-                *t = if wmin >= INFEASIBLE {
-                    -BIG
-                } else {
-                    -lam * self.node_x2[i] - (wmin - margin)
-                };
+                *t = price_threshold(lam, self.node_x2[i], wmin, margin);
             }
         }
         // the regions with a price of their own (see `step_price`)
@@ -790,40 +782,32 @@ impl<'a> HessProblem<'a> {
                 continue;
             }
             let margin = chord_margin(lam, h);
-            let wv = |vk: f64, s2: f64| if vk < INFEASIBLE { vk - lam * s2 } else { BIG };
             let nodes = r * sp.per..((r + 1) * sp.per).min(n);
             for (i, t) in thr.iter_mut().enumerate().take(nodes.end).skip(nodes.start) {
                 if !self.node_ok[i] {
                     continue;
                 }
-                // the ends of the node's reach, and every node between (≤ MAX_REACH)
-                let (a, z) = (self.node_fl[i] as usize, self.node_ll[i] as usize);
-                let vf = (1.0 - self.node_fw[i]) * v[a] + self.node_fw[i] * v[a + 1];
-                let vl = (1.0 - self.node_lw[i]) * v[z] + self.node_lw[i] * v[z + 1];
-                let mut wmin = wv(vf, self.node_nf2[i]).min(wv(vl, self.node_nl2[i]));
-                for (&vk, &e) in v[z + 1..=a.max(z)].iter().zip(&self.node_x2[z + 1..]) {
-                    wmin = wmin.min(wv(vk, e));
-                }
-                *t = if wmin >= INFEASIBLE {
-                    -BIG
-                } else {
-                    -lam * self.node_x2[i] - (wmin - margin)
-                };
+                // the node's reach spans at most MAX_REACH nodes: walk them
+                let low = (self.node_ll[i] as usize, self.node_lw[i], self.node_nl2[i]);
+                let high = (self.node_fl[i] as usize, self.node_fw[i], self.node_nf2[i]);
+                let wmin = self.w_min(v, lam, low, high);
+                *t = price_threshold(lam, self.node_x2[i], wmin, margin);
             }
         }
         PriceTables { thr }
     }
 
-    /// W = V − λ·s² at a continuous next state with interpolation data (lo, w) (BIG where V is
-    /// infeasible).
+    /// min of W = V − λ·s² over the next states from `low` to `high`, each given as (lower
+    /// interpolation node, weight, s²): at the two ends or at a node between (the chord margin
+    /// of W's convex pieces is the caller's).
     #[inline(always)]
-    fn w_at(&self, v: &[f64], pb: &StepPrice, lo: usize, wt: f64, s2: f64) -> f64 {
-        let vi = (1.0 - wt) * v[lo] + wt * v[lo + 1];
-        if vi < INFEASIBLE {
-            vi - pb.lam * s2
-        } else {
-            BIG
+    fn w_min(&self, v: &[f64], lam: f64, low: (usize, f64, f64), high: (usize, f64, f64)) -> f64 {
+        let ((z, wz, s2z), (a, wa, s2a)) = (low, high);
+        let mut m = w_of(interp(v, z, wz), s2z, lam).min(w_of(interp(v, a, wa), s2a, lam));
+        for (&vk, &e) in v[z + 1..=a.max(z)].iter().zip(&self.node_x2[z + 1..]) {
+            m = m.min(w_of(vk, e, lam));
         }
+        m
     }
 
     /// Evaluate the surviving blocks `list` of node `i` and fold them into `best`. The survivors
@@ -964,7 +948,7 @@ impl<'a> HessProblem<'a> {
     }
 
     /// Threshold of the energy-price bound at a continuous state `x`: −λ·x² − (min of W over
-    /// every next state of the SC window that x can reach), see [`Self::price_bounds`].
+    /// every next state of the SC window that x can reach), see [`Self::step_price`].
     fn state_threshold(&self, v: &[f64], lam: f64, x: f64) -> f64 {
         let sc = &self.sc;
         let (smin2, smax2) = (sc.soc_min * sc.soc_min, sc.soc_max * sc.soc_max);
@@ -980,24 +964,8 @@ impl<'a> HessProblem<'a> {
         ) else {
             return -BIG;
         };
-        let w_at = |lo: usize, wt: f64, s2: f64| {
-            let vi = (1.0 - wt) * v[lo] + wt * v[lo + 1];
-            if vi < INFEASIBLE {
-                vi - lam * s2
-            } else {
-                BIG
-            }
-        };
-        let mut wmin = w_at(a, wa, s2_lo).min(w_at(z, wz, s2_hi));
-        for (&vk, &e) in v[a + 1..=z.max(a)].iter().zip(&self.node_x2[a + 1..]) {
-            let wk = if vk < INFEASIBLE { vk - lam * e } else { BIG };
-            wmin = wmin.min(wk);
-        }
-        if wmin >= INFEASIBLE {
-            -BIG
-        } else {
-            -lam * x * x - (wmin - chord_margin(lam, self.grid.step()))
-        }
+        let wmin = self.w_min(v, lam, (a, wa, s2_lo), (z, wz, s2_hi));
+        price_threshold(lam, x * x, wmin, chord_margin(lam, self.grid.step()))
     }
 
     /// min over the controls of J_k + cost-to-go at a continuous state `x` (forward pass): the
@@ -1029,22 +997,19 @@ impl<'a> HessProblem<'a> {
             }
             return (best.0.min(BIG), best.1);
         };
+        // the price of the region of the nearest node
+        let grid = self.grid;
+        let near_node = (((x - grid.lo) / grid.step()).round().max(0.0) as usize).min(grid.n - 1);
+        let (lam, a_lam) = pb.at_node(near_node, nb);
         let g = hint as usize / LANES;
         let first = if g < nb {
             g
         } else {
-            let a_lam = pb
-                .at_node(self.grid.locate(x).map_or(0, |(lo, _)| lo), nb)
-                .1;
             (0..nb).fold(0, |a, b| if a_lam[b] < a_lam[a] { b } else { a })
         };
         try_block(first, &mut best, f64::INFINITY);
         let (cut, mut near) = if best.0 < INFEASIBLE {
             let cut = best.0 + PRUNE_SLACK * (best.0.abs() + s.slack_abs);
-            // the price of the region of the nearest node
-            let g = self.grid;
-            let near_node = (((x - g.lo) / g.step()).round().max(0.0) as usize).min(g.n - 1);
-            let (lam, a_lam) = pb.at_node(near_node, nb);
             let thr = cut + PRUNE_SLACK * lam.abs() + self.state_threshold(v, lam, x);
             let mut near = 0u64;
             for (b, &a) in a_lam.iter().enumerate() {
@@ -1091,6 +1056,28 @@ impl StepPrice {
         } else {
             (self.lam_r[r], &self.a_r[r * nb..(r + 1) * nb])
         }
+    }
+}
+
+/// W = V − λ·s² at a next state whose interpolated cost-to-go is `v` (BIG where V is
+/// infeasible).
+#[inline(always)]
+fn w_of(v: f64, s2: f64, lam: f64) -> f64 {
+    if v < INFEASIBLE {
+        v - lam * s2
+    } else {
+        BIG
+    }
+}
+
+/// The energy-price threshold −λ·SoC² − (min W − chord margin) of a state with SoC² = `x2`
+/// (−BIG, admitting nothing, where W is infeasible throughout).
+#[inline(always)]
+fn price_threshold(lam: f64, x2: f64, wmin: f64, margin: f64) -> f64 {
+    if wmin >= INFEASIBLE {
+        -BIG
+    } else {
+        -lam * x2 - (wmin - margin)
     }
 }
 
