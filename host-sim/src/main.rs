@@ -10,7 +10,7 @@ use hess::scenario::Scenario;
 use hess::supercap::ScConfig;
 use std::path::PathBuf;
 
-// Weight-blob tools (library code owned by the controller track; not yet in the `hess` lib).
+// Weight-blob tools (`hess weights …`).
 use hess::{placeholder_policy, weights_cli};
 
 #[derive(Parser)]
