@@ -80,6 +80,13 @@ pub trait Problem: Sync {
     /// min over controls of J_k + V_{k+1} at grid node `i`: (value, control index); ties to the
     /// smallest index; value ≥ INFEASIBLE if no control is feasible.
     fn best_at_node(&self, step: &Self::Step, i: usize) -> (f64, u32);
+    /// [`Self::best_at_node`] at every node of the step (`out` has one entry per node); a
+    /// problem may search the nodes together.
+    fn best_at_nodes(&self, step: &Self::Step, out: &mut [(f64, u32)]) {
+        for (i, o) in out.iter_mut().enumerate() {
+            *o = self.best_at_node(step, i);
+        }
+    }
     /// The same at an arbitrary (continuous) state `x`.
     fn best_at(&self, step: &Self::Step, x: f64) -> (f64, u32);
     /// [`Problem::best_at`] with a likely optimal control `hint` (the backward policy at the
@@ -149,13 +156,14 @@ pub fn backward<P: Problem>(p: &P) -> Tables {
     let steps = p.n_steps();
     let mut value = vec![vec![0.0; n + 1]; steps];
     let mut policy = vec![vec![0u32; n]; steps];
+    let mut best = vec![(0.0, 0u32); n];
     for k in (0..steps).rev() {
         let (head, tail) = value.split_at_mut(k + 1);
         let v_next = tail.first().map(|v| v.as_slice());
         let step = p.prepare(k, v_next);
         let row = &mut head[k];
-        for i in 0..n {
-            let (v, j) = p.best_at_node(&step, i);
+        p.best_at_nodes(&step, &mut best);
+        for (i, &(v, j)) in best.iter().enumerate() {
             // Infeasible nodes are stored canonically (BIG, control 0): which infeasible value a
             // search meets first is no part of the result.
             (row[i], policy[k][i]) = if v < INFEASIBLE { (v, j) } else { (BIG, 0) };

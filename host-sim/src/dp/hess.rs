@@ -12,7 +12,8 @@
 
 use super::engine::{interp, reference_best, Grid, Problem, BIG, INFEASIBLE};
 use super::kernel::{
-    battery_parts_lane, eval_block_tables, stage_cost, BlockTables, StepCoeffs, LANES,
+    battery_parts_lane, eval_block_tables, stage_cost, stage_cost_law, BlockTables, StepCoeffs,
+    LANES,
 };
 use crate::plant::{Plant, PlantState};
 use crate::presets::{AgingMode, CurrentLaw, DpConfig};
@@ -336,29 +337,18 @@ impl<'a> HessProblem<'a> {
     fn bounds(&self) -> &Bounds {
         self.bounds.get_or_init(|| {
             let (steps, mp, nb) = (self.p_d_w.len(), self.m_pad, self.n_blocks);
+            debug_assert_eq!(nb * LANES, mp);
             let mut lj = vec![0.0; steps * mp];
-            for (k, out) in lj.chunks_exact_mut(mp).enumerate() {
-                let c = self.coeffs(k);
-                match self.isa {
+            let mut lbj = vec![0.0; steps * nb];
+            let slack_abs = (lj.chunks_exact_mut(mp).zip(lbj.chunks_exact_mut(nb)))
+                .enumerate()
+                .map(|(k, (lj, lbj))| match self.isa {
                     #[cfg(target_arch = "x86_64")]
                     // SAFETY: Isa::detect() returned Avx2 or better only after checking AVX2.
-                    Isa::Avx512 | Isa::Avx2 => unsafe { lb_controls_avx2(self, &c, out) },
-                    _ => self.lb_controls(&c, out),
-                }
-            }
-            let lbj = (lj.chunks_exact(LANES))
-                .map(|b| b.iter().fold(BIG, |a, &x| a.min(x)))
-                .collect();
-            let slack_abs = (0..steps)
-                .map(|k| {
-                    let row = &lj[k * mp..(k + 1) * mp];
-                    row.iter()
-                        .filter(|&&x| x < BIG)
-                        .fold(0.0f64, |a, &x| a.max(x.abs()))
-                        + self.coeffs(k).ce * self.plant.dcdc.rating_w
+                    Isa::Avx512 | Isa::Avx2 => unsafe { bounds_row_avx2(self, k, lj, lbj) },
+                    _ => self.bounds_row(k, lj, lbj),
                 })
                 .collect();
-            debug_assert_eq!(nb * LANES, mp);
             Bounds {
                 lj,
                 lbj,
@@ -366,6 +356,25 @@ impl<'a> HessProblem<'a> {
                 price: (0..steps).map(|_| OnceLock::new()).collect(),
             }
         })
+    }
+
+    /// Step k's row of [`Bounds`]: the per-control J bounds, their minimum per block, and the
+    /// absolute pruning slack (returned). Branch-free folds, so they vectorise.
+    #[inline(always)]
+    fn bounds_row(&self, k: usize, lj: &mut [f64], lbj: &mut [f64]) -> f64 {
+        let c = self.coeffs(k);
+        self.lb_controls(&c, lj);
+        for (o, b) in lbj.iter_mut().zip(lj.chunks_exact(LANES)) {
+            *o = b.iter().fold(BIG, |a, &x| if x < a { x } else { a });
+        }
+        let mut mag = [0.0f64; LANES];
+        for b in lj.chunks_exact(LANES) {
+            for (m, &x) in mag.iter_mut().zip(b) {
+                let a = if x < BIG { x.abs() } else { 0.0 };
+                *m = if a > *m { a } else { *m };
+            }
+        }
+        mag.iter().fold(0.0f64, |a, &m| a.max(m)) + c.ce * self.plant.dcdc.rating_w
     }
 
     /// Step `s`'s per-control J bounds (empty outside the pruned mode).
@@ -572,17 +581,57 @@ impl<'a> HessProblem<'a> {
         (best.0.min(BIG), best.1)
     }
 
+    /// [`Self::nodes_best_priced`] (a step before the last, pruned mode).
+    #[inline(always)]
+    fn nodes_best<const EXACT: bool>(&self, s: &HessStep, out: &mut [(f64, u32)]) {
+        let v: &[f64] = s.v_next.as_deref().unwrap_or(&self.zeros);
+        self.nodes_best_priced::<EXACT>(s, v, out)
+    }
+
     /// [`Self::node_best`] before the last step. The block of the previous node's best control
     /// is evaluated first (right ~95 % of the time); every other block is first tested by the
     /// energy-price bound of [`Self::step_price`] (one comparison per block), then lane by lane
     /// by [`Self::lanes_admit`], and evaluated only if both admit it. Exact.
     #[inline(always)]
     fn node_best_priced<const EXACT: bool>(&self, s: &HessStep, v: &[f64], i: usize) -> (f64, u32) {
-        const MAX_BLOCKS: usize = 64;
-        let nb = self.n_blocks;
         let pb = self.step_price(s, v);
+        let (first, best) = self.priced_first::<EXACT>(s, v, pb, i, s.guess.get() as usize);
+        let best = self.priced_rest::<EXACT>(s, v, pb, i, first, best);
+        s.guess.set(best.1 / LANES as u32);
+        best
+    }
+
+    /// Every node of a step before the last (see [`Self::node_best_priced`]) in one call, the
+    /// guess passed from node to node.
+    #[inline(always)]
+    fn nodes_best_priced<const EXACT: bool>(
+        &self,
+        s: &HessStep,
+        v: &[f64],
+        out: &mut [(f64, u32)],
+    ) {
+        let pb = self.step_price(s, v);
+        let mut guess = u32::MAX as usize;
+        for (i, o) in out.iter_mut().enumerate() {
+            let (first, best) = self.priced_first::<EXACT>(s, v, pb, i, guess);
+            *o = self.priced_rest::<EXACT>(s, v, pb, i, first, best);
+            guess = (o.1 / LANES as u32) as usize;
+        }
+    }
+
+    /// The first block of node `i`'s search: block `g` (a guess) if it has a feasible control,
+    /// else the feasible block with the smallest price bound; (block, its best value).
+    #[inline(always)]
+    fn priced_first<const EXACT: bool>(
+        &self,
+        s: &HessStep,
+        v: &[f64],
+        pb: &StepPrice,
+        i: usize,
+        g: usize,
+    ) -> (usize, (f64, u32)) {
+        let nb = self.n_blocks;
         let q0 = i * nb;
-        let g = s.guess.get() as usize;
         let first = if g < nb && self.blk_pen[q0 + g] == 0.0 {
             g
         } else {
@@ -599,6 +648,22 @@ impl<'a> HessProblem<'a> {
         };
         let mut best = (f64::INFINITY, 0u32);
         self.eval_node_block::<EXACT>(s, v, i, first, &mut best);
+        (first, best)
+    }
+
+    /// The rest of node `i`'s search after [`Self::priced_first`] evaluated block `first`.
+    #[inline(always)]
+    fn priced_rest<const EXACT: bool>(
+        &self,
+        s: &HessStep,
+        v: &[f64],
+        pb: &StepPrice,
+        i: usize,
+        first: usize,
+        mut best: (f64, u32),
+    ) -> (f64, u32) {
+        const MAX_BLOCKS: usize = 64;
+        let nb = self.n_blocks;
         let mut second = first;
         if best.0 >= INFEASIBLE {
             // The first block reaches only infeasible cost-to-go (e.g. states that cannot reach
@@ -617,7 +682,12 @@ impl<'a> HessProblem<'a> {
             self.eval_node_block::<EXACT>(s, v, i, second, &mut best);
         }
         let cut = best.0 + PRUNE_SLACK * (best.0.abs() + s.slack_abs);
-        let pt = s.price.get_or_init(|| self.price_tables(pb, v));
+        let pt = s.price.get_or_init(|| match self.isa {
+            #[cfg(target_arch = "x86_64")]
+            // SAFETY: Isa::detect() returned Avx2 or better only after checking AVX2.
+            Isa::Avx512 | Isa::Avx2 => unsafe { price_tables_avx2(self, pb, v) },
+            _ => self.price_tables(pb, v),
+        });
         let (lam, a_lam) = pb.at_node(i, nb);
         let thr = if best.0 < INFEASIBLE {
             cut + PRUNE_SLACK * lam.abs() + pt.thr[i]
@@ -640,7 +710,6 @@ impl<'a> HessProblem<'a> {
             n_list += self.lanes_admit(s, v, i, b, cut) as usize;
         }
         self.eval_survivors::<EXACT>(s, v, i, &list[..n_list], false, &mut best);
-        s.guess.set(best.1 / LANES as u32);
         (best.0.min(BIG), best.1)
     }
 
@@ -657,51 +726,60 @@ impl<'a> HessProblem<'a> {
     /// bound is tight, and a single comparison per block replaces a bound over its lanes.
     fn step_price(&self, s: &HessStep, v: &[f64]) -> &StepPrice {
         let b = self.bounds();
-        b.price[s.k].get_or_init(|| {
-            let n = self.grid.n;
-            let h = self.grid.step();
-            let lam = self.price_fit(v, 0..n);
-            let nb = self.n_blocks;
-            let lj = &b.lj[s.lj.clone()];
-            let mut a_lam = vec![0.0; nb];
-            // One price per region of nodes that reach at most MAX_REACH nodes (all but the
-            // smallest packs), fitted over the next states the region reaches: V is closer to
-            // linear in SoC² there than over the whole grid, so W is flatter and the bound
-            // tighter (any price is valid). Regions reaching most of the grid keep the step's
-            // price, which fits them as well.
-            let per = n.div_ceil(REGIONS);
-            let mut lam_r = [f64::NAN; REGIONS];
-            let mut a_r = vec![0.0; REGIONS * nb];
-            for (r, lr) in lam_r.iter_mut().enumerate() {
-                let nodes = r * per..((r + 1) * per).min(n);
-                if nodes.is_empty() {
-                    continue;
-                }
-                let (first, last) = (nodes.start, nodes.end - 1);
-                let reach = self.node_ll[first] as usize..(self.node_fl[last] as usize + 2).min(n);
-                if reach.len() > MAX_REACH || reach.len() < 2 {
-                    continue;
-                }
-                *lr = self.price_fit(v, reach);
-                self.block_parts(lj, *lr, &mut a_r[r * nb..(r + 1) * nb]);
-            }
-            if lam_r.iter().any(|l| l.is_nan()) {
-                // the step's price is used where a region has none of its own
-                self.block_parts(lj, lam, &mut a_lam);
-            }
-            StepPrice {
-                lam,
-                margin: chord_margin(lam, h),
-                a_lam,
-                per,
-                lam_r,
-                a_r,
-            }
+        b.price[s.k].get_or_init(|| match self.isa {
+            #[cfg(target_arch = "x86_64")]
+            // SAFETY: Isa::detect() returned Avx2 or better only after checking AVX2.
+            Isa::Avx512 | Isa::Avx2 => unsafe { new_step_price_avx2(self, &b.lj[s.lj.clone()], v) },
+            _ => self.new_step_price(&b.lj[s.lj.clone()], v),
         })
+    }
+
+    /// The body of [`Self::step_price`], given the step's J bounds `lj`.
+    #[inline(always)]
+    fn new_step_price(&self, lj: &[f64], v: &[f64]) -> StepPrice {
+        let n = self.grid.n;
+        let h = self.grid.step();
+        let lam = self.price_fit(v, 0..n);
+        let nb = self.n_blocks;
+        let mut a_lam = vec![0.0; nb];
+        // One price per region of nodes that reach at most MAX_REACH nodes (all but the
+        // smallest packs), fitted over the next states the region reaches: V is closer to
+        // linear in SoC² there than over the whole grid, so W is flatter and the bound
+        // tighter (any price is valid). Regions reaching most of the grid keep the step's
+        // price, which fits them as well.
+        let per = n.div_ceil(REGIONS);
+        let mut lam_r = [f64::NAN; REGIONS];
+        let mut a_r = vec![0.0; REGIONS * nb];
+        for (r, lr) in lam_r.iter_mut().enumerate() {
+            let nodes = r * per..((r + 1) * per).min(n);
+            if nodes.is_empty() {
+                continue;
+            }
+            let (first, last) = (nodes.start, nodes.end - 1);
+            let reach = self.node_ll[first] as usize..(self.node_fl[last] as usize + 2).min(n);
+            if reach.len() > MAX_REACH || reach.len() < 2 {
+                continue;
+            }
+            *lr = self.price_fit(v, reach);
+            self.block_parts(lj, *lr, &mut a_r[r * nb..(r + 1) * nb]);
+        }
+        if lam_r.iter().any(|l| l.is_nan()) {
+            // the step's price is used where a region has none of its own
+            self.block_parts(lj, lam, &mut a_lam);
+        }
+        StepPrice {
+            lam,
+            margin: chord_margin(lam, h),
+            a_lam,
+            per,
+            lam_r,
+            a_r,
+        }
     }
 
     /// The least-squares slope of V against SoC² over the feasible nodes in `nodes` (0 if
     /// fewer than two).
+    #[inline(always)]
     fn price_fit(&self, v: &[f64], nodes: std::ops::Range<usize>) -> f64 {
         let (mut k, mut se, mut sv, mut see, mut sev) = (0.0, 0.0, 0.0, 0.0, 0.0);
         for (&vi, &e) in v[nodes.clone()].iter().zip(&self.node_x2[nodes]) {
@@ -735,16 +813,25 @@ impl<'a> HessProblem<'a> {
             .zip(lj.chunks_exact(LANES))
             .zip(self.ctl_de.chunks_exact(LANES))
         {
-            let t: [f64; LANES] = std::array::from_fn(|k| l[k] - lam * d[k]);
-            let m0 = t[0].min(t[1]).min(t[2].min(t[3]));
-            let m1 = t[4].min(t[5]).min(t[6].min(t[7]));
-            *o = m0.min(m1);
+            // the two halves side by side, then across the half (one vector min + a short
+            // horizontal one)
+            const H: usize = LANES / 2;
+            let t: [f64; H] = std::array::from_fn(|k| {
+                let (a, b) = (l[k] - lam * d[k], l[k + H] - lam * d[k + H]);
+                if b < a {
+                    b
+                } else {
+                    a
+                }
+            });
+            *o = t.iter().fold(BIG, |a, &x| if x < a { x } else { a });
         }
     }
 
     /// The backward pass's part of [`Self::step_price`]: the per-node thresholds (−λ·SoC_i² −
     /// min of W over the next states node i reaches, −BIG if none is feasible), from a sparse
     /// range-minimum table of W at the nodes.
+    #[inline(always)]
     fn price_tables(&self, sp: &StepPrice, v: &[f64]) -> PriceTables {
         let n = self.grid.n;
         let (lam, margin) = (sp.lam, sp.margin);
@@ -783,14 +870,37 @@ impl<'a> HessProblem<'a> {
             }
             let margin = chord_margin(lam, h);
             let nodes = r * sp.per..((r + 1) * sp.per).min(n);
+            // W at the nodes the region reaches (at most MAX_REACH, see `step_price`), once:
+            // the nodes' reaches overlap.
+            let r0 = self.node_ll[nodes.start] as usize;
+            let r1 = (self.node_fl[nodes.end - 1] as usize + 2).min(n);
+            let mut w = [BIG; MAX_REACH];
+            for (wk, k) in w.iter_mut().zip(r0..r1) {
+                *wk = w_of(v[k], self.node_x2[k], lam);
+            }
             for (i, t) in thr.iter_mut().enumerate().take(nodes.end).skip(nodes.start) {
                 if !self.node_ok[i] {
                     continue;
                 }
-                // the node's reach spans at most MAX_REACH nodes: walk them
                 let low = (self.node_ll[i] as usize, self.node_lw[i], self.node_nl2[i]);
                 let high = (self.node_fl[i] as usize, self.node_fw[i], self.node_nf2[i]);
-                let wmin = self.w_min(v, lam, low, high);
+                let (z, a) = (low.0, high.0);
+                let wmin = if z >= r0 && a < r1 {
+                    // the ends, and the nodes strictly between from the table
+                    let ends = w_of(interp(v, z, low.1), low.2, lam).min(w_of(
+                        interp(v, a, high.1),
+                        high.2,
+                        lam,
+                    ));
+                    let mid = if a > z {
+                        slice_min(&w[z + 1 - r0..=a - r0])
+                    } else {
+                        BIG
+                    };
+                    ends.min(mid)
+                } else {
+                    self.w_min(v, lam, low, high)
+                };
                 *t = price_threshold(lam, self.node_x2[i], wmin, margin);
             }
         }
@@ -937,11 +1047,17 @@ impl<'a> HessProblem<'a> {
 
     /// The values of one block from [`Self::state_block`].
     #[inline(always)]
-    fn eval_state_block(&self, s: &HessStep, lanes: &BlockLanes, b: usize) -> [f64; LANES] {
+    fn eval_state_block<const EXACT: bool>(
+        &self,
+        s: &HessStep,
+        lanes: &BlockLanes,
+        b: usize,
+    ) -> [f64; LANES] {
         let u: &[f64; LANES] = self.u[b * LANES..(b + 1) * LANES].try_into().unwrap();
         let mut out = [0.0; LANES];
         for l in 0..LANES {
-            let total = (stage_cost(&s.c, s.c.p_d_w - lanes.bus[l], u[l]) + lanes.tail[l]).min(BIG);
+            let j = stage_cost_law::<EXACT>(&s.c, s.c.p_d_w - lanes.bus[l], u[l]);
+            let total = (j + lanes.tail[l]).min(BIG);
             out[l] = if lanes.pen[l] == 0.0 { total } else { BIG };
         }
         out
@@ -972,13 +1088,13 @@ impl<'a> HessProblem<'a> {
     /// hinted block first, then every block the energy-price bound and the lane bounds admit
     /// (exact).
     #[inline(always)]
-    fn best_at_state(&self, s: &HessStep, x: f64, hint: u32) -> (f64, u32) {
+    fn best_at_state<const EXACT: bool>(&self, s: &HessStep, x: f64, hint: u32) -> (f64, u32) {
         let nb = self.n_blocks;
         let mut best = (f64::INFINITY, 0u32);
         let try_block = |b: usize, best: &mut (f64, u32), cut: f64| {
             let lanes = self.state_block(s, x, b);
             if lanes.lb.iter().fold(BIG, |a, &l| a.min(l)) <= cut {
-                fold_best(&self.eval_state_block(s, &lanes, b), b, best);
+                fold_best(&self.eval_state_block::<EXACT>(s, &lanes, b), b, best);
             }
         };
         let priced = match (&s.v_next, self.mode) {
@@ -1147,6 +1263,26 @@ unsafe fn node_best_avx512<const EXACT: bool>(
 }
 
 #[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f,avx512dq,avx512vl,avx2,fma")]
+unsafe fn nodes_best_avx512<const EXACT: bool>(
+    p: &HessProblem,
+    s: &HessStep,
+    out: &mut [(f64, u32)],
+) {
+    p.nodes_best::<EXACT>(s, out)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+unsafe fn nodes_best_avx2<const EXACT: bool>(
+    p: &HessProblem,
+    s: &HessStep,
+    out: &mut [(f64, u32)],
+) {
+    p.nodes_best::<EXACT>(s, out)
+}
+
+#[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
 unsafe fn node_best_avx2<const EXACT: bool>(p: &HessProblem, s: &HessStep, i: usize) -> (f64, u32) {
     p.node_best::<EXACT>(s, i)
@@ -1154,8 +1290,30 @@ unsafe fn node_best_avx2<const EXACT: bool>(p: &HessProblem, s: &HessStep, i: us
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-unsafe fn best_at_state_avx2(p: &HessProblem, s: &HessStep, x: f64, hint: u32) -> (f64, u32) {
-    p.best_at_state(s, x, hint)
+unsafe fn best_at_state_avx2<const EXACT: bool>(
+    p: &HessProblem,
+    s: &HessStep,
+    x: f64,
+    hint: u32,
+) -> (f64, u32) {
+    p.best_at_state::<EXACT>(s, x, hint)
+}
+
+/// The minimum of `x` (BIG if empty; the values are never NaN), in lanes so it vectorises.
+#[inline(always)]
+fn slice_min(x: &[f64]) -> f64 {
+    let mut acc = [BIG; 4];
+    let mut chunks = x.chunks_exact(4);
+    for c in &mut chunks {
+        for (a, &x) in acc.iter_mut().zip(c) {
+            *a = if x < *a { x } else { *a };
+        }
+    }
+    let m = acc[0].min(acc[1]).min(acc[2].min(acc[3]));
+    chunks
+        .remainder()
+        .iter()
+        .fold(m, |m, &x| if x < m { x } else { m })
 }
 
 /// Levels of the sparse range-minimum table over `n` nodes (ranges up to `n` long).
@@ -1187,8 +1345,20 @@ fn sparse_min_table(v: &[f64], n: usize) -> Vec<f64> {
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-unsafe fn lb_controls_avx2(p: &HessProblem, c: &StepCoeffs, out: &mut [f64]) {
-    p.lb_controls(c, out)
+unsafe fn bounds_row_avx2(p: &HessProblem, k: usize, lj: &mut [f64], lbj: &mut [f64]) -> f64 {
+    p.bounds_row(k, lj, lbj)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+unsafe fn new_step_price_avx2(p: &HessProblem, lj: &[f64], v: &[f64]) -> StepPrice {
+    p.new_step_price(lj, v)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+unsafe fn price_tables_avx2(p: &HessProblem, sp: &StepPrice, v: &[f64]) -> PriceTables {
+    p.price_tables(sp, v)
 }
 
 impl Problem for HessProblem<'_> {
@@ -1276,6 +1446,47 @@ impl Problem for HessProblem<'_> {
         }
     }
 
+    fn best_at_nodes(&self, s: &HessStep, out: &mut [(f64, u32)]) {
+        let priced = self.mode == KernelMode::Pruned
+            && self.n_blocks <= 64
+            && s.v_next.is_some()
+            && out.len() == self.grid.n;
+        if !priced {
+            for (i, o) in out.iter_mut().enumerate() {
+                *o = self.best_at_node(s, i);
+            }
+            return;
+        }
+        let exact = s.c.exact_law;
+        match self.isa {
+            #[cfg(target_arch = "x86_64")]
+            // SAFETY: Isa::detect() returned Avx512 only after checking these features.
+            Isa::Avx512 => unsafe {
+                if exact {
+                    nodes_best_avx512::<true>(self, s, out)
+                } else {
+                    nodes_best_avx512::<false>(self, s, out)
+                }
+            },
+            #[cfg(target_arch = "x86_64")]
+            // SAFETY: Isa::detect() returned Avx2 only after checking the feature.
+            Isa::Avx2 => unsafe {
+                if exact {
+                    nodes_best_avx2::<true>(self, s, out)
+                } else {
+                    nodes_best_avx2::<false>(self, s, out)
+                }
+            },
+            _ => {
+                if exact {
+                    self.nodes_best::<true>(s, out)
+                } else {
+                    self.nodes_best::<false>(s, out)
+                }
+            }
+        }
+    }
+
     fn best_at(&self, s: &HessStep, x: f64) -> (f64, u32) {
         self.best_at_hint(s, x, u32::MAX)
     }
@@ -1287,8 +1498,20 @@ impl Problem for HessProblem<'_> {
         match self.isa {
             #[cfg(target_arch = "x86_64")]
             // SAFETY: Isa::detect() returned Avx2 or better only after checking AVX2.
-            Isa::Avx512 | Isa::Avx2 => unsafe { best_at_state_avx2(self, s, x, hint) },
-            _ => self.best_at_state(s, x, hint),
+            Isa::Avx512 | Isa::Avx2 => unsafe {
+                if s.c.exact_law {
+                    best_at_state_avx2::<true>(self, s, x, hint)
+                } else {
+                    best_at_state_avx2::<false>(self, s, x, hint)
+                }
+            },
+            _ => {
+                if s.c.exact_law {
+                    self.best_at_state::<true>(s, x, hint)
+                } else {
+                    self.best_at_state::<false>(s, x, hint)
+                }
+            }
         }
     }
 }

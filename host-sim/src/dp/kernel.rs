@@ -85,7 +85,7 @@ pub fn stage_cost(c: &StepCoeffs, p_bat: f64, u: f64) -> f64 {
 }
 
 #[inline(always)]
-fn stage_cost_law<const EXACT: bool>(c: &StepCoeffs, p: f64, u: f64) -> f64 {
+pub(crate) fn stage_cost_law<const EXACT: bool>(c: &StepCoeffs, p: f64, u: f64) -> f64 {
     let (deg, p_int) = battery_parts_lane::<EXACT>(c, p);
     let cost = deg + c.ce * (p_int + u);
     if c.voc2 - c.four_r * p < 0.0 {
