@@ -12,15 +12,14 @@
 
 use super::engine::{interp, reference_best, Grid, Problem, BIG, INFEASIBLE};
 use super::kernel::{
-    battery_parts_lane, eval_block_tables, stage_cost, stage_cost_law, BlockTables, StepCoeffs,
-    LANES,
+    battery_lane, eval_block_tables, stage_cost, stage_cost_law, BlockTables, StepCoeffs, LANES,
 };
 use crate::plant::{Plant, PlantState};
 use crate::presets::{AgingMode, CurrentLaw, DpConfig};
 use crate::supercap::ScPack;
 use anyhow::{bail, Result};
 use serde::Serialize;
-use std::cell::{Cell, OnceCell};
+use std::cell::{Cell, OnceCell, RefCell};
 use std::sync::OnceLock;
 
 /// How each minimisation over the controls is done. All give the same optimum; `Scalar` steps
@@ -100,9 +99,14 @@ pub struct HessProblem<'a> {
     voc_v: Vec<f64>,
     base: StepCoeffs,
     tables: BlockTables,
-    /// Per control: range of the bus power over every node (padding: NaN).
+    /// Per control: range of the bus power over every node (padding: ±∞), and the same with
+    /// 0 for padding (the first-order terms of the J bounds, see `lb_controls`).
     ctl_bus_min: Vec<f64>,
     ctl_bus_max: Vec<f64>,
+    ctl_fo_min: Vec<f64>,
+    ctl_fo_max: Vec<f64>,
+    /// Per control: 1 / (bus_max − bus_min), 0 where the range is empty.
+    ctl_inv_width: Vec<f64>,
     /// Per (node, block): 0 if some control is SC-feasible, else BIG.
     blk_pen: Vec<f64>,
     /// Per node: interpolation data and squared next state of its first (`f`, highest next
@@ -319,6 +323,24 @@ impl<'a> HessProblem<'a> {
             voc_v,
             base,
             tables: t,
+            ctl_inv_width: (ctl_bus_min.iter().zip(&ctl_bus_max))
+                .map(|(&a, &b)| {
+                    let w = b - a;
+                    if w > 0.0 && w.is_finite() {
+                        1.0 / w
+                    } else {
+                        0.0
+                    }
+                })
+                .collect(),
+            ctl_fo_min: ctl_bus_min
+                .iter()
+                .map(|&b| if b.is_finite() { b } else { 0.0 })
+                .collect(),
+            ctl_fo_max: ctl_bus_max
+                .iter()
+                .map(|&b| if b.is_finite() { b } else { 0.0 })
+                .collect(),
             ctl_bus_min,
             ctl_bus_max,
             blk_pen,
@@ -338,19 +360,28 @@ impl<'a> HessProblem<'a> {
         self.bounds.get_or_init(|| {
             let (steps, mp, nb) = (self.p_d_w.len(), self.m_pad, self.n_blocks);
             debug_assert_eq!(nb * LANES, mp);
-            let mut lj = vec![0.0; steps * mp];
-            let mut lbj = vec![0.0; steps * nb];
-            let slack_abs = (lj.chunks_exact_mut(mp).zip(lbj.chunks_exact_mut(nb)))
-                .enumerate()
-                .map(|(k, (lj, lbj))| match self.isa {
+            let mut lj = pooled(steps * mp);
+            let mut ln0 = pooled(steps * mp);
+            let mut ln1 = pooled(steps * mp);
+            let mut lbj = pooled(steps * nb);
+            let mut slack_abs = vec![0.0; steps];
+            for k in 0..steps {
+                let r = k * mp..(k + 1) * mp;
+                let (lj, ln0, ln1) = (&mut lj[r.clone()], &mut ln0[r.clone()], &mut ln1[r]);
+                let lbj = &mut lbj[k * nb..(k + 1) * nb];
+                slack_abs[k] = match self.isa {
                     #[cfg(target_arch = "x86_64")]
                     // SAFETY: Isa::detect() returned Avx2 or better only after checking AVX2.
-                    Isa::Avx512 | Isa::Avx2 => unsafe { bounds_row_avx2(self, k, lj, lbj) },
-                    _ => self.bounds_row(k, lj, lbj),
-                })
-                .collect();
+                    Isa::Avx512 | Isa::Avx2 => unsafe {
+                        bounds_row_avx2(self, k, lj, ln0, ln1, lbj)
+                    },
+                    _ => self.bounds_row(k, lj, ln0, ln1, lbj),
+                };
+            }
             Bounds {
                 lj,
+                ln0,
+                ln1,
                 lbj,
                 slack_abs,
                 price: (0..steps).map(|_| OnceLock::new()).collect(),
@@ -361,9 +392,16 @@ impl<'a> HessProblem<'a> {
     /// Step k's row of [`Bounds`]: the per-control J bounds, their minimum per block, and the
     /// absolute pruning slack (returned). Branch-free folds, so they vectorise.
     #[inline(always)]
-    fn bounds_row(&self, k: usize, lj: &mut [f64], lbj: &mut [f64]) -> f64 {
+    fn bounds_row(
+        &self,
+        k: usize,
+        lj: &mut [f64],
+        ln0: &mut [f64],
+        ln1: &mut [f64],
+        lbj: &mut [f64],
+    ) -> f64 {
         let c = self.coeffs(k);
-        self.lb_controls(&c, lj);
+        self.lb_controls(&c, lj, ln0, ln1);
         for (o, b) in lbj.iter_mut().zip(lj.chunks_exact(LANES)) {
             *o = b.iter().fold(BIG, |a, &x| if x < a { x } else { a });
         }
@@ -377,10 +415,13 @@ impl<'a> HessProblem<'a> {
         mag.iter().fold(0.0f64, |a, &m| a.max(m)) + c.ce * self.plant.dcdc.rating_w
     }
 
-    /// Step `s`'s per-control J bounds (empty outside the pruned mode).
+    /// Step `s`'s per-node J bounds ln0 + ln1·bus (see [`Self::lb_controls`]; empty outside
+    /// the pruned mode).
     #[inline(always)]
-    fn lj(&self, s: &HessStep) -> &[f64] {
-        self.bounds.get().map_or(&[], |b| &b.lj[s.lj.clone()])
+    fn lj_node(&self, s: &HessStep) -> (&[f64], &[f64]) {
+        self.bounds
+            .get()
+            .map_or((&[], &[]), |b| (&b.ln0[s.lj.clone()], &b.ln1[s.lj.clone()]))
     }
 
     /// Step `s`'s per-block J bounds (empty outside the pruned mode).
@@ -452,24 +493,39 @@ impl<'a> HessProblem<'a> {
     /// [lo, hi] = P_d − (the range of its bus power over the nodes), capped at the pack limit.
     /// J = C_deg(P) + ce·(P_int(P) + u) (MODEL.md §4, §7, §8); C_deg is smallest at the P closest
     /// to 0 (|I| grows with |P|, and C_deg with |I| since `c_rate_j_mol` ≥ 0), and P_int is
-    /// increasing (dP_int/dP = V_oc/√D > 0), so J ≥ C_deg(clamp(0, lo, hi)) + ce·(P_int(lo) + u).
-    /// Tight where the SC losses barely depend on SoC_sc (large packs). BIG for padding and for
-    /// controls beyond the pack limit at every node. Branch-free, so it vectorises.
+    /// increasing (dP_int/dP = V_oc/√D > 0), so J ≥ C_deg(clamp(0, lo, hi)) + ce·(P_int(lo) + u)
+    /// (`lj`). BIG for padding and for controls beyond the pack limit at every node.
+    ///
+    /// First-order terms make it exact to first order at every node: J(P) ≥ lj + ga·(P − lo) +
+    /// gb·(hi − P), with P − lo = bus_max − bus and hi − P = bus − bus_min. P_int = V_oc·I is
+    /// convex in P (I is, and dI/dP = 1/√D), so it lies above its tangent at lo; C_deg is convex
+    /// in P ≥ 0 (convex increasing in |I|, and I convex increasing), so above its tangent at
+    /// lo when lo > 0; for P ≤ hi < 0, |I| = −I is concave, so above its chord over [lo, hi],
+    /// and C_deg above its tangent in |I| at hi. `ga`, `gb` are 0 where a slope is not finite
+    /// (the bound without them holds). Branch-free, so it vectorises.
     #[inline(always)]
-    fn lb_controls(&self, c: &StepCoeffs, out: &mut [f64]) {
+    fn lb_controls(&self, c: &StepCoeffs, lj: &mut [f64], ln0: &mut [f64], ln1: &mut [f64]) {
         if c.exact_law {
-            self.lb_controls_law::<true>(c, out)
+            self.lb_controls_law::<true>(c, lj, ln0, ln1)
         } else {
-            self.lb_controls_law::<false>(c, out)
+            self.lb_controls_law::<false>(c, lj, ln0, ln1)
         }
     }
 
     #[inline(always)]
-    fn lb_controls_law<const EXACT: bool>(&self, c: &StepCoeffs, out: &mut [f64]) {
+    fn lb_controls_law<const EXACT: bool>(
+        &self,
+        c: &StepCoeffs,
+        lj: &mut [f64],
+        ln0: &mut [f64],
+        ln1: &mut [f64],
+    ) {
         let p_max = c.voc2 / c.four_r;
         let mp = self.m_pad;
-        let (out, u) = (&mut out[..mp], &self.u[..mp]);
+        let (lj, ln0, ln1, u) = (&mut lj[..mp], &mut ln0[..mp], &mut ln1[..mp], &self.u[..mp]);
         let (bmin, bmax) = (&self.ctl_bus_min[..mp], &self.ctl_bus_max[..mp]);
+        let (fmin, fmax) = (&self.ctl_fo_min[..mp], &self.ctl_fo_max[..mp]);
+        let inv_w = &self.ctl_inv_width[..mp];
         for j in 0..mp {
             let lo = c.p_d_w - bmax[j];
             let hi = (c.p_d_w - bmin[j]).min(p_max);
@@ -481,14 +537,44 @@ impl<'a> HessProblem<'a> {
             } else {
                 0.0
             };
-            let (p0, lo) = if ok { (p0, lo) } else { (0.0, 0.0) };
-            let (deg, _) = battery_parts_lane::<EXACT>(c, p0);
-            let (_, p_int) = battery_parts_lane::<EXACT>(c, lo);
-            let bound = deg + c.ce * (p_int + u[j]);
-            out[j] = if ok { bound } else { BIG };
+            let (p0, lo_e) = if ok { (p0, lo) } else { (0.0, 0.0) };
+            let at0 = battery_lane::<EXACT>(c, p0);
+            let at_lo = battery_lane::<EXACT>(c, lo_e);
+            let bound = at0.deg + c.ce * (at_lo.p_int + u[j]);
+            lj[j] = if ok { bound } else { BIG };
+            // dP_int/dP = 1 + 2·I·R·dI/dP at lo; dC_deg/dP at lo (= p0) when lo > 0
+            let pint_slope = 1.0 + 2.0 * at_lo.i * c.r_ohm * at_lo.di_dp;
+            // (p0 = lo there: C_deg's slope from at0, whose exp is computed anyway, and dI/dP
+            // from at_lo)
+            let deg_slope = if 0.0 < lo {
+                at0.ddeg_di * at_lo.di_dp
+            } else {
+                0.0
+            };
+            let a = c.ce * pint_slope + deg_slope;
+            // hi < 0: p0 = hi, chord of |I| over [lo, hi] (hi is not capped there, so
+            // hi − lo = bus_max − bus_min)
+            let b = if hi < 0.0 {
+                at0.ddeg_di * (at_lo.abs_i - at0.abs_i) * inv_w[j]
+            } else {
+                0.0
+            };
+            let a = if ok && a.is_finite() { a } else { 0.0 };
+            let b = if ok && b.is_finite() && b >= 0.0 {
+                b
+            } else {
+                0.0
+            };
+            // lj + a·(bus_max − bus) + b·(bus − bus_min) = ln0 + ln1·bus
+            ln0[j] = if ok {
+                bound + (a * fmax[j] - b * fmin[j])
+            } else {
+                BIG
+            };
+            ln1[j] = b - a;
         }
-        for o in &mut out[self.m..] {
-            *o = BIG;
+        for j in self.m..mp {
+            (lj[j], ln0[j], ln1[j]) = (BIG, BIG, 0.0);
         }
     }
 
@@ -507,13 +593,21 @@ impl<'a> HessProblem<'a> {
         let pen: &[f64; LANES] = t.pen[o..o + LANES].try_into().unwrap();
         let lo: &[u32; LANES] = t.lo[o..o + LANES].try_into().unwrap();
         let w1: &[f64; LANES] = t.w1[o..o + LANES].try_into().unwrap();
-        let lj: &[f64; LANES] = self.lj(s)[b * LANES..(b + 1) * LANES].try_into().unwrap();
-        let mut m = f64::INFINITY;
-        for l in 0..LANES {
-            let val = lj[l] + pen[l] + interp(v, lo[l] as usize, w1[l]);
-            m = if val < m { val } else { m };
-        }
-        m
+        let bus: &[f64; LANES] = t.bus_w[o..o + LANES].try_into().unwrap();
+        let r = b * LANES..(b + 1) * LANES;
+        let (ln0, ln1) = self.lj_node(s);
+        let ln0: &[f64; LANES] = ln0[r.clone()].try_into().unwrap();
+        let ln1: &[f64; LANES] = ln1[r].try_into().unwrap();
+        // the J part lane-wise (vectorises), then the interpolated cost-to-go (the clamp, a
+        // no-op since every `lo` ≤ n − 1 = v.len() − 2, lets the compiler drop bounds checks)
+        let base: [f64; LANES] = std::array::from_fn(|l| ln0[l] + ln1[l] * bus[l] + pen[l]);
+        assert!(v.len() >= 2);
+        let top = v.len() - 2;
+        let vals: [f64; LANES] = std::array::from_fn(|l| {
+            let k = (lo[l] as usize).min(top);
+            base[l] + ((1.0 - w1[l]) * v[k] + w1[l] * v[k + 1])
+        });
+        min_lanes(&vals)
     }
 
     /// Lower bound of the terminal rule's part of block `b` at node `i` (last step).
@@ -979,12 +1073,14 @@ impl<'a> HessProblem<'a> {
         };
         let r = b * LANES..(b + 1) * LANES;
         let u_b: &[f64; LANES] = self.u[r.clone()].try_into().unwrap();
-        let lj: &[f64] = if s.lj.len() == self.m_pad {
-            self.lj(s)
+        // the per-node J bounds ln0 + ln1·bus (0 where none are computed)
+        let (ln0, ln1) = if s.lj.len() == self.m_pad {
+            self.lj_node(s)
         } else {
-            &self.zeros_ctl
+            (&self.zeros_ctl[..], &self.zeros_ctl[..])
         };
-        let lj: &[f64; LANES] = lj[r].try_into().unwrap();
+        let ln0: &[f64; LANES] = ln0[r.clone()].try_into().unwrap();
+        let ln1: &[f64; LANES] = ln1[r].try_into().unwrap();
         // every interpolation index below is ≤ n − 1, and v has n + 1 entries
         assert!(v.len() > n && n >= 2);
         let top = (n - 1) as f64;
@@ -1040,7 +1136,7 @@ impl<'a> HessProblem<'a> {
                 unsafe { (1.0 - w) * *v.get_unchecked(lo) + w * *v.get_unchecked(lo + 1) }
             };
             o.tail[l] = tail;
-            o.lb[l] = lj[l] + o.pen[l] + tail;
+            o.lb[l] = (ln0[l] + ln1[l] * o.bus[l]) + o.pen[l] + tail;
         }
         o
     }
@@ -1211,12 +1307,60 @@ struct PriceTables {
     thr: Vec<f64>,
 }
 
+thread_local! {
+    /// The buffers of dropped [`Bounds`], reused by the next candidate on this thread: a sweep
+    /// needs ~10 MB of bounds per candidate, and fresh pages each time cost ~10 % in faults.
+    static BOUNDS_POOL: RefCell<Vec<Vec<f64>>> = const { RefCell::new(Vec::new()) };
+}
+
+/// A buffer of `len` entries from [`BOUNDS_POOL`] (or a new one). Its contents are arbitrary:
+/// the caller writes every entry.
+fn pooled(len: usize) -> Vec<f64> {
+    let mut v = BOUNDS_POOL
+        .try_with(|p| {
+            let mut p = p.borrow_mut();
+            // the smallest that fits
+            let (k, _) = (p.iter().enumerate())
+                .filter(|(_, v)| v.capacity() >= len)
+                .min_by_key(|(_, v)| v.capacity())?;
+            Some(p.swap_remove(k))
+        })
+        .ok()
+        .flatten()
+        .unwrap_or_default();
+    v.resize(len, 0.0);
+    v
+}
+
+impl Drop for Bounds {
+    fn drop(&mut self) {
+        let bufs = [
+            std::mem::take(&mut self.lj),
+            std::mem::take(&mut self.ln0),
+            std::mem::take(&mut self.ln1),
+            std::mem::take(&mut self.lbj),
+        ];
+        // at thread exit the pool may be gone: then the buffers are simply freed
+        let _ = BOUNDS_POOL.try_with(|p| {
+            let mut p = p.borrow_mut();
+            for b in bufs {
+                if p.len() < 8 {
+                    p.push(b);
+                }
+            }
+        });
+    }
+}
+
 /// The stage-cost bounds of every step, computed once per candidate (they do not depend on the
 /// cost-to-go), and a slot per step for its energy price.
 #[derive(Debug)]
 struct Bounds {
-    /// Per (step, control): [`HessProblem::lb_controls`].
+    /// Per (step, control): [`HessProblem::lb_controls`], and its first-order version at a
+    /// node, ln0 + ln1·(the control's bus power there).
     lj: Vec<f64>,
+    ln0: Vec<f64>,
+    ln1: Vec<f64>,
     /// Per (step, block): the minimum of `lj` over the block.
     lbj: Vec<f64>,
     /// Per step: the magnitude of the stage costs (absolute part of the pruning slack).
@@ -1299,6 +1443,20 @@ unsafe fn best_at_state_avx2<const EXACT: bool>(
     p.best_at_state::<EXACT>(s, x, hint)
 }
 
+/// The minimum of one block's lanes by a tree (depth log2(LANES) instead of a serial chain).
+#[inline(always)]
+fn min_lanes(x: &[f64; LANES]) -> f64 {
+    let mut t = *x;
+    let mut w = LANES;
+    while w > 1 {
+        w /= 2;
+        for l in 0..w {
+            t[l] = if t[l + w] < t[l] { t[l + w] } else { t[l] };
+        }
+    }
+    t[0]
+}
+
 /// The minimum of `x` (BIG if empty; the values are never NaN), in lanes so it vectorises.
 #[inline(always)]
 fn slice_min(x: &[f64]) -> f64 {
@@ -1345,8 +1503,15 @@ fn sparse_min_table(v: &[f64], n: usize) -> Vec<f64> {
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-unsafe fn bounds_row_avx2(p: &HessProblem, k: usize, lj: &mut [f64], lbj: &mut [f64]) -> f64 {
-    p.bounds_row(k, lj, lbj)
+unsafe fn bounds_row_avx2(
+    p: &HessProblem,
+    k: usize,
+    lj: &mut [f64],
+    ln0: &mut [f64],
+    ln1: &mut [f64],
+    lbj: &mut [f64],
+) -> f64 {
+    p.bounds_row(k, lj, ln0, ln1, lbj)
 }
 
 #[cfg(target_arch = "x86_64")]
