@@ -902,6 +902,11 @@ impl<'a> HessProblem<'a> {
     /// infeasible ones: |λ·Δ| is a cost, far below BIG).
     #[inline(always)]
     fn block_parts(&self, lj: &[f64], lam: f64, out: &mut [f64]) {
+        #[cfg(target_arch = "x86_64")]
+        if LANES == 8 && matches!(self.isa, Isa::Avx2 | Isa::Avx512) {
+            // SAFETY: Isa::detect() returned Avx2 or better only after checking AVX2.
+            return unsafe { block_parts_avx2(lj, &self.ctl_de, lam, out) };
+        }
         for ((o, l), d) in out
             .iter_mut()
             .zip(lj.chunks_exact(LANES))
@@ -1518,6 +1523,30 @@ unsafe fn bounds_row_avx2(
 #[target_feature(enable = "avx2,fma")]
 unsafe fn new_step_price_avx2(p: &HessProblem, lj: &[f64], v: &[f64]) -> StepPrice {
     p.new_step_price(lj, v)
+}
+
+/// [`HessProblem::block_parts`] for 8 lanes in AVX2: the auto-vectoriser turns the portable
+/// loop into strided loads across blocks; this reduces each block in registers (one vector
+/// min of its halves, then two horizontal steps). Same operations (a product, a difference, and
+/// exact minima), so the same values.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+unsafe fn block_parts_avx2(lj: &[f64], de: &[f64], lam: f64, out: &mut [f64]) {
+    use std::arch::x86_64::*;
+    assert!(LANES == 8 && lj.len() >= out.len() * 8 && de.len() >= out.len() * 8);
+    let vl = _mm256_set1_pd(lam);
+    for (b, o) in out.iter_mut().enumerate() {
+        // SAFETY: the assert above keeps every load of block b in bounds.
+        let (p, q) = (lj.as_ptr().add(b * 8), de.as_ptr().add(b * 8));
+        let t0 = _mm256_sub_pd(_mm256_loadu_pd(p), _mm256_mul_pd(vl, _mm256_loadu_pd(q)));
+        let t1 = _mm256_sub_pd(
+            _mm256_loadu_pd(p.add(4)),
+            _mm256_mul_pd(vl, _mm256_loadu_pd(q.add(4))),
+        );
+        let m = _mm256_min_pd(t0, t1);
+        let h = _mm_min_pd(_mm256_castpd256_pd128(m), _mm256_extractf128_pd(m, 1));
+        *o = _mm_cvtsd_f64(_mm_min_sd(h, _mm_unpackhi_pd(h, h)));
+    }
 }
 
 #[cfg(target_arch = "x86_64")]
