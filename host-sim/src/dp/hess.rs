@@ -12,7 +12,7 @@
 
 use super::engine::{interp, reference_best, Grid, Problem, BIG, INFEASIBLE};
 use super::kernel::{
-    battery_lane, eval_block_tables, stage_cost, stage_cost_law, BlockTables, StepCoeffs, LANES,
+    eval_block_tables, exp_poly, stage_cost, stage_cost_law, BlockTables, StepCoeffs, LANES,
 };
 use crate::plant::{Plant, PlantState};
 use crate::presets::{AgingMode, CurrentLaw, DpConfig};
@@ -526,6 +526,7 @@ impl<'a> HessProblem<'a> {
         let (bmin, bmax) = (&self.ctl_bus_min[..mp], &self.ctl_bus_max[..mp]);
         let (fmin, fmax) = (&self.ctl_fo_min[..mp], &self.ctl_fo_max[..mp]);
         let inv_w = &self.ctl_inv_width[..mp];
+        let (inv_2r, inv_v) = (1.0 / (2.0 * c.r_ohm), 1.0 / c.voc_v);
         for j in 0..mp {
             let lo = c.p_d_w - bmax[j];
             let hi = (c.p_d_w - bmin[j]).min(p_max);
@@ -538,20 +539,18 @@ impl<'a> HessProblem<'a> {
                 0.0
             };
             let (p0, lo_e) = if ok { (p0, lo) } else { (0.0, 0.0) };
-            let at0 = battery_lane::<EXACT>(c, p0);
-            let at_lo = battery_lane::<EXACT>(c, lo_e);
+            let at0 = bound_lane::<EXACT>(c, p0, inv_2r, inv_v);
+            let at_lo = bound_lane::<EXACT>(c, lo_e, inv_2r, inv_v);
             let bound = at0.deg + c.ce * (at_lo.p_int + u[j]);
             lj[j] = if ok { bound } else { BIG };
-            // dP_int/dP = 1 + 2·I·R·dI/dP at lo; dC_deg/dP at lo (= p0) when lo > 0
-            let pint_slope = 1.0 + 2.0 * at_lo.i * c.r_ohm * at_lo.di_dp;
-            // (p0 = lo there: C_deg's slope from at0, whose exp is computed anyway, and dI/dP
-            // from at_lo)
-            let deg_slope = if 0.0 < lo {
-                at0.ddeg_di * at_lo.di_dp
+            // dP_int/dP = V_oc·dI/dP at lo; dC_deg/dP = dC_deg/d|I|·dI/dP at lo (= p0, so
+            // from at0, whose exp is computed anyway) when lo > 0; one division for both
+            let deg_di = if 0.0 < lo { at0.ddeg_di } else { 0.0 };
+            let a = if EXACT {
+                (c.ce * c.voc_v + deg_di) / at_lo.s
             } else {
-                0.0
+                c.ce * (1.0 + 2.0 * at_lo.i * c.r_ohm * inv_v) + deg_di * inv_v
             };
-            let a = c.ce * pint_slope + deg_slope;
             // hi < 0: p0 = hi, chord of |I| over [lo, hi] (hi is not capped there, so
             // hi − lo = bus_max − bus_min)
             let b = if hi < 0.0 {
@@ -1477,6 +1476,41 @@ fn slice_min(x: &[f64]) -> f64 {
         .remainder()
         .iter()
         .fold(m, |m, &x| if x < m { x } else { m })
+}
+
+/// The battery side at power `p` for the J bounds of [`HessProblem::lb_controls`]: the
+/// kernel's quantities without its divisions (I = (V_oc − √D)/(2R) for the exact law, the same
+/// current as 2P/(V_oc + √D) up to rounding — the bounds are a lower envelope, far from the
+/// rounding, and the pruning slack covers it). The divider is the bottleneck of these loops.
+#[inline(always)]
+fn bound_lane<const EXACT: bool>(c: &StepCoeffs, p: f64, inv_2r: f64, inv_v: f64) -> BoundLane {
+    let s = (c.voc2 - c.four_r * p).max(0.0).sqrt();
+    let i = if EXACT {
+        (c.voc_v - s) * inv_2r
+    } else {
+        p * inv_v
+    };
+    let ai = i.abs();
+    let e = exp_poly(c.e0 + c.e1 * ai);
+    BoundLane {
+        deg: c.a_deg * ai * e,
+        p_int: p + i * i * c.r_ohm,
+        i,
+        abs_i: ai,
+        s,
+        ddeg_di: c.a_deg * e * (1.0 + c.e1 * ai),
+    }
+}
+
+/// [`bound_lane`]'s result: C_deg, P_int, I, |I|, √D and dC_deg/d|I|.
+#[derive(Clone, Copy)]
+struct BoundLane {
+    deg: f64,
+    p_int: f64,
+    i: f64,
+    abs_i: f64,
+    s: f64,
+    ddeg_di: f64,
 }
 
 /// Levels of the sparse range-minimum table over `n` nodes (ranges up to `n` long).

@@ -100,28 +100,6 @@ pub(crate) fn stage_cost_law<const EXACT: bool>(c: &StepCoeffs, p: f64, u: f64) 
 /// limit), branch-free for the lane loops.
 #[inline(always)]
 pub fn battery_parts_lane<const EXACT: bool>(c: &StepCoeffs, p: f64) -> (f64, f64) {
-    let b = battery_lane::<EXACT>(c, p);
-    (b.deg, b.p_int)
-}
-
-/// The battery side at power `p` with the derivatives the DP's first-order bounds need
-/// ([`battery_parts_lane`]'s arithmetic; the unused parts compile away).
-#[derive(Debug, Clone, Copy)]
-pub struct BatteryLane {
-    /// C_deg and P_bat,int (MODEL.md §4, §7).
-    pub deg: f64,
-    pub p_int: f64,
-    /// I and |I| (A).
-    pub i: f64,
-    pub abs_i: f64,
-    /// dI/dP (1/√D for the exact law, 1/V_oc for the linear one; +∞ at the pack limit).
-    pub di_dp: f64,
-    /// dC_deg/d|I| = a·exp(e0 + e1·|I|)·(1 + e1·|I|).
-    pub ddeg_di: f64,
-}
-
-#[inline(always)]
-pub fn battery_lane<const EXACT: bool>(c: &StepCoeffs, p: f64) -> BatteryLane {
     let disc = c.voc2 - c.four_r * p;
     let s = disc.max(0.0).sqrt();
     let i = if EXACT {
@@ -130,15 +108,10 @@ pub fn battery_lane<const EXACT: bool>(c: &StepCoeffs, p: f64) -> BatteryLane {
         p / c.voc_v
     };
     let ai = i.abs();
-    let e = exp_poly(c.e0 + c.e1 * ai);
-    BatteryLane {
-        deg: c.a_deg * ai * e,
-        p_int: p + i * i * c.r_ohm,
-        i,
-        abs_i: ai,
-        di_dp: if EXACT { 1.0 / s } else { 1.0 / c.voc_v },
-        ddeg_di: c.a_deg * e * (1.0 + c.e1 * ai),
-    }
+    (
+        c.a_deg * ai * exp_poly(c.e0 + c.e1 * ai),
+        p + i * i * c.r_ohm,
+    )
 }
 
 /// The SC side of one grid state for a block of controls, precomputed once per candidate.
