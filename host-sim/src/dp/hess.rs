@@ -122,8 +122,11 @@ pub struct HessProblem<'a> {
     node_o2: Vec<u32>,
     node_x2: Vec<f64>,
     node_ok: Vec<bool>,
-    /// Per control: SoC² − SoC_next² = 2·u·Ts/(C·V_max²) (MODEL.md §5), the same at every node.
+    /// Per control: SoC² − SoC_next² = 2·u·Ts/(C·V_max²) (MODEL.md §5), the same at every node;
+    /// `ctl_dsq` is the same term with [`ScPack::soc_sq_next`]'s rounding (the forward pass
+    /// subtracts it from SoC², bit for bit that function).
     ctl_de: Vec<f64>,
+    ctl_dsq: Vec<f64>,
     /// Per (node, block): some control is feasible and ends in the terminal set.
     blk_term: Vec<bool>,
     soc_final: f64,
@@ -300,6 +303,8 @@ impl<'a> HessProblem<'a> {
             .iter()
             .map(|&uj| 1.0 - sc.soc_sq_next(1.0, uj, ts))
             .collect();
+        let den = sc.capacitance_f * sc.v_max * sc.v_max;
+        let ctl_dsq: Vec<f64> = u.iter().map(|&uj| 2.0 * uj * ts / den).collect();
         Ok(HessProblem {
             node_fl,
             node_fw,
@@ -312,6 +317,7 @@ impl<'a> HessProblem<'a> {
             node_x2,
             node_ok,
             ctl_de,
+            ctl_dsq,
             plant,
             sc,
             grid,
@@ -704,12 +710,29 @@ impl<'a> HessProblem<'a> {
         out: &mut [(f64, u32)],
     ) {
         let pb = self.step_price(s, v);
+        let pt = self.price_tables_of(s, pb, v);
         let mut guess = u32::MAX as usize;
         for (i, o) in out.iter_mut().enumerate() {
+            if pt.thr[i] <= -BIG {
+                // every next state this node reaches is infeasible (see `price_tables`)
+                *o = (BIG, 0);
+                continue;
+            }
             let (first, best) = self.priced_first::<EXACT>(s, v, pb, i, guess);
             *o = self.priced_rest::<EXACT>(s, v, pb, i, first, best);
             guess = (o.1 / LANES as u32) as usize;
         }
+    }
+
+    /// Step `s`'s [`PriceTables`], built on first use.
+    #[inline(always)]
+    fn price_tables_of<'s>(&self, s: &'s HessStep, pb: &StepPrice, v: &[f64]) -> &'s PriceTables {
+        s.price.get_or_init(|| match self.isa {
+            #[cfg(target_arch = "x86_64")]
+            // SAFETY: Isa::detect() returned Avx2 or better only after checking AVX2.
+            Isa::Avx512 | Isa::Avx2 => unsafe { price_tables_avx2(self, pb, v) },
+            _ => self.price_tables(pb, v),
+        })
     }
 
     /// The first block of node `i`'s search: block `g` (a guess) if it has a feasible control,
@@ -775,12 +798,7 @@ impl<'a> HessProblem<'a> {
             self.eval_node_block::<EXACT>(s, v, i, second, &mut best);
         }
         let cut = best.0 + PRUNE_SLACK * (best.0.abs() + s.slack_abs);
-        let pt = s.price.get_or_init(|| match self.isa {
-            #[cfg(target_arch = "x86_64")]
-            // SAFETY: Isa::detect() returned Avx2 or better only after checking AVX2.
-            Isa::Avx512 | Isa::Avx2 => unsafe { price_tables_avx2(self, pb, v) },
-            _ => self.price_tables(pb, v),
-        });
+        let pt = self.price_tables_of(s, pb, v);
         let (lam, a_lam) = pb.at_node(i, nb);
         let thr = if best.0 < INFEASIBLE {
             cut + PRUNE_SLACK * lam.abs() + pt.thr[i]
@@ -1059,12 +1077,7 @@ impl<'a> HessProblem<'a> {
         let v: &[f64] = s.v_next.as_deref().unwrap_or(&self.zeros);
         let terminal = s.v_next.is_none();
         let sc = &self.sc;
-        let (rating, eta, ts) = (
-            self.plant.dcdc.rating_w,
-            self.plant.dcdc.efficiency,
-            self.plant.ts_s,
-        );
-        let den = sc.capacitance_f * sc.v_max * sc.v_max;
+        let (rating, eta) = (self.plant.dcdc.rating_w, self.plant.dcdc.efficiency);
         let (smin2, smax2) = (sc.soc_min * sc.soc_min, sc.soc_max * sc.soc_max);
         let g = self.grid;
         let (n, h) = (g.n, g.step());
@@ -1096,12 +1109,13 @@ impl<'a> HessProblem<'a> {
         };
         // Pass 1, pure arithmetic (vectorises): the SC side and the grid position of the next
         // state; `tail` holds the next state and `lb` its position meanwhile.
+        let dsq: &[f64; LANES] = self.ctl_dsq[b * LANES..(b + 1) * LANES].try_into().unwrap();
         for l in 0..LANES {
             let u = u_b[l];
             let i_sc = u / (x * sc.v_max);
             let p_sc = u - i_sc * i_sc * sc.r_ohm;
             let bus = if p_sc >= 0.0 { eta * p_sc } else { p_sc / eta };
-            let sq = x * x - 2.0 * u * ts / den;
+            let sq = x * x - dsq[l];
             let ok = (b * LANES + l < self.m)
                 & (u.abs() <= rating)
                 & (sq >= smin2)
