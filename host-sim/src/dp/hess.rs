@@ -1207,7 +1207,12 @@ impl<'a> HessProblem<'a> {
         let mut best = (f64::INFINITY, 0u32);
         let try_block = |b: usize, best: &mut (f64, u32), cut: f64| {
             let lanes = self.state_block(s, x, b);
-            if lanes.lb.iter().fold(BIG, |a, &l| a.min(l)) <= cut {
+            let lb = lanes.lb.iter().fold(BIG, |a, &l| a.min(l));
+            if lb >= BIG && lb <= cut {
+                // every lane's value is at least its bound, so exactly BIG after the cap of
+                // `eval_state_block` (infeasible states, whose search has no cut)
+                fold_best(&[BIG; LANES], b, best);
+            } else if lb <= cut {
                 fold_best(&self.eval_state_block::<EXACT>(s, &lanes, b), b, best);
             }
         };
