@@ -154,22 +154,28 @@ pub fn backward<P: Problem>(p: &P) -> Tables {
     let g = p.grid();
     let n = g.n;
     let steps = p.n_steps();
-    let mut value = vec![vec![0.0; n + 1]; steps];
-    let mut policy = vec![vec![0u32; n]; steps];
+    // rows are built from the last step down (each written once, so never zero-filled first)
+    let mut value: Vec<Vec<f64>> = Vec::with_capacity(steps);
+    let mut policy: Vec<Vec<u32>> = Vec::with_capacity(steps);
     let mut best = vec![(0.0, 0u32); n];
     for k in (0..steps).rev() {
-        let (head, tail) = value.split_at_mut(k + 1);
-        let v_next = tail.first().map(|v| v.as_slice());
-        let step = p.prepare(k, v_next);
-        let row = &mut head[k];
+        let step = p.prepare(k, value.last().map(|v| v.as_slice()));
         p.best_at_nodes(&step, &mut best);
-        for (i, &(v, j)) in best.iter().enumerate() {
+        let mut row = Vec::with_capacity(n + 1);
+        let mut pol = Vec::with_capacity(n);
+        for &(v, j) in &best {
             // Infeasible nodes are stored canonically (BIG, control 0): which infeasible value a
             // search meets first is no part of the result.
-            (row[i], policy[k][i]) = if v < INFEASIBLE { (v, j) } else { (BIG, 0) };
+            let (v, j) = if v < INFEASIBLE { (v, j) } else { (BIG, 0) };
+            row.push(v);
+            pol.push(j);
         }
-        row[n] = 0.0;
+        row.push(0.0);
+        value.push(row);
+        policy.push(pol);
     }
+    value.reverse();
+    policy.reverse();
     Tables {
         grid: g,
         value,
