@@ -1419,41 +1419,26 @@ fn fold_best(out: &[f64; LANES], b: usize, best: &mut (f64, u32)) {
     }
 }
 
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx512f,avx512dq,avx512vl,avx2,fma")]
-unsafe fn node_best_avx512<const EXACT: bool>(
-    p: &HessProblem,
-    s: &HessStep,
-    i: usize,
-) -> (f64, u32) {
-    p.node_best::<EXACT>(s, i)
+/// The AVX-512 and AVX2 builds of a node-search method (`target_feature` wrappers that
+/// [`law_isa_call!`] selects among).
+macro_rules! isa_wrappers {
+    ($avx512:ident, $avx2:ident, $method:ident, ($($arg:ident: $ty:ty),*) -> $ret:ty) => {
+        #[cfg(target_arch = "x86_64")]
+        #[target_feature(enable = "avx512f,avx512dq,avx512vl,avx2,fma")]
+        unsafe fn $avx512<const EXACT: bool>(p: &HessProblem, $($arg: $ty),*) -> $ret {
+            p.$method::<EXACT>($($arg),*)
+        }
+
+        #[cfg(target_arch = "x86_64")]
+        #[target_feature(enable = "avx2,fma")]
+        unsafe fn $avx2<const EXACT: bool>(p: &HessProblem, $($arg: $ty),*) -> $ret {
+            p.$method::<EXACT>($($arg),*)
+        }
+    };
 }
 
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx512f,avx512dq,avx512vl,avx2,fma")]
-unsafe fn nodes_best_avx512<const EXACT: bool>(
-    p: &HessProblem,
-    s: &HessStep,
-    out: &mut [(f64, u32)],
-) {
-    p.nodes_best::<EXACT>(s, out)
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma")]
-unsafe fn nodes_best_avx2<const EXACT: bool>(
-    p: &HessProblem,
-    s: &HessStep,
-    out: &mut [(f64, u32)],
-) {
-    p.nodes_best::<EXACT>(s, out)
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma")]
-unsafe fn node_best_avx2<const EXACT: bool>(p: &HessProblem, s: &HessStep, i: usize) -> (f64, u32) {
-    p.node_best::<EXACT>(s, i)
-}
+isa_wrappers!(node_best_avx512, node_best_avx2, node_best, (s: &HessStep, i: usize) -> (f64, u32));
+isa_wrappers!(nodes_best_avx512, nodes_best_avx2, nodes_best, (s: &HessStep, out: &mut [(f64, u32)]) -> ());
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
@@ -1608,6 +1593,41 @@ unsafe fn price_tables_avx2(p: &HessProblem, sp: &StepPrice, v: &[f64]) -> Price
     p.price_tables(sp, v)
 }
 
+/// Calls a kernel monomorphised for the step's current law (`EXACT`) and compiled for the
+/// problem's instruction set: `$avx512` / `$avx2` are the `target_feature` wrappers, `$portable`
+/// the method itself.
+macro_rules! law_isa_call {
+    ($p:expr, $exact:expr, $avx512:ident, $avx2:ident, $portable:ident, ($($arg:expr),*)) => {
+        match $p.isa {
+            #[cfg(target_arch = "x86_64")]
+            // SAFETY: Isa::detect() returned Avx512 only after checking these features.
+            Isa::Avx512 => unsafe {
+                if $exact {
+                    $avx512::<true>($p, $($arg),*)
+                } else {
+                    $avx512::<false>($p, $($arg),*)
+                }
+            },
+            #[cfg(target_arch = "x86_64")]
+            // SAFETY: Isa::detect() returned Avx2 only after checking the feature.
+            Isa::Avx2 => unsafe {
+                if $exact {
+                    $avx2::<true>($p, $($arg),*)
+                } else {
+                    $avx2::<false>($p, $($arg),*)
+                }
+            },
+            _ => {
+                if $exact {
+                    $p.$portable::<true>($($arg),*)
+                } else {
+                    $p.$portable::<false>($($arg),*)
+                }
+            }
+        }
+    };
+}
+
 impl Problem for HessProblem<'_> {
     type Step = HessStep;
 
@@ -1663,34 +1683,14 @@ impl Problem for HessProblem<'_> {
         if self.mode == KernelMode::Scalar {
             return reference_best(self, s.k, self.grid.node(i), s.v_next.as_deref());
         }
-        let exact = s.c.exact_law;
-        match self.isa {
-            #[cfg(target_arch = "x86_64")]
-            // SAFETY: Isa::detect() returned Avx512 only after checking these features.
-            Isa::Avx512 => unsafe {
-                if exact {
-                    node_best_avx512::<true>(self, s, i)
-                } else {
-                    node_best_avx512::<false>(self, s, i)
-                }
-            },
-            #[cfg(target_arch = "x86_64")]
-            // SAFETY: Isa::detect() returned Avx2 only after checking the feature.
-            Isa::Avx2 => unsafe {
-                if exact {
-                    node_best_avx2::<true>(self, s, i)
-                } else {
-                    node_best_avx2::<false>(self, s, i)
-                }
-            },
-            _ => {
-                if exact {
-                    self.node_best::<true>(s, i)
-                } else {
-                    self.node_best::<false>(s, i)
-                }
-            }
-        }
+        law_isa_call!(
+            self,
+            s.c.exact_law,
+            node_best_avx512,
+            node_best_avx2,
+            node_best,
+            (s, i)
+        )
     }
 
     fn best_at_nodes(&self, s: &HessStep, out: &mut [(f64, u32)]) {
@@ -1704,34 +1704,14 @@ impl Problem for HessProblem<'_> {
             }
             return;
         }
-        let exact = s.c.exact_law;
-        match self.isa {
-            #[cfg(target_arch = "x86_64")]
-            // SAFETY: Isa::detect() returned Avx512 only after checking these features.
-            Isa::Avx512 => unsafe {
-                if exact {
-                    nodes_best_avx512::<true>(self, s, out)
-                } else {
-                    nodes_best_avx512::<false>(self, s, out)
-                }
-            },
-            #[cfg(target_arch = "x86_64")]
-            // SAFETY: Isa::detect() returned Avx2 only after checking the feature.
-            Isa::Avx2 => unsafe {
-                if exact {
-                    nodes_best_avx2::<true>(self, s, out)
-                } else {
-                    nodes_best_avx2::<false>(self, s, out)
-                }
-            },
-            _ => {
-                if exact {
-                    self.nodes_best::<true>(s, out)
-                } else {
-                    self.nodes_best::<false>(s, out)
-                }
-            }
-        }
+        law_isa_call!(
+            self,
+            s.c.exact_law,
+            nodes_best_avx512,
+            nodes_best_avx2,
+            nodes_best,
+            (s, out)
+        )
     }
 
     fn best_at(&self, s: &HessStep, x: f64) -> (f64, u32) {
@@ -1742,23 +1722,14 @@ impl Problem for HessProblem<'_> {
         if self.mode == KernelMode::Scalar {
             return reference_best(self, s.k, x, s.v_next.as_deref());
         }
-        match self.isa {
-            #[cfg(target_arch = "x86_64")]
-            // SAFETY: Isa::detect() returned Avx2 or better only after checking AVX2.
-            Isa::Avx512 | Isa::Avx2 => unsafe {
-                if s.c.exact_law {
-                    best_at_state_avx2::<true>(self, s, x, hint)
-                } else {
-                    best_at_state_avx2::<false>(self, s, x, hint)
-                }
-            },
-            _ => {
-                if s.c.exact_law {
-                    self.best_at_state::<true>(s, x, hint)
-                } else {
-                    self.best_at_state::<false>(s, x, hint)
-                }
-            }
-        }
+        // (AVX-512 gains nothing in the forward lanes: the AVX2 build serves both)
+        law_isa_call!(
+            self,
+            s.c.exact_law,
+            best_at_state_avx2,
+            best_at_state_avx2,
+            best_at_state,
+            (s, x, hint)
+        )
     }
 }
