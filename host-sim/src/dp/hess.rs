@@ -7,8 +7,9 @@
 //! precomputed once per candidate; per step only the battery side runs, in blocks of
 //! [`LANES`] controls with run-time selected AVX-512 / AVX2 / portable code, and blocks whose
 //! lower bound exceeds the best value found are skipped (exact branch and bound, cheapest bound
-//! first: the energy-price bound of `HessProblem::step_price` per block, then per lane the J
-//! bound of `HessProblem::lb_controls` plus the exact interpolated cost-to-go).
+//! first: the energy-price bound of `HessProblem::step_price` per block, then per lane the
+//! first-order J bound of `HessProblem::lb_controls` at the node plus the exact interpolated
+//! cost-to-go). Nodes whose every reachable next state is infeasible skip the search.
 
 use super::engine::{interp, reference_best, Grid, Problem, BIG, INFEASIBLE};
 use super::kernel::{
