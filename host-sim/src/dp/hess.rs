@@ -20,7 +20,7 @@ use crate::presets::{AgingMode, CurrentLaw, DpConfig};
 use crate::supercap::ScPack;
 use anyhow::{bail, Result};
 use serde::Serialize;
-use std::cell::{Cell, OnceCell, RefCell};
+use std::cell::{OnceCell, RefCell};
 use std::sync::OnceLock;
 
 /// How each minimisation over the controls is done. All give the same optimum; `Scalar` steps
@@ -100,12 +100,9 @@ pub struct HessProblem<'a> {
     voc_v: Vec<f64>,
     base: StepCoeffs,
     tables: BlockTables,
-    /// Per control: range of the bus power over every node (padding: ±∞), and the same with
-    /// 0 for padding (the first-order terms of the J bounds, see `lb_controls`).
+    /// Per control: range of the bus power over every node (padding: ±∞).
     ctl_bus_min: Vec<f64>,
     ctl_bus_max: Vec<f64>,
-    ctl_fo_min: Vec<f64>,
-    ctl_fo_max: Vec<f64>,
     /// Per control: 1 / (bus_max − bus_min), 0 where the range is empty.
     ctl_inv_width: Vec<f64>,
     /// Per (node, block): 0 if some control is SC-feasible, else BIG.
@@ -123,10 +120,9 @@ pub struct HessProblem<'a> {
     node_o2: Vec<u32>,
     node_x2: Vec<f64>,
     node_ok: Vec<bool>,
-    /// Per control: SoC² − SoC_next² = 2·u·Ts/(C·V_max²) (MODEL.md §5), the same at every node;
-    /// `ctl_dsq` is the same term with [`ScPack::soc_sq_next`]'s rounding (the forward pass
-    /// subtracts it from SoC², bit for bit that function).
-    ctl_de: Vec<f64>,
+    /// Per control: Δ = SoC² − SoC_next² = 2·u·Ts/(C·V_max²) (MODEL.md §5), the same at every
+    /// node, rounded as in [`ScPack::soc_sq_next`] (the forward pass subtracts it from SoC², bit
+    /// for bit that function; the energy-price bounds use it as Δ).
     ctl_dsq: Vec<f64>,
     /// Per (node, block): some control is feasible and ends in the terminal set.
     blk_term: Vec<bool>,
@@ -153,8 +149,6 @@ pub struct HessStep {
     /// The backward pass's tables of the energy-price bound ([`HessProblem::price_tables`]),
     /// built on the first node search.
     price: OnceCell<PriceTables>,
-    /// The block of the previous node's best control, tried first at the next node.
-    guess: Cell<u32>,
     /// This step's range of [`Bounds::lj`].
     lj: std::ops::Range<usize>,
     /// Absolute part of the pruning slack: the magnitude of the stage costs, so that rounding in
@@ -300,10 +294,6 @@ impl<'a> HessProblem<'a> {
                 node_o2[i] = (lv * n + a + 1 - (1 << lv)) as u32;
             }
         }
-        let ctl_de: Vec<f64> = u
-            .iter()
-            .map(|&uj| 1.0 - sc.soc_sq_next(1.0, uj, ts))
-            .collect();
         let den = sc.capacitance_f * sc.v_max * sc.v_max;
         let ctl_dsq: Vec<f64> = u.iter().map(|&uj| 2.0 * uj * ts / den).collect();
         Ok(HessProblem {
@@ -317,7 +307,6 @@ impl<'a> HessProblem<'a> {
             node_o2,
             node_x2,
             node_ok,
-            ctl_de,
             ctl_dsq,
             plant,
             sc,
@@ -339,14 +328,6 @@ impl<'a> HessProblem<'a> {
                         0.0
                     }
                 })
-                .collect(),
-            ctl_fo_min: ctl_bus_min
-                .iter()
-                .map(|&b| if b.is_finite() { b } else { 0.0 })
-                .collect(),
-            ctl_fo_max: ctl_bus_max
-                .iter()
-                .map(|&b| if b.is_finite() { b } else { 0.0 })
                 .collect(),
             ctl_bus_min,
             ctl_bus_max,
@@ -531,7 +512,6 @@ impl<'a> HessProblem<'a> {
         let mp = self.m_pad;
         let (lj, ln0, ln1, u) = (&mut lj[..mp], &mut ln0[..mp], &mut ln1[..mp], &self.u[..mp]);
         let (bmin, bmax) = (&self.ctl_bus_min[..mp], &self.ctl_bus_max[..mp]);
-        let (fmin, fmax) = (&self.ctl_fo_min[..mp], &self.ctl_fo_max[..mp]);
         let inv_w = &self.ctl_inv_width[..mp];
         let (inv_2r, inv_v) = (1.0 / (2.0 * c.r_ohm), 1.0 / c.voc_v);
         for j in 0..mp {
@@ -571,9 +551,10 @@ impl<'a> HessProblem<'a> {
             } else {
                 0.0
             };
-            // lj + a·(bus_max − bus) + b·(bus − bus_min) = ln0 + ln1·bus
+            // lj + a·(bus_max − bus) + b·(bus − bus_min) = ln0 + ln1·bus (the range is finite
+            // wherever `ok`; padding and controls beyond the pack limit are not)
             ln0[j] = if ok {
-                bound + (a * fmax[j] - b * fmin[j])
+                bound + (a * bmax[j] - b * bmin[j])
             } else {
                 BIG
             };
@@ -688,21 +669,17 @@ impl<'a> HessProblem<'a> {
         self.nodes_best_priced::<EXACT>(s, v, out)
     }
 
-    /// [`Self::node_best`] before the last step. The block of the previous node's best control
-    /// is evaluated first (right ~95 % of the time); every other block is first tested by the
-    /// energy-price bound of [`Self::step_price`] (one comparison per block), then lane by lane
-    /// by [`Self::lanes_admit`], and evaluated only if both admit it. Exact.
+    /// [`Self::node_best`] before the last step, one node on its own (no guess: the first block
+    /// is the one with the smallest price bound). Exact.
     #[inline(always)]
     fn node_best_priced<const EXACT: bool>(&self, s: &HessStep, v: &[f64], i: usize) -> (f64, u32) {
         let pb = self.step_price(s, v);
-        let (first, best) = self.priced_first::<EXACT>(s, v, pb, i, s.guess.get() as usize);
-        let best = self.priced_rest::<EXACT>(s, v, pb, i, first, best);
-        s.guess.set(best.1 / LANES as u32);
-        best
+        let pt = self.price_tables_of(s, pb, v);
+        self.node_search::<EXACT>(s, v, pb, pt, i, usize::MAX)
     }
 
-    /// Every node of a step before the last (see [`Self::node_best_priced`]) in one call, the
-    /// guess passed from node to node.
+    /// Every node of a step before the last in one call, each node starting from the block of
+    /// the previous node's best control (right ~95 % of the time).
     #[inline(always)]
     fn nodes_best_priced<const EXACT: bool>(
         &self,
@@ -712,47 +689,41 @@ impl<'a> HessProblem<'a> {
     ) {
         let pb = self.step_price(s, v);
         let pt = self.price_tables_of(s, pb, v);
-        let mut guess = u32::MAX as usize;
+        let mut guess = usize::MAX;
         for (i, o) in out.iter_mut().enumerate() {
-            if pt.thr[i] <= -BIG {
-                // every next state this node reaches is infeasible (see `price_tables`)
-                *o = (BIG, 0);
-                continue;
+            *o = self.node_search::<EXACT>(s, v, pb, pt, i, guess);
+            if o.0 < BIG {
+                guess = o.1 as usize / LANES;
             }
-            let (first, best) = self.priced_first::<EXACT>(s, v, pb, i, guess);
-            *o = self.priced_rest::<EXACT>(s, v, pb, i, first, best);
-            guess = (o.1 / LANES as u32) as usize;
         }
     }
 
-    /// Step `s`'s [`PriceTables`], built on first use.
+    /// One node's search before the last step, from block `guess`: that block is evaluated
+    /// first; every other block is tested by the energy-price bound of [`Self::step_price`]
+    /// (one comparison per block), then lane by lane by [`Self::lanes_admit`], and evaluated
+    /// only if both admit it. A node whose every reachable next state is infeasible (its price
+    /// threshold is −BIG) is infeasible without a search. Exact.
     #[inline(always)]
-    fn price_tables_of<'s>(&self, s: &'s HessStep, pb: &StepPrice, v: &[f64]) -> &'s PriceTables {
-        s.price.get_or_init(|| match self.isa {
-            #[cfg(target_arch = "x86_64")]
-            // SAFETY: Isa::detect() returned Avx2 or better only after checking AVX2.
-            Isa::Avx512 | Isa::Avx2 => unsafe { price_tables_avx2(self, pb, v) },
-            _ => self.price_tables(pb, v),
-        })
-    }
-
-    /// The first block of node `i`'s search: block `g` (a guess) if it has a feasible control,
-    /// else the feasible block with the smallest price bound; (block, its best value).
-    #[inline(always)]
-    fn priced_first<const EXACT: bool>(
+    fn node_search<const EXACT: bool>(
         &self,
         s: &HessStep,
         v: &[f64],
         pb: &StepPrice,
+        pt: &PriceTables,
         i: usize,
-        g: usize,
-    ) -> (usize, (f64, u32)) {
+        guess: usize,
+    ) -> (f64, u32) {
+        const MAX_BLOCKS: usize = 64;
+        if pt.thr[i] <= -BIG {
+            return (BIG, 0);
+        }
         let nb = self.n_blocks;
         let q0 = i * nb;
-        let first = if g < nb && self.blk_pen[q0 + g] == 0.0 {
-            g
+        // the guessed block if it has a feasible control, else the feasible block with the
+        // smallest price bound
+        let first = if guess < nb && self.blk_pen[q0 + guess] == 0.0 {
+            guess
         } else {
-            // the feasible block with the smallest price bound
             let a_lam = pb.at_node(i, nb).1;
             let mut first = (f64::INFINITY, 0);
             for (b, &a) in a_lam.iter().enumerate() {
@@ -765,22 +736,6 @@ impl<'a> HessProblem<'a> {
         };
         let mut best = (f64::INFINITY, 0u32);
         self.eval_node_block::<EXACT>(s, v, i, first, &mut best);
-        (first, best)
-    }
-
-    /// The rest of node `i`'s search after [`Self::priced_first`] evaluated block `first`.
-    #[inline(always)]
-    fn priced_rest<const EXACT: bool>(
-        &self,
-        s: &HessStep,
-        v: &[f64],
-        pb: &StepPrice,
-        i: usize,
-        first: usize,
-        mut best: (f64, u32),
-    ) -> (f64, u32) {
-        const MAX_BLOCKS: usize = 64;
-        let nb = self.n_blocks;
         let mut second = first;
         if best.0 >= INFEASIBLE {
             // The first block reaches only infeasible cost-to-go (e.g. states that cannot reach
@@ -799,7 +754,6 @@ impl<'a> HessProblem<'a> {
             self.eval_node_block::<EXACT>(s, v, i, second, &mut best);
         }
         let cut = best.0 + PRUNE_SLACK * (best.0.abs() + s.slack_abs);
-        let pt = self.price_tables_of(s, pb, v);
         let (lam, a_lam) = pb.at_node(i, nb);
         let thr = if best.0 < INFEASIBLE {
             cut + PRUNE_SLACK * lam.abs() + pt.thr[i]
@@ -823,6 +777,17 @@ impl<'a> HessProblem<'a> {
         }
         self.eval_survivors::<EXACT>(s, v, i, &list[..n_list], false, &mut best);
         (best.0.min(BIG), best.1)
+    }
+
+    /// Step `s`'s [`PriceTables`], built on first use.
+    #[inline(always)]
+    fn price_tables_of<'s>(&self, s: &'s HessStep, pb: &StepPrice, v: &[f64]) -> &'s PriceTables {
+        s.price.get_or_init(|| match self.isa {
+            #[cfg(target_arch = "x86_64")]
+            // SAFETY: Isa::detect() returned Avx2 or better only after checking AVX2.
+            Isa::Avx512 | Isa::Avx2 => unsafe { price_tables_avx2(self, pb, v) },
+            _ => self.price_tables(pb, v),
+        })
     }
 
     /// Energy-price bounds of one step: with a price λ of SC energy (any λ is valid; the
@@ -923,12 +888,12 @@ impl<'a> HessProblem<'a> {
         #[cfg(target_arch = "x86_64")]
         if LANES == 8 && matches!(self.isa, Isa::Avx2 | Isa::Avx512) {
             // SAFETY: Isa::detect() returned Avx2 or better only after checking AVX2.
-            return unsafe { block_parts_avx2(lj, &self.ctl_de, lam, out) };
+            return unsafe { block_parts_avx2(lj, &self.ctl_dsq, lam, out) };
         }
         for ((o, l), d) in out
             .iter_mut()
             .zip(lj.chunks_exact(LANES))
-            .zip(self.ctl_de.chunks_exact(LANES))
+            .zip(self.ctl_dsq.chunks_exact(LANES))
         {
             // the two halves side by side, then across the half (one vector min + a short
             // horizontal one)
@@ -1183,7 +1148,7 @@ impl<'a> HessProblem<'a> {
     fn state_threshold(&self, v: &[f64], lam: f64, x: f64) -> f64 {
         let sc = &self.sc;
         let (smin2, smax2) = (sc.soc_min * sc.soc_min, sc.soc_max * sc.soc_max);
-        let (de_lo, de_hi) = (self.ctl_de[0], self.ctl_de[self.m - 1]);
+        let (de_lo, de_hi) = (self.ctl_dsq[0], self.ctl_dsq[self.m - 1]);
         let s2_hi = (x * x - de_lo).min(smax2);
         let s2_lo = (x * x - de_hi).max(smin2);
         if s2_lo.is_nan() || s2_hi.is_nan() || s2_lo > s2_hi {
@@ -1209,11 +1174,14 @@ impl<'a> HessProblem<'a> {
         let try_block = |b: usize, best: &mut (f64, u32), cut: f64| {
             let lanes = self.state_block(s, x, b);
             let lb = lanes.lb.iter().fold(BIG, |a, &l| a.min(l));
-            if lb >= BIG && lb <= cut {
+            if lb > cut {
+                return;
+            }
+            if lb >= BIG {
                 // every lane's value is at least its bound, so exactly BIG after the cap of
                 // `eval_state_block` (infeasible states, whose search has no cut)
                 fold_best(&[BIG; LANES], b, best);
-            } else if lb <= cut {
+            } else {
                 fold_best(&self.eval_state_block::<EXACT>(s, &lanes, b), b, best);
             }
         };
@@ -1667,7 +1635,6 @@ impl Problem for HessProblem<'_> {
             v_next: v_next.map(|v| v.to_vec()),
             lbj: 0..0,
             price: OnceCell::new(),
-            guess: Cell::new(u32::MAX),
             lj: 0..0,
             slack_abs: 0.0,
         };
