@@ -5,9 +5,9 @@
 //! `cargo bench -p host-sim --bench dp` (single-threaded; the sweep runs one pass per core).
 //! `HESS_BENCH_REPS=N` sets the repetitions (default 5, best time reported);
 //! `HESS_BENCH_SKIP_SLOW=1` skips the exhaustive and scalar reference passes.
+use hess::config::Preset;
 use hess::cycle::Cycle;
 use hess::dp::{self, engine, DpSetup, Isa, KernelMode};
-use hess::presets::Preset;
 use std::hint::black_box;
 use std::time::Instant;
 

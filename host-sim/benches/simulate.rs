@@ -3,10 +3,10 @@
 //! `sim_loop` steps the plant over a precomputed demand (how sweeps and strategies use it);
 //! `with_demand` also recomputes the demand (vehicle, motor map) from the cycle.
 use criterion::{black_box, criterion_group, criterion_main, Criterion, Throughput};
+use hess::config::Preset;
 use hess::cycle::Cycle;
-use hess::presets::Preset;
-use hess::scenario::Scenario;
-use hess::strategy::BatteryOnly;
+use hess::sim::scenario::Scenario;
+use hess::sim::strategy::BatteryOnly;
 
 fn bench(c: &mut Criterion) {
     let preset = Preset::load("sedan").unwrap();

@@ -1,30 +1,31 @@
 //! hess: the host-side simulator of a battery + supercapacitor hybrid energy storage system (HESS).
 //!
-//! Every equation of `MODEL.md` lives in exactly one function here, whose doc comment cites it.
-//! Data flows one way: cycle + preset → [`demand`] → [`strategy`] → [`plant`] step → [`simulate`]
-//! summary → reports.
-pub mod aging;
-pub mod battery;
-pub mod calibrate;
-pub mod commands;
-pub mod cost;
+//! Every equation of the model ([`docs/MODEL.md`](https://github.com/hess/hess/blob/main/docs/MODEL.md),
+//! in the repository at `docs/MODEL.md`) lives in exactly one function here, whose doc comment cites
+//! its section. The folders follow the data flow, each depending only on those above it:
+//!
+//! | layer | what it holds |
+//! |---|---|
+//! | [`io`] | atomic output files, capped input reads, weight-blob files |
+//! | [`config`] | presets: every model default as a TOML key, validated with its path |
+//! | [`cycle`] | driving cycles, the mine-cycle generator, the load spectrum |
+//! | [`vehicle`] | body road load, motor, the DC power demand P_d per step |
+//! | [`plant`] | the one plant step: battery, supercap, DC/DC, aging, cost |
+//! | [`sim`] | scenario (the one entry point), simulation loop, strategies, SIL |
+//! | [`dp`] | the DP engine and the HESS problem on it |
+//! | [`sizing`] | the §9 candidate arithmetic and the sizing sweep |
+//! | [`paper`] | the paper's scenarios and published figures (comparison columns only) |
+//! | [`report`] | every text/Markdown renderer and figure, `hess reproduce` |
+//!
+//! See `docs/ARCHITECTURE.md` for how the pieces fit.
+pub mod config;
 pub mod cycle;
-pub mod dcdc;
-pub mod demand;
 pub mod dp;
-pub mod mine;
-pub mod motor;
-pub mod output;
+pub mod io;
+pub mod paper;
 pub mod placeholder_policy;
 pub mod plant;
-pub mod presets;
 pub mod report;
-pub mod scenario;
-pub mod simulate;
-pub mod size;
+pub mod sim;
 pub mod sizing;
-pub mod spectrum;
-pub mod strategy;
-pub mod supercap;
 pub mod vehicle;
-pub mod weights_cli;

@@ -2,16 +2,17 @@
 
 use anyhow::{bail, Context, Result};
 use clap::{Parser, Subcommand, ValueEnum};
+use hess::config::{self, Preset};
+use hess::cycle::mine::{MineKind, MineParams};
 use hess::cycle::Cycle;
-use hess::mine::{MineKind, MineParams};
-use hess::output::{csv_string, write_atomic};
-use hess::presets::{self, Preset};
-use hess::scenario::Scenario;
-use hess::supercap::ScConfig;
+use hess::io::atomic::{csv_string, write_atomic};
+use hess::plant::supercap::ScConfig;
+use hess::sim::scenario::Scenario;
 use std::path::PathBuf;
 
 // Weight-blob tools (`hess weights …`).
-use hess::{placeholder_policy, weights_cli};
+use hess::io::weights as weights_cli;
+use hess::placeholder_policy;
 
 #[derive(Parser)]
 #[command(
@@ -264,7 +265,7 @@ fn sil(a: SilArgs) -> Result<()> {
         "int" => controller::Path::Int,
         other => bail!("--path {other}: expected f32 or int"),
     };
-    let (r, stats) = hess::strategy::sil::run(&hess::strategy::sil::SilRun {
+    let (r, stats) = hess::sim::strategy::sil::run(&hess::sim::strategy::sil::SilRun {
         vehicle: &a.vehicle,
         cycle: a.cycle.as_deref(),
         sc: a.sc.as_deref(),
@@ -344,7 +345,7 @@ struct SizeArgs {
     /// Selection rule. min-loss: smallest battery capacity loss (mean over the initial SoC);
     /// min-cost: smallest operation cost (mean); fewest-cells-within=PCT: the fewest cells whose
     /// capacity-loss reduction is at least (100 − PCT) % of the best candidate's.
-    #[arg(long, default_value = hess::size::DEFAULT_RULE)]
+    #[arg(long, default_value = hess::sizing::sweep::DEFAULT_RULE)]
     rule: String,
     /// Price era (default: the preset's default era).
     #[arg(long)]
@@ -365,7 +366,7 @@ fn print_json<T: serde::Serialize>(v: &T) -> Result<()> {
 }
 
 /// Write a run's trace CSV if asked (atomically).
-fn write_trace(out: Option<&std::path::Path>, r: &hess::simulate::RunResult) -> Result<()> {
+fn write_trace(out: Option<&std::path::Path>, r: &hess::sim::simulate::RunResult) -> Result<()> {
     match out {
         Some(path) => write_atomic(path, csv_string(&r.trace)?.as_bytes()),
         None => Ok(()),
@@ -373,7 +374,7 @@ fn write_trace(out: Option<&std::path::Path>, r: &hess::simulate::RunResult) -> 
 }
 
 /// The first line of a run's text summary.
-fn print_run_header(s: &hess::simulate::RunSummary) {
+fn print_run_header(s: &hess::sim::simulate::RunSummary) {
     println!(
         "{} on {} — {} (SC: {}, era {})",
         s.vehicle,
@@ -392,7 +393,7 @@ fn simulate(a: SimulateArgs) -> Result<()> {
     let preset = Preset::load(&a.vehicle)?;
     let cycle = Cycle::load(a.cycle.as_deref().unwrap_or(&preset.default_cycle))?;
     let sc = a.sc.as_deref().map(parse_sc).transpose()?;
-    let mut strategy = hess::strategy::parse(&a.strategy).map_err(anyhow::Error::msg)?;
+    let mut strategy = hess::sim::strategy::parse(&a.strategy).map_err(anyhow::Error::msg)?;
     if sc.is_none() && a.strategy != "battery-only" {
         bail!("--strategy {} needs an SC pack (--sc NsXp)", a.strategy);
     }
@@ -470,7 +471,7 @@ fn run(cli: Cli) -> Result<()> {
         Cmd::Presets {
             cmd: PresetsCmd::List,
         } => {
-            for n in presets::builtin_names() {
+            for n in config::builtin_names() {
                 let p = Preset::load(n)?;
                 println!(
                     "{n:6} {} (default cycle {})",
@@ -504,9 +505,10 @@ fn run(cli: Cli) -> Result<()> {
                 },
         } => {
             let c = Cycle::load(&cycle)?;
-            let v =
-                vehicle.unwrap_or_else(|| hess::commands::default_vehicle_for(&c.name).to_string());
-            let r = hess::commands::cycle_report(&c, &Preset::load(&v)?)?;
+            let v = vehicle.unwrap_or_else(|| {
+                hess::sim::cycle_report::default_vehicle_for(&c.name).to_string()
+            });
+            let r = hess::sim::cycle_report::cycle_report(&c, &Preset::load(&v)?)?;
             if json {
                 print_json(&r)?;
             } else {
@@ -542,7 +544,7 @@ fn run(cli: Cli) -> Result<()> {
             if let Some(x) = payload_kg {
                 p.payload_kg = x;
             }
-            let csv = hess::mine::to_csv(&hess::mine::generate(&p)?);
+            let csv = hess::cycle::mine::to_csv(&hess::cycle::mine::generate(&p)?);
             match out {
                 Some(path) => write_atomic(&path, csv.as_bytes())?,
                 None => print!("{csv}"),
@@ -621,9 +623,9 @@ fn run(cli: Cli) -> Result<()> {
             let mut targets = target
                 .iter()
                 .map(|t| t.parse())
-                .collect::<Result<Vec<hess::calibrate::Target>>>()?;
+                .collect::<Result<Vec<hess::sim::calibrate::Target>>>()?;
             if paper {
-                for sc in hess::report::paper::SCENARIOS
+                for sc in hess::paper::SCENARIOS
                     .iter()
                     .filter(|s| !s.stand_in && s.vehicle != "truck")
                 {
@@ -636,7 +638,7 @@ fn run(cli: Cli) -> Result<()> {
                     );
                 }
             }
-            let f = hess::calibrate::fit_q_ref(&targets)?;
+            let f = hess::sim::calibrate::fit_q_ref(&targets)?;
             if json {
                 print_json(&f)?;
             } else {
@@ -668,11 +670,11 @@ fn run(cli: Cli) -> Result<()> {
             if a.json {
                 print_json(&r)?;
             } else {
-                print!("{}", hess::size::dp_text(&r));
+                print!("{}", hess::report::text::dp_text(&r));
             }
         }
         Cmd::Size(a) => {
-            let opts = hess::size::SizeOptions {
+            let opts = hess::sizing::sweep::SizeOptions {
                 out_dir: a.out,
                 rule: a.rule.parse()?,
                 era: a.era,
@@ -680,14 +682,18 @@ fn run(cli: Cli) -> Result<()> {
                 progress: !a.quiet,
             };
             let r = match (a.paper, a.vehicle) {
-                (true, _) => hess::size::run_paper(&opts)?,
-                (false, Some(v)) => vec![hess::size::run_vehicle(&v, a.cycle.as_deref(), &opts)?],
+                (true, _) => hess::sizing::sweep::run_paper(&opts)?,
+                (false, Some(v)) => vec![hess::sizing::sweep::run_vehicle(
+                    &v,
+                    a.cycle.as_deref(),
+                    &opts,
+                )?],
                 (false, None) => bail!("give --vehicle V or --paper"),
             };
             if a.json {
                 print_json(&r)?;
             } else {
-                print!("{}", hess::size::text(&r));
+                print!("{}", hess::report::text::size_text(&r));
             }
         }
         Cmd::Reproduce { out, skip_sizing } => {

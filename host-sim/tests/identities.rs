@@ -1,10 +1,10 @@
 //! MODEL.md §8 energy identity and §5 exact SC update, on full runs of the built-in scenarios.
 
+use hess::config::Preset;
 use hess::cycle::Cycle;
-use hess::presets::Preset;
-use hess::scenario::Scenario;
-use hess::simulate::RunResult;
-use hess::strategy::{BatteryOnly, ConstantSplit, Strategy};
+use hess::sim::scenario::Scenario;
+use hess::sim::simulate::RunResult;
+use hess::sim::strategy::{BatteryOnly, ConstantSplit, Strategy};
 
 /// Σ(P_bat,int + u)·Ts = Σ P_d,delivered·Ts + Σ(battery ohmic + SC ohmic + DC/DC) losses.
 fn assert_identity(r: &RunResult, what: &str) {
@@ -87,7 +87,7 @@ fn sc_energy_bookkeeping() {
 fn sedan_pack_limit_is_reported() {
     let r = scenario("sedan", "cltc_p", None).run(&mut BatteryOnly, 0.0, false);
     assert!(r.summary.over_limit_steps > 0 && r.summary.shortfall_kwh > 0.0 && r.summary.flagged);
-    let text = hess::presets::builtin_text("sedan").unwrap().to_string()
+    let text = hess::config::builtin_text("sedan").unwrap().to_string()
         + "\n[battery_cell]\nr_cell_ohm = 0.004\n";
     let p = Preset::from_toml_str("low-r.toml", &text).unwrap();
     let c = Cycle::builtin("cltc_p").unwrap();

@@ -1,7 +1,7 @@
 //! MODEL.md §9 sizing arithmetic checked against exact integer arithmetic from the paper's inputs,
 //! and the paper's Table 4 pack physicals (which follow exactly from its chosen sizes).
 
-use hess::presets::Preset;
+use hess::config::Preset;
 use hess::sizing::{candidate_configs, np_max, ns_range, pack_physicals};
 
 /// (vehicle, Ns_bat, Np_bat, cell kg ×100, k_m ×100, cell volume ×1e6 m³) from MODEL.md §3.

@@ -3,7 +3,7 @@
 //! never has to project a controller command and the SoC window is never left.
 
 use controller::Path as CtrlPath;
-use hess::strategy::sil::{self, SilRun};
+use hess::sim::strategy::sil::{self, SilRun};
 use std::path::PathBuf;
 
 #[test]

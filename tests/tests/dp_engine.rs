@@ -1,9 +1,9 @@
 //! The DP engine against brute-force enumeration (MODEL.md §10).
 
+use hess::config::{DpConfig, Preset};
 use hess::cycle::Cycle;
 use hess::dp::engine::{self, Grid, Problem, BIG, INFEASIBLE};
 use hess::dp::{DpSetup, HessProblem, KernelMode};
-use hess::presets::{DpConfig, Preset};
 
 /// Deterministic pseudo-random numbers in [0, 1) (SplitMix64).
 fn rand01(seed: u64) -> f64 {

@@ -2,13 +2,13 @@
 //! exhaustive search, terminal SoC, energy identity, and DP ≤ simple strategies.
 //! The six paper scenarios run with HESS_SLOW_TESTS=1; the Bus by default.
 
+use hess::config::Preset;
 use hess::cycle::Cycle;
 use hess::dp::engine::{self, INFEASIBLE};
 use hess::dp::{self, DpSetup, HessProblem, Isa, KernelMode};
+use hess::paper::SCENARIOS;
 use hess::plant::PlantState;
-use hess::presets::Preset;
-use hess::report::paper::SCENARIOS;
-use hess::strategy::{BatteryOnly, ConstantSplit};
+use hess::sim::strategy::{BatteryOnly, ConstantSplit};
 
 fn slow() -> bool {
     std::env::var("HESS_SLOW_TESTS").is_ok_and(|v| v == "1")
@@ -233,7 +233,7 @@ fn six_paper_scenarios_dp_properties() {
 fn exact_aging_is_refused() {
     let text = format!(
         "{}\n[aging]\nmode = \"exact\"\n",
-        hess::presets::builtin_text("bus").unwrap()
+        hess::config::builtin_text("bus").unwrap()
     );
     let p = Preset::from_toml_str("exact.toml", &text).unwrap();
     let c = Cycle::builtin("china_city_bus").unwrap();

@@ -1,7 +1,7 @@
 //! `hess size` (MODEL.md §9–§10): every candidate × initial SoC, resumable, selection rule,
 //! Pareto front; the Sedan sweep (62 candidates) runs by default.
 
-use hess::size::{self, Rule, SizeOptions};
+use hess::sizing::sweep::{self, Rule, SizeOptions};
 use std::path::{Path, PathBuf};
 
 fn scratch(name: &str) -> PathBuf {
@@ -13,7 +13,7 @@ fn scratch(name: &str) -> PathBuf {
 fn opts(dir: &Path, fresh: bool) -> SizeOptions {
     SizeOptions {
         out_dir: dir.to_path_buf(),
-        rule: size::DEFAULT_RULE.parse().unwrap(),
+        rule: sweep::DEFAULT_RULE.parse().unwrap(),
         era: None,
         fresh,
         progress: false,
@@ -23,7 +23,7 @@ fn opts(dir: &Path, fresh: bool) -> SizeOptions {
 #[test]
 fn sedan_sweep_is_complete_resumable_and_selects() {
     let dir = scratch("sedan");
-    let r = size::run_vehicle("sedan", None, &opts(&dir, false)).unwrap();
+    let r = sweep::run_vehicle("sedan", None, &opts(&dir, false)).unwrap();
     assert_eq!(r.candidates_total, 62);
     assert_eq!(r.computed_now, 62);
     assert_eq!(r.candidates.len(), 62);
@@ -52,7 +52,7 @@ fn sedan_sweep_is_complete_resumable_and_selects() {
         .iter()
         .map(|c| red(c.mean_capacity_loss_pct))
         .fold(f64::NEG_INFINITY, f64::max);
-    let Rule::FewestCellsWithin(pct) = size::DEFAULT_RULE.parse().unwrap() else {
+    let Rule::FewestCellsWithin(pct) = sweep::DEFAULT_RULE.parse().unwrap() else {
         panic!("default rule changed; update this test");
     };
     assert!(red(sel.mean_capacity_loss_pct) >= best * (1.0 - pct / 100.0));
@@ -61,7 +61,7 @@ fn sedan_sweep_is_complete_resumable_and_selects() {
         .iter()
         .filter(|c| red(c.mean_capacity_loss_pct) >= best * (1.0 - pct / 100.0))
         .all(|c| c.cells >= sel.cells));
-    let min_loss = size::select(&r.candidates, Rule::MinLoss, &r.battery_only).unwrap();
+    let min_loss = sweep::select(&r.candidates, Rule::MinLoss, &r.battery_only).unwrap();
     assert!(r
         .candidates
         .iter()
@@ -72,14 +72,14 @@ fn sedan_sweep_is_complete_resumable_and_selects() {
     assert!(r.paper_candidate.is_some());
 
     // rerun: nothing recomputed, identical results
-    let again = size::run_vehicle("sedan", None, &opts(&dir, false)).unwrap();
+    let again = sweep::run_vehicle("sedan", None, &opts(&dir, false)).unwrap();
     assert_eq!(again.computed_now, 0);
     assert_eq!(again.resumed, 62);
     assert_eq!(again.selected, r.selected);
     // a lost candidate (as after a crash) is recomputed alone, to the same numbers
     let cand_dir = PathBuf::from(&r.dir).join("candidates");
     std::fs::remove_file(cand_dir.join("100s2p.json")).unwrap();
-    let again = size::run_vehicle("sedan", None, &opts(&dir, false)).unwrap();
+    let again = sweep::run_vehicle("sedan", None, &opts(&dir, false)).unwrap();
     assert_eq!(again.computed_now, 1);
     let a = r.candidates.iter().find(|c| c.sc == "100s2p").unwrap();
     let b = again.candidates.iter().find(|c| c.sc == "100s2p").unwrap();
@@ -89,7 +89,7 @@ fn sedan_sweep_is_complete_resumable_and_selects() {
     );
     // a damaged file is named in the error
     std::fs::write(cand_dir.join("79s1p.json"), "{ not json").unwrap();
-    let e = size::run_vehicle("sedan", None, &opts(&dir, false))
+    let e = sweep::run_vehicle("sedan", None, &opts(&dir, false))
         .err()
         .unwrap();
     assert!(format!("{e:#}").contains("79s1p.json"), "{e:#}");
@@ -101,12 +101,12 @@ fn sedan_sweep_is_complete_resumable_and_selects() {
         text.replace("\"fingerprint\": \"", "\"fingerprint\": \"x"),
     )
     .unwrap();
-    let e = size::run_vehicle("sedan", None, &opts(&dir, false))
+    let e = sweep::run_vehicle("sedan", None, &opts(&dir, false))
         .err()
         .unwrap();
     assert!(format!("{e:#}").contains("--fresh"), "{e:#}");
     if std::env::var("HESS_SLOW_TESTS").is_ok_and(|v| v == "1") {
-        let fresh = size::run_vehicle("sedan", None, &opts(&dir, true)).unwrap();
+        let fresh = sweep::run_vehicle("sedan", None, &opts(&dir, true)).unwrap();
         assert_eq!(fresh.computed_now, 62);
         assert_eq!(fresh.selected, r.selected);
     }

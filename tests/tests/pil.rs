@@ -18,7 +18,7 @@
 //! File layout: firmware-example/src/pil_io.rs.
 
 use controller::{step, Limiter, LimiterConfig, Measurement, Path as CtrlPath, QuantActor};
-use hess::strategy::sil::{self, Sil};
+use hess::sim::strategy::sil::{self, Sil};
 use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::time::{Duration, Instant};
@@ -198,10 +198,10 @@ fn hess_tests_decode(blob: &[u8]) -> Box<controller::Policy> {
 
 /// Measurements from a SIL run: what the MCU would have received on the Sedan's CLTC-P trip.
 fn sil_trace() -> (LimiterConfig, Vec<Measurement>) {
-    let preset = hess::presets::Preset::load("sedan").unwrap();
+    let preset = hess::config::Preset::load("sedan").unwrap();
     let cycle = hess::cycle::Cycle::load("cltc_p").unwrap();
-    let sc: hess::supercap::ScConfig = sil::paper_sc_for("sedan").unwrap().parse().unwrap();
-    let scen = hess::scenario::Scenario::new(&preset, &cycle, Some(sc), None).unwrap();
+    let sc: hess::plant::supercap::ScConfig = sil::paper_sc_for("sedan").unwrap().parse().unwrap();
+    let scen = hess::sim::scenario::Scenario::new(&preset, &cycle, Some(sc), None).unwrap();
     let mut s = Sil::from_file(
         &repo().join("firmware-example/weights/placeholder.bin"),
         CtrlPath::F32,

@@ -6,7 +6,7 @@
 
 use controller::Path as CtrlPath;
 use hess::cycle::Cycle;
-use hess::strategy::sil::{self, SilRun};
+use hess::sim::strategy::sil::{self, SilRun};
 use std::path::PathBuf;
 
 fn weights() -> PathBuf {

@@ -15,9 +15,9 @@ use super::engine::{interp, reference_best, Grid, Problem, BIG, INFEASIBLE};
 use super::kernel::{
     eval_block_tables, exp_poly, stage_cost, stage_cost_law, BlockTables, StepCoeffs, LANES,
 };
+use crate::config::{AgingMode, CurrentLaw, DpConfig};
+use crate::plant::supercap::ScPack;
 use crate::plant::{Plant, PlantState};
-use crate::presets::{AgingMode, CurrentLaw, DpConfig};
-use crate::supercap::ScPack;
 use anyhow::{bail, Result};
 use serde::Serialize;
 use std::cell::{OnceCell, RefCell};

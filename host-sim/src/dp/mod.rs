@@ -9,12 +9,12 @@ pub mod engine;
 pub mod hess;
 pub mod kernel;
 
+use crate::config::Preset;
 use crate::cycle::Cycle;
-use crate::presets::Preset;
-use crate::scenario::Scenario;
-use crate::simulate::{RunResult, RunSummary};
-use crate::strategy::{BatteryOnly, Replay};
-use crate::supercap::ScConfig;
+use crate::plant::supercap::ScConfig;
+use crate::sim::scenario::Scenario;
+use crate::sim::simulate::{RunResult, RunSummary};
+use crate::sim::strategy::{BatteryOnly, Replay};
 use anyhow::{bail, Result};
 use engine::Tables;
 pub use hess::{HessProblem, Isa, KernelMode};

@@ -2,10 +2,10 @@
 //! loss and SC cost against total cells for the three initial SoC) and Fig. 8 (DP power split and
 //! SoC trajectories). Each figure is rendered into memory and written atomically.
 
-use crate::output::write_atomic;
-use crate::presets::Preset;
-use crate::simulate::TraceRow;
-use crate::size::ScenarioResult;
+use crate::config::Preset;
+use crate::io::atomic::write_atomic;
+use crate::sim::simulate::TraceRow;
+use crate::sizing::sweep::ScenarioResult;
 use crate::sizing::{candidate_configs, pack_physicals};
 use anyhow::{anyhow, Result};
 use plotters::prelude::*;

@@ -1,23 +1,20 @@
 //! `hess reproduce`: the paper's tables recomputed, with the paper's value beside ours.
 
 pub mod figures;
-pub mod paper;
+pub mod tables;
+pub mod text;
 
+use crate::config::Preset;
 use crate::cycle::Cycle;
-use crate::output::{csv_string, write_atomic};
-use crate::presets::Preset;
-use crate::scenario::Scenario;
+use crate::io::atomic::{csv_string, write_atomic};
+use crate::paper;
+use crate::sim::scenario::Scenario;
+use crate::sim::strategy::BatteryOnly;
 use crate::sizing::pack_physicals;
-use crate::strategy::BatteryOnly;
 use anyhow::Result;
 use serde::Serialize;
 use std::fmt::Write as _;
 use std::path::Path;
-
-/// Relative difference of ours against the paper's, in %.
-pub fn diff_pct(ours: f64, paper: f64) -> f64 {
-    100.0 * (ours - paper) / paper
-}
 
 /// One row of the Table 4 comparison.
 #[derive(Debug, Clone, Serialize)]
@@ -52,7 +49,7 @@ pub fn table4() -> Result<Vec<Table4Row>> {
                 quantity: q.into(),
                 ours,
                 paper,
-                diff_pct: diff_pct(ours, paper),
+                diff_pct: paper::diff_pct(ours, paper),
             });
         }
     }
@@ -108,7 +105,7 @@ pub fn battery_only_table() -> Result<Vec<BatteryOnlyRow>> {
                 cost_degradation_per_100km: s.cost_degradation_per_100km,
                 cost_per_100km: s.cost_per_100km,
                 paper_cost_per_100km: sc.battery_only_cost_per_100km,
-                diff_pct: diff_pct(s.cost_per_100km, sc.battery_only_cost_per_100km),
+                diff_pct: paper::diff_pct(s.cost_per_100km, sc.battery_only_cost_per_100km),
             })
         })
         .collect()
@@ -183,9 +180,9 @@ pub fn reproduce_with(out: &Path, sizing: bool) -> Result<ReproduceReport> {
     let bo = battery_only_table()?;
     // DP and sizing (MODEL.md §9–§10): the resumable sweep lives under out/size.
     let sweep = if sizing {
-        crate::size::run_paper(&crate::size::SizeOptions {
+        crate::sizing::sweep::run_paper(&crate::sizing::sweep::SizeOptions {
             out_dir: out.join("size"),
-            rule: crate::size::DEFAULT_RULE.parse()?,
+            rule: crate::sizing::sweep::DEFAULT_RULE.parse()?,
             era: None,
             fresh: false,
             progress: false,
@@ -193,8 +190,8 @@ pub fn reproduce_with(out: &Path, sizing: bool) -> Result<ReproduceReport> {
     } else {
         Vec::new()
     };
-    let selection = crate::size::selection_rows(&sweep);
-    let dp = crate::size::dp_table()?;
+    let selection = tables::selection_rows(&sweep);
+    let dp = tables::dp_table()?;
     let dp_rows: Vec<_> = dp.iter().map(|(r, _)| r.clone()).collect();
     let mut figs = vec!["fig5_mass_volume.svg".to_string()];
     figures::fig5(&["sedan", "suv", "bus", "truck"], &out.join(&figs[0]))?;
@@ -220,20 +217,17 @@ pub fn reproduce_with(out: &Path, sizing: bool) -> Result<ReproduceReport> {
     put("battery_only.csv", csv_string(&bo)?)?;
     put("battery_only.md", battery_only_markdown(&bo))?;
     put("dp_tab_comp.csv", csv_string(&dp_rows)?)?;
-    put("dp_tab_comp.md", crate::size::dp_markdown(&dp_rows))?;
+    put("dp_tab_comp.md", tables::dp_markdown(&dp_rows))?;
     put("size_selection.csv", csv_string(&selection)?)?;
-    put(
-        "size_selection.md",
-        crate::size::selection_markdown(&selection),
-    )?;
+    put("size_selection.md", tables::selection_markdown(&selection))?;
     let mut report = String::from("# hess reproduction report\n\nModel: MODEL.md defaults (built-in presets). Paper values are labelled \"paper\".\n\n");
     report.push_str(&table4_markdown(&t4));
     report.push('\n');
     report.push_str(&battery_only_markdown(&bo));
     report.push('\n');
-    report.push_str(&crate::size::dp_markdown(&dp_rows));
+    report.push_str(&tables::dp_markdown(&dp_rows));
     report.push('\n');
-    report.push_str(&crate::size::selection_markdown(&selection));
+    report.push_str(&tables::selection_markdown(&selection));
     report.push_str("\nFigures: fig5_mass_volume.svg (paper Fig. 5), fig6_*.svg (Fig. 6), fig8_*.svg (Fig. 8); per-candidate sweep results under size/.\n");
     put("report.md", report)?;
     Ok(ReproduceReport {

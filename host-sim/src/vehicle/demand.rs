@@ -2,10 +2,10 @@
 //!
 //! Computed once per (vehicle, cycle, added SC mass) and shared by every strategy, the DP and SIL.
 
+use crate::config::Preset;
 use crate::cycle::Cycle;
-use crate::motor::{rpm_to_rad_s, Motor};
-use crate::presets::Preset;
-use crate::vehicle::Vehicle;
+use crate::vehicle::body::Vehicle;
+use crate::vehicle::motor::{rpm_to_rad_s, Motor};
 use serde::Serialize;
 
 #[derive(Debug, thiserror::Error)]

@@ -1,6 +1,6 @@
 //! Battery capacity loss (MODEL.md §7).
 
-use crate::presets::{Aging, AgingMode};
+use crate::config::{Aging, AgingMode};
 
 /// The capacity-loss model with its parameters and gas constant.
 #[derive(Debug, Clone)]
@@ -75,7 +75,7 @@ impl AgingModel {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::presets::Preset;
+    use crate::config::Preset;
 
     fn model() -> AgingModel {
         let p = Preset::load("bus").unwrap();
@@ -113,7 +113,7 @@ mod tests {
 #[cfg(test)]
 mod exact_mode_tests {
     use super::*;
-    use crate::presets::Preset;
+    use crate::config::Preset;
 
     /// At Q = Q_ref the exact D-state increment equals the frozen one (that is what Q_ref means),
     /// up to the rounding of the spec's literals.

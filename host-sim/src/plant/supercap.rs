@@ -1,6 +1,6 @@
 //! Supercapacitor pack (MODEL.md §5): configuration, physicals, exact energy update and limits.
 
-use crate::presets::ScCell;
+use crate::config::ScCell;
 use serde::Serialize;
 use std::fmt;
 use std::str::FromStr;
@@ -168,7 +168,7 @@ impl ScPack {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::presets::Preset;
+    use crate::config::Preset;
 
     fn pack(s: &str) -> ScPack {
         ScPack::new(&Preset::load("sedan").unwrap().sc_cell, s.parse().unwrap())

@@ -1,7 +1,7 @@
 //! Energy-management strategies: each decides the SC command u from what it observes.
 //!
 //! A new strategy is one file implementing [`Strategy`]; the simulation loop is written once
-//! ([`crate::simulate::run`]).
+//! ([`crate::sim::simulate::run`]).
 
 pub mod sil;
 

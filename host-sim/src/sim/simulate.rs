@@ -1,8 +1,8 @@
 //! The simulation loop (written once for every strategy) and its summary and trace.
 
-use crate::demand::Demand;
 use crate::plant::{Plant, PlantState, StepOutcome};
-use crate::strategy::{Observation, Strategy};
+use crate::sim::strategy::{Observation, Strategy};
+use crate::vehicle::demand::Demand;
 use serde::Serialize;
 
 /// Run options.

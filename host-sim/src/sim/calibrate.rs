@@ -6,10 +6,10 @@
 //! Q_ref^exponent, so each run is simulated once at the preset's Q_ref and the fit is a 1-D
 //! minimisation of the summed squared relative cost error (golden-section search on log Q_ref).
 
+use crate::config::{AgingMode, Preset};
 use crate::cycle::Cycle;
-use crate::presets::{AgingMode, Preset};
-use crate::scenario::Scenario;
-use crate::strategy::BatteryOnly;
+use crate::sim::scenario::Scenario;
+use crate::sim::strategy::BatteryOnly;
 use anyhow::{bail, Context, Result};
 use serde::Serialize;
 
@@ -158,7 +158,7 @@ mod tests {
         let f = fit_q_ref(&["suv:cltc_p:37.18".parse().unwrap()]).unwrap();
         let text = format!(
             "{}\n[aging]\nq_ref = {}\n",
-            crate::presets::builtin_text("suv").unwrap(),
+            crate::config::builtin_text("suv").unwrap(),
             f.q_ref_fit
         );
         let p2 = Preset::from_toml_str("fit.toml", &text).unwrap();

@@ -213,11 +213,11 @@ mod tests {
         for (kind, file) in [
             (
                 MineKind::Uphill,
-                include_str!("../../cycles/mine_uphill.csv"),
+                include_str!("../../../cycles/mine_uphill.csv"),
             ),
             (
                 MineKind::Downhill,
-                include_str!("../../cycles/mine_downhill.csv"),
+                include_str!("../../../cycles/mine_downhill.csv"),
             ),
         ] {
             let c = generate(&MineParams::defaults(kind)).unwrap();

@@ -2,6 +2,9 @@
 //! the built-in set embedded in the binary, strict validation with `file:line` errors, and the
 //! per-step kinematics every plant model uses.
 
+pub mod mine;
+pub mod spectrum;
+
 use std::io::Read;
 use std::path::{Path, PathBuf};
 
@@ -167,54 +170,58 @@ pub struct CycleStats {
 const BUILTINS: &[(&str, &str, &str)] = &[
     (
         "cltc_p",
-        include_str!("../../cycles/cltc_p.csv"),
+        include_str!("../../../cycles/cltc_p.csv"),
         "CLTC-P (GB/T 38146.1-2019), published trace",
     ),
     (
         "wltc_3b",
-        include_str!("../../cycles/wltc_3b.csv"),
+        include_str!("../../../cycles/wltc_3b.csv"),
         "WLTC class 3b, published trace",
     ),
     (
         "china_city_bus",
-        include_str!("../../cycles/china_city_bus.csv"),
+        include_str!("../../../cycles/china_city_bus.csv"),
         "China typical city-bus cycle (CCBC); stand-in for CHTC-B, not CHTC-B",
     ),
     (
         "chtc_ht",
-        include_str!("../../cycles/chtc_ht.csv"),
+        include_str!("../../../cycles/chtc_ht.csv"),
         "CHTC-HT (heavy trucks), unverified transcription; stand-in for CHTC-D",
     ),
     (
         "chtc_lt",
-        include_str!("../../cycles/chtc_lt.csv"),
+        include_str!("../../../cycles/chtc_lt.csv"),
         "CHTC-LT (light trucks), unverified transcription",
     ),
     (
         "mine_uphill",
-        include_str!("../../cycles/mine_uphill.csv"),
+        include_str!("../../../cycles/mine_uphill.csv"),
         "synthetic mine cycle, loaded uphill (MODEL.md §14)",
     ),
     (
         "mine_downhill",
-        include_str!("../../cycles/mine_downhill.csv"),
+        include_str!("../../../cycles/mine_downhill.csv"),
         "synthetic mine cycle, loaded downhill (MODEL.md §14)",
     ),
     (
         "udds",
-        include_str!("../../cycles/udds.csv"),
+        include_str!("../../../cycles/udds.csv"),
         "EPA UDDS (FTP-72)",
     ),
-    ("hwfet", include_str!("../../cycles/hwfet.csv"), "EPA HWFET"),
-    ("nedc", include_str!("../../cycles/nedc.csv"), "NEDC"),
+    (
+        "hwfet",
+        include_str!("../../../cycles/hwfet.csv"),
+        "EPA HWFET",
+    ),
+    ("nedc", include_str!("../../../cycles/nedc.csv"), "NEDC"),
     (
         "manhattan",
-        include_str!("../../cycles/manhattan.csv"),
+        include_str!("../../../cycles/manhattan.csv"),
         "Manhattan bus cycle (WVU)",
     ),
     (
         "ny_bus",
-        include_str!("../../cycles/ny_bus.csv"),
+        include_str!("../../../cycles/ny_bus.csv"),
         "New York bus cycle (WVU)",
     ),
 ];

@@ -1,9 +1,9 @@
 //! Library functions behind `hess` subcommands that are more than a call into one module.
 
+use crate::config::Preset;
+use crate::cycle::spectrum::spectral_centroid_mhz;
 use crate::cycle::{Cycle, CycleStats};
-use crate::demand;
-use crate::presets::Preset;
-use crate::spectrum::spectral_centroid_mhz;
+use crate::vehicle::demand;
 use anyhow::Result;
 use serde::Serialize;
 

@@ -1,6 +1,6 @@
 //! Vehicle body: mass and road load (MODEL.md §2).
 
-use crate::presets::{Preset, VehicleBody};
+use crate::config::{Preset, VehicleBody};
 
 /// The vehicle body with its driveline constants.
 #[derive(Debug, Clone)]

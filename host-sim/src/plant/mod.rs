@@ -1,11 +1,17 @@
 //! The one plant step (MODEL.md §4–§8): every strategy, the DP, SIL and the trainer step this code.
 
-use crate::aging::AgingModel;
-use crate::battery::BatteryPack;
-use crate::cost::CostModel;
-use crate::dcdc::Dcdc;
-use crate::presets::{Era, Preset};
-use crate::supercap::{ScConfig, ScLimit, ScPack};
+pub mod aging;
+pub mod battery;
+pub mod cost;
+pub mod dcdc;
+pub mod supercap;
+
+use crate::config::{Era, Preset};
+use crate::plant::aging::AgingModel;
+use crate::plant::battery::BatteryPack;
+use crate::plant::cost::CostModel;
+use crate::plant::dcdc::Dcdc;
+use crate::plant::supercap::{ScConfig, ScLimit, ScPack};
 use serde::Serialize;
 
 /// Battery, optional SC pack, converter, aging and prices of one vehicle in one era.

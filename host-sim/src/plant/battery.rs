@@ -1,6 +1,6 @@
 //! Battery pack: OCV, Rint current, pack limit, SoC (MODEL.md §4).
 
-use crate::presets::{CurrentLaw, Era, Preset};
+use crate::config::{CurrentLaw, Era, Preset};
 
 /// A battery pack of Ns×Np cells with the LFP OCV table.
 #[derive(Debug, Clone)]

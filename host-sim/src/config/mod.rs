@@ -8,12 +8,12 @@ use serde::{Deserialize, Serialize};
 use std::path::Path;
 
 /// Built-in preset files, embedded so the binary runs from any directory.
-const COMMON_TOML: &str = include_str!("../presets/common.toml");
+const COMMON_TOML: &str = include_str!("../../presets/common.toml");
 const BUILTIN_VEHICLES: [(&str, &str); 4] = [
-    ("sedan", include_str!("../presets/sedan.toml")),
-    ("suv", include_str!("../presets/suv.toml")),
-    ("bus", include_str!("../presets/bus.toml")),
-    ("truck", include_str!("../presets/truck.toml")),
+    ("sedan", include_str!("../../presets/sedan.toml")),
+    ("suv", include_str!("../../presets/suv.toml")),
+    ("bus", include_str!("../../presets/bus.toml")),
+    ("truck", include_str!("../../presets/truck.toml")),
 ];
 
 #[derive(Debug, thiserror::Error)]

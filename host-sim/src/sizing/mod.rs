@@ -1,9 +1,11 @@
 //! SC sizing arithmetic (MODEL.md §9): the series range, parallel limits and pack physicals.
 
-use crate::battery::BatteryPack;
-use crate::cost::sc_initial_cost_cny;
-use crate::presets::Preset;
-use crate::supercap::{ScConfig, ScPack};
+pub mod sweep;
+
+use crate::config::Preset;
+use crate::plant::battery::BatteryPack;
+use crate::plant::cost::sc_initial_cost_cny;
+use crate::plant::supercap::{ScConfig, ScPack};
 use serde::Serialize;
 
 /// The candidate set of one vehicle.

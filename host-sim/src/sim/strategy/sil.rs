@@ -6,12 +6,12 @@
 //! produce the command. The plant still projects the command, so a limiter bug shows up as
 //! `sc_limited_steps > 0` in the summary rather than as a broken SoC window.
 
+use crate::config::Preset;
+use crate::plant::supercap::ScConfig;
 use crate::plant::Plant;
-use crate::presets::Preset;
-use crate::scenario::Scenario;
-use crate::simulate::RunResult;
-use crate::strategy::{Observation, Strategy};
-use crate::supercap::ScConfig;
+use crate::sim::scenario::Scenario;
+use crate::sim::simulate::RunResult;
+use crate::sim::strategy::{Observation, Strategy};
 use anyhow::{anyhow, bail, Context, Result};
 use controller::weights::{self, Policy};
 use controller::{Limiter, LimiterConfig, Measurement, Path as CtrlPath, QuantActor};
@@ -150,7 +150,7 @@ pub struct SilRun<'a> {
 
 /// The paper's SC size for a built-in vehicle (first scenario that uses it).
 pub fn paper_sc_for(vehicle: &str) -> Option<&'static str> {
-    crate::report::paper::SCENARIOS
+    crate::paper::SCENARIOS
         .iter()
         .find(|s| s.vehicle == vehicle)
         .map(|s| s.paper_sc)

@@ -14,7 +14,7 @@ pub fn write_blob(path: &Path, policy: &Policy) -> anyhow::Result<usize> {
     let n = weights::encode(policy, &mut buf)
         .map_err(|e| anyhow::anyhow!("{}: cannot encode weights: {e}", path.display()))?;
     buf.truncate(n);
-    crate::output::write_atomic(path, &buf)?;
+    crate::io::atomic::write_atomic(path, &buf)?;
     Ok(n)
 }
 

@@ -1,6 +1,6 @@
 //! Traction motor: torque envelope and loss model (MODEL.md §2).
 
-use crate::presets::Preset;
+use crate::config::Preset;
 
 /// Motor map of MODEL.md §2: constant torque to n_base, constant power above, McDonald loss model.
 #[derive(Debug, Clone)]
@@ -79,7 +79,7 @@ mod tests {
     /// The efficiency map peaks at (ω_h, T_h) with η_h (the point the coefficients are built on).
     #[test]
     fn efficiency_peaks_at_design_point() {
-        for name in crate::presets::builtin_names() {
+        for name in crate::config::builtin_names() {
             let p = Preset::load(name).unwrap();
             let m = Motor::from_preset(&p);
             let w_h = rpm_to_rad_s(m.n_max_rpm) / 2.0;

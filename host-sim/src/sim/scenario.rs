@@ -1,13 +1,13 @@
 //! A scenario = vehicle preset + cycle + optional SC pack + era: the one place that wires the
 //! demand to the plant, used by the CLI, `reproduce`, the DP and SIL.
 
+use crate::config::Preset;
 use crate::cycle::Cycle;
-use crate::demand::{self, Demand};
+use crate::plant::supercap::ScConfig;
 use crate::plant::Plant;
-use crate::presets::Preset;
-use crate::simulate::{self, RunOptions, RunResult};
-use crate::strategy::Strategy;
-use crate::supercap::ScConfig;
+use crate::sim::simulate::{self, RunOptions, RunResult};
+use crate::sim::strategy::Strategy;
+use crate::vehicle::demand::{self, Demand};
 use anyhow::{anyhow, Result};
 
 /// Everything a run needs, with the demand computed once for the vehicle + SC mass.

@@ -110,3 +110,8 @@ pub const TABLE4: [Table4Entry; 4] = [
         "truck", "200s5p", 540.0, 270.0, 75.00, 3.3, 546.25, 0.665, 9.3, 26.5,
     ),
 ];
+
+/// Relative difference of our figure from the paper's, in %.
+pub fn diff_pct(ours: f64, paper: f64) -> f64 {
+    100.0 * (ours - paper) / paper
+}

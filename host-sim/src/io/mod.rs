@@ -1,0 +1,3 @@
+//! Files in and out: atomic output writes ([`atomic`]) and weight-blob files ([`weights`]).
+pub mod atomic;
+pub mod weights;

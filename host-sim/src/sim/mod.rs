@@ -1,0 +1,8 @@
+//! Running a scenario: the one entry point ([`scenario`]), the simulation loop written once for
+//! every strategy ([`simulate`]), the strategies themselves ([`strategy`], SIL included), the
+//! `Q_ref` calibration and the cycle report.
+pub mod calibrate;
+pub mod cycle_report;
+pub mod scenario;
+pub mod simulate;
+pub mod strategy;
