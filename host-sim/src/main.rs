@@ -1,18 +1,17 @@
 //! The `hess` command line: argument parsing and printing only; every command is a library call.
 
-use anyhow::{bail, Context, Result};
+use anyhow::{anyhow, bail, Context, Result};
 use clap::{Parser, Subcommand, ValueEnum};
 use hess::config::{self, Preset};
 use hess::cycle::mine::{MineKind, MineParams};
 use hess::cycle::Cycle;
 use hess::io::atomic::{csv_string, write_atomic};
-use hess::plant::supercap::ScConfig;
-use hess::sim::scenario::Scenario;
-use std::path::PathBuf;
-
-// Weight-blob tools (`hess weights …`).
 use hess::io::weights as weights_cli;
 use hess::placeholder_policy;
+use hess::report::text;
+use hess::sim::scenario::{ScenarioInputs, ScenarioSpec};
+use std::io::Write as _;
+use std::path::{Path, PathBuf};
 
 #[derive(Parser)]
 #[command(
@@ -54,8 +53,8 @@ enum Cmd {
         /// Use the paper's like-for-like battery-only costs (Sedan and SUV on CLTC-P) as targets.
         #[arg(long)]
         paper: bool,
-        #[arg(long)]
-        json: bool,
+        #[command(flatten)]
+        json: JsonArg,
     },
     /// Dynamic-programming optimum of one vehicle + SC pack on one cycle (MODEL.md §10).
     Dp(DpArgs),
@@ -76,20 +75,105 @@ enum Cmd {
     },
 }
 
+// ---- Argument groups, each declared once and flattened into the commands that take it ----
+
+/// `--vehicle`: a built-in name or a TOML file.
+#[derive(clap::Args)]
+struct VehicleArg {
+    /// Built-in vehicle (sedan, suv, bus, truck) or a TOML file.
+    #[arg(long)]
+    vehicle: String,
+}
+
+/// `--vehicle --cycle --sc --era`: what [`ScenarioSpec`] loads and validates.
+#[derive(clap::Args)]
+struct ScenarioArgs {
+    #[command(flatten)]
+    vehicle: VehicleArg,
+    #[command(flatten)]
+    cycle: CycleArg,
+    #[command(flatten)]
+    sc: ScArg,
+    #[command(flatten)]
+    era: EraArg,
+}
+
+impl ScenarioArgs {
+    fn spec(&self, soc_sc0: Option<f64>) -> ScenarioSpec<'_> {
+        ScenarioSpec {
+            vehicle: &self.vehicle.vehicle,
+            cycle: self.cycle.cycle.as_deref(),
+            sc: self.sc.sc.as_deref(),
+            era: self.era.era.as_deref(),
+            soc_sc0,
+        }
+    }
+}
+
+/// `--cycle`.
+#[derive(clap::Args)]
+struct CycleArg {
+    /// Built-in cycle or a CSV file (default: the vehicle's default cycle).
+    #[arg(long)]
+    cycle: Option<String>,
+}
+
+/// `--sc`.
+#[derive(clap::Args)]
+struct ScArg {
+    /// SC pack as NsXpY, e.g. 109s1p (simulate: none = battery-only; sil: the paper's size; dp: required).
+    #[arg(long)]
+    sc: Option<String>,
+}
+
+/// `--era`.
+#[derive(clap::Args)]
+struct EraArg {
+    /// Price era (2026, 2030, 2030+; default: the preset's default era).
+    #[arg(long)]
+    era: Option<String>,
+}
+
+/// `--json`.
+#[derive(clap::Args)]
+struct JsonArg {
+    /// Print one JSON object on standard output instead of text.
+    #[arg(long)]
+    json: bool,
+}
+
+/// `--out` (a per-step trace CSV) and `--json`.
+#[derive(clap::Args)]
+struct OutputArgs {
+    /// Write the per-step trace CSV here (atomically).
+    #[arg(long)]
+    out: Option<PathBuf>,
+    #[command(flatten)]
+    json: JsonArg,
+}
+
+/// `--soc-sc0`.
+#[derive(clap::Args)]
+struct SocArg {
+    /// Initial SC state of charge (checked against the preset's SC window).
+    #[arg(long, default_value_t = 0.75)]
+    soc_sc0: f64,
+}
+
 #[derive(Subcommand)]
 enum WeightsCmd {
     /// Fit the placeholder policy (seed 42, about a minute) and write its blob.
     Placeholder {
         #[arg(long, default_value = "firmware-example/weights/placeholder.bin")]
         out: PathBuf,
-        #[arg(long)]
-        json: bool,
+        #[command(flatten)]
+        json: JsonArg,
     },
     /// Validate a blob; print its header, provenance and integer-vs-f32 error.
     Inspect {
         file: PathBuf,
-        #[arg(long)]
-        json: bool,
+        #[command(flatten)]
+        json: JsonArg,
     },
     /// Print a blob's weights as JSON.
     ToJson { file: PathBuf },
@@ -101,37 +185,6 @@ enum WeightsCmd {
     },
 }
 
-fn weights(cmd: WeightsCmd) -> Result<()> {
-    match cmd {
-        WeightsCmd::Placeholder { out, json } => {
-            let (policy, report) = placeholder_policy::fit(&Default::default())?;
-            let n = weights_cli::write_blob(&out, &policy)?;
-            if json {
-                return print_json(&report);
-            }
-            println!(
-                "wrote {} ({n} bytes): test rms {:.4}, max {:.4} of the rating",
-                out.display(),
-                report.test_rms,
-                report.test_max_abs
-            );
-        }
-        WeightsCmd::Inspect { file, json } => {
-            let s = weights_cli::inspect(&file)?;
-            if json {
-                return print_json(&s);
-            }
-            print!("{}", weights_cli::render(&s));
-        }
-        WeightsCmd::ToJson { file } => println!("{}", weights_cli::blob_to_json(&file)?),
-        WeightsCmd::FromJson { json, out } => {
-            let n = weights_cli::json_to_blob(&json, &out)?;
-            println!("wrote {} ({n} bytes)", out.display());
-        }
-    }
-    Ok(())
-}
-
 #[derive(Subcommand)]
 enum PresetsCmd {
     /// List the built-in vehicle presets.
@@ -139,8 +192,8 @@ enum PresetsCmd {
     /// Print a preset (built-in name or file) fully resolved, as TOML (or JSON).
     Show {
         name: String,
-        #[arg(long)]
-        json: bool,
+        #[command(flatten)]
+        json: JsonArg,
     },
 }
 
@@ -153,8 +206,8 @@ enum CycleCmd {
         /// Vehicle whose battery-only P_d gives f_c (default: the cycle's usual vehicle).
         #[arg(long)]
         vehicle: Option<String>,
-        #[arg(long)]
-        json: bool,
+        #[command(flatten)]
+        json: JsonArg,
     },
     /// List the built-in cycles.
     List,
@@ -186,159 +239,90 @@ enum Kind {
 enum SizingCmd {
     /// The Ns range, Np,max per Ns and the candidate count.
     Candidates {
-        #[arg(long)]
-        vehicle: String,
-        #[arg(long)]
-        json: bool,
+        #[command(flatten)]
+        vehicle: VehicleArg,
+        #[command(flatten)]
+        json: JsonArg,
     },
     /// Physicals of one pack: voltages, capacitance, energy, mass, volume, cost per era, ratios.
     Pack {
-        #[arg(long)]
-        vehicle: String,
+        #[command(flatten)]
+        vehicle: VehicleArg,
+        /// SC pack as NsXpY, e.g. 109s1p.
         #[arg(long)]
         sc: String,
-        #[arg(long)]
-        json: bool,
+        #[command(flatten)]
+        json: JsonArg,
     },
 }
 
 #[derive(clap::Args)]
 struct SimulateArgs {
-    /// Built-in vehicle (sedan, suv, bus, truck) or a TOML file.
-    #[arg(long)]
-    vehicle: String,
-    /// Built-in cycle or a CSV file (default: the vehicle's default cycle).
-    #[arg(long)]
-    cycle: Option<String>,
-    /// SC pack, e.g. 109s1p (default: none, battery-only vehicle).
-    #[arg(long)]
-    sc: Option<String>,
+    #[command(flatten)]
+    scenario: ScenarioArgs,
     /// battery-only | constant-split=FRACTION
     #[arg(long, default_value = "battery-only")]
     strategy: String,
-    /// Initial SC state of charge.
-    #[arg(long, default_value_t = 0.75)]
-    soc_sc0: f64,
-    /// Price era (2026, 2030, 2030+; default: the preset's default era).
-    #[arg(long)]
-    era: Option<String>,
-    /// Write the per-step trace CSV here.
-    #[arg(long)]
-    out: Option<PathBuf>,
-    #[arg(long)]
-    json: bool,
+    #[command(flatten)]
+    soc: SocArg,
+    #[command(flatten)]
+    output: OutputArgs,
+}
+
+/// The controller's actor arithmetic.
+#[derive(Clone, Copy, ValueEnum)]
+enum ActorPath {
+    /// The f32 network (the STM32's FPU).
+    F32,
+    /// The quantised integer network.
+    Int,
 }
 
 #[derive(clap::Args)]
 struct SilArgs {
-    /// Built-in vehicle (sedan, suv, bus, truck) or a TOML file.
-    #[arg(long)]
-    vehicle: String,
-    /// Built-in cycle or a CSV file (default: the vehicle's default cycle).
-    #[arg(long)]
-    cycle: Option<String>,
+    #[command(flatten)]
+    scenario: ScenarioArgs,
     /// Controller weights blob (e.g. firmware-example/weights/placeholder.bin).
     #[arg(long)]
     weights: PathBuf,
-    /// SC pack, e.g. 109s1p (default: the paper's size for the vehicle).
-    #[arg(long)]
-    sc: Option<String>,
-    /// Actor arithmetic: f32 or int.
-    #[arg(long, default_value = "f32")]
-    path: String,
-    /// Initial SC state of charge.
-    #[arg(long, default_value_t = 0.75)]
-    soc_sc0: f64,
-    /// Price era (default: the preset's default era).
-    #[arg(long)]
-    era: Option<String>,
-    /// Write the per-step trace CSV here.
-    #[arg(long)]
-    out: Option<PathBuf>,
-    #[arg(long)]
-    json: bool,
-}
-
-fn sil(a: SilArgs) -> Result<()> {
-    let path = match a.path.as_str() {
-        "f32" => controller::Path::F32,
-        "int" => controller::Path::Int,
-        other => bail!("--path {other}: expected f32 or int"),
-    };
-    let (r, stats) = hess::sim::strategy::sil::run(&hess::sim::strategy::sil::SilRun {
-        vehicle: &a.vehicle,
-        cycle: a.cycle.as_deref(),
-        sc: a.sc.as_deref(),
-        weights: &a.weights,
-        soc_sc0: a.soc_sc0,
-        era: a.era.as_deref(),
-        path,
-        record_trace: a.out.is_some(),
-    })?;
-    write_trace(a.out.as_deref(), &r)?;
-    if a.json {
-        return print_json(&r.summary);
-    }
-    let s = &r.summary;
-    print_run_header(s);
-    println!(
-        "  operation cost       {:.3} CNY/100 km over {:.3} km",
-        s.cost_per_100km, s.distance_km
-    );
-    println!(
-        "  SoC_sc               {:.4} → {:.4} (min {:.4}, max {:.4}); plant had to project {} commands",
-        s.soc_sc_initial.unwrap_or(f64::NAN),
-        s.final_soc_sc.unwrap_or(f64::NAN),
-        s.min_soc_sc.unwrap_or(f64::NAN),
-        s.max_soc_sc.unwrap_or(f64::NAN),
-        s.sc_limited_steps
-    );
-    println!(
-        "  controller           {} steps: {} faults, limits active: rating {}, SC current {}, SoC window {}",
-        stats.steps,
-        stats.fault_steps,
-        stats.rating_limited_steps,
-        stats.current_limited_steps,
-        stats.soc_window_limited_steps
-    );
-    Ok(())
+    /// Actor arithmetic.
+    #[arg(long, value_enum, default_value = "f32")]
+    path: ActorPath,
+    #[command(flatten)]
+    soc: SocArg,
+    #[command(flatten)]
+    output: OutputArgs,
 }
 
 #[derive(clap::Args)]
 struct DpArgs {
-    /// Built-in vehicle (sedan, suv, bus, truck) or a TOML file.
-    #[arg(long)]
-    vehicle: String,
-    /// Built-in cycle or a CSV file (default: the vehicle's default cycle).
-    #[arg(long)]
-    cycle: Option<String>,
-    /// SC pack, e.g. 166s1p.
-    #[arg(long)]
-    sc: String,
+    #[command(flatten)]
+    scenario: ScenarioArgs,
     /// Initial SC state of charge.
     #[arg(long, default_value_t = 0.75)]
     soc0: f64,
-    /// Price era (default: the preset's default era).
+    #[command(flatten)]
+    output: OutputArgs,
+}
+
+/// What `hess size` sweeps: one vehicle (with its cycle) or the paper's six scenarios.
+#[derive(clap::Args)]
+#[group(required = true, multiple = false)]
+struct SizeTarget {
+    /// Built-in vehicle or a TOML file.
     #[arg(long)]
-    era: Option<String>,
-    /// Write the re-simulated trajectory (trace CSV) here.
+    vehicle: Option<String>,
+    /// All six scenarios of the paper.
     #[arg(long)]
-    out: Option<PathBuf>,
-    #[arg(long)]
-    json: bool,
+    paper: bool,
 }
 
 #[derive(clap::Args)]
 struct SizeArgs {
-    /// Built-in vehicle or a TOML file (not with --paper).
-    #[arg(long, required_unless_present = "paper", conflicts_with = "paper")]
-    vehicle: Option<String>,
-    /// Built-in cycle or a CSV file (default: the vehicle's default cycle).
-    #[arg(long, conflicts_with = "paper")]
-    cycle: Option<String>,
-    /// All six scenarios of the paper.
-    #[arg(long)]
-    paper: bool,
+    #[command(flatten)]
+    target: SizeTarget,
+    #[command(flatten)]
+    cycle: CycleArg,
     /// Results directory (one file per finished candidate; a rerun resumes).
     #[arg(long, default_value = "results/size")]
     out: PathBuf,
@@ -347,186 +331,232 @@ struct SizeArgs {
     /// capacity-loss reduction is at least (100 − PCT) % of the best candidate's.
     #[arg(long, default_value = hess::sizing::sweep::DEFAULT_RULE)]
     rule: String,
-    /// Price era (default: the preset's default era).
-    #[arg(long)]
-    era: Option<String>,
+    #[command(flatten)]
+    era: EraArg,
     /// Discard finished candidates and start over.
     #[arg(long)]
     fresh: bool,
     /// No progress bar.
     #[arg(long)]
     quiet: bool,
-    #[arg(long)]
-    json: bool,
+    #[command(flatten)]
+    json: JsonArg,
 }
 
-fn print_json<T: serde::Serialize>(v: &T) -> Result<()> {
-    println!("{}", serde_json::to_string_pretty(v)?);
-    Ok(())
+// ---- Output: every byte to stdout goes through `emit`, so a failed write is an error ----
+
+/// Write `text` to standard output. A closed stdout (fd 1 not open) or a failed write (ENOSPC on
+/// `/dev/full`, EIO) is an error, not a panic and not a silent exit 0; a reader that goes away
+/// (EPIPE) still ends the process quietly through the default SIGPIPE disposition set in `main`.
+fn emit(text: &str) -> Result<()> {
+    if STDOUT_CLOSED_AT_START.load(std::sync::atomic::Ordering::Relaxed) {
+        bail!("cannot write to standard output: it was closed when hess started");
+    }
+    let mut out = std::io::stdout().lock();
+    out.write_all(text.as_bytes())
+        .and_then(|()| out.flush())
+        .map_err(|e| anyhow!("cannot write to standard output: {e}"))
+}
+
+/// Whether fd 1 was closed when the process started. Rust's runtime reopens a closed fd 1 on
+/// `/dev/null` before `main`, which would lose the output silently with exit 0; a constructor in
+/// `.init_array` runs before that and records the truth.
+static STDOUT_CLOSED_AT_START: std::sync::atomic::AtomicBool =
+    std::sync::atomic::AtomicBool::new(false);
+
+#[cfg(target_os = "linux")]
+#[used]
+#[link_section = ".init_array"]
+static RECORD_STDOUT_STATE: extern "C" fn() = {
+    extern "C" fn record() {
+        // SAFETY: F_GETFD only queries the descriptor flags of fd 1; no Rust state is touched
+        // except an atomic, which needs no initialisation.
+        let closed = unsafe { libc::fcntl(1, libc::F_GETFD) } == -1;
+        STDOUT_CLOSED_AT_START.store(closed, std::sync::atomic::Ordering::Relaxed);
+    }
+    record
+};
+
+fn emit_json<T: serde::Serialize>(v: &T) -> Result<()> {
+    emit(&format!("{}\n", serde_json::to_string_pretty(v)?))
+}
+
+/// JSON when asked for, else the text renderer's output.
+fn emit_either<T: serde::Serialize>(
+    json: &JsonArg,
+    v: &T,
+    text: impl FnOnce(&T) -> String,
+) -> Result<()> {
+    if json.json {
+        emit_json(v)
+    } else {
+        emit(&text(v))
+    }
 }
 
 /// Write a run's trace CSV if asked (atomically).
-fn write_trace(out: Option<&std::path::Path>, r: &hess::sim::simulate::RunResult) -> Result<()> {
+fn write_trace(out: Option<&Path>, r: &hess::sim::simulate::RunResult) -> Result<()> {
     match out {
         Some(path) => write_atomic(path, csv_string(&r.trace)?.as_bytes()),
         None => Ok(()),
     }
 }
 
-/// The first line of a run's text summary.
-fn print_run_header(s: &hess::sim::simulate::RunSummary) {
-    println!(
-        "{} on {} — {} (SC: {}, era {})",
-        s.vehicle,
-        s.cycle,
-        s.strategy,
-        s.sc.as_deref().unwrap_or("none"),
-        s.era
-    );
-}
+// ---- Commands ----
 
-fn parse_sc(s: &str) -> Result<ScConfig> {
-    Ok(s.parse::<ScConfig>()?)
+fn weights(cmd: WeightsCmd) -> Result<()> {
+    match cmd {
+        WeightsCmd::Placeholder { out, json } => {
+            let (policy, report) = placeholder_policy::fit(&Default::default())?;
+            let n = weights_cli::write_blob(&out, &policy)?;
+            emit_either(&json, &report, |r| {
+                format!(
+                    "wrote {} ({n} bytes): test rms {:.4}, max {:.4} of the rating\n",
+                    out.display(),
+                    r.test_rms,
+                    r.test_max_abs
+                )
+            })
+        }
+        WeightsCmd::Inspect { file, json } => {
+            emit_either(&json, &weights_cli::inspect(&file)?, weights_cli::render)
+        }
+        WeightsCmd::ToJson { file } => emit(&format!("{}\n", weights_cli::blob_to_json(&file)?)),
+        WeightsCmd::FromJson { json, out } => {
+            let n = weights_cli::json_to_blob(&json, &out)?;
+            emit(&format!("wrote {} ({n} bytes)\n", out.display()))
+        }
+    }
 }
 
 fn simulate(a: SimulateArgs) -> Result<()> {
-    let preset = Preset::load(&a.vehicle)?;
-    let cycle = Cycle::load(a.cycle.as_deref().unwrap_or(&preset.default_cycle))?;
-    let sc = a.sc.as_deref().map(parse_sc).transpose()?;
+    let inputs = a.scenario.spec(Some(a.soc.soc_sc0)).load()?;
     let mut strategy = hess::sim::strategy::parse(&a.strategy).map_err(anyhow::Error::msg)?;
-    if sc.is_none() && a.strategy != "battery-only" {
-        bail!("--strategy {} needs an SC pack (--sc NsXp)", a.strategy);
+    if inputs.sc.is_none() && a.strategy != "battery-only" {
+        bail!("--strategy {} needs an SC pack (--sc NsXpY)", a.strategy);
     }
-    if let Some(cfg) = sc {
-        let lo = preset.sc_cell.soc_min;
-        let hi = preset.sc_cell.soc_max;
-        if !(lo..=hi).contains(&a.soc_sc0) {
-            bail!(
-                "--soc-sc0 {} is outside the SC window [{lo}, {hi}] ({cfg})",
-                a.soc_sc0
+    let r = inputs
+        .scenario()?
+        .run(strategy.as_mut(), a.soc.soc_sc0, a.output.out.is_some());
+    write_trace(a.output.out.as_deref(), &r)?;
+    emit_either(&a.output.json, &r.summary, text::run_text)
+}
+
+fn sil(a: SilArgs) -> Result<()> {
+    let path = match a.path {
+        ActorPath::F32 => controller::Path::F32,
+        ActorPath::Int => controller::Path::Int,
+    };
+    let (r, stats) = hess::sim::strategy::sil::run(&hess::sim::strategy::sil::SilRun {
+        vehicle: &a.scenario.vehicle.vehicle,
+        cycle: a.scenario.cycle.cycle.as_deref(),
+        sc: a.scenario.sc.sc.as_deref(),
+        weights: &a.weights,
+        soc_sc0: a.soc.soc_sc0,
+        era: a.scenario.era.era.as_deref(),
+        path,
+        record_trace: a.output.out.is_some(),
+    })?;
+    write_trace(a.output.out.as_deref(), &r)?;
+    if a.output.json.json {
+        return emit_json(&r.summary);
+    }
+    emit(&text::sil_text(&r.summary, &stats))
+}
+
+fn dp(a: DpArgs) -> Result<()> {
+    let inputs: ScenarioInputs = a.scenario.spec(Some(a.soc0)).load()?;
+    let (r, run) = hess::dp::run_dp(
+        &inputs.preset,
+        &inputs.cycle,
+        inputs.require_sc("hess dp")?,
+        a.soc0,
+        Some(&inputs.era.name),
+        a.output.out.is_some(),
+    )?;
+    write_trace(a.output.out.as_deref(), &run)?;
+    emit_either(&a.output.json, &r, text::dp_text)
+}
+
+fn size(a: SizeArgs) -> Result<()> {
+    let opts = hess::sizing::sweep::SizeOptions {
+        out_dir: a.out,
+        rule: a.rule.parse()?,
+        era: a.era.era,
+        fresh: a.fresh,
+        progress: !a.quiet,
+    };
+    let r = match (a.target.paper, a.target.vehicle) {
+        (true, _) => {
+            if a.cycle.cycle.is_some() {
+                bail!("--cycle cannot be used with --paper (each scenario has its own cycle)");
+            }
+            hess::sizing::sweep::run_paper(&opts)?
+        }
+        (false, Some(v)) => vec![hess::sizing::sweep::run_vehicle(
+            &v,
+            a.cycle.cycle.as_deref(),
+            &opts,
+        )?],
+        (false, None) => bail!("give --vehicle V or --paper"),
+    };
+    emit_either(&a.json, &r, |r| text::size_text(r))
+}
+
+fn calibrate(target: &[String], paper: bool, json: &JsonArg) -> Result<()> {
+    let mut targets = target
+        .iter()
+        .map(|t| t.parse())
+        .collect::<Result<Vec<hess::sim::calibrate::Target>>>()?;
+    if paper {
+        for sc in hess::paper::SCENARIOS
+            .iter()
+            .filter(|s| !s.stand_in && s.vehicle != "truck")
+        {
+            targets.push(
+                format!(
+                    "{}:{}:{}",
+                    sc.vehicle, sc.cycle, sc.battery_only_cost_per_100km
+                )
+                .parse()?,
             );
         }
     }
-    let scen = Scenario::new(&preset, &cycle, sc, a.era.as_deref())?;
-    let r = scen.run(strategy.as_mut(), a.soc_sc0, a.out.is_some());
-    write_trace(a.out.as_deref(), &r)?;
-    if a.json {
-        return print_json(&r.summary);
-    }
-    let s = &r.summary;
-    print_run_header(s);
-    println!(
-        "  distance             {:.3} km over {} s",
-        s.distance_km, s.duration_s
-    );
-    println!("  energy demand        {:.4} kWh (traction {:.4}, regen {:.4}); drawn from storage {:.4} kWh", s.energy_demand_kwh, s.energy_traction_kwh, s.energy_regen_kwh, s.energy_internal_kwh);
-    println!(
-        "  losses               battery {:.4} kWh, SC {:.4} kWh, DC/DC {:.4} kWh",
-        s.loss_battery_kwh, s.loss_sc_kwh, s.loss_dcdc_kwh
-    );
-    println!(
-        "  peak demand          {:.2} kW (battery {:.2} kW)",
-        s.peak_demand_kw, s.peak_battery_kw
-    );
-    println!(
-        "  pack-limit steps     {} (shortfall {:.5} kWh)",
-        s.over_limit_steps, s.shortfall_kwh
-    );
-    println!(
-        "  motor trace miss     {} steps ({:.5} kWh); friction braking {:.4} kWh",
-        s.trace_miss_steps, s.trace_miss_kwh, s.friction_brake_kwh
-    );
-    println!(
-        "  cell terminal V      min {:.4} V, max {:.4} V ({} steps outside the window)",
-        s.min_cell_terminal_v, s.max_cell_terminal_v, s.cell_voltage_violation_steps
-    );
-    if let (Some(a0), Some(a1)) = (s.soc_sc_initial, s.final_soc_sc) {
-        println!(
-            "  SoC_sc               {a0:.4} → {a1:.4} (min {:.4}, max {:.4}); SC limited {} steps",
-            s.min_soc_sc.unwrap_or(f64::NAN),
-            s.max_soc_sc.unwrap_or(f64::NAN),
-            s.sc_limited_steps
-        );
-    }
-    println!(
-        "  SoC_bat              {:.4} → {:.4}",
-        s.soc_bat_initial, s.soc_bat_final
-    );
-    println!("  capacity loss        {:.4e} %", s.capacity_loss_pct);
-    println!(
-        "  operation cost       {:.3} CNY/100 km = traction {:.3} + loss {:.3} + degradation {:.3}",
-        s.cost_per_100km,
-        s.cost_traction_per_100km,
-        s.cost_loss_per_100km,
-        s.cost_degradation_per_100km
-    );
-    if s.flagged {
-        println!("  FLAGGED: the demand was not fully met (pack limit or motor envelope); see the counts above");
-    }
-    Ok(())
+    emit_either(
+        json,
+        &hess::sim::calibrate::fit_q_ref(&targets)?,
+        text::calibrate_text,
+    )
 }
 
-fn run(cli: Cli) -> Result<()> {
-    match cli.cmd {
-        Cmd::Presets {
-            cmd: PresetsCmd::List,
-        } => {
-            for n in config::builtin_names() {
-                let p = Preset::load(n)?;
-                println!(
-                    "{n:6} {} (default cycle {})",
-                    p.description, p.default_cycle
-                );
-            }
+fn cycle(cmd: CycleCmd) -> Result<()> {
+    match cmd {
+        CycleCmd::List => {
+            let list: Vec<(&str, &str)> = Cycle::builtin_names()
+                .iter()
+                .map(|n| (*n, Cycle::builtin_description(n).unwrap_or("")))
+                .collect();
+            emit(&text::cycle_list_text(&list))
         }
-        Cmd::Presets {
-            cmd: PresetsCmd::Show { name, json },
-        } => {
-            let p = Preset::load(&name)?;
-            if json {
-                print_json(&p)?;
-            } else {
-                print!("{}", p.to_toml_string());
-            }
-        }
-        Cmd::Cycle {
-            cmd: CycleCmd::List,
-        } => {
-            for n in Cycle::builtin_names() {
-                println!("{n:15} {}", Cycle::builtin_description(n).unwrap_or(""));
-            }
-        }
-        Cmd::Cycle {
-            cmd:
-                CycleCmd::Stats {
-                    cycle,
-                    vehicle,
-                    json,
-                },
+        CycleCmd::Stats {
+            cycle,
+            vehicle,
+            json,
         } => {
             let c = Cycle::load(&cycle)?;
             let v = vehicle.unwrap_or_else(|| {
                 hess::sim::cycle_report::default_vehicle_for(&c.name).to_string()
             });
             let r = hess::sim::cycle_report::cycle_report(&c, &Preset::load(&v)?)?;
-            if json {
-                print_json(&r)?;
-            } else {
-                let s = &r.stats;
-                println!("{}: {} s, {:.3} km, max {:.2} km/h, mean {:.2} km/h, stopped {} s, f_c {:.2} mHz ({} battery-only P_d)",
-                    r.cycle, s.duration_s, s.distance_km, s.max_speed_kmh, s.mean_speed_kmh, s.stop_time_s, r.f_c_mhz, r.f_c_vehicle);
-            }
+            emit_either(&json, &r, text::cycle_stats_text)
         }
-        Cmd::Cycle {
-            cmd:
-                CycleCmd::Mine {
-                    kind,
-                    grade_pct,
-                    leg_km,
-                    speed_kmh,
-                    payload_kg,
-                    out,
-                },
+        CycleCmd::Mine {
+            kind,
+            grade_pct,
+            leg_km,
+            speed_kmh,
+            payload_kg,
+            out,
         } => {
             let mut p = MineParams::defaults(match kind {
                 Kind::Uphill => MineKind::Uphill,
@@ -546,177 +576,78 @@ fn run(cli: Cli) -> Result<()> {
             }
             let csv = hess::cycle::mine::to_csv(&hess::cycle::mine::generate(&p)?);
             match out {
-                Some(path) => write_atomic(&path, csv.as_bytes())?,
-                None => print!("{csv}"),
+                Some(path) => write_atomic(&path, csv.as_bytes()),
+                None => emit(&csv),
             }
         }
-        Cmd::Simulate(a) => simulate(a)?,
-        Cmd::Sil(a) => sil(a)?,
-        Cmd::Weights { cmd } => weights(cmd)?,
+    }
+}
+
+fn run(cli: Cli) -> Result<()> {
+    match cli.cmd {
+        Cmd::Presets {
+            cmd: PresetsCmd::List,
+        } => {
+            let presets = config::builtin_names()
+                .map(Preset::load)
+                .collect::<Result<Vec<_>, _>>()?;
+            emit(&text::presets_list_text(&presets))
+        }
+        Cmd::Presets {
+            cmd: PresetsCmd::Show { name, json },
+        } => emit_either(&json, &Preset::load(&name)?, Preset::to_toml_string),
+        Cmd::Cycle { cmd } => cycle(cmd),
+        Cmd::Simulate(a) => simulate(a),
+        Cmd::Sil(a) => sil(a),
+        Cmd::Weights { cmd } => weights(cmd),
         Cmd::Sizing {
             cmd: SizingCmd::Candidates { vehicle, json },
-        } => {
-            let c = hess::sizing::candidates(&Preset::load(&vehicle)?);
-            if json {
-                print_json(&c)?;
-            } else {
-                println!(
-                    "{}: Ns in [{}, {}], {} candidates",
-                    c.vehicle, c.ns_min, c.ns_max, c.count
-                );
-                let listed: Vec<String> = c
-                    .np_max
-                    .iter()
-                    .map(|(ns, np)| format!("{ns}s:{np}"))
-                    .collect();
-                println!("Np,max per Ns: {}", listed.join(" "));
-            }
-        }
+        } => emit_either(
+            &json,
+            &hess::sizing::candidates(&Preset::load(&vehicle.vehicle)?),
+            text::candidates_text,
+        ),
         Cmd::Sizing {
             cmd: SizingCmd::Pack { vehicle, sc, json },
         } => {
-            let ph = hess::sizing::pack_physicals(&Preset::load(&vehicle)?, parse_sc(&sc)?);
-            if json {
-                print_json(&ph)?;
-            } else {
-                println!(
-                    "{} {} ({} cells){}",
-                    ph.vehicle,
-                    ph.sc,
-                    ph.cells,
-                    if ph.within_ns_range && ph.within_np_max {
-                        ""
-                    } else {
-                        " — NOT a feasible candidate of MODEL.md §9"
-                    }
-                );
-                println!("  voltage      {:.2} … {:.2} V", ph.v_min_v, ph.v_max_v);
-                println!(
-                    "  capacitance  {:.3} F, resistance {:.4} Ω",
-                    ph.capacitance_f, ph.r_ohm
-                );
-                println!(
-                    "  energy       {:.4} kWh (stored, 3.3 Wh/cell)",
-                    ph.stored_energy_kwh
-                );
-                println!(
-                    "  mass         {:.2} kg ({:.1} % of the battery's {:.1} kg)",
-                    ph.mass_kg, ph.mass_ratio_pct, ph.battery_mass_kg
-                );
-                println!(
-                    "  volume       {:.4} m³ ({:.1} % of the battery's {:.4} m³)",
-                    ph.volume_m3, ph.volume_ratio_pct, ph.battery_volume_m3
-                );
-                for e in &ph.cost {
-                    println!(
-                        "  cost {:6}  {:.0} CNY ({:.2} % of the battery asset value)",
-                        e.era, e.sc_cost_cny, e.sc_cost_ratio_pct
-                    );
-                }
-            }
+            let sc = sc.parse().with_context(|| format!("--sc {sc}"))?;
+            emit_either(
+                &json,
+                &hess::sizing::pack_physicals(&Preset::load(&vehicle.vehicle)?, sc),
+                text::pack_text,
+            )
         }
         Cmd::Calibrate {
             target,
             paper,
             json,
-        } => {
-            let mut targets = target
-                .iter()
-                .map(|t| t.parse())
-                .collect::<Result<Vec<hess::sim::calibrate::Target>>>()?;
-            if paper {
-                for sc in hess::paper::SCENARIOS
-                    .iter()
-                    .filter(|s| !s.stand_in && s.vehicle != "truck")
-                {
-                    targets.push(
-                        format!(
-                            "{}:{}:{}",
-                            sc.vehicle, sc.cycle, sc.battery_only_cost_per_100km
-                        )
-                        .parse()?,
-                    );
-                }
-            }
-            let f = hess::sim::calibrate::fit_q_ref(&targets)?;
-            if json {
-                print_json(&f)?;
-            } else {
-                println!(
-                    "Q_ref: default {} → fitted {:.6} (rms relative error {:.3} %)",
-                    f.q_ref_default, f.q_ref_fit, f.rms_rel_error_pct
-                );
-                for r in &f.rows {
-                    println!(
-                        "  {:6} {:15} target {:8.3}  default {:8.3}  fitted {:8.3} ({:+.2} %)",
-                        r.vehicle, r.cycle, r.target, r.at_default, r.at_fit, r.diff_pct_at_fit
-                    );
-                }
-                println!("To use it: put `q_ref = {:.6}` under `[aging]` in a preset file (MODEL.md §15: not a default).", f.q_ref_fit);
-            }
-        }
-        Cmd::Dp(a) => {
-            let preset = Preset::load(&a.vehicle)?;
-            let cycle = Cycle::load(a.cycle.as_deref().unwrap_or(&preset.default_cycle))?;
-            let (r, run) = hess::dp::run_dp(
-                &preset,
-                &cycle,
-                parse_sc(&a.sc)?,
-                a.soc0,
-                a.era.as_deref(),
-                a.out.is_some(),
-            )?;
-            write_trace(a.out.as_deref(), &run)?;
-            if a.json {
-                print_json(&r)?;
-            } else {
-                print!("{}", hess::report::text::dp_text(&r));
-            }
-        }
-        Cmd::Size(a) => {
-            let opts = hess::sizing::sweep::SizeOptions {
-                out_dir: a.out,
-                rule: a.rule.parse()?,
-                era: a.era,
-                fresh: a.fresh,
-                progress: !a.quiet,
-            };
-            let r = match (a.paper, a.vehicle) {
-                (true, _) => hess::sizing::sweep::run_paper(&opts)?,
-                (false, Some(v)) => vec![hess::sizing::sweep::run_vehicle(
-                    &v,
-                    a.cycle.as_deref(),
-                    &opts,
-                )?],
-                (false, None) => bail!("give --vehicle V or --paper"),
-            };
-            if a.json {
-                print_json(&r)?;
-            } else {
-                print!("{}", hess::report::text::size_text(&r));
-            }
-        }
+        } => calibrate(&target, paper, &json),
+        Cmd::Dp(a) => dp(a),
+        Cmd::Size(a) => size(a),
         Cmd::Reproduce { out, skip_sizing } => {
             let r = hess::report::reproduce_with(&out, !skip_sizing)
                 .with_context(|| format!("reproduce into {}", out.display()))?;
-            for f in &r.files {
-                println!("wrote {}/{f}", r.out_dir);
-            }
+            let listed: String = r
+                .files
+                .iter()
+                .map(|f| format!("wrote {}/{f}\n", r.out_dir))
+                .collect();
+            emit(&listed)
         }
     }
-    Ok(())
 }
 
 fn main() {
     // Behave like other command-line tools when the reader goes away (`hess … | head`): die
-    // quietly on SIGPIPE instead of panicking inside println!.
+    // quietly on SIGPIPE instead of reporting EPIPE.
     #[cfg(unix)]
     // SAFETY: called before any other thread exists; restores the default disposition.
     unsafe {
         libc::signal(libc::SIGPIPE, libc::SIG_DFL);
     }
     if let Err(e) = run(Cli::parse()) {
-        eprintln!("error: {e:#}");
+        // stderr may be gone too: the exit code still tells.
+        let _ = writeln!(std::io::stderr(), "error: {e:#}");
         std::process::exit(1);
     }
 }

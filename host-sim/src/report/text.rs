@@ -1,9 +1,246 @@
 //! Text renderers of the command results: what `hess` prints without `--json`. They live in the
 //! library (not the CLI) so `reproduce`, tests and bindings print the same text.
 
+use crate::config::Preset;
 use crate::dp;
+use crate::sim::calibrate::Fit;
+use crate::sim::cycle_report::CycleReport;
+use crate::sim::simulate::RunSummary;
+use crate::sim::strategy::sil::SilStats;
 use crate::sizing::sweep::{CandidateResult, ScenarioResult};
+use crate::sizing::{Candidates, PackPhysicals};
 use std::fmt::Write as _;
+
+/// The first line of a run's text summary.
+fn run_header(t: &mut String, s: &RunSummary) {
+    let _ = writeln!(
+        t,
+        "{} on {} — {} (SC: {}, era {})",
+        s.vehicle,
+        s.cycle,
+        s.strategy,
+        s.sc.as_deref().unwrap_or("none"),
+        s.era
+    );
+}
+
+/// `hess simulate`: energies, losses, limits, SoC, capacity loss and the cost split.
+pub fn run_text(s: &RunSummary) -> String {
+    let mut t = String::new();
+    run_header(&mut t, s);
+    let _ = writeln!(
+        t,
+        "  distance             {:.3} km over {} s",
+        s.distance_km, s.duration_s
+    );
+    let _ = writeln!(
+        t,
+        "  energy demand        {:.4} kWh (traction {:.4}, regen {:.4}); drawn from storage {:.4} kWh",
+        s.energy_demand_kwh, s.energy_traction_kwh, s.energy_regen_kwh, s.energy_internal_kwh
+    );
+    let _ = writeln!(
+        t,
+        "  losses               battery {:.4} kWh, SC {:.4} kWh, DC/DC {:.4} kWh",
+        s.loss_battery_kwh, s.loss_sc_kwh, s.loss_dcdc_kwh
+    );
+    let _ = writeln!(
+        t,
+        "  peak demand          {:.2} kW (battery {:.2} kW)",
+        s.peak_demand_kw, s.peak_battery_kw
+    );
+    let _ = writeln!(
+        t,
+        "  pack-limit steps     {} (shortfall {:.5} kWh)",
+        s.over_limit_steps, s.shortfall_kwh
+    );
+    let _ = writeln!(
+        t,
+        "  motor trace miss     {} steps ({:.5} kWh); friction braking {:.4} kWh",
+        s.trace_miss_steps, s.trace_miss_kwh, s.friction_brake_kwh
+    );
+    let _ = writeln!(
+        t,
+        "  cell terminal V      min {:.4} V, max {:.4} V ({} steps outside the window)",
+        s.min_cell_terminal_v, s.max_cell_terminal_v, s.cell_voltage_violation_steps
+    );
+    if let (Some(a0), Some(a1)) = (s.soc_sc_initial, s.final_soc_sc) {
+        let _ = writeln!(
+            t,
+            "  SoC_sc               {a0:.4} → {a1:.4} (min {:.4}, max {:.4}); SC limited {} steps",
+            s.min_soc_sc.unwrap_or(f64::NAN),
+            s.max_soc_sc.unwrap_or(f64::NAN),
+            s.sc_limited_steps
+        );
+    }
+    let _ = writeln!(
+        t,
+        "  SoC_bat              {:.4} → {:.4}",
+        s.soc_bat_initial, s.soc_bat_final
+    );
+    let _ = writeln!(t, "  capacity loss        {:.4e} %", s.capacity_loss_pct);
+    let _ = writeln!(
+        t,
+        "  operation cost       {:.3} CNY/100 km = traction {:.3} + loss {:.3} + degradation {:.3}",
+        s.cost_per_100km,
+        s.cost_traction_per_100km,
+        s.cost_loss_per_100km,
+        s.cost_degradation_per_100km
+    );
+    if s.flagged {
+        let _ = writeln!(
+            t,
+            "  FLAGGED: the demand was not fully met (pack limit or motor envelope); see the counts above"
+        );
+    }
+    t
+}
+
+/// `hess sil`: the cost, the SC trajectory and the controller's own counters.
+pub fn sil_text(s: &RunSummary, stats: &SilStats) -> String {
+    let mut t = String::new();
+    run_header(&mut t, s);
+    let _ = writeln!(
+        t,
+        "  operation cost       {:.3} CNY/100 km over {:.3} km",
+        s.cost_per_100km, s.distance_km
+    );
+    let _ = writeln!(
+        t,
+        "  SoC_sc               {:.4} → {:.4} (min {:.4}, max {:.4}); plant had to project {} commands",
+        s.soc_sc_initial.unwrap_or(f64::NAN),
+        s.final_soc_sc.unwrap_or(f64::NAN),
+        s.min_soc_sc.unwrap_or(f64::NAN),
+        s.max_soc_sc.unwrap_or(f64::NAN),
+        s.sc_limited_steps
+    );
+    let _ = writeln!(
+        t,
+        "  controller           {} steps: {} faults, limits active: rating {}, SC current {}, SoC window {}",
+        stats.steps,
+        stats.fault_steps,
+        stats.rating_limited_steps,
+        stats.current_limited_steps,
+        stats.soc_window_limited_steps
+    );
+    t
+}
+
+/// `hess presets list`: one line per built-in preset.
+pub fn presets_list_text(presets: &[Preset]) -> String {
+    let mut t = String::new();
+    for p in presets {
+        let _ = writeln!(
+            t,
+            "{:6} {} (default cycle {})",
+            p.name, p.description, p.default_cycle
+        );
+    }
+    t
+}
+
+/// `hess cycle list`: name and description of each built-in cycle.
+pub fn cycle_list_text(cycles: &[(&str, &str)]) -> String {
+    let mut t = String::new();
+    for (n, d) in cycles {
+        let _ = writeln!(t, "{n:15} {d}");
+    }
+    t
+}
+
+/// `hess cycle stats`.
+pub fn cycle_stats_text(r: &CycleReport) -> String {
+    let s = &r.stats;
+    format!(
+        "{}: {} s, {:.3} km, max {:.2} km/h, mean {:.2} km/h, stopped {} s, f_c {:.2} mHz ({} battery-only P_d)\n",
+        r.cycle, s.duration_s, s.distance_km, s.max_speed_kmh, s.mean_speed_kmh, s.stop_time_s, r.f_c_mhz, r.f_c_vehicle
+    )
+}
+
+/// `hess sizing candidates`.
+pub fn candidates_text(c: &Candidates) -> String {
+    let listed: Vec<String> = c
+        .np_max
+        .iter()
+        .map(|(ns, np)| format!("{ns}s:{np}"))
+        .collect();
+    format!(
+        "{}: Ns in [{}, {}], {} candidates\nNp,max per Ns: {}\n",
+        c.vehicle,
+        c.ns_min,
+        c.ns_max,
+        c.count,
+        listed.join(" ")
+    )
+}
+
+/// `hess sizing pack`.
+pub fn pack_text(ph: &PackPhysicals) -> String {
+    let mut t = String::new();
+    let _ = writeln!(
+        t,
+        "{} {} ({} cells){}",
+        ph.vehicle,
+        ph.sc,
+        ph.cells,
+        if ph.within_ns_range && ph.within_np_max {
+            ""
+        } else {
+            " — NOT a feasible candidate of MODEL.md §9"
+        }
+    );
+    let _ = writeln!(t, "  voltage      {:.2} … {:.2} V", ph.v_min_v, ph.v_max_v);
+    let _ = writeln!(
+        t,
+        "  capacitance  {:.3} F, resistance {:.4} Ω",
+        ph.capacitance_f, ph.r_ohm
+    );
+    let _ = writeln!(
+        t,
+        "  energy       {:.4} kWh (stored, 3.3 Wh/cell)",
+        ph.stored_energy_kwh
+    );
+    let _ = writeln!(
+        t,
+        "  mass         {:.2} kg ({:.1} % of the battery's {:.1} kg)",
+        ph.mass_kg, ph.mass_ratio_pct, ph.battery_mass_kg
+    );
+    let _ = writeln!(
+        t,
+        "  volume       {:.4} m³ ({:.1} % of the battery's {:.4} m³)",
+        ph.volume_m3, ph.volume_ratio_pct, ph.battery_volume_m3
+    );
+    for e in &ph.cost {
+        let _ = writeln!(
+            t,
+            "  cost {:6}  {:.0} CNY ({:.2} % of the battery asset value)",
+            e.era, e.sc_cost_cny, e.sc_cost_ratio_pct
+        );
+    }
+    t
+}
+
+/// `hess calibrate`.
+pub fn calibrate_text(f: &Fit) -> String {
+    let mut t = String::new();
+    let _ = writeln!(
+        t,
+        "Q_ref: default {} → fitted {:.6} (rms relative error {:.3} %)",
+        f.q_ref_default, f.q_ref_fit, f.rms_rel_error_pct
+    );
+    for r in &f.rows {
+        let _ = writeln!(
+            t,
+            "  {:6} {:15} target {:8.3}  default {:8.3}  fitted {:8.3} ({:+.2} %)",
+            r.vehicle, r.cycle, r.target, r.at_default, r.at_fit, r.diff_pct_at_fit
+        );
+    }
+    let _ = writeln!(
+        t,
+        "To use it: put `q_ref = {:.6}` under `[aging]` in a preset file (MODEL.md §15: not a default).",
+        f.q_ref_fit
+    );
+    t
+}
 
 /// Human-readable summary of sweeps (`hess size`).
 pub fn size_text(results: &[ScenarioResult]) -> String {

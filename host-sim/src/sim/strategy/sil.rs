@@ -6,13 +6,11 @@
 //! produce the command. The plant still projects the command, so a limiter bug shows up as
 //! `sc_limited_steps > 0` in the summary rather than as a broken SoC window.
 
-use crate::config::Preset;
-use crate::plant::supercap::ScConfig;
 use crate::plant::Plant;
-use crate::sim::scenario::Scenario;
+use crate::sim::scenario::ScenarioSpec;
 use crate::sim::simulate::RunResult;
 use crate::sim::strategy::{Observation, Strategy};
-use anyhow::{anyhow, bail, Context, Result};
+use anyhow::{anyhow, Context, Result};
 use controller::weights::{self, Policy};
 use controller::{Limiter, LimiterConfig, Measurement, Path as CtrlPath, QuantActor};
 use serde::Serialize;
@@ -158,29 +156,25 @@ pub fn paper_sc_for(vehicle: &str) -> Option<&'static str> {
 
 /// Run the controller against the plant; the summary has the keys of `hess simulate`.
 pub fn run(r: &SilRun<'_>) -> Result<(RunResult, SilStats)> {
-    let preset = Preset::load(r.vehicle)?;
-    let cycle = crate::cycle::Cycle::load(r.cycle.unwrap_or(&preset.default_cycle))?;
-    let sc_text = match r.sc {
-        Some(s) => s.to_owned(),
-        None => paper_sc_for(r.vehicle)
-            .ok_or_else(|| {
-                anyhow!(
-                    "--vehicle {}: no default SC size, give --sc NsXp",
-                    r.vehicle
-                )
-            })?
-            .to_owned(),
+    let sc = match r.sc {
+        Some(s) => s,
+        None => paper_sc_for(r.vehicle).ok_or_else(|| {
+            anyhow!(
+                "--vehicle {}: no default SC size, give --sc NsXpY",
+                r.vehicle
+            )
+        })?,
     };
-    let sc: ScConfig = sc_text.parse()?;
-    let (lo, hi) = (preset.sc_cell.soc_min, preset.sc_cell.soc_max);
-    if !(lo..=hi).contains(&r.soc_sc0) {
-        bail!(
-            "--soc-sc0 {} is outside the SC window [{lo}, {hi}]",
-            r.soc_sc0
-        );
+    let inputs = ScenarioSpec {
+        vehicle: r.vehicle,
+        cycle: r.cycle,
+        sc: Some(sc),
+        era: r.era,
+        soc_sc0: Some(r.soc_sc0),
     }
+    .load()?;
     let mut sil = Sil::from_file(r.weights, r.path)?;
-    let scen = Scenario::new(&preset, &cycle, Some(sc), r.era)?;
+    let scen = inputs.scenario()?;
     // The strategy cannot report errors from `reset`; refuse a bad converter/pack here instead.
     let cfg = Sil::limiter_config(&scen.plant).ok_or_else(|| anyhow!("SIL needs an SC pack"))?;
     Limiter::new(cfg).map_err(|e| anyhow!("{}: invalid controller limits: {e:?}", r.vehicle))?;
