@@ -72,6 +72,9 @@ enum Cmd {
         /// Skip the SC sizing sweep (3,700 DP passes, minutes); the DP table and Fig. 5/8 remain.
         #[arg(long)]
         skip_sizing: bool,
+        /// Also rewrite the generated result blocks of this README from the fresh results.
+        #[arg(long)]
+        readme: Option<PathBuf>,
     },
 }
 
@@ -624,14 +627,24 @@ fn run(cli: Cli) -> Result<()> {
         } => calibrate(&target, paper, &json),
         Cmd::Dp(a) => dp(a),
         Cmd::Size(a) => size(a),
-        Cmd::Reproduce { out, skip_sizing } => {
+        Cmd::Reproduce {
+            out,
+            skip_sizing,
+            readme,
+        } => {
             let r = hess::report::reproduce_with(&out, !skip_sizing)
                 .with_context(|| format!("reproduce into {}", out.display()))?;
-            let listed: String = r
+            let mut listed: String = r
                 .files
                 .iter()
                 .map(|f| format!("wrote {}/{f}\n", r.out_dir))
                 .collect();
+            if let Some(path) = readme {
+                let text = std::fs::read_to_string(&path)
+                    .with_context(|| format!("reading {}", path.display()))?;
+                write_atomic(&path, hess::report::readme::splice(&text, &out)?.as_bytes())?;
+                listed.push_str(&format!("updated {}\n", path.display()));
+            }
             emit(&listed)
         }
     }

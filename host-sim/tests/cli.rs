@@ -403,6 +403,18 @@ fn reproduce_main_job() {
     ok_stdout(&["reproduce", "--out", out.to_str().unwrap()]);
     let report = std::fs::read_to_string(out.join("report.md")).unwrap();
     assert!(report.contains("paper"));
+    // The README's result tables are generated from these files and must match them.
+    let readme_path = concat!(env!("CARGO_MANIFEST_DIR"), "/../README.md");
+    let readme = std::fs::read_to_string(readme_path).unwrap();
+    assert!(
+        hess::report::readme::blocks(&readme).len() >= 3,
+        "README lost its generated result blocks"
+    );
+    let fresh = hess::report::readme::splice(&readme, &out).unwrap();
+    assert!(
+        fresh == readme,
+        "README result tables are stale: run `hess reproduce --out results --readme README.md`"
+    );
     for entry in std::fs::read_dir(&out).unwrap() {
         let p = entry.unwrap().path();
         if p.is_file() {
