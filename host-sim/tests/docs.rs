@@ -1,0 +1,463 @@
+//! The documentation against the code, so neither can drift from the other:
+//! - `docs/MODEL.md` has every section §1–§15 that the code cites, and every "MODEL.md §N" in the
+//!   code, the presets and the READMEs names a section that exists;
+//! - every relative link in `docs/*.md` points to an existing file, a linked Rust item (`` [`Type::fn`](file.rs) ``)
+//!   is defined in that file, and an in-page anchor names a heading;
+//! - every preset key named in `docs/MODEL.md` exists, and a quoted default (`` `key = value` ``)
+//!   equals the value in `host-sim/presets/common.toml`;
+//! - host-sim's layers use only the layers `docs/ARCHITECTURE.md` allows.
+
+use std::collections::BTreeSet;
+use std::path::{Path, PathBuf};
+
+fn repo() -> PathBuf {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
+    root.canonicalize().unwrap_or(root)
+}
+
+/// `p` relative to the repository, for messages.
+fn rel(p: &Path) -> String {
+    let root = repo();
+    p.strip_prefix(&root).unwrap_or(p).display().to_string()
+}
+
+fn read(p: &Path) -> String {
+    std::fs::read_to_string(p).unwrap_or_else(|e| panic!("{}: {e}", p.display()))
+}
+
+/// Files under `dir` (recursively) whose name ends with one of `exts`.
+fn files(dir: &Path, exts: &[&str], out: &mut Vec<PathBuf>) {
+    let Ok(entries) = std::fs::read_dir(dir) else {
+        return;
+    };
+    for e in entries.flatten() {
+        let p = e.path();
+        if p.is_dir() {
+            if p.file_name().is_some_and(|n| n == "target") {
+                continue;
+            }
+            files(&p, exts, out);
+        } else if exts
+            .iter()
+            .any(|x| p.to_string_lossy().ends_with(&format!(".{x}")))
+        {
+            out.push(p);
+        }
+    }
+}
+
+/// GitHub's anchor of a Markdown heading.
+fn slug(heading: &str) -> String {
+    heading
+        .trim()
+        .to_lowercase()
+        .chars()
+        .filter_map(|c| match c {
+            ' ' => Some('-'),
+            c if c.is_alphanumeric() || c == '-' || c == '_' => Some(c),
+            _ => None,
+        })
+        .collect()
+}
+
+/// (level, text) of every heading outside code blocks.
+fn headings(md: &str) -> Vec<(usize, String)> {
+    let mut fenced = false;
+    let mut out = Vec::new();
+    for line in md.lines() {
+        if line.starts_with("```") {
+            fenced = !fenced;
+            continue;
+        }
+        if fenced {
+            continue;
+        }
+        let level = line.chars().take_while(|&c| c == '#').count();
+        if level > 0 && line[level..].starts_with(' ') {
+            out.push((level, line[level + 1..].to_string()));
+        }
+    }
+    out
+}
+
+/// The section numbers ("3", "10.1") of MODEL.md's headings.
+fn model_sections() -> BTreeSet<String> {
+    headings(&read(&repo().join("docs/MODEL.md")))
+        .into_iter()
+        .filter_map(|(_, h)| {
+            let num: String = h
+                .chars()
+                .take_while(|c| c.is_ascii_digit() || *c == '.')
+                .collect();
+            let num = num.trim_end_matches('.').to_string();
+            (!num.is_empty()).then_some(num)
+        })
+        .collect()
+}
+
+#[test]
+fn model_md_has_the_cited_section_numbering() {
+    let have = model_sections();
+    for n in 1..=15 {
+        assert!(have.contains(&n.to_string()), "docs/MODEL.md has no §{n}");
+    }
+}
+
+#[test]
+fn every_model_md_citation_names_an_existing_section() {
+    let have = model_sections();
+    let root = repo();
+    let mut all = Vec::new();
+    for dir in [
+        "host-sim/src",
+        "host-sim/tests",
+        "host-sim/benches",
+        "host-sim/presets",
+        "controller",
+        "tests",
+        "trainer",
+        "firmware-example/src",
+        "scripts",
+    ] {
+        files(&root.join(dir), &["rs", "toml", "md"], &mut all);
+    }
+    all.push(root.join("README.md"));
+    all.push(root.join("firmware-example/README.md"));
+    let mut bad = Vec::new();
+    let mut count = 0;
+    for f in &all {
+        for (i, line) in read(f).lines().enumerate() {
+            let Some(at) = line.find("MODEL.md") else {
+                continue;
+            };
+            let rest = &line[at..];
+            for part in rest.split('§').skip(1) {
+                let num: String = part
+                    .chars()
+                    .take_while(|c| c.is_ascii_digit() || *c == '.')
+                    .collect();
+                let num = num.trim_end_matches('.');
+                if num.is_empty() {
+                    continue;
+                }
+                count += 1;
+                if !have.contains(num) {
+                    bad.push(format!("{}:{}: §{num}", rel(f), i + 1));
+                }
+            }
+        }
+    }
+    assert!(
+        count > 100,
+        "only {count} citations found: is the scan broken?"
+    );
+    assert!(
+        bad.is_empty(),
+        "citations of missing sections:\n{}",
+        bad.join("\n")
+    );
+}
+
+/// `[text](target)` links of a Markdown text, outside code blocks.
+fn links(md: &str) -> Vec<(usize, String, String)> {
+    let mut out = Vec::new();
+    let mut fenced = false;
+    for (i, line) in md.lines().enumerate() {
+        if line.starts_with("```") {
+            fenced = !fenced;
+        }
+        if fenced {
+            continue;
+        }
+        let mut rest = line;
+        while let Some(mid) = rest.find("](") {
+            let Some(open) = rest[..mid].rfind('[') else {
+                rest = &rest[mid + 2..];
+                continue;
+            };
+            let Some(close) = rest[mid + 2..].find(')') else {
+                break;
+            };
+            let text = rest[open + 1..mid].to_string();
+            let target = rest[mid + 2..mid + 2 + close].to_string();
+            out.push((i + 1, text, target));
+            rest = &rest[mid + 2 + close..];
+        }
+    }
+    out
+}
+
+fn is_ident_char(c: char) -> bool {
+    c.is_alphanumeric() || c == '_'
+}
+
+/// `word` occurs in `text` as a whole identifier.
+fn has_word(text: &str, word: &str) -> bool {
+    text.match_indices(word).any(|(i, _)| {
+        let before = text[..i].chars().next_back();
+        let after = text[i + word.len()..].chars().next();
+        !before.is_some_and(is_ident_char) && !after.is_some_and(is_ident_char)
+    })
+}
+
+/// `name` is defined in the Rust source `src` (an item, a field or an enum variant).
+fn defines(src: &str, name: &str) -> bool {
+    let items = [
+        "fn",
+        "struct",
+        "enum",
+        "trait",
+        "type",
+        "const",
+        "static",
+        "mod",
+        "macro_rules!",
+    ];
+    src.lines().any(|line| {
+        let t = line.trim_start();
+        let t = t.strip_prefix("pub(crate) ").unwrap_or(t);
+        let t = t.strip_prefix("pub ").unwrap_or(t);
+        let t = t.strip_prefix("unsafe ").unwrap_or(t);
+        items.iter().any(|kw| {
+            t.strip_prefix(kw)
+                .and_then(|r| r.strip_prefix(' '))
+                .and_then(|r| r.strip_prefix(name))
+                .is_some_and(|r| !r.starts_with(is_ident_char))
+        }) || t
+            .strip_prefix(name)
+            .is_some_and(|r| r.starts_with([':', ',', '(']) || r.starts_with(" {"))
+    })
+}
+
+#[test]
+fn docs_links_resolve_to_existing_files_items_and_headings() {
+    let root = repo();
+    let mut bad = Vec::new();
+    let mut checked_items = 0;
+    for name in ["MODEL.md", "ARCHITECTURE.md"] {
+        let path = root.join("docs").join(name);
+        let md = read(&path);
+        let anchors: BTreeSet<String> = headings(&md).iter().map(|(_, h)| slug(h)).collect();
+        for (line, text, target) in links(&md) {
+            let at = format!("docs/{name}:{line}: [{text}]({target})");
+            if target.starts_with("http://") || target.starts_with("https://") {
+                continue;
+            }
+            if let Some(anchor) = target.strip_prefix('#') {
+                if !anchors.contains(anchor) {
+                    bad.push(format!("{at}: no such heading"));
+                }
+                continue;
+            }
+            let file = target.split('#').next().unwrap_or_default();
+            let resolved = root.join("docs").join(file);
+            if !resolved.exists() {
+                bad.push(format!("{at}: no such file"));
+                continue;
+            }
+            let item = text.strip_prefix('`').and_then(|t| t.strip_suffix('`'));
+            let (Some(item), true) = (item, file.ends_with(".rs")) else {
+                continue;
+            };
+            if item.ends_with(".rs") {
+                continue;
+            }
+            let src = read(&resolved);
+            let segments: Vec<&str> = item.split("::").collect();
+            let last = segments[segments.len() - 1];
+            checked_items += 1;
+            if !defines(&src, last) {
+                bad.push(format!("{at}: `{last}` is not defined there"));
+            }
+            // `Type::item`: the type must be defined or implemented in the same file.
+            if segments.len() == 2 && segments[0].starts_with(char::is_uppercase) {
+                let ty = segments[0];
+                let implemented = src.lines().any(|l| {
+                    let t = l.trim_start();
+                    (t.starts_with("impl") || t.contains("struct ") || t.contains("enum "))
+                        && has_word(t, ty)
+                });
+                if !implemented {
+                    bad.push(format!("{at}: `{ty}` is not defined or implemented there"));
+                }
+            }
+        }
+    }
+    assert!(
+        checked_items > 100,
+        "only {checked_items} item links checked"
+    );
+    assert!(bad.is_empty(), "broken links:\n{}", bad.join("\n"));
+}
+
+const PRESET_SECTIONS: [&str; 13] = [
+    "constants",
+    "powertrain",
+    "battery_cell",
+    "sc_cell",
+    "dcdc",
+    "aging",
+    "prices",
+    "sizing",
+    "dp",
+    "feasibility",
+    "vehicle",
+    "motor",
+    "battery",
+];
+
+/// The value at `key` (`a.b`, `a.b[].c` for every element of an array of tables) in `t`.
+fn lookup(t: &toml::Table, key: &str) -> Vec<toml::Value> {
+    let mut cur = vec![toml::Value::Table(t.clone())];
+    for seg in key.split('.') {
+        let (name, each) = match seg.strip_suffix("[]") {
+            Some(n) => (n, true),
+            None => (seg, false),
+        };
+        let mut next = Vec::new();
+        for v in &cur {
+            let Some(x) = v.as_table().and_then(|t| t.get(name)) else {
+                continue;
+            };
+            match (each, x) {
+                (true, toml::Value::Array(a)) => next.extend(a.iter().cloned()),
+                (true, _) => {}
+                (false, x) => next.push(x.clone()),
+            }
+        }
+        cur = next;
+    }
+    cur
+}
+
+#[test]
+fn preset_keys_and_defaults_in_model_md_exist() {
+    let root = repo();
+    let parse = |f: &str| -> toml::Table {
+        toml::from_str(&read(&root.join("host-sim/presets").join(f))).unwrap()
+    };
+    let common = parse("common.toml");
+    let vehicles: Vec<toml::Table> = ["sedan.toml", "suv.toml", "bus.toml", "truck.toml"]
+        .iter()
+        .map(|f| parse(f))
+        .collect();
+    let md = read(&root.join("docs/MODEL.md"));
+    let mut bad = Vec::new();
+    let (mut keys, mut values) = (0, 0);
+    for (i, span) in md.split('`').enumerate().filter(|(i, _)| i % 2 == 1) {
+        let (key, value) = match span.split_once(" = ") {
+            Some((k, v)) => (k.trim(), Some(v.trim())),
+            None => (span.trim(), None),
+        };
+        let Some((section, _)) = key.split_once('.') else {
+            continue;
+        };
+        let is_key = PRESET_SECTIONS.contains(&section)
+            && key
+                .chars()
+                .all(|c| c.is_ascii_lowercase() || c.is_ascii_digit() || "_.[]".contains(c))
+            && ![".rs", ".toml", ".md", ".csv"]
+                .iter()
+                .any(|x| key.ends_with(x));
+        if !is_key {
+            continue;
+        }
+        keys += 1;
+        let in_common = lookup(&common, key);
+        let in_all_vehicles = vehicles.iter().all(|v| !lookup(v, key).is_empty());
+        if in_common.is_empty() && !in_all_vehicles {
+            bad.push(format!("span {i}: `{key}` is not a preset key"));
+            continue;
+        }
+        if let Some(v) = value {
+            values += 1;
+            let quoted: toml::Table = toml::from_str(&format!("x = {v}"))
+                .unwrap_or_else(|e| panic!("`{span}`: value does not parse: {e}"));
+            if in_common.is_empty() || in_common.iter().any(|c| Some(c) != quoted.get("x")) {
+                bad.push(format!(
+                    "`{span}`: common.toml has {in_common:?}, not the quoted default"
+                ));
+            }
+        }
+    }
+    assert!(
+        keys > 80 && values > 30,
+        "only {keys} keys / {values} defaults found"
+    );
+    assert!(bad.is_empty(), "MODEL.md vs presets:\n{}", bad.join("\n"));
+}
+
+/// The layer table of docs/ARCHITECTURE.md: each top-level module of the library and the
+/// modules it may use (`io` is usable everywhere).
+const LAYERS: [(&str, &[&str]); 11] = [
+    ("io", &[]),
+    ("config", &["io"]),
+    ("cycle", &["io"]),
+    ("paper", &["io"]),
+    ("vehicle", &["io", "config", "cycle"]),
+    ("plant", &["io", "config"]),
+    (
+        "sim",
+        &["io", "config", "cycle", "paper", "vehicle", "plant"],
+    ),
+    (
+        "dp",
+        &["io", "config", "cycle", "paper", "vehicle", "plant", "sim"],
+    ),
+    (
+        "sizing",
+        &[
+            "io", "config", "cycle", "paper", "vehicle", "plant", "sim", "dp",
+        ],
+    ),
+    (
+        "report",
+        &[
+            "io", "config", "cycle", "paper", "vehicle", "plant", "sim", "dp", "sizing",
+        ],
+    ),
+    ("placeholder_policy", &[]),
+];
+
+#[test]
+fn host_sim_layers_use_only_the_layers_architecture_md_allows() {
+    let src = repo().join("host-sim/src");
+    let lib = read(&src.join("lib.rs"));
+    let mut bad = Vec::new();
+    for line in lib.lines() {
+        let Some(m) = line.trim().strip_prefix("pub mod ") else {
+            continue;
+        };
+        let module = m.trim_end_matches(';');
+        let Some((_, allowed)) = LAYERS.iter().find(|(n, _)| *n == module) else {
+            bad.push(format!(
+                "module `{module}` is not in the layer table (docs/ARCHITECTURE.md and this test)"
+            ));
+            continue;
+        };
+        let mut sources = Vec::new();
+        let dir = src.join(module);
+        if dir.is_dir() {
+            files(&dir, &["rs"], &mut sources);
+        } else {
+            sources.push(src.join(format!("{module}.rs")));
+        }
+        for f in sources {
+            for (i, line) in read(&f).lines().enumerate() {
+                if line.trim_start().starts_with("//") {
+                    continue;
+                }
+                for (at, _) in line.match_indices("crate::") {
+                    let used: String = line[at + 7..]
+                        .chars()
+                        .take_while(|&c| is_ident_char(c))
+                        .collect();
+                    if used != module && !allowed.contains(&used.as_str()) {
+                        bad.push(format!("{}:{}: `{module}` uses `{used}`", rel(&f), i + 1));
+                    }
+                }
+            }
+        }
+    }
+    assert!(bad.is_empty(), "layer violations:\n{}", bad.join("\n"));
+}
