@@ -1,6 +1,11 @@
-//! The on-board HESS controller, shared by SIL (host-sim), the trainer and the firmware:
+//! The on-board HESS controller, shared by SIL (host-sim), the host weight tools and the firmware
+//! (and meant for the trainer, which is not written yet):
 //! observation → state (MODEL.md §11), actor inference (f32 and integer paths), the DC/DC command
 //! limiter (MODEL.md §5) and the weights blob format. `no_std`, no allocation, no panics.
+//!
+//! The model is documented in `docs/MODEL.md` of the repository (§11 covers this crate: the state
+//! mapping, the actor paths, the limiter and the weights format); `docs/ARCHITECTURE.md` shows
+//! where the crate sits.
 #![no_std]
 #![cfg_attr(
     not(test),

@@ -1,6 +1,7 @@
 //! Observation → policy state, MODEL.md §11: `s = [P̃_d, SoC_bat, SoC_sc, τ̂]`.
 //!
-//! This is the single definition of the mapping; SIL, the trainer and the firmware all call it.
+//! This is the single definition of the mapping; SIL and the firmware call it (and the trainer is
+//! to, once it exists).
 
 use crate::policy::INPUT_ABS_MAX;
 use serde::{Deserialize, Serialize};

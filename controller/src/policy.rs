@@ -5,7 +5,7 @@
 //!   `mul_add`, so Rust/LLVM emit separate multiply and add (LLVM never contracts `a*b + c` into an
 //!   FMA unless asked) and the host and the Cortex-M4F give the same bits.
 //! - [`QuantMlp::forward`]: int16 weights with one scale per layer, Q11 inputs, Q12 activations,
-//!   i32 accumulators (overflow excluded by construction, see [`QuantMlp::from_f32`]) and the
+//!   i32 accumulators (overflow excluded by construction, see [`QuantMlp::quantise_from`]) and the
 //!   table tanh [`tanh_q12`]; bit-exact on every platform.
 
 use crate::activation::{tanh_fast, tanh_q12, Q12_ONE};

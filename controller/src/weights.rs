@@ -1,4 +1,5 @@
-//! The weights blob shared by the trainer, the host tools and the firmware.
+//! The weights blob shared by the host tools (`hess weights`, SIL) and the firmware, and the format
+//! the trainer is to export (it is not written yet).
 //!
 //! Layout (format version 1), every field after the magic encoded with postcard:
 //!

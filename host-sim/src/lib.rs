@@ -1,8 +1,9 @@
 //! hess: the host-side simulator of a battery + supercapacitor hybrid energy storage system (HESS).
 //!
-//! Every equation of the model ([`docs/MODEL.md`](https://github.com/hess/hess/blob/main/docs/MODEL.md),
-//! in the repository at `docs/MODEL.md`) lives in exactly one function here, whose doc comment cites
-//! its section. The folders follow the data flow, each depending only on those above it:
+//! Every equation of the model (`docs/MODEL.md` in the repository, which links each equation,
+//! default and open point to its code) lives in exactly one function here, whose doc comment cites
+//! its section ("MODEL.md §N"). The folders follow the data flow, each depending only on those
+//! above it (`host-sim/tests/docs.rs` checks this):
 //!
 //! | layer | what it holds |
 //! |---|---|
@@ -11,13 +12,14 @@
 //! | [`cycle`] | driving cycles, the mine-cycle generator, the load spectrum |
 //! | [`vehicle`] | body road load, motor, the DC power demand P_d per step |
 //! | [`plant`] | the one plant step: battery, supercap, DC/DC, aging, cost |
+//! | [`paper`] | the paper's scenarios and published figures (comparison columns only) |
 //! | [`sim`] | scenario (the one entry point), simulation loop, strategies, SIL |
 //! | [`dp`] | the DP engine and the HESS problem on it |
 //! | [`sizing`] | the §9 candidate arithmetic and the sizing sweep |
-//! | [`paper`] | the paper's scenarios and published figures (comparison columns only) |
 //! | [`report`] | every text/Markdown renderer and figure, `hess reproduce` |
 //!
-//! See `docs/ARCHITECTURE.md` for how the pieces fit.
+//! See `docs/ARCHITECTURE.md` for how the pieces fit, and why the package is `host-sim` while
+//! this library and the binary are `hess`.
 pub mod config;
 pub mod cycle;
 pub mod dp;

@@ -174,7 +174,7 @@ fn huge_file_is_refused_without_reading_it_whole() {
 }
 
 /// The full one-million-row case takes several seconds in a debug build, so it runs only with
-/// HESS_SLOW_TESTS=1 (as CI sets); the limit logic itself is unit-tested in `cycle.rs` with a
+/// HESS_SLOW_TESTS=1 (as CI sets); the limit logic itself is unit-tested in `cycle/mod.rs` with a
 /// small limit.
 #[test]
 fn too_many_rows_is_an_error_at_the_first_row_past_the_limit() {

@@ -59,9 +59,9 @@ impl DpSetup {
 pub struct DpTrajectory {
     pub soc_sc0: f64,
     pub u_w: Vec<f64>,
-    /// Σ J_k of the forward pass with V_oc(k) fixed (the DP's model) [CNY].
+    /// Σ J_k of the forward pass with V_oc(k) fixed (the DP's model) \[CNY\].
     pub model_cost_cny: f64,
-    /// Cost-to-go promised by the backward pass at SoC_sc0 [CNY].
+    /// Cost-to-go promised by the backward pass at SoC_sc0 \[CNY\].
     pub value0_cny: f64,
     pub feasible: bool,
     /// The re-simulation through the scalar plant (SoC_bat integrated).
@@ -142,9 +142,9 @@ pub struct DpReport {
     pub cost_reduction_pct: f64,
     pub battery_only_capacity_loss_pct: f64,
     pub battery_only_cost_per_100km: f64,
-    /// The backward pass's cost-to-go at SoC_sc0 [CNY].
+    /// The backward pass's cost-to-go at SoC_sc0 \[CNY\].
     pub dp_value_cny: f64,
-    /// Σ J_k of the forward pass with V_oc(k) from the battery-only run [CNY].
+    /// Σ J_k of the forward pass with V_oc(k) from the battery-only run \[CNY\].
     pub dp_model_cost_cny: f64,
     /// (re-simulated − model) / model.
     pub resim_vs_model_rel: f64,

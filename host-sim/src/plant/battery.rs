@@ -10,9 +10,9 @@ pub struct BatteryPack {
     /// 1/(3600·Q_bat) [1/As] and 1/Ns, precomputed for the hot path.
     inv_q_as: f64,
     inv_ns: f64,
-    /// Pack capacity Q_bat = Q_cell·Np (× the era's capacity factor) [Ah].
+    /// Pack capacity Q_bat = Q_cell·Np (× the era's capacity factor) \[Ah\].
     pub q_ah: f64,
-    /// Pack resistance R_bat = r_cell·Ns/Np [Ω].
+    /// Pack resistance R_bat = r_cell·Ns/Np \[Ω\].
     pub r_ohm: f64,
     pub v_nom_pack: f64,
     pub v_cell_min: f64,
@@ -97,7 +97,7 @@ impl BatteryPack {
         (voc - i_a * self.r_ohm) * self.inv_ns
     }
 
-    /// Stored energy at nominal voltage, Q·V_nom [kWh].
+    /// Stored energy at nominal voltage, Q·V_nom \[kWh\].
     pub fn energy_kwh(&self) -> f64 {
         self.q_ah * self.v_nom_pack / 1000.0
     }

@@ -3,7 +3,7 @@
 /// Prices applied to one pack in one era.
 #[derive(Debug, Clone, Copy)]
 pub struct CostModel {
-    /// V_bat,asset = Q_bat·V_nom·price_bat/1000 [CNY].
+    /// V_bat,asset = Q_bat·V_nom·price_bat/1000 \[CNY\].
     pub battery_asset_cny: f64,
     pub electricity_cny_kwh: f64,
     pub eol_loss: f64,
@@ -25,7 +25,7 @@ impl CostModel {
         }
     }
 
-    /// MODEL.md §8 C_deg = V_asset·ΔQ/0.2.
+    /// MODEL.md §8 C_deg = V_asset·ΔQ/EoL, with the end-of-life loss EoL = `aging.eol_loss`.
     pub fn degradation_cny(&self, dq_loss: f64) -> f64 {
         self.battery_asset_cny / self.eol_loss * dq_loss
     }

@@ -1,4 +1,5 @@
-//! The one plant step (MODEL.md §4–§8): every strategy, the DP, SIL and the trainer step this code.
+//! The one plant step (MODEL.md §4–§8): every strategy, the DP and SIL step this code (and the
+//! trainer's environment will, once the trainer exists).
 
 pub mod aging;
 pub mod battery;
@@ -64,7 +65,7 @@ pub struct StepOutcome {
     pub loss_bat_w: f64,
     pub loss_sc_w: f64,
     pub loss_dcdc_w: f64,
-    /// Power the battery could not give (battery beyond its pack limit) [W].
+    /// Power the battery could not give (battery beyond its pack limit) \[W\].
     pub shortfall_w: f64,
 }
 

@@ -74,21 +74,21 @@ pub enum ScLimit {
 #[derive(Debug, Clone)]
 pub struct ScPack {
     pub config: ScConfig,
-    /// V_sc,max = V_cell,max·Ns [V].
+    /// V_sc,max = V_cell,max·Ns \[V\].
     pub v_max: f64,
-    /// C_sc = C_cell·Np/Ns [F].
+    /// C_sc = C_cell·Np/Ns \[F\].
     pub capacitance_f: f64,
-    /// R_sc = r_cell·Ns/Np [Ω].
+    /// R_sc = r_cell·Ns/Np \[Ω\].
     pub r_ohm: f64,
     pub mass_kg: f64,
     pub volume_m3: f64,
-    /// Current limit of the pack, I_max per string × Np [A].
+    /// Current limit of the pack, I_max per string × Np \[A\].
     pub i_max_a: f64,
     pub soc_min: f64,
     pub soc_max: f64,
-    /// Reported stored energy, cells × 3.3 Wh [kWh].
+    /// Reported stored energy, cells × `sc_cell.stored_energy_wh` \[kWh\].
     pub stored_energy_kwh: f64,
-    /// Cost basis, cells × 3.0 Wh [kWh].
+    /// Cost basis, cells × `sc_cell.cost_basis_wh` \[kWh\].
     pub cost_basis_kwh: f64,
     pub v_min: f64,
 }
@@ -129,7 +129,7 @@ impl ScPack {
         soc * soc - 2.0 * u_w * ts_s / (self.capacitance_f * self.v_max * self.v_max)
     }
 
-    /// Energy stored in the capacitance at `soc`, ½·C·(SoC·V_max)² [J].
+    /// Energy stored in the capacitance at `soc`, ½·C·(SoC·V_max)² \[J\].
     pub fn energy_j(&self, soc: f64) -> f64 {
         let v = soc * self.v_max;
         0.5 * self.capacitance_f * v * v

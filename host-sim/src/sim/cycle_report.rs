@@ -1,4 +1,4 @@
-//! Library functions behind `hess` subcommands that are more than a call into one module.
+//! `hess cycle stats`: a cycle's statistics and its load spectral centroid (MODEL.md §13).
 
 use crate::config::Preset;
 use crate::cycle::spectrum::spectral_centroid_mhz;

@@ -57,13 +57,13 @@ pub struct RunSummary {
     pub steps: usize,
     pub duration_s: f64,
     pub distance_km: f64,
-    /// Σ P_d·Ts, net of regeneration [kWh].
+    /// Σ (P_d − shortfall)·Ts: the demand delivered, net of regeneration \[kWh\].
     pub energy_demand_kwh: f64,
-    /// Σ max(P_d, 0)·Ts [kWh].
+    /// Σ max(P_d − shortfall, 0)·Ts \[kWh\].
     pub energy_traction_kwh: f64,
-    /// Σ max(−P_d, 0)·Ts [kWh].
+    /// Σ max(−P_d, 0)·Ts \[kWh\].
     pub energy_regen_kwh: f64,
-    /// Σ (P_bat,int + u)·Ts: energy drawn from both storages' internals [kWh].
+    /// Σ (P_bat,int + u)·Ts: energy drawn from both storages' internals \[kWh\].
     pub energy_internal_kwh: f64,
     pub energy_sc_out_kwh: f64,
     pub loss_battery_kwh: f64,
@@ -94,7 +94,7 @@ pub struct RunSummary {
     pub cost_traction_per_100km: f64,
     pub cost_loss_per_100km: f64,
     pub cost_degradation_per_100km: f64,
-    /// price_ele·(E_sc,N − E_sc,0) [CNY] (MODEL.md §10), reported beside the cost.
+    /// price_ele·(E_sc,N − E_sc,0) \[CNY\] (MODEL.md §10), reported beside the cost.
     pub sc_energy_change_cny: f64,
     pub battery_asset_cny: f64,
     pub flagged: bool,
@@ -108,7 +108,8 @@ pub struct RunResult {
     pub outcomes: Vec<StepOutcome>,
 }
 
-/// Step `strategy` through `demand` on `plant`. `time_s` gives each step's start time.
+/// Step `strategy` through `demand` on `plant` from SoC_sc,0 = `opts.soc_sc0` (unused without an
+/// SC pack); the per-step `trace` and `outcomes` are filled only with `opts.record_trace`.
 pub fn run(
     plant: &Plant,
     demand: &Demand,

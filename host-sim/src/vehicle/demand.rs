@@ -23,16 +23,16 @@ pub enum DemandError {
 /// One step of demand.
 #[derive(Debug, Clone, Copy, Default, Serialize)]
 pub struct DemandStep {
-    /// DC-side power demand including auxiliaries [W] (positive = traction).
+    /// DC-side power demand including auxiliaries \[W\] (positive = traction).
     pub p_d_w: f64,
     /// Gear index, 1-based (1 for single-speed vehicles).
     pub gear: u8,
     /// Motor torque after clipping to the envelope [N·m].
     pub torque_nm: f64,
     pub n_rpm: f64,
-    /// Traction torque beyond the envelope (trace miss) as shaft power [W].
+    /// Traction torque beyond the envelope (trace miss) as shaft power \[W\].
     pub trace_miss_w: f64,
-    /// Braking power sent to the friction brakes [W].
+    /// Braking power sent to the friction brakes \[W\].
     pub friction_w: f64,
     pub v_mean_ms: f64,
 }

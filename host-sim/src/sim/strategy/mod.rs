@@ -13,15 +13,15 @@ use serde::Serialize;
 pub struct Observation {
     pub k: usize,
     pub time_s: f64,
-    /// DC-side power demand of this step [W].
+    /// DC-side power demand of this step \[W\].
     pub p_d_w: f64,
     pub soc_bat: f64,
     pub soc_sc: f64,
-    /// SC pack voltage SoC_sc·V_max [V] (0 without a pack).
+    /// SC pack voltage SoC_sc·V_max \[V\] (0 without a pack).
     pub v_sc_v: f64,
-    /// Distance covered before this step [m].
+    /// Distance covered before this step \[m\].
     pub distance_m: f64,
-    /// The cycle's whole distance [m] (the "expected trip distance" of trip-progress estimates).
+    /// The cycle's whole distance \[m\] (the "expected trip distance" of trip-progress estimates).
     pub trip_distance_m: f64,
 }
 
@@ -31,7 +31,7 @@ pub trait Strategy {
     fn name(&self) -> String;
     /// Called once before a run.
     fn reset(&mut self, _plant: &Plant) {}
-    /// The SC command u = P_sc,total [W] (positive = discharge). The simulator projects it into
+    /// The SC command u = P_sc,total \[W\] (positive = discharge). The simulator projects it into
     /// the feasible range and reports when it had to.
     fn command(&mut self, obs: &Observation, plant: &Plant) -> f64;
 }
