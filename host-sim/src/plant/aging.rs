@@ -29,7 +29,7 @@ impl AgingModel {
         ((-p.activation_j_mol + p.c_rate_j_mol * c_rate) * self.inv_zrt).exp()
     }
 
-    /// Ah throughput per cell in one step, ΔAh = (|I|/Np)·Ts/3600.
+    /// MODEL.md §7 Ah throughput per cell in one step, ΔAh = (|I|/Np)·Ts/3600.
     pub fn cell_ah(i_abs_a: f64, np: u32, ts_s: f64) -> f64 {
         i_abs_a / np as f64 * ts_s / 3600.0
     }

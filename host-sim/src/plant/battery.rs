@@ -92,7 +92,7 @@ impl BatteryPack {
         soc - i_a * ts_s * self.inv_q_as
     }
 
-    /// Terminal voltage per cell, V = (V_oc − I·R)/Ns (reported, not enforced).
+    /// MODEL.md §4 terminal voltage per cell, V = (V_oc − I·R)/Ns (reported, not enforced).
     pub fn cell_terminal_v(&self, voc: f64, i_a: f64) -> f64 {
         (voc - i_a * self.r_ohm) * self.inv_ns
     }

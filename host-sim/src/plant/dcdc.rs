@@ -13,7 +13,8 @@ impl Dcdc {
         p_d_w - self.bus_power_w(p_sc_w)
     }
 
-    /// Power the converter delivers to the bus for SC terminal power `p_sc_w` (negative = drawn).
+    /// MODEL.md §6: power the converter delivers to the bus for SC terminal power `p_sc_w`
+    /// (negative = drawn).
     pub fn bus_power_w(&self, p_sc_w: f64) -> f64 {
         if p_sc_w >= 0.0 {
             self.efficiency * p_sc_w
@@ -22,7 +23,7 @@ impl Dcdc {
         }
     }
 
-    /// Converter loss: SC-side power minus bus-side power, ≥ 0 in both directions.
+    /// MODEL.md §6 converter loss: SC-side power minus bus-side power, ≥ 0 in both directions.
     pub fn loss_w(&self, p_sc_w: f64) -> f64 {
         p_sc_w - self.bus_power_w(p_sc_w)
     }

@@ -156,7 +156,7 @@ impl Plant {
         ))
     }
 
-    /// One step from `state` (V_oc from SoC_bat).
+    /// One step from `state` with V_oc from SoC_bat (MODEL.md §4–§8).
     pub fn step(
         &self,
         state: &PlantState,

@@ -129,7 +129,7 @@ impl ScPack {
         soc * soc - 2.0 * u_w * ts_s / (self.capacitance_f * self.v_max * self.v_max)
     }
 
-    /// Energy stored in the capacitance at `soc`, ½·C·(SoC·V_max)² \[J\].
+    /// MODEL.md §5 energy stored in the capacitance at `soc`, ½·C·(SoC·V_max)² \[J\].
     pub fn energy_j(&self, soc: f64) -> f64 {
         let v = soc * self.v_max;
         0.5 * self.capacitance_f * v * v

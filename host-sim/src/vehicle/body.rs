@@ -42,7 +42,7 @@ impl Vehicle {
             + mass_kg * accel_ms2
     }
 
-    /// Overall ratios i0·i1 per gear (a single entry i0 without an AMT), gear 1 first.
+    /// MODEL.md §2 overall ratios i0·i1 per gear (a single entry i0 without an AMT), gear 1 first.
     pub fn overall_ratios(&self) -> Vec<f64> {
         if self.body.amt_ratios.is_empty() {
             vec![self.body.i0]

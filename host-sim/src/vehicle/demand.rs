@@ -50,6 +50,7 @@ impl Demand {
     pub fn p_d_w(&self) -> Vec<f64> {
         self.steps.iter().map(|s| s.p_d_w).collect()
     }
+    /// MODEL.md §1 distance Σ v̄_k·Ts in km, the divisor of every cost per 100 km.
     pub fn distance_km(&self) -> f64 {
         self.steps
             .iter()

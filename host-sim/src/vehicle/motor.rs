@@ -67,7 +67,7 @@ impl Motor {
     }
 }
 
-/// rpm → rad/s (ω = 2π·n/60).
+/// rpm → rad/s, ω = 2π·n/60 (MODEL.md §2).
 pub fn rpm_to_rad_s(n_rpm: f64) -> f64 {
     2.0 * std::f64::consts::PI * n_rpm / 60.0
 }
