@@ -7,6 +7,10 @@
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 
+/// Largest preset file read: presets are a few KB (common.toml, the biggest, is 3.3 KB), so
+/// 1 MiB is ~300× that and anything larger is not a preset (`--vehicle /dev/zero`).
+pub const MAX_FILE_BYTES: u64 = 1024 * 1024;
+
 /// Built-in preset files, embedded so the binary runs from any directory.
 const COMMON_TOML: &str = include_str!("../../presets/common.toml");
 const BUILTIN_VEHICLES: [(&str, &str); 4] = [
@@ -20,11 +24,8 @@ const BUILTIN_VEHICLES: [(&str, &str); 4] = [
 pub enum PresetError {
     #[error("unknown vehicle preset `{0}` (built-in: sedan, suv, bus, truck; or give a path to a .toml file)")]
     UnknownName(String),
-    #[error("{file}: cannot read: {source}")]
-    Io {
-        file: String,
-        source: std::io::Error,
-    },
+    #[error(transparent)]
+    Read(#[from] crate::io::ReadError),
     #[error("{file}: {message}")]
     Syntax { file: String, message: String },
     #[error("{file}: key `{key}`: {message}")]
@@ -267,10 +268,7 @@ impl Preset {
         if !looks_like_path && !Path::new(name_or_path).exists() {
             return Err(PresetError::UnknownName(name_or_path.to_string()));
         }
-        let text = std::fs::read_to_string(name_or_path).map_err(|source| PresetError::Io {
-            file: name_or_path.to_string(),
-            source,
-        })?;
+        let text = crate::io::read_capped_text(Path::new(name_or_path), MAX_FILE_BYTES, "preset file")?;
         Preset::from_toml_str(name_or_path, &text)
     }
 

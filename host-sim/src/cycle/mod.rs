@@ -5,7 +5,6 @@
 pub mod mine;
 pub mod spectrum;
 
-use std::io::Read;
 use std::path::{Path, PathBuf};
 
 /// Time step of every cycle, `Ts` (MODEL.md §1: cycles are 1 Hz tables).
@@ -13,9 +12,14 @@ pub const STEP_S: f64 = 1.0;
 /// Most data rows a cycle may have (about 11.6 days at 1 Hz); more is treated as a broken file
 /// rather than risking an out-of-memory abort.
 pub const MAX_ROWS: usize = 1_000_000;
-/// Largest cycle file read from disk. 1,000,000 rows of `time,speed,grade,payload` fit well
-/// below this; the limit stops a stray multi-gigabyte file from being read into memory.
+/// Largest cycle file read from disk: [`MAX_ROWS`] rows of `time,speed,grade,payload` at up to
+/// 64 bytes a row (a full-precision row such as `999999,123.4567890123,-12.345678901,12345.678`
+/// is under 50). The limit stops a stray multi-gigabyte file or `/dev/zero` from being read
+/// into memory.
 pub const MAX_FILE_BYTES: u64 = 64 * 1024 * 1024;
+/// Longest piece of a file quoted in an error message, in characters; a longer one is cut and
+/// its full length given.
+const MAX_EXCERPT_CHARS: usize = 80;
 /// Sanity limit on speed; anything faster is a unit or transcription error.
 pub const MAX_SPEED_KMH: f64 = 500.0;
 /// |grade| limit of MODEL.md §1.
@@ -52,18 +56,9 @@ pub enum CycleSource {
 /// particular row, its 1-based line number, formatted `label:line: message`.
 #[derive(thiserror::Error, Debug)]
 pub enum CycleError {
-    #[error("{label}: cannot read cycle file: {source}")]
-    Io {
-        label: String,
-        #[source]
-        source: std::io::Error,
-    },
-    #[error(
-        "{label}: file is larger than {limit_bytes} bytes; a cycle has at most {MAX_ROWS} rows"
-    )]
-    FileTooLarge { label: String, limit_bytes: u64 },
-    #[error("{label}:{line}: file is not valid UTF-8 text")]
-    NotUtf8 { label: String, line: u64 },
+    /// Unreadable, too large (over [`MAX_FILE_BYTES`]) or not UTF-8.
+    #[error(transparent)]
+    Read(#[from] crate::io::ReadError),
     #[error("{label}:1: empty file; expected the header `{HEADER_HINT}` and at least 2 rows")]
     Empty { label: String },
     #[error("{label}:{line}: bad header: {message}; expected `{HEADER_HINT}`")]
@@ -78,19 +73,23 @@ pub enum CycleError {
         line: u64,
         message: String,
     },
-    #[error("{label}:{line}: row has {found} fields, the header has {expected}")]
+    /// `hint` is empty or a sentence starting with "; " (e.g. the extra fields are empty).
+    #[error("{label}:{line}: row has {found} fields, the header has {expected}{hint}")]
     ColumnCount {
         label: String,
         line: u64,
         expected: usize,
         found: usize,
+        hint: String,
     },
-    #[error("{label}:{line}: {column}: cannot read '{text}' as a number")]
+    /// `text` is the cell as written (cut to [`MAX_EXCERPT_CHARS`]); `hint` as for `ColumnCount`.
+    #[error("{label}:{line}: {column}: cannot read '{text}' as a number{hint}")]
     Number {
         label: String,
         line: u64,
         column: &'static str,
         text: String,
+        hint: String,
     },
     #[error("{label}:{line}: {column} {message}")]
     Value {
@@ -99,13 +98,14 @@ pub enum CycleError {
         column: &'static str,
         message: String,
     },
+    /// `found` is the cell as written (cut to [`MAX_EXCERPT_CHARS`]).
     #[error(
         "{label}:{line}: time_s is {found} but {expected} was expected: times must start at 0 and rise by exactly 1 s"
     )]
     Time {
         label: String,
         line: u64,
-        found: f64,
+        found: String,
         expected: usize,
     },
     #[error("{label}:{line}: only {rows} data row(s); a cycle needs at least 2")]
@@ -124,7 +124,7 @@ pub enum CycleError {
     UnknownBuiltin { name: String, known: String },
     #[error("'{name}' is neither a built-in cycle ({known}) nor an existing file")]
     NotFound { name: String, known: String },
-    #[error("mine generator: {field} = {value}: {reason}")]
+    #[error("mine generator: {field} = {}: {reason}", short_number(*.value))]
     MineParam {
         field: &'static str,
         value: f64,
@@ -263,10 +263,122 @@ impl Column {
             Column::Payload => "payload_kg",
         }
     }
+    const ALL: [Column; 4] = [Column::Time, Column::Speed, Column::Grade, Column::Payload];
+
     fn from_name(s: &str) -> Option<Column> {
-        [Column::Time, Column::Speed, Column::Grade, Column::Payload]
-            .into_iter()
-            .find(|c| c.name() == s)
+        Column::ALL.into_iter().find(|c| c.name() == s)
+    }
+
+    /// The column an unknown header name probably means, and why: the right name in another
+    /// case (`Time_s`), or without its unit (`speed`).
+    fn suggest(s: &str) -> Option<(&'static str, &'static str)> {
+        let lower = s.to_lowercase();
+        Column::ALL.into_iter().find_map(|c| {
+            let name = c.name();
+            if lower == name {
+                Some((name, "names are lower case"))
+            } else if name.split('_').next() == Some(lower.as_str()) {
+                Some((name, "the unit is part of the name"))
+            } else {
+                None
+            }
+        })
+    }
+}
+
+/// `s` as a message shows it: control characters escaped (a quoted field may hold newlines),
+/// cut to [`MAX_EXCERPT_CHARS`] characters with "…" if longer.
+fn cut(s: &str) -> String {
+    let mut out = String::new();
+    for (i, ch) in s.chars().enumerate() {
+        if i == MAX_EXCERPT_CHARS {
+            out.push('…');
+            break;
+        }
+        if ch.is_control() {
+            out.extend(ch.escape_default());
+        } else {
+            out.push(ch);
+        }
+    }
+    out
+}
+
+/// [`cut`] in single quotes, followed by the full length if it was cut.
+fn quoted(s: &str) -> String {
+    if s.chars().count() > MAX_EXCERPT_CHARS {
+        format!("'{}' ({} bytes)", cut(s), s.len())
+    } else {
+        format!("'{}'", cut(s))
+    }
+}
+
+/// "; …" when a field spans several lines, which only an unbalanced `"` does in practice.
+fn multiline_hint(field: &str) -> String {
+    let lines = field.lines().count();
+    if lines > 1 {
+        format!("; the field runs over {lines} lines: an unbalanced '\"'?")
+    } else {
+        String::new()
+    }
+}
+
+/// Why a cell is not a number, when the reason is a common one.
+fn number_hint(text: &str) -> String {
+    let multi = multiline_hint(text);
+    if !multi.is_empty() {
+        return multi;
+    }
+    let decimal_comma = text.matches(',').count() == 1
+        && !text.starts_with(',')
+        && !text.ends_with(',')
+        && text.replace(',', ".").parse::<f64>().is_ok();
+    if decimal_comma {
+        "; a decimal comma? hess needs '.' decimals".into()
+    } else {
+        String::new()
+    }
+}
+
+/// A header that is one field holding `;` or tabs is a file written with another separator
+/// (European Excel writes `;` and decimal commas); say so rather than "unknown column".
+fn foreign_format(fields: &[&str], text: &str, header_line: u64) -> Option<String> {
+    let sep = if fields.iter().any(|f| f.contains(';')) {
+        ';'
+    } else if fields.iter().any(|f| f.contains('\t')) {
+        '\t'
+    } else {
+        return None;
+    };
+    let looks_numeric = |f: &str| {
+        let f = f.trim();
+        !f.is_empty()
+            && f.chars().all(|c| c.is_ascii_digit() || "+-,eE".contains(c))
+            && f.replace(',', ".").parse::<f64>().is_ok()
+    };
+    let decimal_commas = text
+        .lines()
+        .skip(usize::try_from(header_line).unwrap_or(1))
+        .take(100)
+        .any(|l| l.split(sep).any(|f| f.contains(',') && looks_numeric(f)));
+    let name = if sep == ';' { "';'" } else { "tab" };
+    Some(format!(
+        "looks like a {name}-separated file{}; hess needs ',' separators and '.' decimals",
+        if decimal_commas {
+            " with decimal commas"
+        } else {
+            ""
+        }
+    ))
+}
+
+/// A number for an error message: as Rust prints it when that is short, else in `e` notation
+/// (Display of 1e308 has 309 digits).
+fn short_number(x: f64) -> String {
+    if x == 0.0 || !x.is_finite() || (1e-6..1e16).contains(&x.abs()) {
+        format!("{x}")
+    } else {
+        format!("{x:e}")
     }
 }
 
@@ -318,32 +430,8 @@ impl Cycle {
     /// them whole.
     pub fn from_file(path: &Path) -> Result<Cycle, CycleError> {
         let label = path.display().to_string();
-        let io = |source| CycleError::Io {
-            label: label.clone(),
-            source,
-        };
-        let file = std::fs::File::open(path).map_err(io)?;
-        let mut bytes = Vec::new();
-        file.take(MAX_FILE_BYTES + 1)
-            .read_to_end(&mut bytes)
-            .map_err(io)?;
-        if bytes.len() as u64 > MAX_FILE_BYTES {
-            return Err(CycleError::FileTooLarge {
-                label,
-                limit_bytes: MAX_FILE_BYTES,
-            });
-        }
-        let text = match std::str::from_utf8(&bytes) {
-            Ok(t) => t,
-            Err(e) => {
-                let line = 1 + bytes[..e.valid_up_to()]
-                    .iter()
-                    .filter(|&&b| b == b'\n')
-                    .count() as u64;
-                return Err(CycleError::NotUtf8 { label, line });
-            }
-        };
-        let mut c = Cycle::from_csv_str(&label, text, CycleSource::File(path.to_path_buf()))?;
+        let text = crate::io::read_capped_text(path, MAX_FILE_BYTES, "cycle file")?;
+        let mut c = Cycle::from_csv_str(&label, &text, CycleSource::File(path.to_path_buf()))?;
         if let Some(stem) = path.file_stem() {
             c.name = stem.to_string_lossy().into_owned();
         }
@@ -397,16 +485,34 @@ impl Cycle {
             line: header_line,
             message,
         };
+        let fields: Vec<&str> = header.iter().collect();
+        if let Some(message) = foreign_format(&fields, text, header_line) {
+            return Err(herr(message));
+        }
         let mut columns = Vec::with_capacity(header.len());
-        for field in header.iter() {
+        for (i, &field) in fields.iter().enumerate() {
             let Some(col) = Column::from_name(field) else {
                 if field.parse::<f64>().is_ok() {
                     return Err(herr(format!(
-                        "the first line is data ('{}'), not a header",
-                        header.iter().collect::<Vec<_>>().join(",")
+                        "the first line is data ({}), not a header",
+                        quoted(&fields.join(","))
                     )));
                 }
-                return Err(herr(format!("unknown column '{field}'")));
+                if field.is_empty() {
+                    return Err(herr(if fields[i..].iter().all(|f| f.is_empty()) {
+                        "the header ends with an empty column (a trailing ','); remove it".into()
+                    } else {
+                        format!("column {} has no name", i + 1)
+                    }));
+                }
+                return Err(herr(format!(
+                    "unknown column {}{}{}",
+                    quoted(field),
+                    Column::suggest(field)
+                        .map(|(name, why)| format!(" (did you mean '{name}'? {why})"))
+                        .unwrap_or_default(),
+                    multiline_hint(field)
+                )));
             };
             if columns.contains(&col) {
                 return Err(herr(format!("column '{field}' appears twice")));
@@ -442,11 +548,19 @@ impl Cycle {
                 });
             }
             if record.len() != columns.len() {
+                let extra_empty = record.len() > columns.len()
+                    && record.iter().skip(columns.len()).all(str::is_empty);
                 return Err(CycleError::ColumnCount {
                     label: label.to_string(),
                     line,
                     expected: columns.len(),
                     found: record.len(),
+                    hint: if extra_empty {
+                        "; the extra fields are empty (a trailing ',' at the end of the row?)"
+                            .into()
+                    } else {
+                        String::new()
+                    },
                 });
             }
             let value_err = |column: Column, message: String| CycleError::Value {
@@ -466,8 +580,11 @@ impl Cycle {
                     label: label.to_string(),
                     line,
                     column: col.name(),
-                    text: text.to_string(),
+                    text: quoted(text),
+                    hint: number_hint(text),
                 })?;
+                // Values are quoted as written: Display of 1e308 would print 309 digits.
+                let shown = cut(text);
                 if x.is_nan() {
                     return Err(value_err(col, "is NaN".into()));
                 }
@@ -482,19 +599,19 @@ impl Cycle {
                             return Err(CycleError::Time {
                                 label: label.to_string(),
                                 line,
-                                found: x,
+                                found: shown,
                                 expected: row,
                             });
                         }
                     }
                     Column::Speed => {
                         if x < 0.0 {
-                            return Err(value_err(col, format!("= {x} is negative")));
+                            return Err(value_err(col, format!("= {shown} is negative")));
                         }
                         if x > MAX_SPEED_KMH {
                             return Err(value_err(
                                 col,
-                                format!("= {x} exceeds the sanity limit of {MAX_SPEED_KMH} km/h"),
+                                format!("= {shown} exceeds the sanity limit of {MAX_SPEED_KMH} km/h"),
                             ));
                         }
                         speed = x;
@@ -503,19 +620,19 @@ impl Cycle {
                         if x.abs() > MAX_GRADE_PCT {
                             return Err(value_err(
                                 col,
-                                format!("= {x}: |grade| must be at most {MAX_GRADE_PCT} %"),
+                                format!("= {shown}: |grade| must be at most {MAX_GRADE_PCT} %"),
                             ));
                         }
                         grade = x;
                     }
                     Column::Payload => {
                         if x < 0.0 {
-                            return Err(value_err(col, format!("= {x} is negative")));
+                            return Err(value_err(col, format!("= {shown} is negative")));
                         }
                         if x > MAX_PAYLOAD_KG {
                             return Err(value_err(
                                 col,
-                                format!("= {x} exceeds the sanity limit of {MAX_PAYLOAD_KG} kg"),
+                                format!("= {shown} exceeds the sanity limit of {MAX_PAYLOAD_KG} kg"),
                             ));
                         }
                         payload = Some(x);

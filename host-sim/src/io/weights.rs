@@ -2,7 +2,6 @@
 //! Every function returns a value or an error naming the file; writes go to a temporary file in
 //! the same directory and are renamed into place, so a failed write never leaves half a blob.
 
-use anyhow::Context;
 use controller::weights::{self, Policy};
 use controller::{QuantActor, N_IN};
 use serde::Serialize;
@@ -18,9 +17,29 @@ pub fn write_blob(path: &Path, policy: &Policy) -> anyhow::Result<usize> {
     Ok(n)
 }
 
+/// Largest file read as a blob: the encoded size of this build's network with a provenance of
+/// the format's maximum length ([`weights::PROVENANCE_CAP`] bytes), about 18.5 KB. No larger
+/// file can be a valid blob, so reading stops one byte past it (`--weights /dev/zero`).
+pub fn max_blob_bytes() -> u64 {
+    let mut p = Box::new(Policy::ZERO);
+    // Cannot fail: exactly PROVENANCE_CAP bytes.
+    let _ = p.meta.provenance.push_str(&"x".repeat(weights::PROVENANCE_CAP));
+    weights::encoded_len(&p) as u64
+}
+
+/// Largest weights JSON file read. The pretty-printed JSON of a blob ([`blob_to_json`]) is about
+/// 0.2 MB (4,545 numbers); 16 MiB leaves room for any hand formatting and still stops a
+/// runaway input long before it matters for memory.
+pub const MAX_JSON_BYTES: u64 = 16 * 1024 * 1024;
+
+/// A blob file's bytes, refused past [`max_blob_bytes`].
+fn read_blob_bytes(path: &Path) -> anyhow::Result<Vec<u8>> {
+    Ok(crate::io::read_capped(path, max_blob_bytes(), "weights blob")?)
+}
+
 /// Read and fully validate a blob.
 pub fn read_blob(path: &Path) -> anyhow::Result<Box<Policy>> {
-    let bytes = std::fs::read(path).with_context(|| format!("{}: cannot read", path.display()))?;
+    let bytes = read_blob_bytes(path)?;
     decode_blob(&bytes).map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))
 }
 
@@ -83,7 +102,7 @@ pub fn int_vs_f32_max_error(policy: &Policy, quant: &QuantActor, states: &[[f32;
 
 /// Inspect a blob file.
 pub fn inspect(path: &Path) -> anyhow::Result<BlobSummary> {
-    let bytes = std::fs::read(path).with_context(|| format!("{}: cannot read", path.display()))?;
+    let bytes = read_blob_bytes(path)?;
     let (header, _) =
         weights::inspect::<{ controller::N_IN }, { controller::N_H1 }, { controller::N_H2 }>(
             &bytes,
@@ -213,14 +232,14 @@ pub fn blob_to_json(path: &Path) -> anyhow::Result<String> {
 
 /// Encode a JSON weights file (see [`WeightsJson`]) into a blob at `out` (atomic write).
 pub fn json_to_blob(json: &Path, out: &Path) -> anyhow::Result<usize> {
-    let text = std::fs::read_to_string(json)
-        .with_context(|| format!("{}: cannot read", json.display()))?;
+    let text = crate::io::read_capped_text(json, MAX_JSON_BYTES, "weights JSON file")?;
     let w: WeightsJson =
         serde_json::from_str(&text).map_err(|e| anyhow::anyhow!("{}: {e}", json.display()))?;
     let p = w
         .to_policy()
         .map_err(|e| anyhow::anyhow!("{}: {e}", json.display()))?;
-    write_blob(out, &p).map_err(|e| anyhow::anyhow!("{}: {e}", json.display()))
+    // Write errors name `out`, the file they are about.
+    write_blob(out, &p)
 }
 
 /// Human-readable rendering of a [`BlobSummary`].
@@ -284,5 +303,32 @@ mod tests {
         std::fs::write(&json, serde_json::to_string(&w).unwrap()).unwrap();
         let e = json_to_blob(&json, &back).unwrap_err().to_string();
         assert!(e.contains("w.json") && e.contains("`b2`"), "{e}");
+    }
+
+    #[test]
+    fn the_largest_possible_blob_is_read_and_one_byte_more_is_refused() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("max.bin");
+        let mut p = Box::new(Policy::ZERO);
+        p.meta.norm.p_d_std_w = 1.0;
+        p.meta.action_scale_w = 1000.0;
+        p.meta
+            .provenance
+            .push_str(&"p".repeat(weights::PROVENANCE_CAP))
+            .unwrap();
+        let n = write_blob(&path, &p).unwrap();
+        assert_eq!(n as u64, max_blob_bytes());
+        assert!((18_000..19_000).contains(&n), "{n}");
+        assert_eq!(*read_blob(&path).unwrap(), *p);
+        let big = dir.path().join("big.bin");
+        std::fs::write(&big, vec![0_u8; n + 1]).unwrap();
+        let e = format!("{:#}", read_blob(&big).unwrap_err());
+        assert_eq!(
+            e,
+            format!(
+                "{}: file is larger than {n} bytes, the limit for a weights blob",
+                big.display()
+            )
+        );
     }
 }

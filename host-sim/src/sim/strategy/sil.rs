@@ -12,8 +12,8 @@ use crate::plant::Plant;
 use crate::sim::scenario::Scenario;
 use crate::sim::simulate::RunResult;
 use crate::sim::strategy::{Observation, Strategy};
-use anyhow::{anyhow, bail, Context, Result};
-use controller::weights::{self, Policy};
+use anyhow::{anyhow, bail, Result};
+use controller::weights::Policy;
 use controller::{Limiter, LimiterConfig, Measurement, Path as CtrlPath, QuantActor};
 use serde::Serialize;
 use std::path::Path;
@@ -64,12 +64,7 @@ impl Sil {
 
     /// Load and validate a weights blob (errors name the file).
     pub fn from_file(file: &Path, path: CtrlPath) -> Result<Sil> {
-        let bytes =
-            std::fs::read(file).with_context(|| format!("{}: cannot read", file.display()))?;
-        let mut policy = Box::new(Policy::ZERO);
-        weights::decode_into(&bytes, &mut policy)
-            .map_err(|e| anyhow!("{}: {e}", file.display()))?;
-        Sil::new(policy, path)
+        Sil::new(crate::io::weights::read_blob(file)?, path)
     }
 
     /// The limiter configuration for `plant` (none without an SC pack).
