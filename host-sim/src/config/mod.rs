@@ -268,7 +268,8 @@ impl Preset {
         if !looks_like_path && !Path::new(name_or_path).exists() {
             return Err(PresetError::UnknownName(name_or_path.to_string()));
         }
-        let text = crate::io::read_capped_text(Path::new(name_or_path), MAX_FILE_BYTES, "preset file")?;
+        let text =
+            crate::io::read_capped_text(Path::new(name_or_path), MAX_FILE_BYTES, "preset file")?;
         Preset::from_toml_str(name_or_path, &text)
     }
 

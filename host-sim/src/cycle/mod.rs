@@ -82,8 +82,9 @@ pub enum CycleError {
         found: usize,
         hint: String,
     },
-    /// `text` is the cell as written (cut to [`MAX_EXCERPT_CHARS`]); `hint` as for `ColumnCount`.
-    #[error("{label}:{line}: {column}: cannot read '{text}' as a number{hint}")]
+    /// `text` is the cell as written, quoted (cut to [`MAX_EXCERPT_CHARS`]); `hint` as for
+    /// `ColumnCount`.
+    #[error("{label}:{line}: {column}: cannot read {text} as a number{hint}")]
     Number {
         label: String,
         line: u64,
@@ -611,7 +612,9 @@ impl Cycle {
                         if x > MAX_SPEED_KMH {
                             return Err(value_err(
                                 col,
-                                format!("= {shown} exceeds the sanity limit of {MAX_SPEED_KMH} km/h"),
+                                format!(
+                                    "= {shown} exceeds the sanity limit of {MAX_SPEED_KMH} km/h"
+                                ),
                             ));
                         }
                         speed = x;
@@ -632,7 +635,9 @@ impl Cycle {
                         if x > MAX_PAYLOAD_KG {
                             return Err(value_err(
                                 col,
-                                format!("= {shown} exceeds the sanity limit of {MAX_PAYLOAD_KG} kg"),
+                                format!(
+                                    "= {shown} exceeds the sanity limit of {MAX_PAYLOAD_KG} kg"
+                                ),
                             ));
                         }
                         payload = Some(x);
@@ -909,6 +914,90 @@ mod tests {
             let e = Cycle::from_csv_str("x.csv", text, CycleSource::Generated).unwrap_err();
             assert!(e.to_string().starts_with(want), "{e} / {want}");
         }
+    }
+
+    #[test]
+    fn likely_causes_are_named() {
+        let cases = [
+            (
+                "time_s;speed_kmh\n0;0\n1;3,6\n",
+                "x.csv:1: bad header: looks like a ';'-separated file with decimal commas; hess needs ',' separators and '.' decimals",
+            ),
+            (
+                "time_s;speed_kmh\n0;0\n1;3\n",
+                "x.csv:1: bad header: looks like a ';'-separated file; hess needs",
+            ),
+            (
+                "time_s\tspeed_kmh\n0\t0\n1\t3\n",
+                "x.csv:1: bad header: looks like a tab-separated file; hess needs",
+            ),
+            (
+                "time_s,speed_kmh,\n0,0,\n1,1,\n",
+                "x.csv:1: bad header: the header ends with an empty column (a trailing ',')",
+            ),
+            (
+                "time_s,,speed_kmh\n0,0,0\n1,1,1\n",
+                "x.csv:1: bad header: column 2 has no name",
+            ),
+            (
+                "time_s,speed_kmh\n0,0,\n1,1,\n",
+                "x.csv:2: row has 3 fields, the header has 2; the extra fields are empty",
+            ),
+            (
+                "Time_s,speed_kmh\n0,0\n1,1\n",
+                "x.csv:1: bad header: unknown column 'Time_s' (did you mean 'time_s'? names are lower case)",
+            ),
+            (
+                "time_s,speed\n0,0\n1,1\n",
+                "x.csv:1: bad header: unknown column 'speed' (did you mean 'speed_kmh'? the unit is part of the name)",
+            ),
+            (
+                "time_s,speed_kmh\n0,0\n1,\"3,6\"\n",
+                "x.csv:3: speed_kmh: cannot read '3,6' as a number; a decimal comma? hess needs '.' decimals",
+            ),
+            (
+                "time_s,speed_kmh\n0,0\n1,1e308\n",
+                "x.csv:3: speed_kmh = 1e308 exceeds the sanity limit of 500 km/h",
+            ),
+            (
+                "time_s,speed_kmh\n0,0\n1e308,1\n",
+                "x.csv:3: time_s is 1e308 but 1 was expected",
+            ),
+        ];
+        for (text, want) in cases {
+            let e = Cycle::from_csv_str("x.csv", text, CycleSource::Generated).unwrap_err();
+            assert!(e.to_string().starts_with(want), "{e}\n{want}");
+        }
+    }
+
+    #[test]
+    fn an_unbalanced_quote_quotes_80_characters_not_the_file() {
+        let mut text = String::from("time_s,speed_kmh\n0,0\n1,\"5\n");
+        for t in 2..2000 {
+            text.push_str(&format!("{t},5\n"));
+        }
+        let e = Cycle::from_csv_str("q.csv", &text, CycleSource::Generated)
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.starts_with("q.csv:3: speed_kmh: cannot read '5\\n2,5\\n3,5"),
+            "{e}"
+        );
+        assert!(e.contains("…' ("), "{e}");
+        assert!(e.ends_with("lines: an unbalanced '\"'?"), "{e}");
+        assert!(e.len() < 300, "{} bytes: {e}", e.len());
+    }
+
+    #[test]
+    fn cut_and_short_number() {
+        assert_eq!(cut("a\tb"), "a\\tb");
+        assert_eq!(cut(&"é".repeat(100)).chars().count(), MAX_EXCERPT_CHARS + 1);
+        assert_eq!(quoted("ab"), "'ab'");
+        assert_eq!(short_number(6.0), "6");
+        assert_eq!(short_number(0.0), "0");
+        assert_eq!(short_number(1e308), "1e308");
+        assert_eq!(short_number(-2.5e-300), "-2.5e-300");
+        assert_eq!(short_number(0.001), "0.001");
     }
 
     #[test]

@@ -10,7 +10,8 @@
 //! | regular file | the same, keeping the file's permission bits |
 //! | symlink | followed (also when dangling): the file it points to gets the output, the link stays |
 //! | regular file with more than one hard link | written in place (truncate + write + fsync), so every name sees the new content; this is the one case that is not atomic |
-//! | character device, FIFO, `/dev/stdout`, anything under `/proc` | written through (open for write, no rename, no truncation), so `/dev/null` stays a device, `/dev/full` reports ENOSPC and a FIFO's reader gets the data |
+//! | character device, FIFO, anything under `/proc` | written through (open for write, no rename, no truncation), so `/dev/null` stays a device, `/dev/full` reports ENOSPC and a FIFO's reader gets the data |
+//! | one of this process's descriptors (`/dev/stdout`, `/dev/fd/N`, `/proc/self/fd/N`) | written to that descriptor (a `dup` of it), so the output lands where stdout goes, in order with what hess prints there, even when stdout is a file |
 //! | read-only file (no write bit in its mode — checked explicitly, since root ignores the bits) | error |
 //! | directory, block device, socket | error |
 //!
@@ -31,6 +32,7 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> anyhow::Result<()> {
     let name = |p: &Path| shown(path, p);
     match resolve(path)? {
         Target::New(p) => replace(&p, &name(&p), bytes, None),
+        Target::Fd(fd) => write_fd(fd, &name(Path::new(&format!("/proc/self/fd/{fd}"))), bytes),
         Target::Regular { path: p, meta } => {
             check_writable(&p, &name(&p), &meta)?;
             if nlink(&meta) > 1 {
@@ -52,6 +54,8 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> anyhow::Result<()> {
 enum Target {
     /// Nothing there yet.
     New(PathBuf),
+    /// This process's open descriptor `N` (`/proc/self/fd/N`).
+    Fd(i32),
     /// An ordinary file.
     Regular { path: PathBuf, meta: fs::Metadata },
     /// Something written through without a rename: a character device, a FIFO or a file under
@@ -67,6 +71,9 @@ enum Target {
 fn resolve(path: &Path) -> anyhow::Result<Target> {
     let mut p = path.to_path_buf();
     for _ in 0..=MAX_SYMLINKS {
+        if let Some(fd) = own_fd(&p) {
+            return Ok(Target::Fd(fd));
+        }
         if under_proc(&p) {
             // A descriptor alias or a kernel file: the kernel follows the link when we open it.
             return Ok(Target::Stream {
@@ -130,6 +137,17 @@ fn shown(given: &Path, resolved: &Path) -> String {
     } else {
         format!("{} (→ {})", given.display(), resolved.display())
     }
+}
+
+/// `N` if `p` is `/proc/<this process>/fd/N` (its directory resolved: `/proc/self/fd/1`,
+/// `/dev/fd/1`).
+fn own_fd(p: &Path) -> Option<i32> {
+    let n: i32 = p.file_name()?.to_str()?.parse().ok()?;
+    let dir = fs::canonicalize(p.parent()?).ok()?;
+    let own = Path::new("/proc")
+        .join(std::process::id().to_string())
+        .join("fd");
+    (dir == own).then_some(n)
 }
 
 /// Whether `p` lives under `/proc` (its directory, resolved, is there).
@@ -266,6 +284,34 @@ fn write_through(p: &Path, name: &str, bytes: &[u8], truncate: bool) -> anyhow::
     Ok(())
 }
 
+/// Write `bytes` to a duplicate of descriptor `fd`: the duplicate shares the file offset, so the
+/// bytes follow whatever was written there before (stdout is flushed first) instead of
+/// overwriting it as a second `open` of `/proc/self/fd/N` would for a regular file.
+#[cfg(unix)]
+fn write_fd(fd: i32, name: &str, bytes: &[u8]) -> anyhow::Result<()> {
+    use std::os::fd::FromRawFd;
+    if fd == 1 {
+        io::stdout()
+            .flush()
+            .map_err(|e| fail_named(name, "cannot write", e))?;
+    }
+    // SAFETY: `dup` takes any integer; a negative result is an error, a non-negative one is a
+    // new descriptor that nothing else owns, so the `File` may own and close it.
+    let dup = unsafe { libc::dup(fd) };
+    if dup < 0 {
+        return Err(fail_named(name, "cannot write", io::Error::last_os_error()));
+    }
+    // SAFETY: see above; `dup` is ours alone.
+    let mut f = unsafe { fs::File::from_raw_fd(dup) };
+    f.write_all(bytes)
+        .map_err(|e| fail_named(name, "cannot write", e))
+}
+
+#[cfg(not(unix))]
+fn write_fd(_fd: i32, name: &str, _bytes: &[u8]) -> anyhow::Result<()> {
+    Err(anyhow!("{name}: descriptors are supported on Unix only"))
+}
+
 fn fail(p: &Path, doing: &str, e: io::Error) -> anyhow::Error {
     fail_named(&p.display().to_string(), doing, e)
 }
@@ -361,13 +407,20 @@ mod tests {
         std::os::unix::fs::symlink("b", dir.path().join("a")).unwrap();
         std::os::unix::fs::symlink("a", dir.path().join("b")).unwrap();
         let e = write_atomic(&dir.path().join("a"), b"x").unwrap_err();
-        assert!(format!("{e:#}").contains("levels of symbolic links"), "{e:#}");
+        assert!(
+            format!("{e:#}").contains("levels of symbolic links"),
+            "{e:#}"
+        );
     }
 
     #[cfg(unix)]
     #[test]
     fn messages_give_the_cause_once() {
-        let e = fail_named("f", "cannot write", io::Error::from_raw_os_error(libc::ENOSPC));
+        let e = fail_named(
+            "f",
+            "cannot write",
+            io::Error::from_raw_os_error(libc::ENOSPC),
+        );
         let msg = format!("{e:#}");
         assert_eq!(msg.matches("os error 28").count(), 1, "{msg}");
         assert!(msg.starts_with("f: cannot write: "), "{msg}");

@@ -96,7 +96,16 @@ mod tests {
     #[test]
     fn an_endless_device_stops_at_the_cap() {
         let e = read_capped(Path::new("/dev/zero"), 1000, "test file").unwrap_err();
-        assert!(matches!(e, ReadError::TooLarge { max_bytes: 1000, .. }), "{e}");
+        assert!(
+            matches!(
+                e,
+                ReadError::TooLarge {
+                    max_bytes: 1000,
+                    ..
+                }
+            ),
+            "{e}"
+        );
     }
 
     #[test]
@@ -105,7 +114,10 @@ mod tests {
         let e = read_capped(dir.path(), 10, "test file").unwrap_err();
         let msg = e.to_string();
         assert!(
-            msg.starts_with(&format!("{}: cannot read test file: ", dir.path().display())),
+            msg.starts_with(&format!(
+                "{}: cannot read test file: ",
+                dir.path().display()
+            )),
             "{msg}"
         );
         assert!(std::error::Error::source(&e).is_none());
@@ -118,7 +130,12 @@ mod tests {
         let dir = tempfile::tempdir().unwrap();
         let p = dir.path().join("t.txt");
         std::fs::write(&p, b"ok\nok\n\xff\n").unwrap();
-        let e = read_capped_text(&p, 100, "test file").unwrap_err().to_string();
-        assert_eq!(e, format!("{}:3: file is not valid UTF-8 text", p.display()));
+        let e = read_capped_text(&p, 100, "test file")
+            .unwrap_err()
+            .to_string();
+        assert_eq!(
+            e,
+            format!("{}:3: file is not valid UTF-8 text", p.display())
+        );
     }
 }

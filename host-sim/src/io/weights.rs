@@ -23,7 +23,10 @@ pub fn write_blob(path: &Path, policy: &Policy) -> anyhow::Result<usize> {
 pub fn max_blob_bytes() -> u64 {
     let mut p = Box::new(Policy::ZERO);
     // Cannot fail: exactly PROVENANCE_CAP bytes.
-    let _ = p.meta.provenance.push_str(&"x".repeat(weights::PROVENANCE_CAP));
+    let _ = p
+        .meta
+        .provenance
+        .push_str(&"x".repeat(weights::PROVENANCE_CAP));
     weights::encoded_len(&p) as u64
 }
 
@@ -34,7 +37,11 @@ pub const MAX_JSON_BYTES: u64 = 16 * 1024 * 1024;
 
 /// A blob file's bytes, refused past [`max_blob_bytes`].
 fn read_blob_bytes(path: &Path) -> anyhow::Result<Vec<u8>> {
-    Ok(crate::io::read_capped(path, max_blob_bytes(), "weights blob")?)
+    Ok(crate::io::read_capped(
+        path,
+        max_blob_bytes(),
+        "weights blob",
+    )?)
 }
 
 /// Read and fully validate a blob.
