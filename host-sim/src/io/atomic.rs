@@ -29,6 +29,10 @@ const MAX_SYMLINKS: usize = 40;
 /// Write `bytes` to `path` without ever leaving a half-written or clobbered file; see the module
 /// documentation for what each kind of target gets.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> anyhow::Result<()> {
+    anyhow::ensure!(
+        !path.as_os_str().is_empty(),
+        "an empty path is not a file name"
+    );
     let name = |p: &Path| shown(path, p);
     match resolve(path)? {
         Target::New(p) => replace(&p, &name(&p), bytes, None),

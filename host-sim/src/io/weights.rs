@@ -30,9 +30,9 @@ pub fn max_blob_bytes() -> u64 {
     weights::encoded_len(&p) as u64
 }
 
-/// Largest weights JSON file read. The pretty-printed JSON of a blob ([`blob_to_json`]) is about
-/// 0.2 MB (4,545 numbers); 16 MiB leaves room for any hand formatting and still stops a
-/// runaway input long before it matters for memory.
+/// Largest weights JSON file read. The JSON of a blob ([`blob_to_json`]: 4,545 numbers) is
+/// 87 KB for the placeholder; 16 MiB (~190×) leaves room for any formatting or digit count and
+/// still stops a runaway input (`/dev/zero`) long before it matters for memory.
 pub const MAX_JSON_BYTES: u64 = 16 * 1024 * 1024;
 
 /// A blob file's bytes, refused past [`max_blob_bytes`].
