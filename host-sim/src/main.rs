@@ -433,7 +433,8 @@ fn weights(cmd: WeightsCmd) -> Result<()> {
 }
 
 fn simulate(a: SimulateArgs) -> Result<()> {
-    let inputs = a.scenario.spec(Some(a.soc.soc_sc0)).load()?;
+    let inputs = a.scenario.spec(None).load()?;
+    inputs.check_soc_sc0(a.soc.soc_sc0).context("--soc-sc0")?;
     let mut strategy = hess::sim::strategy::parse(&a.strategy).map_err(anyhow::Error::msg)?;
     if inputs.sc.is_none() && a.strategy != "battery-only" {
         bail!("--strategy {} needs an SC pack (--sc NsXpY)", a.strategy);
@@ -468,7 +469,8 @@ fn sil(a: SilArgs) -> Result<()> {
 }
 
 fn dp(a: DpArgs) -> Result<()> {
-    let inputs: ScenarioInputs = a.scenario.spec(Some(a.soc0)).load()?;
+    let inputs: ScenarioInputs = a.scenario.spec(None).load()?;
+    inputs.check_soc_sc0(a.soc0).context("--soc0")?;
     let (r, run) = hess::dp::run_dp(
         &inputs.preset,
         &inputs.cycle,
