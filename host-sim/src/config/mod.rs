@@ -1,10 +1,36 @@
 //! Presets (MODEL.md §2–§10, §12): every model default is a key of a TOML file, never a literal in code.
 //!
-//! A preset is the built-in `common.toml` with a vehicle file deep-merged over it, so a user file needs
-//! only what differs (usually `[vehicle]`, `[motor]`, `[battery]`, `[dcdc]`) but may override any key.
-//! Unknown keys are rejected with their path; every value is range-checked with its path.
+//! A preset is the built-in `common.toml`, then (with `base = "sedan"`) a built-in vehicle file,
+//! then the user's file, deep-merged table by table: a file needs only the keys that differ, so a
+//! Sedan with 5 % more mass is `base = "sedan"`, `[vehicle]`, `m_veh_kg = 1890`. Without `base`
+//! the file supplies every vehicle key itself (usually `[vehicle]`, `[motor]`, `[battery]`,
+//! `[dcdc]`) and may override any common key.
+//!
+//! Loading reports every problem at once, each with the file and the key path: all missing and
+//! unknown keys, then (after a type error, which stops serde) every key outside its range and
+//! every inconsistency across keys. The schema (`schema.rs`) declares each key with its unit,
+//! MODEL.md section, range and the reason for the range; the key paths come from the field names.
+//!
+//! | file | holds |
+//! |---|---|
+//! | `schema.rs` | the tables and keys, with units, ranges and reasons; the reserved keys |
+//! | `check.rs` | the `section!` macro, range checks, the missing/unknown-key walk |
+//! | `validate.rs` | the checks across keys (OCV table, gears, eras, DP SoC lists, score directions) |
+//! | `merge.rs` | common → base → file merge |
 
-use serde::{Deserialize, Serialize};
+#[macro_use]
+mod check;
+mod merge;
+mod schema;
+mod validate;
+
+pub use check::{KeyInfo, KeyProblem, Num, Problem, REMOVED_KEYS};
+pub use schema::{
+    Aging, AgingMode, BatteryCell, BatteryPackCfg, Constants, CurrentLaw, Dcdc, DpConfig, Era,
+    Feasibility, Motor, Powertrain, Preset, Prices, ScCell, Sizing, VehicleBody, RESERVED_KEYS,
+};
+
+use check::{Entry, KeyReport};
 use std::path::Path;
 
 /// Built-in preset files, embedded so the binary runs from any directory.
@@ -18,8 +44,10 @@ const BUILTIN_VEHICLES: [(&str, &str); 4] = [
 
 #[derive(Debug, thiserror::Error)]
 pub enum PresetError {
-    #[error("unknown vehicle preset `{0}` (built-in: sedan, suv, bus, truck; or give a path to a .toml file)")]
+    #[error("unknown vehicle preset `{0}` (built-in: {list}; or give a path to a .toml file)", list = builtin_list())]
     UnknownName(String),
+    #[error("{file}: key `base`: {message}")]
+    Base { file: String, message: String },
     #[error("{file}: cannot read: {source}")]
     Io {
         file: String,
@@ -27,221 +55,56 @@ pub enum PresetError {
     },
     #[error("{file}: {message}")]
     Syntax { file: String, message: String },
-    #[error("{file}: key `{key}`: {message}")]
-    Field {
+    /// Missing, unknown, mistyped or out-of-range keys: all of them (a type error alone).
+    #[error("{file}: {}", render(.problems))]
+    Keys {
         file: String,
-        key: String,
-        message: String,
+        problems: Vec<KeyProblem>,
     },
 }
 
-#[derive(Debug, Clone, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct Constants {
-    pub g_ms2: f64,
-    pub gas_constant: f64,
-    pub ts_s: f64,
-}
-
-/// Inverter and motor loss-model constants (MODEL.md §2).
-#[derive(Debug, Clone, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct Powertrain {
-    pub eta_dcac: f64,
-    pub k_fw: f64,
-    pub eta_h: f64,
-    pub k0: f64,
-    pub eta_min: f64,
-    pub eta_max: f64,
-    pub p_aux_w: f64,
-}
-
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum CurrentLaw {
-    /// Exact Rint solution, smaller root (MODEL.md §4).
-    Exact,
-    /// I = P / V_oc, the paper's possible simplification (MODEL.md §15).
-    POverVoc,
-}
-
-#[derive(Debug, Clone, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct BatteryCell {
-    pub v_nom: f64,
-    pub v_min: f64,
-    pub v_max: f64,
-    pub r_cell_ohm: f64,
-    pub soc0: f64,
-    pub k_vol: f64,
-    pub current_law: CurrentLaw,
-    pub ocv_soc: Vec<f64>,
-    pub ocv_v: Vec<f64>,
-}
-
-#[derive(Debug, Clone, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct ScCell {
-    pub v_max: f64,
-    pub v_min: f64,
-    pub capacitance_f: f64,
-    pub r_ohm: f64,
-    pub mass_kg: f64,
-    pub volume_m3: f64,
-    pub stored_energy_wh: f64,
-    pub cost_basis_wh: f64,
-    pub k_vol: f64,
-    pub k_m: f64,
-    pub i_max_a: f64,
-    pub soc_min: f64,
-    pub soc_max: f64,
-}
-
-#[derive(Debug, Clone, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct Dcdc {
-    pub efficiency: f64,
-    pub k_max: f64,
-    pub k_min: f64,
-    pub rating_w: f64,
-    pub module_kg: f64,
-    pub module_m3: f64,
-}
-
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum AgingMode {
-    /// Increment with Q_loss frozen at Q_ref: Markov, identical in DP, EMS and reporting.
-    Frozen,
-    /// Integrate the exact state D = Q^(1/z) from `q_loss0`.
-    Exact,
-}
-
-#[derive(Debug, Clone, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct Aging {
-    pub coeff: f64,
-    pub activation_j_mol: f64,
-    pub c_rate_j_mol: f64,
-    pub z: f64,
-    pub q_ref: f64,
-    pub q_ref_exponent: f64,
-    pub temp_k: f64,
-    pub eol_loss: f64,
-    pub rate_multiplier: f64,
-    pub mode: AgingMode,
-    pub q_loss0: f64,
-    pub d_coeff: f64,
-    pub closed_form_b: f64,
-}
-
-#[derive(Debug, Clone, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct Era {
-    pub name: String,
-    pub battery_cny_kwh: f64,
-    pub sc_cny_kwh: f64,
-    pub battery_capacity_factor: f64,
-}
-
-#[derive(Debug, Clone, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct Prices {
-    pub electricity_cny_kwh: f64,
-    pub default_era: String,
-    pub era: Vec<Era>,
-}
-
-#[derive(Debug, Clone, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct Sizing {
-    pub mass_ratio_max: f64,
-    pub volume_ratio_max: f64,
-    pub bound_epsilon: f64,
-}
-
-#[derive(Debug, Clone, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct DpConfig {
-    pub soc_points: usize,
-    pub control_points: usize,
-    pub soc_final: f64,
-    pub soc_final_tol: f64,
-    pub soc0: Vec<f64>,
-}
-
-#[derive(Debug, Clone, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct Feasibility {
-    pub degradation_reduction_pct: [f64; 2],
-    pub cost_reduction_pct: [f64; 2],
-    pub sc_cost_ratio_pct: [f64; 2],
-    pub mass_ratio_pct: [f64; 2],
-    pub volume_ratio_pct: [f64; 2],
-    pub commercial_threshold_pct: f64,
-}
-
-/// Vehicle body and driveline (MODEL.md §2–§3).
-#[derive(Debug, Clone, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct VehicleBody {
-    pub m_veh_kg: f64,
-    pub m_load_kg: f64,
-    pub cr: f64,
-    pub cd: f64,
-    pub rho_kg_m3: f64,
-    pub af_m2: f64,
-    pub r_w_m: f64,
-    pub i0: f64,
-    /// AMT ratios, gear 1 first; empty for a single-speed vehicle (i1 = 1).
-    pub amt_ratios: Vec<f64>,
-    pub v_max_kmh: f64,
-    pub cargo_m3: [f64; 2],
-}
-
-#[derive(Debug, Clone, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct Motor {
-    pub t_max_nm: f64,
-    pub n_max_rpm: f64,
-}
-
-#[derive(Debug, Clone, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct BatteryPackCfg {
-    pub ns: u32,
-    pub np: u32,
-    pub cell_ah: f64,
-    pub cell_kg: f64,
-    pub cell_m3: f64,
-    pub k_m: f64,
-}
-
-/// One complete, validated preset: a vehicle with every model parameter it needs.
-#[derive(Debug, Clone, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct Preset {
-    pub name: String,
-    pub description: String,
-    pub default_cycle: String,
-    pub constants: Constants,
-    pub powertrain: Powertrain,
-    pub battery_cell: BatteryCell,
-    pub sc_cell: ScCell,
-    pub dcdc: Dcdc,
-    pub aging: Aging,
-    pub prices: Prices,
-    pub sizing: Sizing,
-    pub dp: DpConfig,
-    pub feasibility: Feasibility,
-    pub vehicle: VehicleBody,
-    pub motor: Motor,
-    pub battery: BatteryPackCfg,
+/// One line per problem; the missing keys together on one line.
+fn render(problems: &[KeyProblem]) -> String {
+    let missing: Vec<String> = problems
+        .iter()
+        .filter(|p| p.problem == Problem::Missing)
+        .map(|p| format!("`{}`", p.key))
+        .collect();
+    let mut lines = Vec::new();
+    if !missing.is_empty() {
+        lines.push(format!(
+            "{} missing key{}: {} (a file may start from a built-in vehicle with `base = \"sedan\"` and give only the keys that differ; built-in: {})",
+            missing.len(),
+            if missing.len() == 1 { "" } else { "s" },
+            missing.join(", "),
+            builtin_list()
+        ));
+    }
+    for p in problems {
+        let what = match &p.problem {
+            Problem::Missing => continue,
+            Problem::Unknown { allowed } => {
+                format!("unknown key (this table has: {})", allowed.join(", "))
+            }
+            Problem::Removed { reason } => reason.to_string(),
+            Problem::Invalid(m) => m.clone(),
+        };
+        lines.push(format!("key `{}`: {what}", p.key));
+    }
+    match lines.len() {
+        1 => lines.remove(0),
+        _ => format!("{} problems:\n  {}", problems.len(), lines.join("\n  ")),
+    }
 }
 
 /// Names of the built-in vehicle presets.
 pub fn builtin_names() -> impl Iterator<Item = &'static str> {
     BUILTIN_VEHICLES.iter().map(|(n, _)| *n)
+}
+
+/// "sedan, suv, bus, truck".
+fn builtin_list() -> String {
+    builtin_names().collect::<Vec<_>>().join(", ")
 }
 
 /// The TOML text of a built-in vehicle file (without the common defaults).
@@ -274,26 +137,38 @@ impl Preset {
         Preset::from_toml_str(name_or_path, &text)
     }
 
-    /// Parse a vehicle file's text (named `label` in errors), merge it over the common defaults, validate.
+    /// Parse a vehicle file's text (named `label` in errors), merge it (common → base → file),
+    /// validate; every problem is reported in one error.
     pub fn from_toml_str(label: &str, text: &str) -> Result<Preset, PresetError> {
-        let syntax = |file: &str, e: toml::de::Error| PresetError::Syntax {
-            file: file.to_string(),
-            message: e.to_string().trim_end().to_string(),
+        let keys_error = |problems| PresetError::Keys {
+            file: label.to_string(),
+            problems,
         };
-        let mut merged: toml::Table =
-            toml::from_str(COMMON_TOML).map_err(|e| syntax("built-in common.toml", e))?;
-        let user: toml::Table = toml::from_str(text).map_err(|e| syntax(label, e))?;
-        merge_tables(&mut merged, user);
-        let preset: Preset =
-            serde_path_to_error::deserialize(toml::Value::Table(merged)).map_err(|e| {
-                PresetError::Field {
-                    file: label.to_string(),
-                    key: e.path().to_string(),
-                    message: e.inner().to_string().trim_end().to_string(),
-                }
-            })?;
-        preset.validate(label)?;
+        let merged = toml::Value::Table(merge::resolve(label, text)?);
+        let mut report = KeyReport::default();
+        Preset::walk(&merged, "", &mut report);
+        if !report.problems.is_empty() {
+            return Err(keys_error(report.problems));
+        }
+        let preset: Preset = serde_path_to_error::deserialize(merged).map_err(|e| {
+            keys_error(vec![KeyProblem {
+                key: e.path().to_string(),
+                problem: Problem::Invalid(e.inner().to_string().trim_end().to_string()),
+            }])
+        })?;
+        let problems = preset.problems();
+        if !problems.is_empty() {
+            return Err(keys_error(problems));
+        }
         Ok(preset)
+    }
+
+    /// Every key of the schema with its doc, unit, range and the reason for the range, in file
+    /// order (`prices.era[].name` stands for each era).
+    pub fn reference() -> Vec<KeyInfo> {
+        let mut out = Vec::new();
+        Preset::describe("", &mut out);
+        out
     }
 
     /// The era named `name` (e.g. "2026", "2030", "2030+").
@@ -303,7 +178,7 @@ impl Preset {
 
     /// The default era of the price table.
     pub fn default_era(&self) -> &Era {
-        // validate() guarantees the default era exists and the list is non-empty.
+        // validation guarantees the default era exists and the list is non-empty.
         self.era(&self.prices.default_era)
             .unwrap_or(&self.prices.era[0])
     }
@@ -311,237 +186,6 @@ impl Preset {
     /// Serialise back to TOML (for `hess presets show`).
     pub fn to_toml_string(&self) -> String {
         toml::to_string_pretty(self).unwrap_or_else(|e| format!("# cannot serialise: {e}\n"))
-    }
-
-    fn validate(&self, file: &str) -> Result<(), PresetError> {
-        let mut v = Validator { file, err: None };
-        let c = &self.constants;
-        v.range("constants.g_ms2", c.g_ms2, 0.1, 100.0);
-        v.range("constants.gas_constant", c.gas_constant, 1.0, 20.0);
-        v.range("constants.ts_s", c.ts_s, 1.0, 1.0);
-        let p = &self.powertrain;
-        v.range("powertrain.eta_dcac", p.eta_dcac, 0.01, 1.0);
-        v.range("powertrain.k_fw", p.k_fw, 1.0, 20.0);
-        v.range("powertrain.eta_h", p.eta_h, 0.01, 0.9999);
-        v.range("powertrain.k0", p.k0, 0.0, 10.0);
-        v.range("powertrain.eta_min", p.eta_min, 0.01, 1.0);
-        v.range("powertrain.eta_max", p.eta_max, p.eta_min, 1.0);
-        v.range("powertrain.p_aux_w", p.p_aux_w, 0.0, 1e6);
-        let b = &self.battery_cell;
-        v.range("battery_cell.v_nom", b.v_nom, 0.1, 10.0);
-        v.range("battery_cell.v_min", b.v_min, 0.1, b.v_nom);
-        v.range("battery_cell.v_max", b.v_max, b.v_nom, 10.0);
-        v.range("battery_cell.r_cell_ohm", b.r_cell_ohm, 1e-6, 1.0);
-        v.range("battery_cell.soc0", b.soc0, 0.0, 1.0);
-        v.range("battery_cell.k_vol", b.k_vol, 0.01, 1.0);
-        v.table(
-            "battery_cell.ocv_soc",
-            "battery_cell.ocv_v",
-            &b.ocv_soc,
-            &b.ocv_v,
-        );
-        let s = &self.sc_cell;
-        v.range("sc_cell.v_max", s.v_max, 0.1, 10.0);
-        v.range("sc_cell.v_min", s.v_min, 0.0, s.v_max);
-        v.range("sc_cell.capacitance_f", s.capacitance_f, 1e-3, 1e6);
-        v.range("sc_cell.r_ohm", s.r_ohm, 0.0, 1.0);
-        v.range("sc_cell.mass_kg", s.mass_kg, 1e-4, 100.0);
-        v.range("sc_cell.volume_m3", s.volume_m3, 1e-8, 1.0);
-        v.range("sc_cell.stored_energy_wh", s.stored_energy_wh, 0.0, 1e4);
-        v.range("sc_cell.cost_basis_wh", s.cost_basis_wh, 0.0, 1e4);
-        v.range("sc_cell.k_vol", s.k_vol, 1.0, 10.0);
-        v.range("sc_cell.k_m", s.k_m, 1.0, 10.0);
-        v.range("sc_cell.i_max_a", s.i_max_a, 1.0, 1e5);
-        v.range("sc_cell.soc_min", s.soc_min, 0.01, 1.0);
-        v.range("sc_cell.soc_max", s.soc_max, s.soc_min, 1.0);
-        let d = &self.dcdc;
-        v.range("dcdc.efficiency", d.efficiency, 0.01, 1.0);
-        v.range("dcdc.k_max", d.k_max, 1.0, 100.0);
-        v.range("dcdc.k_min", d.k_min, 0.01, d.k_max);
-        v.range("dcdc.rating_w", d.rating_w, 1.0, 1e7);
-        v.range("dcdc.module_kg", d.module_kg, 0.0, 1e4);
-        v.range("dcdc.module_m3", d.module_m3, 0.0, 100.0);
-        let a = &self.aging;
-        v.range("aging.coeff", a.coeff, 0.0, 1.0);
-        v.range("aging.activation_j_mol", a.activation_j_mol, 0.0, 1e6);
-        v.range("aging.c_rate_j_mol", a.c_rate_j_mol, 0.0, 1e6);
-        v.range("aging.z", a.z, 0.01, 1.0);
-        v.range("aging.q_ref", a.q_ref, 1e-9, 1.0);
-        v.range("aging.q_ref_exponent", a.q_ref_exponent, -10.0, 10.0);
-        v.range("aging.temp_k", a.temp_k, 150.0, 500.0);
-        v.range("aging.eol_loss", a.eol_loss, 1e-6, 1.0);
-        v.range("aging.rate_multiplier", a.rate_multiplier, 0.0, 1e3);
-        v.range("aging.q_loss0", a.q_loss0, 0.0, 1.0);
-        v.range("aging.d_coeff", a.d_coeff, 0.0, 1.0);
-        v.range("aging.closed_form_b", a.closed_form_b, 0.0, 1.0);
-        v.range(
-            "prices.electricity_cny_kwh",
-            self.prices.electricity_cny_kwh,
-            0.0,
-            1e3,
-        );
-        if self.prices.era.is_empty() {
-            v.fail("prices.era", "at least one era is required".into());
-        }
-        for (i, e) in self.prices.era.iter().enumerate() {
-            v.range(
-                &format!("prices.era[{i}].battery_cny_kwh"),
-                e.battery_cny_kwh,
-                0.0,
-                1e6,
-            );
-            v.range(
-                &format!("prices.era[{i}].sc_cny_kwh"),
-                e.sc_cny_kwh,
-                0.0,
-                1e7,
-            );
-            v.range(
-                &format!("prices.era[{i}].battery_capacity_factor"),
-                e.battery_capacity_factor,
-                0.01,
-                100.0,
-            );
-        }
-        if self.era(&self.prices.default_era).is_none() {
-            v.fail(
-                "prices.default_era",
-                format!("era `{}` is not in prices.era", self.prices.default_era),
-            );
-        }
-        v.range(
-            "sizing.mass_ratio_max",
-            self.sizing.mass_ratio_max,
-            0.0,
-            10.0,
-        );
-        v.range(
-            "sizing.volume_ratio_max",
-            self.sizing.volume_ratio_max,
-            0.0,
-            10.0,
-        );
-        v.range("sizing.bound_epsilon", self.sizing.bound_epsilon, 0.0, 1e-3);
-        let dp = &self.dp;
-        v.range("dp.soc_points", dp.soc_points as f64, 2.0, 100_000.0);
-        v.range(
-            "dp.control_points",
-            dp.control_points as f64,
-            2.0,
-            100_000.0,
-        );
-        v.range("dp.soc_final", dp.soc_final, s.soc_min, s.soc_max);
-        v.range("dp.soc_final_tol", dp.soc_final_tol, 0.0, 1.0);
-        for (i, x) in dp.soc0.iter().enumerate() {
-            v.range(&format!("dp.soc0[{i}]"), *x, s.soc_min, s.soc_max);
-        }
-        let f = &self.feasibility;
-        for (key, pair) in [
-            (
-                "feasibility.degradation_reduction_pct",
-                f.degradation_reduction_pct,
-            ),
-            ("feasibility.cost_reduction_pct", f.cost_reduction_pct),
-            ("feasibility.sc_cost_ratio_pct", f.sc_cost_ratio_pct),
-            ("feasibility.mass_ratio_pct", f.mass_ratio_pct),
-            ("feasibility.volume_ratio_pct", f.volume_ratio_pct),
-        ] {
-            v.finite(key, pair[0]);
-            v.finite(key, pair[1]);
-            if pair[0] == pair[1] {
-                v.fail(key, "the 0-point and 100-point values must differ".into());
-            }
-        }
-        let vb = &self.vehicle;
-        v.range("vehicle.m_veh_kg", vb.m_veh_kg, 1.0, 1e6);
-        v.range("vehicle.m_load_kg", vb.m_load_kg, 0.0, 1e6);
-        v.range("vehicle.cr", vb.cr, 0.0, 1.0);
-        v.range("vehicle.cd", vb.cd, 0.0, 5.0);
-        v.range("vehicle.rho_kg_m3", vb.rho_kg_m3, 0.0, 10.0);
-        v.range("vehicle.af_m2", vb.af_m2, 0.0, 100.0);
-        v.range("vehicle.r_w_m", vb.r_w_m, 0.01, 10.0);
-        v.range("vehicle.i0", vb.i0, 0.01, 1000.0);
-        for (i, r) in vb.amt_ratios.iter().enumerate() {
-            v.range(&format!("vehicle.amt_ratios[{i}]"), *r, 0.01, 100.0);
-        }
-        v.range("vehicle.v_max_kmh", vb.v_max_kmh, 1.0, 1000.0);
-        v.range("vehicle.cargo_m3[0]", vb.cargo_m3[0], 0.0, 1e4);
-        v.range("vehicle.cargo_m3[1]", vb.cargo_m3[1], vb.cargo_m3[0], 1e4);
-        v.range("motor.t_max_nm", self.motor.t_max_nm, 1.0, 1e6);
-        v.range("motor.n_max_rpm", self.motor.n_max_rpm, 1.0, 1e6);
-        let bp = &self.battery;
-        v.range("battery.ns", bp.ns as f64, 1.0, 10_000.0);
-        v.range("battery.np", bp.np as f64, 1.0, 10_000.0);
-        v.range("battery.cell_ah", bp.cell_ah, 1e-3, 1e5);
-        v.range("battery.cell_kg", bp.cell_kg, 1e-4, 1e4);
-        v.range("battery.cell_m3", bp.cell_m3, 1e-9, 100.0);
-        v.range("battery.k_m", bp.k_m, 1.0, 10.0);
-        match v.err {
-            Some(e) => Err(e),
-            None => Ok(()),
-        }
-    }
-}
-
-/// Collects the first validation failure with its key path.
-struct Validator<'a> {
-    file: &'a str,
-    err: Option<PresetError>,
-}
-
-impl Validator<'_> {
-    fn fail(&mut self, key: &str, message: String) {
-        if self.err.is_none() {
-            self.err = Some(PresetError::Field {
-                file: self.file.to_string(),
-                key: key.to_string(),
-                message,
-            });
-        }
-    }
-    fn finite(&mut self, key: &str, x: f64) {
-        if !x.is_finite() {
-            self.fail(key, format!("value {x} is not finite"));
-        }
-    }
-    fn range(&mut self, key: &str, x: f64, lo: f64, hi: f64) {
-        if !(x.is_finite() && x >= lo && x <= hi) {
-            self.fail(key, format!("value {x} is out of range [{lo}, {hi}]"));
-        }
-    }
-    /// A piecewise-linear table: equal lengths ≥ 2, strictly rising x, finite y.
-    fn table(&mut self, kx: &str, ky: &str, xs: &[f64], ys: &[f64]) {
-        if xs.len() < 2 || xs.len() != ys.len() {
-            self.fail(
-                kx,
-                format!(
-                    "needs ≥ 2 points and as many as `{ky}` ({} vs {})",
-                    xs.len(),
-                    ys.len()
-                ),
-            );
-            return;
-        }
-        for (i, w) in xs.windows(2).enumerate() {
-            if !(w[0].is_finite() && w[1].is_finite() && w[1] > w[0]) {
-                self.fail(&format!("{kx}[{}]", i + 1), "must rise strictly".into());
-            }
-        }
-        for (i, y) in ys.iter().enumerate() {
-            self.finite(&format!("{ky}[{i}]"), *y);
-        }
-    }
-}
-
-/// Deep-merge `over` into `base`: tables merge key by key, everything else is replaced.
-fn merge_tables(base: &mut toml::Table, over: toml::Table) {
-    for (k, v) in over {
-        match (base.get_mut(&k), v) {
-            (Some(toml::Value::Table(b)), toml::Value::Table(o)) => merge_tables(b, o),
-            (_, v) => {
-                base.insert(k, v);
-            }
-        }
     }
 }
 

@@ -1,0 +1,350 @@
+//! Checks across keys and tables, which a per-key range cannot express: the OCV table's shape,
+//! the gear order, the era list, the DP's SoC lists against the SC window, the direction of the
+//! feasibility scores. Each key path comes from the field itself ([`field!`]).
+
+use super::check::{Entry, KeyProblem, Num, Validator};
+use super::schema::Preset;
+
+/// Longest name accepted where a name becomes part of a file name.
+const NAME_MAX: usize = 64;
+
+/// A non-empty name of letters, digits and `extra`: safe inside one file-name component.
+fn file_name_ok(s: &str, extra: &str) -> bool {
+    !s.is_empty()
+        && s.len() <= NAME_MAX
+        && s.chars()
+            .all(|c| c.is_ascii_alphanumeric() || extra.contains(c))
+}
+
+impl Preset {
+    /// Every problem of this preset: the per-key ranges of the schema, then the checks across
+    /// keys; at most one per key (the first).
+    pub(super) fn problems(&self) -> Vec<KeyProblem> {
+        let mut v = Validator::default();
+        Entry::check(self, "", &mut v);
+        names(self, &mut v);
+        ocv_table(self, &mut v);
+        gears(self, &mut v);
+        eras(self, &mut v);
+        dp_lists(self, &mut v);
+        feasibility_directions(self, &mut v);
+        let mut seen = std::collections::HashSet::new();
+        v.problems.retain(|p| seen.insert(p.key.clone()));
+        v.problems
+    }
+}
+
+fn names(p: &Preset, v: &mut Validator) {
+    let (name, key) = field!(p.name);
+    if !file_name_ok(name, "_-.") {
+        v.fail(
+            key,
+            format!("`{name}` must be 1–{NAME_MAX} letters, digits or `_ - .`: it names output directories (`hess size`)"),
+        );
+    }
+    let (cycle, key) = field!(p.default_cycle);
+    if cycle.trim().is_empty() {
+        v.fail(key, "must name a built-in cycle or a CSV file");
+    }
+}
+
+/// MODEL.md §4: OCV(SoC) by linear interpolation, held flat beyond the table's ends.
+fn ocv_table(p: &Preset, v: &mut Validator) {
+    let (xs, kx) = field!(p.battery_cell.ocv_soc);
+    let (ys, ky) = field!(p.battery_cell.ocv_v);
+    if xs.len() < 2 {
+        v.fail(
+            kx,
+            format!(
+                "has {} point(s); the interpolation needs at least 2",
+                xs.len()
+            ),
+        );
+        return;
+    }
+    if ys.len() != xs.len() {
+        v.fail(
+            ky,
+            format!(
+                "has {} values for the {} points of `{kx}`; the two lists pair up",
+                ys.len(),
+                xs.len()
+            ),
+        );
+    }
+    if let Some(i) = (1..xs.len()).find(|&i| !(xs[i] > xs[i - 1])) {
+        v.fail(
+            format!("{kx}[{i}]"),
+            format!(
+                "{} does not rise above the point before it, {}: the SoC points must rise strictly",
+                Num(xs[i]),
+                Num(xs[i - 1])
+            ),
+        );
+    }
+    for (i, end) in [(0, 0.0), (xs.len() - 1, 1.0)] {
+        if xs[i] != end {
+            v.fail(
+                format!("{kx}[{i}]"),
+                format!(
+                    "is {}, must be {end}: the table must span the SoC window [0, 1] (MODEL.md §4), it is held flat beyond its ends",
+                    Num(xs[i])
+                ),
+            );
+        }
+    }
+    if let Some(i) = (1..ys.len()).find(|&i| ys[i] < ys[i - 1]) {
+        v.fail(
+            format!("{ky}[{i}]"),
+            format!(
+                "{} falls below the value before it, {}: the open-circuit voltage rises with the state of charge (a reversed or mistyped table)",
+                Num(ys[i]),
+                Num(ys[i - 1])
+            ),
+        );
+    }
+}
+
+/// MODEL.md §2: gear 1 first; ties go to the lower gear index.
+fn gears(p: &Preset, v: &mut Validator) {
+    let (r, key) = field!(p.vehicle.amt_ratios);
+    if let Some(i) = (1..r.len()).find(|&i| !(r[i] < r[i - 1])) {
+        v.fail(
+            format!("{key}[{i}]"),
+            format!(
+                "gear {}'s ratio {} is not below gear {i}'s {}: gears are listed from gear 1 (the largest ratio) and a repeated ratio is a duplicate gear",
+                i + 1,
+                Num(r[i]),
+                Num(r[i - 1])
+            ),
+        );
+    }
+}
+
+/// MODEL.md §8: the eras `--era` chooses from.
+fn eras(p: &Preset, v: &mut Validator) {
+    let (eras, key) = field!(p.prices.era);
+    if eras.is_empty() {
+        v.fail(key, "must list at least one era (MODEL.md §8)");
+    }
+    for (i, e) in eras.iter().enumerate() {
+        let name_key = format!("{key}[{i}].{}", field!(e.name).1);
+        if !file_name_ok(&e.name, "_-.+") {
+            v.fail(
+                &name_key,
+                format!("`{}` must be 1–{NAME_MAX} letters, digits or `_ - . +`: it names output directories", e.name),
+            );
+        }
+        if let Some(j) = eras[..i].iter().position(|o| o.name == e.name) {
+            v.fail(
+                &name_key,
+                format!(
+                    "`{}` repeats {key}[{j}]'s name: `--era {}` could pick only one of them",
+                    e.name, e.name
+                ),
+            );
+        }
+    }
+    let (default, dkey) = field!(p.prices.default_era);
+    if !eras.iter().any(|e| e.name == *default) {
+        let names: Vec<_> = eras.iter().map(|e| e.name.as_str()).collect();
+        v.fail(
+            dkey,
+            format!(
+                "era `{default}` is not in {key} (eras: {})",
+                names.join(", ")
+            ),
+        );
+    }
+}
+
+/// MODEL.md §9–§10: the DP's SoC values live in the SC window; u = 0 is a grid control.
+fn dp_lists(p: &Preset, v: &mut Validator) {
+    let ((lo, klo), (hi, khi)) = (field!(p.sc_cell.soc_min), field!(p.sc_cell.soc_max));
+    let (lo, hi) = (*lo, *hi);
+    let window = format!("the SC window [{}, {}] (`{klo}`, `{khi}`)", Num(lo), Num(hi));
+    let inside = |x: f64| lo <= x && x <= hi;
+    let (soc_final, key) = field!(p.dp.soc_final);
+    if !inside(*soc_final) {
+        v.fail(key, format!("{} is outside {window}", Num(*soc_final)));
+    }
+    let (tol, key) = field!(p.dp.soc_final_tol);
+    if *tol > hi - lo {
+        v.fail(
+            key,
+            format!(
+                "{} is wider than {window}: the terminal rule would not constrain",
+                Num(*tol)
+            ),
+        );
+    }
+    let (soc0, key) = field!(p.dp.soc0);
+    if soc0.is_empty() {
+        v.fail(
+            key,
+            "must list at least one initial SoC_sc: the sizing runs and averages over them (MODEL.md §9)",
+        );
+    }
+    for (i, &x) in soc0.iter().enumerate() {
+        if !inside(x) {
+            v.fail(format!("{key}[{i}]"), format!("{} is outside {window}", Num(x)));
+        } else if let Some(j) = soc0[..i].iter().position(|&y| y == x) {
+            v.fail(
+                format!("{key}[{i}]"),
+                format!(
+                    "{} repeats {key}[{j}]: it would count twice in the sizing averages",
+                    Num(x)
+                ),
+            );
+        }
+    }
+    let (m, key) = field!(p.dp.control_points);
+    if m % 2 == 0 {
+        v.fail(
+            key,
+            format!(
+                "{m} is even: an odd count puts u = 0 (SC idle) on the control grid (MODEL.md §10), e.g. {}",
+                m + 1
+            ),
+        );
+    }
+}
+
+/// MODEL.md §12: a better HESS scores more.
+fn feasibility_directions(p: &Preset, v: &mut Validator) {
+    for ((pair, key), rising) in [
+        (field!(p.feasibility.degradation_reduction_pct), true),
+        (field!(p.feasibility.cost_reduction_pct), true),
+        (field!(p.feasibility.sc_cost_ratio_pct), false),
+        (field!(p.feasibility.mass_ratio_pct), false),
+        (field!(p.feasibility.volume_ratio_pct), false),
+    ] {
+        let ok = if rising {
+            pair[1] > pair[0]
+        } else {
+            pair[1] < pair[0]
+        };
+        if !ok {
+            v.fail(
+                key,
+                format!(
+                    "[{}, {}] (0 points, 100 points) must {}: a {} scores more (MODEL.md §12)",
+                    Num(pair[0]),
+                    Num(pair[1]),
+                    if rising { "rise" } else { "fall" },
+                    if rising {
+                        "larger reduction"
+                    } else {
+                        "smaller ratio"
+                    }
+                ),
+            );
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn sedan() -> Preset {
+        Preset::load("sedan").unwrap()
+    }
+
+    fn keys(p: &Preset) -> Vec<String> {
+        p.problems().into_iter().map(|p| p.key).collect()
+    }
+
+    #[test]
+    fn builtins_have_no_problem() {
+        for n in super::super::builtin_names() {
+            assert_eq!(Preset::load(n).unwrap().problems(), vec![], "{n}");
+        }
+    }
+
+    #[test]
+    fn ocv_shape() {
+        let mut p = sedan();
+        p.battery_cell.ocv_v.reverse();
+        assert!(
+            keys(&p).contains(&"battery_cell.ocv_v[1]".to_string()),
+            "{:?}",
+            keys(&p)
+        );
+        let mut p = sedan();
+        p.battery_cell.ocv_soc[0] = 0.02;
+        p.battery_cell.ocv_soc.pop();
+        assert_eq!(
+            keys(&p),
+            [
+                "battery_cell.ocv_v",
+                "battery_cell.ocv_soc[0]",
+                "battery_cell.ocv_soc[12]"
+            ]
+        );
+        let mut p = sedan();
+        p.battery_cell.ocv_soc.swap(3, 4);
+        assert_eq!(keys(&p), ["battery_cell.ocv_soc[4]"]);
+        let mut p = sedan();
+        p.battery_cell.ocv_soc = vec![0.0];
+        p.battery_cell.ocv_v = vec![3.0];
+        assert_eq!(keys(&p), ["battery_cell.ocv_soc"]);
+    }
+
+    #[test]
+    fn gears_fall_strictly() {
+        let mut p = Preset::load("truck").unwrap();
+        p.vehicle.amt_ratios[2] = 3.0;
+        assert_eq!(keys(&p), ["vehicle.amt_ratios[2]"]);
+    }
+
+    #[test]
+    fn era_names() {
+        let mut p = sedan();
+        p.prices.era[2].name = "2026".into();
+        assert_eq!(keys(&p), ["prices.era[2].name"]);
+        p.prices.era[2].name = "../x".into();
+        assert_eq!(keys(&p), ["prices.era[2].name"]);
+        p.prices.era.clear();
+        assert_eq!(keys(&p), ["prices.era", "prices.default_era"]);
+    }
+
+    #[test]
+    fn dp_lists_in_the_window() {
+        let mut p = sedan();
+        p.dp.soc0 = vec![0.5, 0.4, 0.5];
+        p.dp.soc_final = 0.45;
+        p.dp.soc_final_tol = 0.6;
+        p.dp.control_points = 250;
+        assert_eq!(
+            keys(&p),
+            [
+                "dp.soc_final_tol",
+                "dp.soc_final",
+                "dp.soc0[1]",
+                "dp.soc0[2]",
+                "dp.control_points"
+            ]
+        );
+        p.dp.soc0.clear();
+        assert!(keys(&p).contains(&"dp.soc0".to_string()));
+    }
+
+    #[test]
+    fn score_directions() {
+        let mut p = sedan();
+        p.feasibility.cost_reduction_pct = [70.0, 0.0];
+        p.feasibility.mass_ratio_pct = [0.0, 20.0];
+        assert_eq!(
+            keys(&p),
+            ["feasibility.cost_reduction_pct", "feasibility.mass_ratio_pct"]
+        );
+    }
+
+    #[test]
+    fn name_is_a_file_name() {
+        let mut p = sedan();
+        p.name = "../../etc".into();
+        assert_eq!(keys(&p), ["name"]);
+    }
+}
