@@ -100,6 +100,13 @@ impl Validator {
         });
     }
 
+    /// Whether `key` or an element of it (`key[i]`) has a problem already.
+    pub fn has_problem(&self, key: &str) -> bool {
+        self.problems
+            .iter()
+            .any(|p| p.key == key || p.key.strip_prefix(key).is_some_and(|r| r.starts_with('[')))
+    }
+
     /// `x` must lie in `lim`; `why` is the justification shown with the error.
     pub fn range(&mut self, key: &str, x: f64, lim: Limits, why: &str) {
         if !x.is_finite() {
@@ -160,8 +167,9 @@ pub fn join(path: &str, key: &str) -> String {
 pub trait Entry {
     /// A table of keys (a section), not a value.
     const TABLE: bool = false;
-    /// Append the missing and unknown keys below `value`, found at `path`.
-    fn walk(_value: &toml::Value, _path: &str, _report: &mut KeyReport) {}
+    /// Append the missing and unknown keys below `value`, found at `path`, and drop the unknown
+    /// ones (so that the rest can still be checked and every problem reported at once).
+    fn walk(_value: &mut toml::Value, _path: &str, _report: &mut KeyReport) {}
     /// Range-check every key below this value.
     fn check(&self, _path: &str, _v: &mut Validator) {}
     /// The reference of every key below `path`.
@@ -169,25 +177,31 @@ pub trait Entry {
 }
 
 /// Field `key` of table `t` (at `path`): missing, or walked.
-pub fn walk_field<T: Entry>(t: &toml::Table, path: &str, key: &str, report: &mut KeyReport) {
+pub fn walk_field<T: Entry>(t: &mut toml::Table, path: &str, key: &str, report: &mut KeyReport) {
     let full = join(path, key);
-    match t.get(key) {
+    match t.get_mut(key) {
         // a whole missing section lists its keys, so the error says what to write
-        None if T::TABLE => T::walk(&toml::Value::Table(toml::Table::new()), &full, report),
+        None if T::TABLE => T::walk(&mut toml::Value::Table(toml::Table::new()), &full, report),
         None => report.push(full, Problem::Missing),
         Some(v) => T::walk(v, &full, report),
     }
 }
 
-/// Report every key of `t` not in `keys`.
+/// Report and remove every key of `t` not in `keys`.
 pub fn walk_unknown(
-    t: &toml::Table,
+    t: &mut toml::Table,
     path: &str,
     keys: &'static [&'static str],
     report: &mut KeyReport,
 ) {
-    for k in t.keys().filter(|k| !keys.contains(&k.as_str())) {
-        let full = join(path, k);
+    let unknown: Vec<String> = t
+        .keys()
+        .filter(|k| !keys.contains(&k.as_str()))
+        .cloned()
+        .collect();
+    for k in unknown {
+        t.remove(&k);
+        let full = join(path, &k);
         let problem = match REMOVED_KEYS.iter().find(|(r, _)| *r == full) {
             Some((_, reason)) => Problem::Removed { reason },
             None => Problem::Unknown { allowed: keys },
@@ -202,9 +216,9 @@ macro_rules! leaf {
 leaf!(f64, u32, usize, String, [f64; 2]);
 
 impl<T: Entry> Entry for Vec<T> {
-    fn walk(value: &toml::Value, path: &str, report: &mut KeyReport) {
-        if let Some(a) = value.as_array() {
-            for (i, x) in a.iter().enumerate() {
+    fn walk(value: &mut toml::Value, path: &str, report: &mut KeyReport) {
+        if let Some(a) = value.as_array_mut() {
+            for (i, x) in a.iter_mut().enumerate() {
                 T::walk(x, &format!("{path}[{i}]"), report);
             }
         }
@@ -325,9 +339,9 @@ macro_rules! section {
         impl $crate::config::check::Entry for $name {
             const TABLE: bool = true;
 
-            fn walk(value: &toml::Value, path: &str, report: &mut $crate::config::check::KeyReport) {
+            fn walk(value: &mut toml::Value, path: &str, report: &mut $crate::config::check::KeyReport) {
                 // not a table: a type error, which serde names
-                let Some(t) = value.as_table() else { return };
+                let Some(t) = value.as_table_mut() else { return };
                 $( $crate::config::check::walk_field::<$ty>(t, path, stringify!($field), report); )*
                 $crate::config::check::walk_unknown(t, path, Self::KEYS, report);
             }
@@ -447,8 +461,18 @@ mod tests {
     fn walk_lists_every_missing_and_unknown_key() {
         let t: toml::Table = toml::from_str("a = 1.0\nzz = 2\n[sub]\n").unwrap();
         let mut r = KeyReport::default();
-        Demo::walk(&toml::Value::Table(t), "demo", &mut r);
-        let got: Vec<_> = r.problems.iter().map(|p| (p.key.as_str(), &p.problem)).collect();
+        let mut t = toml::Value::Table(t);
+        Demo::walk(&mut t, "demo", &mut r);
+        assert_eq!(
+            t.as_table().unwrap().keys().collect::<Vec<_>>(),
+            ["a"],
+            "unknown keys dropped"
+        );
+        let got: Vec<_> = r
+            .problems
+            .iter()
+            .map(|p| (p.key.as_str(), &p.problem))
+            .collect();
         assert_eq!(
             got,
             [
@@ -456,8 +480,18 @@ mod tests {
                 ("demo.n", &Problem::Missing),
                 ("demo.xs", &Problem::Missing),
                 ("demo.label", &Problem::Missing),
-                ("demo.sub", &Problem::Unknown { allowed: Demo::KEYS }),
-                ("demo.zz", &Problem::Unknown { allowed: Demo::KEYS }),
+                (
+                    "demo.sub",
+                    &Problem::Unknown {
+                        allowed: Demo::KEYS
+                    }
+                ),
+                (
+                    "demo.zz",
+                    &Problem::Unknown {
+                        allowed: Demo::KEYS
+                    }
+                ),
             ]
         );
     }
@@ -471,7 +505,10 @@ mod tests {
             (b.doc.as_str(), b.unit, b.range, b.why),
             ("Below `a`.", "1", "0 <= _ < (demo.a)", "below a")
         );
-        assert_eq!(out.iter().find(|k| k.key == "demo.label").unwrap().range, "");
+        assert_eq!(
+            out.iter().find(|k| k.key == "demo.label").unwrap().range,
+            ""
+        );
     }
 
     #[test]

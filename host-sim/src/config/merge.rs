@@ -130,11 +130,20 @@ mod tests {
     #[test]
     fn base_must_be_a_builtin_name() {
         for (text, needle) in [
-            ("base = \"lorry\"", "unknown built-in vehicle `lorry` (built-in: sedan, suv, bus, truck)"),
-            ("base = 3", "must be the name of a built-in vehicle (sedan, suv, bus, truck), not integer"),
+            (
+                "base = \"lorry\"",
+                "unknown built-in vehicle `lorry` (built-in: sedan, suv, bus, truck)",
+            ),
+            (
+                "base = 3",
+                "must be the name of a built-in vehicle (sedan, suv, bus, truck), not integer",
+            ),
         ] {
             let e = resolve("my.toml", text).unwrap_err().to_string();
-            assert!(e.starts_with("my.toml: key `base`: ") && e.contains(needle), "{e}");
+            assert!(
+                e.starts_with("my.toml: key `base`: ") && e.contains(needle),
+                "{e}"
+            );
         }
     }
 }

@@ -144,19 +144,26 @@ impl Preset {
             file: label.to_string(),
             problems,
         };
-        let merged = toml::Value::Table(merge::resolve(label, text)?);
+        let mut merged = toml::Value::Table(merge::resolve(label, text)?);
+        // missing and unknown keys; the unknown ones are dropped so the rest is checked too
         let mut report = KeyReport::default();
-        Preset::walk(&merged, "", &mut report);
-        if !report.problems.is_empty() {
-            return Err(keys_error(report.problems));
+        Preset::walk(&mut merged, "", &mut report);
+        let mut problems = report.problems;
+        if problems.iter().any(|p| p.problem == Problem::Missing) {
+            return Err(keys_error(problems));
         }
-        let preset: Preset = serde_path_to_error::deserialize(merged).map_err(|e| {
-            keys_error(vec![KeyProblem {
-                key: e.path().to_string(),
-                problem: Problem::Invalid(e.inner().to_string().trim_end().to_string()),
-            }])
-        })?;
-        let problems = preset.problems();
+        let preset: Preset = match serde_path_to_error::deserialize(merged) {
+            Ok(p) => p,
+            // a type error stops serde: it is the last problem that can be found
+            Err(e) => {
+                problems.push(KeyProblem {
+                    key: e.path().to_string(),
+                    problem: Problem::Invalid(e.inner().to_string().trim_end().to_string()),
+                });
+                return Err(keys_error(problems));
+            }
+        };
+        problems.extend(preset.problems());
         if !problems.is_empty() {
             return Err(keys_error(problems));
         }

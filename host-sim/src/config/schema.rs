@@ -239,7 +239,7 @@ section! {
 section! {
     /// One price era (MODEL.md §8 Table 5, §12).
     pub struct Era |era| {
-        /// Era name, e.g. "2026" (`--era`); letters, digits and `_ - . +`, unique within `prices.era`.
+        /// Era name, e.g. "2026" (`--era`, MODEL.md §8); letters, digits and `_ - . +`, unique within `prices.era`.
         pub name: String,
         /// Battery price, the asset value Q·V_nom·price/1000 (MODEL.md §8).
         pub battery_cny_kwh: f64 ["CNY/kWh"] 0.0 < _ <= 1e5,
@@ -443,3 +443,106 @@ impl Entry for CurrentLaw {}
 impl Unranged for CurrentLaw {}
 impl Entry for AgingMode {}
 impl Unranged for AgingMode {}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::path::Path;
+
+    /// The Rust sources of host-sim outside `config/`, concatenated.
+    fn sources_outside_config() -> (usize, String) {
+        fn walk(dir: &Path, files: &mut usize, out: &mut String) {
+            for e in std::fs::read_dir(dir).unwrap() {
+                let p = e.unwrap().path();
+                if p.is_dir() {
+                    if p.file_name().is_some_and(|n| n != "config") {
+                        walk(&p, files, out);
+                    }
+                } else if p.extension().is_some_and(|x| x == "rs") {
+                    *files += 1;
+                    out.push_str(&std::fs::read_to_string(&p).unwrap());
+                }
+            }
+        }
+        let (mut files, mut out) = (0, String::new());
+        walk(
+            &Path::new(env!("CARGO_MANIFEST_DIR")).join("src"),
+            &mut files,
+            &mut out,
+        );
+        (files, out)
+    }
+
+    /// `.field` followed by something that cannot continue an identifier: a field access.
+    fn reads(src: &str, field: &str) -> bool {
+        let pat = format!(".{field}");
+        src.match_indices(&pat).any(|(i, _)| {
+            !src[i + pat.len()..]
+                .chars()
+                .next()
+                .is_some_and(|c| c.is_alphanumeric() || c == '_')
+        })
+    }
+
+    /// Every key is read by the code outside `config/`, or listed in [`RESERVED_KEYS`], and no
+    /// reserved key is read yet (then it leaves the list). A scan of the sources for the field
+    /// access `.name`: two tables' keys of the same name count once, so this catches a key no code
+    /// reads under any table, the usual way a key goes stale.
+    #[test]
+    fn every_key_is_read_or_reserved() {
+        let (files, src) = sources_outside_config();
+        assert!(files > 30, "the scan found only {files} source files");
+        let keys = Preset::reference();
+        for (r, _) in RESERVED_KEYS {
+            assert!(
+                keys.iter().any(|k| k.key == *r),
+                "reserved `{r}` is not a key"
+            );
+            let field = r.rsplit('.').next().unwrap();
+            assert!(
+                !reads(&src, field),
+                "reserved key `{r}` is read now: remove it from RESERVED_KEYS"
+            );
+        }
+        let reserved = |k: &str| {
+            RESERVED_KEYS
+                .iter()
+                .any(|(r, _)| k == *r || k.starts_with(&format!("{r}.")))
+        };
+        let unread: Vec<&str> = keys
+            .iter()
+            .filter(|k| !k.table && !reserved(&k.key))
+            .filter(|k| !reads(&src, k.key.rsplit('.').next().unwrap()))
+            .map(|k| k.key.as_str())
+            .collect();
+        assert!(
+            unread.is_empty(),
+            "keys parsed but read by nothing: {unread:?} (use them, remove them, or reserve them)"
+        );
+    }
+
+    /// Every key has a doc that cites MODEL.md; every numeric key a unit, a range and a reason.
+    #[test]
+    fn every_key_is_documented() {
+        let keys = Preset::reference();
+        assert!(keys.len() > 90, "{} keys", keys.len());
+        for k in &keys {
+            assert!(k.doc.contains("MODEL.md"), "`{}`: {:?}", k.key, k.doc);
+            if !k.range.is_empty() {
+                assert!(!k.unit.is_empty() && k.why.len() > 10, "`{}`", k.key);
+            }
+        }
+        let ocv = keys.iter().find(|k| k.key == "battery_cell.ocv_v").unwrap();
+        assert_eq!(
+            (ocv.unit, ocv.range),
+            ("V", "(battery_cell.v_min) <= _ <= (battery_cell.v_max)")
+        );
+        assert!(keys.iter().any(|k| k.key == "prices.era[].sc_cny_kwh"));
+    }
+
+    #[test]
+    fn the_scan_sees_field_reads() {
+        assert!(reads("x.soc0;", "soc0") && reads("p.dp.soc0\n", "soc0"));
+        assert!(!reads("x.soc0_min", "soc0") && !reads("soc0", "soc0"));
+    }
+}

@@ -4,6 +4,7 @@
 
 use super::check::{Entry, KeyProblem, Num, Validator};
 use super::schema::Preset;
+use std::cmp::Ordering;
 
 /// Longest name accepted where a name becomes part of a file name.
 const NAME_MAX: usize = 64;
@@ -72,7 +73,11 @@ fn ocv_table(p: &Preset, v: &mut Validator) {
             ),
         );
     }
-    if let Some(i) = (1..xs.len()).find(|&i| !(xs[i] > xs[i - 1])) {
+    // an out-of-range point (reported already) would also break the order: one message is enough
+    let (xs_ok, ys_ok) = (!v.has_problem(kx), !v.has_problem(ky));
+    if let Some(i) =
+        (1..xs.len()).find(|&i| xs_ok && xs[i].partial_cmp(&xs[i - 1]) != Some(Ordering::Greater))
+    {
         v.fail(
             format!("{kx}[{i}]"),
             format!(
@@ -93,7 +98,7 @@ fn ocv_table(p: &Preset, v: &mut Validator) {
             );
         }
     }
-    if let Some(i) = (1..ys.len()).find(|&i| ys[i] < ys[i - 1]) {
+    if let Some(i) = (1..ys.len()).find(|&i| ys_ok && ys[i] < ys[i - 1]) {
         v.fail(
             format!("{ky}[{i}]"),
             format!(
@@ -108,7 +113,7 @@ fn ocv_table(p: &Preset, v: &mut Validator) {
 /// MODEL.md §2: gear 1 first; ties go to the lower gear index.
 fn gears(p: &Preset, v: &mut Validator) {
     let (r, key) = field!(p.vehicle.amt_ratios);
-    if let Some(i) = (1..r.len()).find(|&i| !(r[i] < r[i - 1])) {
+    if let Some(i) = (1..r.len()).find(|&i| r[i].partial_cmp(&r[i - 1]) != Some(Ordering::Less)) {
         v.fail(
             format!("{key}[{i}]"),
             format!(
@@ -162,7 +167,11 @@ fn eras(p: &Preset, v: &mut Validator) {
 fn dp_lists(p: &Preset, v: &mut Validator) {
     let ((lo, klo), (hi, khi)) = (field!(p.sc_cell.soc_min), field!(p.sc_cell.soc_max));
     let (lo, hi) = (*lo, *hi);
-    let window = format!("the SC window [{}, {}] (`{klo}`, `{khi}`)", Num(lo), Num(hi));
+    let window = format!(
+        "the SC window [{}, {}] (`{klo}`, `{khi}`)",
+        Num(lo),
+        Num(hi)
+    );
     let inside = |x: f64| lo <= x && x <= hi;
     let (soc_final, key) = field!(p.dp.soc_final);
     if !inside(*soc_final) {
@@ -187,7 +196,10 @@ fn dp_lists(p: &Preset, v: &mut Validator) {
     }
     for (i, &x) in soc0.iter().enumerate() {
         if !inside(x) {
-            v.fail(format!("{key}[{i}]"), format!("{} is outside {window}", Num(x)));
+            v.fail(
+                format!("{key}[{i}]"),
+                format!("{} is outside {window}", Num(x)),
+            );
         } else if let Some(j) = soc0[..i].iter().position(|&y| y == x) {
             v.fail(
                 format!("{key}[{i}]"),
@@ -337,7 +349,10 @@ mod tests {
         p.feasibility.mass_ratio_pct = [0.0, 20.0];
         assert_eq!(
             keys(&p),
-            ["feasibility.cost_reduction_pct", "feasibility.mass_ratio_pct"]
+            [
+                "feasibility.cost_reduction_pct",
+                "feasibility.mass_ratio_pct"
+            ]
         );
     }
 
