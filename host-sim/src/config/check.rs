@@ -1,9 +1,9 @@
-//! The machinery under the preset schema: the [`section!`] macro that declares a preset table
+//! The machinery under the preset schema: the `section!` macro that declares a preset table
 //! together with each key's unit, allowed range and the reason for it, and the walks it generates
 //! (missing and unknown keys, range checks, the key reference).
 //!
 //! Key paths are never typed by hand: the macro derives them from the field names
-//! (`stringify!`), and [`field!`] does the same for the cross-key checks of `validate.rs`.
+//! (`stringify!`), and `field!` does the same for the cross-key checks of `validate.rs`.
 
 use std::fmt;
 

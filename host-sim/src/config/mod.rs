@@ -24,7 +24,7 @@ mod merge;
 mod schema;
 mod validate;
 
-pub use check::{KeyInfo, KeyProblem, Num, Problem, REMOVED_KEYS};
+pub use check::{KeyInfo, KeyProblem, Problem};
 pub use schema::{
     Aging, AgingMode, BatteryCell, BatteryPackCfg, Constants, CurrentLaw, Dcdc, DpConfig, Era,
     Feasibility, Motor, Powertrain, Preset, Prices, ScCell, Sizing, VehicleBody, RESERVED_KEYS,
