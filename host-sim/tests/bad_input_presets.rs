@@ -245,7 +245,11 @@ fn unknown_and_removed_keys() {
         &["speed", "motor.torque_boost", "vehicle.v_max_kmh"],
     );
     assert!(e.contains("3 problems"), "{e}");
-    assert!(e.contains("this table has: t_max_nm, n_max_rpm"), "{e}");
+    assert!(e.contains("this table has: t_max_nm, n_max_rpm)"), "{e}");
+    assert!(
+        e.contains("motor, battery, base)"),
+        "the top level lists `base`: {e}"
+    );
     assert!(e.contains("n_max"), "the removal is explained: {e}");
 }
 

@@ -84,7 +84,9 @@ fn render(problems: &[KeyProblem]) -> String {
         let what = match &p.problem {
             Problem::Missing => continue,
             Problem::Unknown { allowed } => {
-                format!("unknown key (this table has: {})", allowed.join(", "))
+                // the top level also takes `base`, which the merge consumes
+                let base = if p.key.contains('.') { "" } else { ", base" };
+                format!("unknown key (this table has: {}{base})", allowed.join(", "))
             }
             Problem::Removed { reason } => reason.to_string(),
             Problem::Invalid(m) => m.clone(),
