@@ -1,0 +1,338 @@
+//! The HESS problem of MODEL.md §10 on the generic engine: state SoC_sc on `dp.soc_points` nodes
+//! over the SC window, control u on `dp.control_points` points over ±rating, stage cost J_k from
+//! the plant step at V_oc(k) of the battery-only run of the same vehicle (SC mass included),
+//! terminal set |SoC_sc,N − soc_final| ≤ soc_final_tol on the exact next state.
+//!
+//! Fast path: everything independent of k (SC side, next-state interpolation, feasibility) is
+//! precomputed once per candidate ([`tables`]); per step only the battery side runs, in blocks of
+//! [`LANES`] controls with run-time selected AVX-512 / AVX2 / portable code ([`isa`]), and blocks
+//! whose lower bound exceeds the best value found are skipped (exact branch and bound, cheapest
+//! bound first: the energy-price bound of `HessProblem::step_price` per block ([`prices`]), then
+//! per lane the first-order J bound of `HessProblem::lb_controls` at the node ([`bounds`]) plus
+//! the exact interpolated cost-to-go). Nodes whose every reachable next state is infeasible skip
+//! the search. The searches themselves: at the grid nodes ([`backward`]) and at the continuous
+//! states of the forward pass ([`forward`]).
+
+mod backward;
+mod bounds;
+mod forward;
+mod isa;
+mod prices;
+mod tables;
+
+use super::engine::{reference_best, Grid, Problem, INFEASIBLE};
+use super::kernel::{stage_cost, BlockTables, StepCoeffs, LANES};
+use crate::config::{AgingMode, CurrentLaw, DpConfig};
+use crate::plant::supercap::ScPack;
+use crate::plant::{Plant, PlantState};
+use anyhow::{bail, Result};
+use bounds::Bounds;
+pub use isa::Isa;
+use isa::{
+    best_at_state_avx2, law_isa_call, node_best_avx2, node_best_avx512, nodes_best_avx2,
+    nodes_best_avx512,
+};
+use prices::PriceTables;
+use serde::Serialize;
+use std::cell::OnceCell;
+use std::sync::OnceLock;
+use tables::{Controls, NodeBlocks, Nodes};
+
+/// How each minimisation over the controls is done. All give the same optimum; `Scalar` steps
+/// [`Plant::step_at`] for every transition (the reference), `Exhaustive` evaluates every control
+/// with the fast kernel, `Pruned` adds exact branch and bound.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+pub enum KernelMode {
+    Pruned,
+    Exhaustive,
+    Scalar,
+}
+
+/// Relative slack of the pruning test, covering rounding in the bounds (far above it, far below
+/// any cost difference that matters).
+const PRUNE_SLACK: f64 = 1e-9;
+
+/// The most blocks of controls the pruned searches handle (their block sets are `u64` bit sets);
+/// more fall back to the exhaustive search.
+const MAX_BLOCKS: usize = 64;
+
+/// The HESS DP problem of one vehicle + SC pack on one cycle.
+pub struct HessProblem<'a> {
+    pub plant: &'a Plant,
+    sc: ScPack,
+    grid: Grid,
+    /// The control set and its per-control tables.
+    ctl: Controls,
+    p_d_w: Vec<f64>,
+    voc_v: Vec<f64>,
+    base: StepCoeffs,
+    /// Per (node, control): the SC side, precomputed.
+    tables: BlockTables,
+    /// Per (node, block): feasibility and the terminal rule.
+    blocks: NodeBlocks,
+    /// Per node: SoC² and the reach of its SC-feasible controls.
+    nodes: Nodes,
+    soc_final: f64,
+    soc_final_tol: f64,
+    pub mode: KernelMode,
+    isa: Isa,
+    zeros: Vec<f64>,
+    /// m_pad zeros: the J bounds where none are computed (non-pruned modes).
+    zeros_ctl: Vec<f64>,
+    /// [`Self::lb_controls`] of every step (steps × padded controls): J_k's bounds do not depend on the
+    /// cost-to-go, so the backward pass and the forward passes share one computation.
+    bounds: OnceLock<Bounds>,
+}
+
+/// What one step prepares: coefficients, the next cost-to-go, this step's ranges of the
+/// stage-cost bounds, and (built on first use) the backward pass's price thresholds.
+pub struct HessStep {
+    k: usize,
+    c: StepCoeffs,
+    v_next: Option<Vec<f64>>,
+    /// This step's range of [`Bounds::lbj`].
+    lbj: std::ops::Range<usize>,
+    /// The backward pass's tables of the energy-price bound ([`HessProblem::price_tables`]),
+    /// built on the first node search.
+    price: OnceCell<PriceTables>,
+    /// This step's range of [`Bounds::lj`].
+    lj: std::ops::Range<usize>,
+    /// Absolute part of the pruning slack: the magnitude of the stage costs, so that rounding in
+    /// the bounds never prunes a control whose value ties the incumbent.
+    slack_abs: f64,
+}
+
+impl<'a> HessProblem<'a> {
+    /// `voc_v[k]`: the battery OCV of the battery-only run of this vehicle (SC mass included);
+    /// `p_d_w[k]`: the demand of the same run.
+    pub fn new(
+        plant: &'a Plant,
+        dp: &DpConfig,
+        p_d_w: Vec<f64>,
+        voc_v: Vec<f64>,
+        mode: KernelMode,
+    ) -> Result<HessProblem<'a>> {
+        let Some(sc) = plant.sc.clone() else {
+            bail!("the DP needs an SC pack");
+        };
+        if plant.aging.p.mode != AgingMode::Frozen {
+            bail!("the DP needs a Markov aging model: set aging.mode = \"frozen\" (MODEL.md §7); mode \"exact\" carries hidden state");
+        }
+        if p_d_w.len() != voc_v.len() || p_d_w.is_empty() {
+            bail!("the DP needs a non-empty demand with one V_oc per step");
+        }
+        if plant.cost.electricity_cny_kwh < 0.0 {
+            bail!("the DP's bounds need a non-negative electricity price");
+        }
+        let grid = Grid::new(sc.soc_min, sc.soc_max, dp.soc_points);
+        let b = &plant.battery;
+        let a = &plant.aging;
+        let zrt = a.p.z * a.gas_constant * a.p.temp_k;
+        let base = StepCoeffs {
+            p_d_w: 0.0,
+            voc_v: 0.0,
+            voc2: 0.0,
+            four_r: 4.0 * b.r_ohm,
+            r_ohm: b.r_ohm,
+            a_deg: plant.cost.battery_asset_cny / plant.cost.eol_loss * a.p.coeff / b.np as f64
+                * plant.ts_s
+                / 3600.0
+                * a.p.q_ref.powf(a.p.q_ref_exponent)
+                * a.p.rate_multiplier,
+            e0: -a.p.activation_j_mol / zrt,
+            e1: a.p.c_rate_j_mol / b.q_ah / zrt,
+            ce: plant.cost.electricity_cny_kwh * plant.ts_s / 3.6e6,
+            exact_law: b.law == CurrentLaw::Exact,
+        };
+        let t = tables::build(plant, &sc, grid, dp);
+        let (n, m_pad) = (grid.n, t.ctl.m_pad);
+        Ok(HessProblem {
+            plant,
+            sc,
+            grid,
+            ctl: t.ctl,
+            p_d_w,
+            voc_v,
+            base,
+            tables: t.sc,
+            blocks: t.blocks,
+            nodes: t.nodes,
+            soc_final: dp.soc_final,
+            soc_final_tol: dp.soc_final_tol,
+            mode,
+            isa: Isa::detect(),
+            zeros: vec![0.0; n + 1],
+            zeros_ctl: vec![0.0; m_pad],
+            bounds: OnceLock::new(),
+        })
+    }
+
+    /// Use instruction set `isa`, capped at what the CPU supports (so never unsafe).
+    pub fn set_isa(&mut self, isa: Isa) {
+        self.isa = isa.capped();
+    }
+
+    pub fn isa(&self) -> Isa {
+        self.isa
+    }
+
+    /// The control values (W) (without padding).
+    pub fn controls_w(&self) -> &[f64] {
+        &self.ctl.u[..self.ctl.m]
+    }
+
+    pub fn voc_v(&self) -> &[f64] {
+        &self.voc_v
+    }
+
+    /// The step coefficients of step k.
+    pub fn coeffs(&self, k: usize) -> StepCoeffs {
+        let voc = self.voc_v[k];
+        StepCoeffs {
+            p_d_w: self.p_d_w[k],
+            voc_v: voc,
+            voc2: voc * voc,
+            ..self.base
+        }
+    }
+
+    /// Stage cost and exact next state through the fast kernel's arithmetic (for the
+    /// kernel-vs-plant agreement test): `None` if infeasible.
+    pub fn kernel_stage(&self, k: usize, x: f64, u_w: f64) -> Option<(f64, f64)> {
+        let c = self.coeffs(k);
+        let (bus, next) = self.sc_side_lane(x, u_w)?;
+        let j = stage_cost(&c, c.p_d_w - bus, u_w);
+        (j < INFEASIBLE).then_some((j, next))
+    }
+
+    /// The SC side at a continuous state, the arithmetic of [`Plant::sc_side`] without its
+    /// error plumbing: (bus power, next SoC), `None` outside the limits of MODEL.md §5.
+    #[inline(always)]
+    fn sc_side_lane(&self, x: f64, u: f64) -> Option<(f64, f64)> {
+        let sc = &self.sc;
+        let i_sc = sc.current_a(x, u);
+        let bus = self.plant.dcdc.bus_power_w(sc.terminal_power_w(i_sc, u));
+        let sq = sc.soc_sq_next(x, u, self.plant.ts_s);
+        let ok = u.abs() <= self.plant.dcdc.rating_w
+            && sq >= sc.soc_min * sc.soc_min
+            && sq <= sc.soc_max * sc.soc_max
+            && i_sc.abs() <= sc.i_max_a;
+        ok.then(|| (bus, sq.sqrt()))
+    }
+}
+
+/// Fold the values of block `b` into `best`: smaller value wins, ties to the smaller control.
+#[inline(always)]
+fn fold_best(out: &[f64; LANES], b: usize, best: &mut (f64, u32)) {
+    for (l, &val) in out.iter().enumerate() {
+        let j = (b * LANES + l) as u32;
+        if val < best.0 || (val == best.0 && j < best.1) {
+            *best = (val, j);
+        }
+    }
+}
+
+impl Problem for HessProblem<'_> {
+    type Step = HessStep;
+
+    fn grid(&self) -> Grid {
+        self.grid
+    }
+    fn n_controls(&self) -> usize {
+        self.ctl.m
+    }
+    fn n_steps(&self) -> usize {
+        self.p_d_w.len()
+    }
+
+    /// The scalar plant step at V_oc(k) (MODEL.md §4–§8).
+    fn stage(&self, k: usize, x: f64, j: usize) -> Option<(f64, f64)> {
+        let state = PlantState {
+            soc_bat: self.plant.battery.soc0,
+            soc_sc: x,
+            q_loss: self.plant.aging.p.q_loss0,
+        };
+        self.plant
+            .step_at(self.voc_v[k], &state, self.ctl.u[j], self.p_d_w[k])
+            .ok()
+            .map(|o| (o.cost_cny(), o.soc_sc_next))
+    }
+
+    fn terminal(&self, x: f64) -> Option<f64> {
+        ((x - self.soc_final).abs() <= self.soc_final_tol).then_some(0.0)
+    }
+
+    fn prepare(&self, k: usize, v_next: Option<&[f64]>) -> HessStep {
+        let c = self.coeffs(k);
+        let mut s = HessStep {
+            k,
+            c,
+            v_next: v_next.map(|v| v.to_vec()),
+            lbj: 0..0,
+            price: OnceCell::new(),
+            lj: 0..0,
+            slack_abs: 0.0,
+        };
+        if self.mode != KernelMode::Pruned {
+            return s;
+        }
+        let b = self.bounds();
+        (s.lj, s.lbj) = (b.lj_at(k, self.ctl.m_pad), b.lbj_at(k, self.ctl.n_blocks));
+        s.slack_abs = b.slack_abs[k];
+        s
+    }
+
+    fn best_at_node(&self, s: &HessStep, i: usize) -> (f64, u32) {
+        if self.mode == KernelMode::Scalar {
+            return reference_best(self, s.k, self.grid.node(i), s.v_next.as_deref());
+        }
+        law_isa_call!(
+            self,
+            s.c.exact_law,
+            node_best_avx512,
+            node_best_avx2,
+            node_best,
+            (s, i)
+        )
+    }
+
+    fn best_at_nodes(&self, s: &HessStep, out: &mut [(f64, u32)]) {
+        let priced = self.mode == KernelMode::Pruned
+            && self.ctl.n_blocks <= MAX_BLOCKS
+            && s.v_next.is_some()
+            && out.len() == self.grid.n;
+        if !priced {
+            for (i, o) in out.iter_mut().enumerate() {
+                *o = self.best_at_node(s, i);
+            }
+            return;
+        }
+        law_isa_call!(
+            self,
+            s.c.exact_law,
+            nodes_best_avx512,
+            nodes_best_avx2,
+            nodes_best,
+            (s, out)
+        )
+    }
+
+    fn best_at(&self, s: &HessStep, x: f64) -> (f64, u32) {
+        self.best_at_hint(s, x, u32::MAX)
+    }
+
+    fn best_at_hint(&self, s: &HessStep, x: f64, hint: u32) -> (f64, u32) {
+        if self.mode == KernelMode::Scalar {
+            return reference_best(self, s.k, x, s.v_next.as_deref());
+        }
+        // (AVX-512 gains nothing in the forward lanes: the AVX2 build serves both)
+        law_isa_call!(
+            self,
+            s.c.exact_law,
+            best_at_state_avx2,
+            best_at_state_avx2,
+            best_at_state,
+            (s, x, hint)
+        )
+    }
+}
