@@ -192,6 +192,7 @@ fn check_scenario(vehicle: &str, cycle: &str, sc: &str) {
                     scenario: s.scenario.clone(),
                     voc_v: s.voc_v.clone(),
                     p_d_w: s.p_d_w.clone(),
+                    reference_window_steps: s.reference_window_steps,
                 };
                 matched.scenario.preset.dp.soc_final = x_f;
                 let (_, tr) = dp::solve(&matched, &[0.75], KernelMode::Pruned, false).unwrap();

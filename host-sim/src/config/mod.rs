@@ -73,6 +73,11 @@ pub struct BatteryCell {
     pub v_max: f64,
     pub r_cell_ohm: f64,
     pub soc0: f64,
+    /// SoC window [soc_min, soc_max] (fraction, MODEL.md §4; [0, 1] by default): the plant step
+    /// never takes SoC_bat outside it (an empty battery delivers nothing more, a full one absorbs
+    /// nothing more; the rest is recorded and the run flagged, MODEL.md §6).
+    pub soc_min: f64,
+    pub soc_max: f64,
     pub k_vol: f64,
     pub current_law: CurrentLaw,
     pub ocv_soc: Vec<f64>,
@@ -332,7 +337,15 @@ impl Preset {
         v.range("battery_cell.v_min", b.v_min, 0.1, b.v_nom);
         v.range("battery_cell.v_max", b.v_max, b.v_nom, 10.0);
         v.range("battery_cell.r_cell_ohm", b.r_cell_ohm, 1e-6, 1.0);
-        v.range("battery_cell.soc0", b.soc0, 0.0, 1.0);
+        v.range("battery_cell.soc_min", b.soc_min, 0.0, 1.0);
+        v.range("battery_cell.soc_max", b.soc_max, b.soc_min, 1.0);
+        if b.soc_max <= b.soc_min {
+            v.fail(
+                "battery_cell.soc_max",
+                "must exceed battery_cell.soc_min".into(),
+            );
+        }
+        v.range("battery_cell.soc0", b.soc0, b.soc_min, b.soc_max);
         v.range("battery_cell.k_vol", b.k_vol, 0.01, 1.0);
         v.table(
             "battery_cell.ocv_soc",

@@ -4,6 +4,14 @@
 //! The figures reported for a DP solution always come from re-simulating its controls through
 //! the scalar plant ([`Scenario::run`] with [`Replay`], SoC_bat integrated); the DP's own model
 //! cost (V_oc fixed to the battery-only run) is reported beside them.
+//!
+//! The battery's SoC window (MODEL.md §4) enters the DP through that split: its state is SoC_sc
+//! alone, and SoC_bat only through V_oc(k) of the battery-only run, which is a model of SoC_bat
+//! only while that run stays inside the window. So a trajectory is feasible only if the DP's
+//! forward pass is (terminal set reached, every step within the limits of §4–§6) **and** neither
+//! the battery-only reference run nor the re-simulation of the DP's controls takes SoC_bat to an
+//! edge of its window (the plant step then gives or takes less than asked, MODEL.md §6). The
+//! sweep drops such candidates; `hess dp` reports them with `dp_feasible = false` and flagged.
 
 pub mod engine;
 pub mod hess;
@@ -26,6 +34,9 @@ pub struct DpSetup {
     pub scenario: Scenario,
     pub voc_v: Vec<f64>,
     pub p_d_w: Vec<f64>,
+    /// Steps where that run found the battery empty or full (MODEL.md §4): V_oc(k) is then no
+    /// model of SoC_bat, and every trajectory is infeasible (see the module doc).
+    pub reference_window_steps: usize,
 }
 
 impl DpSetup {
@@ -38,6 +49,7 @@ impl DpSetup {
         let bo = scenario.run(&mut BatteryOnly, scenario.preset.dp.soc_final, true);
         DpSetup {
             voc_v: bo.outcomes.iter().map(|o| o.voc_v).collect(),
+            reference_window_steps: bo.summary.battery_empty_steps + bo.summary.battery_full_steps,
             p_d_w: scenario.demand.p_d_w(),
             scenario,
         }
@@ -63,6 +75,10 @@ pub struct DpTrajectory {
     pub model_cost_cny: f64,
     /// Cost-to-go promised by the backward pass at SoC_sc0 [CNY].
     pub value0_cny: f64,
+    /// The DP's forward pass reached the terminal set within the limits of MODEL.md §4–§6.
+    pub model_feasible: bool,
+    /// `model_feasible`, and SoC_bat stayed inside its window in the battery-only reference run
+    /// and in the re-simulation (see the module doc).
     pub feasible: bool,
     /// The re-simulation through the scalar plant (SoC_bat integrated).
     pub run: RunResult,
@@ -99,12 +115,17 @@ pub fn solve(
                 u_w: u_w.clone(),
             };
             let run = setup.scenario.run(&mut replay, x0, record_trace);
+            let s = &run.summary;
+            let window_ok = setup.reference_window_steps == 0
+                && s.battery_empty_steps == 0
+                && s.battery_full_steps == 0;
             DpTrajectory {
                 soc_sc0: x0,
                 u_w,
                 model_cost_cny: f.cost,
                 value0_cny: f.value0,
-                feasible: f.feasible,
+                model_feasible: f.feasible,
+                feasible: f.feasible && window_ok,
                 run,
             }
         })
@@ -148,11 +169,18 @@ pub struct DpReport {
     pub dp_model_cost_cny: f64,
     /// (re-simulated − model) / model.
     pub resim_vs_model_rel: f64,
+    /// The trajectory is feasible: the DP's model reached the terminal set, and SoC_bat stayed
+    /// inside its window in the reference run and the re-simulation (see the module doc).
     pub dp_feasible: bool,
+    /// Steps where the battery-only run that gives the DP its V_oc(k) found the battery empty or
+    /// full (MODEL.md §4).
+    pub reference_window_steps: usize,
     pub kernel: String,
 }
 
-/// `hess dp`: solve, re-simulate, compare with the battery-only vehicle.
+/// `hess dp`: solve, re-simulate, compare with the battery-only vehicle. An error if the DP's
+/// model has no feasible trajectory; a report with `dp_feasible = false` (and the summary
+/// flagged) if SoC_bat leaves its window.
 pub fn run_dp(
     preset: &Preset,
     cycle: &Cycle,
@@ -164,11 +192,17 @@ pub fn run_dp(
     let setup = DpSetup::new(preset, cycle, sc, era)?;
     let (_, mut trajs) = solve(&setup, &[soc0], KernelMode::Pruned, record_trace)?;
     let t = trajs.remove(0);
-    if !t.feasible {
-        bail!("no feasible DP trajectory for {sc} on {} from SoC_sc {soc0}: the terminal set |SoC_sc,N − {}| ≤ {} cannot be reached without breaking a limit", cycle.name, preset.dp.soc_final, preset.dp.soc_final_tol);
+    if !t.model_feasible {
+        let why = if setup.reference_window_steps > 0 {
+            format!(" (and the battery-only run that gives the DP its V_oc(k) finds the battery empty or full on {} steps: SoC_bat leaves its window [{}, {}])", setup.reference_window_steps, preset.battery_cell.soc_min, preset.battery_cell.soc_max)
+        } else {
+            String::new()
+        };
+        bail!("no feasible DP trajectory for {sc} on {} from SoC_sc {soc0}: the terminal set |SoC_sc,N − {}| ≤ {} cannot be reached without breaking a limit{why}", cycle.name, preset.dp.soc_final, preset.dp.soc_final_tol);
     }
     let base = battery_only_reference(preset, cycle, era)?;
-    let s = t.run.summary.clone();
+    let mut s = t.run.summary.clone();
+    s.flagged |= !t.feasible;
     let report = DpReport {
         capacity_loss_reduction_pct: reduction_pct(s.capacity_loss_pct, base.capacity_loss_pct),
         cost_reduction_pct: reduction_pct(s.cost_per_100km, base.cost_per_100km),
@@ -178,6 +212,7 @@ pub fn run_dp(
         dp_model_cost_cny: t.model_cost_cny,
         resim_vs_model_rel: (s.cost_cny - t.model_cost_cny) / t.model_cost_cny,
         dp_feasible: t.feasible,
+        reference_window_steps: setup.reference_window_steps,
         kernel: format!("{:?}/{:?}", Isa::detect(), KernelMode::Pruned),
         summary: s,
     };

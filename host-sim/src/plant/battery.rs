@@ -23,6 +23,20 @@ pub struct BatteryPack {
     pub mass_kg: f64,
     pub volume_m3: f64,
     pub soc0: f64,
+    /// SoC window [soc_min, soc_max] (MODEL.md §4).
+    pub soc_min: f64,
+    pub soc_max: f64,
+}
+
+/// Where a step's current would take SoC_bat relative to its window (MODEL.md §4).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum WindowLimit {
+    /// SoC_bat(k+1) stays inside.
+    Inside,
+    /// It would fall below soc_min (or above soc_max): the current that ends the step exactly
+    /// at that edge instead, [A].
+    Empty(f64),
+    Full(f64),
 }
 
 impl BatteryPack {
@@ -47,6 +61,8 @@ impl BatteryPack {
             mass_kg: ns * np * b.cell_kg * b.k_m,
             volume_m3: ns * np * b.cell_m3 / c.k_vol,
             soc0: c.soc0,
+            soc_min: c.soc_min,
+            soc_max: c.soc_max,
         }
     }
 
@@ -90,6 +106,30 @@ impl BatteryPack {
     /// MODEL.md §4 SoC_bat(k+1) = SoC_bat(k) − I·Ts/(3600·Q_bat).
     pub fn soc_next(&self, soc: f64, i_a: f64, ts_s: f64) -> f64 {
         soc - i_a * ts_s * self.inv_q_as
+    }
+
+    /// MODEL.md §4 SoC window: whether current `i_a` for one step keeps SoC_bat(k+1) inside
+    /// [soc_min, soc_max], and if not the current that ends the step exactly at the edge it
+    /// would cross (0 when SoC_bat is already at that edge: an empty battery gives nothing more,
+    /// a full one takes nothing more).
+    pub fn window_limit(&self, soc: f64, i_a: f64, ts_s: f64) -> WindowLimit {
+        let next = self.soc_next(soc, i_a, ts_s);
+        // the current that moves SoC_bat by `soc − edge` in one step
+        let to_edge = |edge: f64| (soc - edge) / (ts_s * self.inv_q_as);
+        // (a discharge never takes it up, a charge never down: only they are limited)
+        if i_a > 0.0 && next < self.soc_min {
+            WindowLimit::Empty(to_edge(self.soc_min).clamp(0.0, i_a))
+        } else if i_a < 0.0 && next > self.soc_max {
+            WindowLimit::Full(to_edge(self.soc_max).clamp(i_a, 0.0))
+        } else {
+            WindowLimit::Inside
+        }
+    }
+
+    /// MODEL.md §4 terminal power at current `i_a`, P_bat = V_oc·I − I²·R (the Rint relation
+    /// that [`Self::current_a`] inverts).
+    pub fn terminal_power_w(&self, voc: f64, i_a: f64) -> f64 {
+        voc * i_a - i_a * i_a * self.r_ohm
     }
 
     /// Terminal voltage per cell, V = (V_oc − I·R)/Ns (reported, not enforced).
@@ -218,6 +258,50 @@ mod tests {
             );
         }
         assert_eq!(b.ocv.eval(f64::NAN), b.ocv.ys[0]);
+    }
+
+    /// MODEL.md §4 SoC window: a step never takes SoC_bat past an edge; at the edge the battery
+    /// gives (or takes) nothing more in that direction, and the other direction stays free.
+    #[test]
+    fn window_limit_ends_the_step_at_the_edge() {
+        let b = pack();
+        let voc = b.ocv_v(0.5);
+        let i = b.current_a(voc, 30e3).unwrap();
+        assert_eq!(b.window_limit(0.5, i, 1.0), WindowLimit::Inside);
+        assert_eq!(b.window_limit(0.5, -i, 1.0), WindowLimit::Inside);
+        // a little charge left: the current that empties it exactly
+        let soc = 0.2 * i / (3600.0 * b.q_ah);
+        let WindowLimit::Empty(i_w) = b.window_limit(soc, i, 1.0) else {
+            panic!("not empty");
+        };
+        assert!(i_w > 0.0 && i_w < i);
+        assert!(b.soc_next(soc, i_w, 1.0).abs() <= 1e-15);
+        assert_eq!(b.window_limit(0.0, i, 1.0), WindowLimit::Empty(0.0));
+        assert_eq!(b.window_limit(0.0, -i, 1.0), WindowLimit::Inside);
+        // a little room left: the current that fills it exactly
+        let soc = 1.0 - 0.3 * i / (3600.0 * b.q_ah);
+        let WindowLimit::Full(i_w) = b.window_limit(soc, -i, 1.0) else {
+            panic!("not full");
+        };
+        assert!(i_w < 0.0 && i_w > -i);
+        assert!((b.soc_next(soc, i_w, 1.0) - 1.0).abs() <= 1e-15);
+        assert_eq!(b.window_limit(1.0, -i, 1.0), WindowLimit::Full(0.0));
+        assert_eq!(b.window_limit(1.0, i, 1.0), WindowLimit::Inside);
+        // no current, or a NaN one, is never limited
+        assert_eq!(b.window_limit(0.0, 0.0, 1.0), WindowLimit::Inside);
+        assert_eq!(b.window_limit(0.0, f64::NAN, 1.0), WindowLimit::Inside);
+    }
+
+    /// P_bat = V_oc·I − I²·R inverts the Rint current.
+    #[test]
+    fn terminal_power_inverts_the_current() {
+        let b = pack();
+        let voc = b.ocv_v(0.8);
+        for p in [-60e3, -1e3, 0.0, 2e3, 40e3] {
+            let i = b.current_a(voc, p).unwrap();
+            let back = b.terminal_power_w(voc, i);
+            assert!((back - p).abs() <= 1e-9 * p.abs().max(1.0), "{p} {back}");
+        }
     }
 
     #[test]

@@ -8,7 +8,7 @@ pub mod supercap;
 
 use crate::config::{Era, Preset};
 use crate::plant::aging::AgingModel;
-use crate::plant::battery::BatteryPack;
+use crate::plant::battery::{BatteryPack, WindowLimit};
 use crate::plant::cost::CostModel;
 use crate::plant::dcdc::Dcdc;
 use crate::plant::supercap::{ScConfig, ScLimit, ScPack};
@@ -42,6 +42,19 @@ pub enum Infeasible {
     Sc(ScLimit),
     /// The battery cannot supply P_bat at any current (MODEL.md §4).
     BatteryLimit,
+    /// The step would take SoC_bat outside its window (MODEL.md §4).
+    BatteryWindow,
+}
+
+/// Whether a step met the battery's SoC window (MODEL.md §4).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize)]
+pub enum BatteryWindow {
+    #[default]
+    Inside,
+    /// SoC_bat reached soc_min: the battery gave what it had left.
+    Empty,
+    /// SoC_bat reached soc_max: the battery took what it had room for.
+    Full,
 }
 
 /// Everything one step produces.
@@ -66,12 +79,21 @@ pub struct StepOutcome {
     pub loss_dcdc_w: f64,
     /// Power the battery could not give (battery beyond its pack limit) [W].
     pub shortfall_w: f64,
+    /// Power the battery could not give (> 0, empty) or take (< 0, full) because SoC_bat would
+    /// have left its window (MODEL.md §4, §6) [W]: not delivered, not costed.
+    pub window_w: f64,
+    pub window: BatteryWindow,
 }
 
 impl StepOutcome {
     /// Stage cost J_k = C_deg + C_ele (MODEL.md §8).
     pub fn cost_cny(&self) -> f64 {
         self.cost_deg_cny + self.cost_ele_cny
+    }
+
+    /// The demand actually met, P_d − shortfall − window part (MODEL.md §6) [W].
+    pub fn delivered_w(&self) -> f64 {
+        self.p_d_w - self.shortfall_w - self.window_w
     }
 }
 
@@ -155,19 +177,33 @@ impl Plant {
         ))
     }
 
-    /// One step from `state` (V_oc from SoC_bat).
+    /// One step from `state` (V_oc from SoC_bat), infeasible also where SoC_bat would leave
+    /// its window (MODEL.md §4). ([`Plant::step_at`] does not check the window: the DP calls it
+    /// at a fixed SoC_bat, see `dp` for how the window enters there.)
     pub fn step(
         &self,
         state: &PlantState,
         u_w: f64,
         p_d_w: f64,
     ) -> Result<StepOutcome, Infeasible> {
-        self.step_at(self.battery.ocv_v(state.soc_bat), state, u_w, p_d_w)
+        let o = self.step_at(self.battery.ocv_v(state.soc_bat), state, u_w, p_d_w)?;
+        match self
+            .battery
+            .window_limit(state.soc_bat, o.i_bat_a, self.ts_s)
+        {
+            WindowLimit::Inside => Ok(o),
+            _ => Err(Infeasible::BatteryWindow),
+        }
     }
 
     /// The simulator's step: the command is first projected into the SC's feasible range (the
     /// returned limit says which bound was active), and a battery beyond its pack limit gives its
-    /// maximum power V_oc²/(4R) with the rest recorded as shortfall (MODEL.md §6).
+    /// maximum power V_oc²/(4R) with the rest recorded as shortfall (MODEL.md §6). Likewise a
+    /// battery that would leave its SoC window (MODEL.md §4) runs at the current that ends the
+    /// step exactly at the edge: empty, it gives only the charge it has left (nothing once at
+    /// soc_min); full, it takes only what it has room for. The power it could not give or take
+    /// is recorded as `window_w` (not delivered, not costed; a full battery's surplus regeneration
+    /// goes to the friction brakes) and the run is flagged.
     #[inline]
     pub fn step_saturating(
         &self,
@@ -194,10 +230,24 @@ impl Plant {
                 (p_max, i, p_bat_wanted - p_max)
             }
         };
-        (
-            self.finish(voc, state, u, p_d_w, sc_side, p_bat, i_bat, shortfall),
-            limit,
-        )
+        let b = &self.battery;
+        let (i_bat, window, edge) = match b.window_limit(state.soc_bat, i_bat, self.ts_s) {
+            WindowLimit::Inside => (i_bat, BatteryWindow::Inside, 0.0),
+            WindowLimit::Empty(i) => (i, BatteryWindow::Empty, b.soc_min),
+            WindowLimit::Full(i) => (i, BatteryWindow::Full, b.soc_max),
+        };
+        let p_window = if window == BatteryWindow::Inside {
+            p_bat
+        } else {
+            b.terminal_power_w(voc, i_bat)
+        };
+        let mut o = self.finish(voc, state, u, p_d_w, sc_side, p_window, i_bat, shortfall);
+        if window != BatteryWindow::Inside {
+            (o.window, o.window_w) = (window, p_bat - p_window);
+            // exactly at the edge (the current's rounding may miss it by an ulp)
+            o.soc_bat_next = edge;
+        }
+        (o, limit)
     }
 
     /// Clamp a command into the SC's feasible interval (MODEL.md §5); `None` if it was inside,
@@ -266,6 +316,8 @@ impl Plant {
             loss_sc_w: u_w - p_sc,
             loss_dcdc_w: self.dcdc.loss_w(p_sc),
             shortfall_w,
+            window_w: 0.0,
+            window: BatteryWindow::Inside,
         }
     }
 
@@ -276,5 +328,107 @@ impl Plant {
             soc_sc: out.soc_sc_next,
             q_loss: state.q_loss + out.dq_loss,
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn sedan(sc: Option<&str>) -> Plant {
+        let p = Preset::load("sedan").unwrap();
+        Plant::new(&p, sc.map(|s| s.parse().unwrap()), p.default_era())
+    }
+
+    /// MODEL.md §4, §6: an empty battery gives only the charge it has left, the rest is recorded
+    /// (not delivered, not costed), SoC_bat ends exactly at soc_min, and the energy balance holds
+    /// for what was delivered.
+    #[test]
+    fn empty_battery_gives_what_it_has_left() {
+        let plant = sedan(None);
+        let b = &plant.battery;
+        let p_d = 0.5 * b.max_power_w(b.ocv_v(0.0));
+        let i_full = b.current_a(b.ocv_v(0.0), p_d).unwrap();
+        let soc = 0.5 * i_full / (3600.0 * b.q_ah);
+        let state = PlantState {
+            soc_bat: soc,
+            soc_sc: 0.0,
+            q_loss: 0.0,
+        };
+        let (o, _) = plant.step_saturating(&state, 0.0, p_d);
+        assert_eq!(o.window, BatteryWindow::Empty);
+        assert_eq!(o.soc_bat_next, b.soc_min);
+        assert_eq!(o.shortfall_w, 0.0);
+        assert!(
+            o.window_w > 0.3 * p_d && o.window_w < 0.7 * p_d,
+            "{}",
+            o.window_w
+        );
+        assert!((o.p_bat_w + o.window_w - p_d).abs() <= 1e-9 * p_d);
+        let balance = o.p_bat_int_w + o.u_w - (o.delivered_w() + o.loss_bat_w);
+        assert!(balance.abs() <= 1e-9 * p_d, "{balance}");
+        assert_eq!(
+            plant.step(&state, 0.0, p_d).unwrap_err(),
+            Infeasible::BatteryWindow
+        );
+        // at soc_min nothing more, however little is asked
+        let empty = PlantState {
+            soc_bat: b.soc_min,
+            ..state
+        };
+        let (o, _) = plant.step_saturating(&empty, 0.0, 10.0);
+        assert_eq!(
+            (o.window, o.i_bat_a, o.p_bat_w),
+            (BatteryWindow::Empty, 0.0, 0.0)
+        );
+        assert_eq!(
+            (o.window_w, o.delivered_w(), o.cost_cny()),
+            (10.0, 0.0, 0.0)
+        );
+        // regeneration still charges it
+        let (o, _) = plant.step_saturating(&empty, 0.0, -10e3);
+        assert_eq!(o.window, BatteryWindow::Inside);
+        assert!(o.soc_bat_next > b.soc_min);
+    }
+
+    /// A full battery takes only what it has room for; the surplus regeneration is recorded.
+    #[test]
+    fn full_battery_takes_what_it_has_room_for() {
+        let plant = sedan(Some("109s1p"));
+        let b = &plant.battery;
+        let p_d = -40e3;
+        let state = PlantState {
+            soc_bat: b.soc_max,
+            soc_sc: 0.75,
+            q_loss: 0.0,
+        };
+        let (o, _) = plant.step_saturating(&state, 0.0, p_d);
+        assert_eq!(
+            (o.window, o.i_bat_a, o.p_bat_w),
+            (BatteryWindow::Full, 0.0, 0.0)
+        );
+        assert_eq!((o.window_w, o.soc_bat_next), (p_d, b.soc_max));
+        // the SC still takes its share: the battery's window limits the battery only
+        let (o, _) = plant.step_saturating(&state, -20e3, p_d);
+        assert_eq!(o.window, BatteryWindow::Full);
+        assert!(o.soc_sc_next > 0.75);
+        assert!((o.delivered_w() - (p_d - o.window_w)).abs() < 1e-9);
+        // and discharging is free
+        let (o, _) = plant.step_saturating(&state, 0.0, 10e3);
+        assert_eq!(o.window, BatteryWindow::Inside);
+    }
+
+    /// Inside the window the step is what it always was (the paper scenarios never reach an
+    /// edge, and their numbers must not move).
+    #[test]
+    fn inside_the_window_nothing_changes() {
+        let plant = sedan(Some("109s1p"));
+        let state = plant.initial_state(0.75);
+        let (o, _) = plant.step_saturating(&state, 5e3, 20e3);
+        let strict = plant.step(&state, 5e3, 20e3).unwrap();
+        assert_eq!(o.window, BatteryWindow::Inside);
+        assert_eq!(o.window_w, 0.0);
+        assert_eq!(o.soc_bat_next, strict.soc_bat_next);
+        assert_eq!(o.cost_cny(), strict.cost_cny());
     }
 }

@@ -117,11 +117,26 @@ pub fn dp_text(r: &dp::DpReport) -> String {
         "  SC energy change     {:+.5} CNY (price_ele·(E_sc,N − E_sc,0))",
         s.sc_energy_change_cny
     );
+    if !r.dp_feasible {
+        let _ = writeln!(
+            t,
+            "  INFEASIBLE: SoC_bat leaves its window (MODEL.md §4): battery empty on {} steps ({:.5} kWh not given), full on {} steps ({:.5} kWh not taken) in the re-simulation; {} steps in the battery-only run that gives the DP its V_oc(k)",
+            s.battery_empty_steps,
+            s.battery_empty_kwh,
+            s.battery_full_steps,
+            s.battery_full_kwh,
+            r.reference_window_steps
+        );
+    }
     if s.flagged {
         let _ = writeln!(
             t,
-            "  FLAGGED: pack-limit steps {}, trace-miss steps {}",
-            s.over_limit_steps, s.trace_miss_steps
+            "  FLAGGED: pack-limit steps {}, trace-miss steps {}, battery empty/full steps {}/{}, cell voltage outside the window on {} steps",
+            s.over_limit_steps,
+            s.trace_miss_steps,
+            s.battery_empty_steps,
+            s.battery_full_steps,
+            s.cell_voltage_violation_steps
         );
     }
     t

@@ -1,6 +1,6 @@
 //! The simulation loop (written once for every strategy) and its summary and trace.
 
-use crate::plant::{Plant, PlantState, StepOutcome};
+use crate::plant::{BatteryWindow, Plant, PlantState, StepOutcome};
 use crate::sim::strategy::{Observation, Strategy};
 use crate::vehicle::demand::Demand;
 use serde::Serialize;
@@ -39,11 +39,15 @@ pub struct TraceRow {
     pub loss_sc_w: f64,
     pub loss_dcdc_w: f64,
     pub shortfall_w: f64,
+    /// > 0: not given by an empty battery, < 0: not taken by a full one (MODEL.md §4).
+    pub battery_window_w: f64,
     pub trace_miss_w: f64,
     pub friction_w: f64,
     pub flag_over_limit: bool,
     pub flag_trace_miss: bool,
     pub flag_sc_limited: String,
+    /// "Empty", "Full" or "" (MODEL.md §4).
+    pub flag_battery_window: String,
 }
 
 /// The summary of one run; the JSON of `hess simulate --json`.
@@ -74,6 +78,14 @@ pub struct RunSummary {
     /// Steps where the battery was asked for more than V_oc²/(4R) (MODEL.md §6).
     pub over_limit_steps: usize,
     pub shortfall_kwh: f64,
+    /// Steps where SoC_bat reached `battery_cell.soc_min` and the battery could not give what
+    /// was asked (MODEL.md §4, §6), and the energy it could not give [kWh].
+    pub battery_empty_steps: usize,
+    pub battery_empty_kwh: f64,
+    /// Steps where SoC_bat reached `battery_cell.soc_max` and the battery could not take the
+    /// regeneration offered, and the energy it could not take (to the friction brakes) [kWh].
+    pub battery_full_steps: usize,
+    pub battery_full_kwh: f64,
     pub trace_miss_steps: usize,
     pub trace_miss_kwh: f64,
     pub friction_brake_kwh: f64,
@@ -84,6 +96,8 @@ pub struct RunSummary {
     pub cell_voltage_violation_steps: usize,
     pub soc_bat_initial: f64,
     pub soc_bat_final: f64,
+    pub min_soc_bat: f64,
+    pub max_soc_bat: f64,
     pub soc_sc_initial: Option<f64>,
     pub final_soc_sc: Option<f64>,
     pub min_soc_sc: Option<f64>,
@@ -97,6 +111,9 @@ pub struct RunSummary {
     /// price_ele·(E_sc,N − E_sc,0) [CNY] (MODEL.md §10), reported beside the cost.
     pub sc_energy_change_cny: f64,
     pub battery_asset_cny: f64,
+    /// The run did not go as the model asks: demand not met (pack limit, motor envelope, empty
+    /// battery), regeneration refused (full battery) or a cell outside [v_min, v_max]
+    /// (MODEL.md §4, §6); see the counts.
     pub flagged: bool,
 }
 
@@ -108,7 +125,7 @@ pub struct RunResult {
     pub outcomes: Vec<StepOutcome>,
 }
 
-/// Step `strategy` through `demand` on `plant`. `time_s` gives each step's start time.
+/// Step `strategy` through `demand` on `plant` from `opts.soc_sc0`.
 pub fn run(
     plant: &Plant,
     demand: &Demand,
@@ -140,6 +157,8 @@ pub fn run(
         ..Default::default()
     };
     let (mut min_sc, mut max_sc) = (state.soc_sc, state.soc_sc);
+    let (mut min_bat, mut max_bat) = (state.soc_bat, state.soc_bat);
+    let (mut empty, mut full) = (0.0, 0.0);
     let mut trace = Vec::new();
     let mut outcomes = Vec::new();
     let (mut e_dem, mut e_tr, mut e_rg, mut e_int, mut e_sc) = (0.0, 0.0, 0.0, 0.0, 0.0);
@@ -160,7 +179,7 @@ pub fn run(
         };
         let u = strategy.command(&obs, plant);
         let (o, limited) = plant.step_saturating(&state, u, d.p_d_w);
-        let delivered = d.p_d_w - o.shortfall_w;
+        let delivered = o.delivered_w();
         e_dem += delivered;
         e_tr += delivered.max(0.0);
         e_rg += (-delivered).max(0.0);
@@ -170,6 +189,17 @@ pub fn run(
         l_s += o.loss_sc_w;
         l_d += o.loss_dcdc_w;
         short += o.shortfall_w;
+        match o.window {
+            BatteryWindow::Inside => {}
+            BatteryWindow::Empty => {
+                s.battery_empty_steps += 1;
+                empty += o.window_w;
+            }
+            BatteryWindow::Full => {
+                s.battery_full_steps += 1;
+                full -= o.window_w;
+            }
+        }
         miss += d.trace_miss_w;
         fric += d.friction_w;
         c_deg += o.cost_deg_cny;
@@ -210,17 +240,24 @@ pub fn run(
                 loss_sc_w: o.loss_sc_w,
                 loss_dcdc_w: o.loss_dcdc_w,
                 shortfall_w: o.shortfall_w,
+                battery_window_w: o.window_w,
                 trace_miss_w: d.trace_miss_w,
                 friction_w: d.friction_w,
                 flag_over_limit: o.shortfall_w > 0.0,
                 flag_trace_miss: d.trace_miss_w > 0.0,
                 flag_sc_limited: limited.map_or(String::new(), |l| format!("{l:?}")),
+                flag_battery_window: match o.window {
+                    BatteryWindow::Inside => String::new(),
+                    w => format!("{w:?}"),
+                },
             });
             outcomes.push(o);
         }
         state = plant.advance(&state, &o);
         min_sc = min_sc.min(state.soc_sc);
         max_sc = max_sc.max(state.soc_sc);
+        min_bat = min_bat.min(state.soc_bat);
+        max_bat = max_bat.max(state.soc_bat);
         distance_m += d.v_mean_ms * ts;
     }
     let kwh = |x: f64| x * ts / 3.6e6;
@@ -233,9 +270,12 @@ pub fn run(
     s.loss_sc_kwh = kwh(l_s);
     s.loss_dcdc_kwh = kwh(l_d);
     s.shortfall_kwh = kwh(short);
+    s.battery_empty_kwh = kwh(empty);
+    s.battery_full_kwh = kwh(full);
     s.trace_miss_kwh = kwh(miss);
     s.friction_brake_kwh = kwh(fric);
     s.soc_bat_final = state.soc_bat;
+    (s.min_soc_bat, s.max_soc_bat) = (min_bat, max_bat);
     if plant.sc.is_some() {
         s.final_soc_sc = Some(state.soc_sc);
         s.min_soc_sc = Some(min_sc);
@@ -258,7 +298,11 @@ pub fn run(
     s.cost_traction_per_100km = per100(c_trac);
     s.cost_loss_per_100km = per100(c_ele - c_trac);
     s.cost_degradation_per_100km = per100(c_deg);
-    s.flagged = s.over_limit_steps > 0 || s.trace_miss_steps > 0;
+    s.flagged = s.over_limit_steps > 0
+        || s.trace_miss_steps > 0
+        || s.battery_empty_steps > 0
+        || s.battery_full_steps > 0
+        || s.cell_voltage_violation_steps > 0;
     if demand.steps.is_empty() {
         s.min_cell_terminal_v = f64::NAN;
         s.max_cell_terminal_v = f64::NAN;
