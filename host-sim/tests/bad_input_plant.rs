@@ -8,7 +8,60 @@ use hess::report::text::dp_text;
 use hess::sim::scenario::Scenario;
 use hess::sim::simulate::RunResult;
 use hess::sim::strategy::BatteryOnly;
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::cell::Cell;
 use std::fmt::Write as _;
+
+/// The system allocator, counting per thread the bytes this thread holds and their peak (the
+/// tests of this file run in parallel; the DP runs on the test's own thread).
+struct PerThread;
+
+thread_local! {
+    static HELD: Cell<isize> = const { Cell::new(0) };
+    static PEAK: Cell<isize> = const { Cell::new(0) };
+}
+
+fn count(delta: isize) {
+    // (at thread exit the counters may be gone: then nothing is counted)
+    let _ = HELD.try_with(|h| {
+        h.set(h.get() + delta);
+        let _ = PEAK.try_with(|p| p.set(p.get().max(h.get())));
+    });
+}
+
+// SAFETY: every call is forwarded to the system allocator unchanged; only counters are added
+// (const thread-locals without destructors, which never allocate).
+unsafe impl GlobalAlloc for PerThread {
+    unsafe fn alloc(&self, l: Layout) -> *mut u8 {
+        let p = System.alloc(l);
+        if !p.is_null() {
+            count(l.size() as isize);
+        }
+        p
+    }
+    unsafe fn dealloc(&self, p: *mut u8, l: Layout) {
+        System.dealloc(p, l);
+        count(-(l.size() as isize));
+    }
+    unsafe fn realloc(&self, p: *mut u8, l: Layout, new: usize) -> *mut u8 {
+        let q = System.realloc(p, l, new);
+        if !q.is_null() {
+            count(new as isize - l.size() as isize);
+        }
+        q
+    }
+}
+
+#[global_allocator]
+static ALLOC: PerThread = PerThread;
+
+/// The peak of the bytes this thread holds during `f`, above what it held before.
+fn peak_bytes<T>(f: impl FnOnce() -> T) -> (T, usize) {
+    let base = HELD.with(|h| h.get());
+    PEAK.with(|p| p.set(base));
+    let out = f();
+    (out, (PEAK.with(|p| p.get()) - base) as usize)
+}
 
 /// A cycle CSV written to a temporary directory and loaded from there, as a user would.
 fn cycle_file(name: &str, rows: impl Iterator<Item = (f64, f64)>) -> Cycle {
@@ -173,4 +226,46 @@ fn dp_reports_the_window_as_infeasible() {
     )
     .unwrap();
     assert!(r.dp_feasible && !r.summary.flagged && r.reference_window_steps == 0);
+}
+
+/// Issue 10.8: the DP took ~10 KB per step (1 GB for 100,000 steps). On a horizon past its
+/// full-tables budget it keeps only every √steps-th cost-to-go row: a few hundred bytes per step
+/// for the setup and the whole solve, as its estimate says, with the same results.
+#[test]
+fn dp_memory_per_step_on_a_long_cycle() {
+    let p = Preset::load("sedan").unwrap();
+    let c = Cycle::builtin("cltc_p").unwrap();
+    let long = cycle_file(
+        "cltc_p_x11",
+        c.speed_kmh.repeat(11).into_iter().map(|v| (v, 0.0)),
+    );
+    let sc = "109s1p".parse().unwrap();
+    let (setup, setup_bytes) = peak_bytes(|| DpSetup::new(&p, &long, sc, None).unwrap());
+    let steps = setup.p_d_w.len();
+    assert!(steps > 19_000);
+    let ((_, trajs), solve_bytes) =
+        peak_bytes(|| dp::solve(&setup, &p.dp.soc0, KernelMode::Pruned, false).unwrap());
+    let per_step = (setup_bytes + solve_bytes) / steps;
+    assert!(per_step <= 400, "{per_step} B per step");
+    assert!(
+        trajs.iter().all(|t| t.feasible),
+        "SoC_bat stays inside on 11 CLTC-P"
+    );
+    let problem = setup.problem(KernelMode::Pruned).unwrap();
+    let est = dp::memory_estimate_bytes(&problem, p.dp.soc0.len(), false);
+    assert!(
+        est / 2 <= solve_bytes && solve_bytes <= 2 * est,
+        "estimate {est} B, measured {solve_bytes} B"
+    );
+    // the paper cycle itself keeps everything (the fast path), and the estimate says so
+    let short = DpSetup::new(&p, &c, sc, None).unwrap();
+    let problem = short.problem(KernelMode::Pruned).unwrap();
+    assert_eq!(hess::dp::engine::Problem::keep_every(&problem), 1);
+    let (_, measured) =
+        peak_bytes(|| dp::solve(&short, &p.dp.soc0, KernelMode::Pruned, false).unwrap());
+    let est = dp::memory_estimate_bytes(&problem, p.dp.soc0.len(), false);
+    assert!(
+        est / 2 <= measured && measured <= 2 * est,
+        "{est} vs {measured}"
+    );
 }

@@ -18,6 +18,8 @@ fn rand01(seed: u64) -> f64 {
 /// brute-force optimum exactly.
 struct Toy {
     steps: usize,
+    /// [`Problem::keep_every`].
+    every: usize,
 }
 
 impl Toy {
@@ -60,6 +62,9 @@ impl Problem for Toy {
     fn best_at(&self, s: &Self::Step, x: f64) -> (f64, u32) {
         engine::reference_best(self, s.0, x, s.1.as_deref())
     }
+    fn keep_every(&self) -> usize {
+        self.every
+    }
 }
 
 /// Cheapest cost over every control sequence from `x` at step `k` (None if none is feasible).
@@ -77,7 +82,7 @@ fn brute<P: Problem>(p: &P, k: usize, x: f64) -> Option<f64> {
 
 #[test]
 fn toy_dp_equals_brute_force() {
-    let p = Toy { steps: 6 };
+    let p = Toy { steps: 6, every: 1 };
     let t = engine::backward(&p);
     let mut infeasible_starts = 0;
     for i in 0..7 {
@@ -98,6 +103,24 @@ fn toy_dp_equals_brute_force() {
         }
     }
     assert!(infeasible_starts < 7, "the toy must have feasible starts");
+    // keeping every e-th row only: the same kept rows and the same forward passes
+    let x0: Vec<f64> = (0..7).map(f64::from).collect();
+    let full = engine::forward_many(&p, &t, &x0);
+    for every in [2, 4, 6, 9] {
+        let q = Toy { steps: 6, every };
+        let tq = engine::backward(&q);
+        assert_eq!(tq.value.len(), 6usize.div_ceil(every));
+        for (r, v) in tq.value.iter().enumerate() {
+            assert_eq!(v, &t.value[r * every], "every {every}, row {r}");
+        }
+        for (a, b) in full.iter().zip(engine::forward_many(&q, &tq, &x0)) {
+            assert_eq!(
+                (&a.controls, &a.states, a.cost, a.feasible),
+                (&b.controls, &b.states, b.cost, b.feasible),
+                "every {every}"
+            );
+        }
+    }
 }
 
 /// Ties go to the smallest control: with all costs equal the policy is the first feasible control.

@@ -274,3 +274,49 @@ fn pruning_is_exact_across_candidates() {
         }
     }
 }
+
+/// Keeping only every e-th cost-to-go row (long horizons, issue 10.8) changes nothing: the kept
+/// rows and policies equal those of the full tables, and the forward passes (controls, states,
+/// costs) are the same bit for bit, for segments shorter than, equal to and longer than the
+/// horizon. The Bus by default; the paper candidate of all six scenarios with HESS_SLOW_TESTS=1.
+#[test]
+fn keeping_fewer_rows_is_exact() {
+    let cases: Vec<(&str, &str, &str)> = if slow() {
+        SCENARIOS
+            .iter()
+            .map(|s| (s.vehicle, s.cycle, s.paper_sc))
+            .collect()
+    } else {
+        vec![("bus", "china_city_bus", "166s1p")]
+    };
+    for (veh, cyc, sc) in cases {
+        let s = setup(veh, cyc, sc);
+        let soc0 = &s.scenario.preset.dp.soc0;
+        let full = s.problem(KernelMode::Pruned).unwrap();
+        let tf = engine::backward(&full);
+        assert_eq!((tf.every, tf.value.len()), (1, s.p_d_w.len()), "{veh}");
+        let ff = engine::forward_many(&full, &tf, soc0);
+        let steps = s.p_d_w.len();
+        for e in [37, steps.isqrt(), steps, steps + 5] {
+            let mut lean = s.problem(KernelMode::Pruned).unwrap();
+            lean.set_keep_every(e);
+            let tl = engine::backward(&lean);
+            assert_eq!(tl.every, e);
+            assert_eq!(tl.value.len(), steps.div_ceil(e), "{veh} {e}");
+            for (r, (v, p)) in tl.value.iter().zip(&tl.policy).enumerate() {
+                assert_eq!(v, &tf.value[r * e], "{veh} {e} row {r}");
+                assert_eq!(p, &tf.policy[r * e], "{veh} {e} row {r}");
+            }
+            let fl = engine::forward_many(&lean, &tl, soc0);
+            for (a, b) in ff.iter().zip(&fl) {
+                assert_eq!(a.controls, b.controls, "{veh} {e}");
+                assert_eq!(a.states, b.states, "{veh} {e}");
+                assert_eq!(
+                    (a.cost, a.value0, a.feasible),
+                    (b.cost, b.value0, b.feasible),
+                    "{veh} {e}"
+                );
+            }
+        }
+    }
+}

@@ -3,6 +3,11 @@
 //! terminal set; the engine owns the cost-to-go and policy tables, linear interpolation of the
 //! cost-to-go and the forward pass.
 //!
+//! Memory: the forward pass needs V_{k+1} at every step. A problem keeps every row
+//! ([`Problem::keep_every`] = 1), or on long horizons only every `every`-th row: the forward
+//! pass then recomputes each segment's rows from the kept row at its end, with the same
+//! arithmetic (so the same bits), at the cost of a second backward pass.
+//!
 //! Infeasible means a value ≥ [`INFEASIBLE`]; the engine stores [`BIG`] (finite, so that a
 //! neighbour with zero interpolation weight contributes exactly 0, never NaN).
 
@@ -95,6 +100,11 @@ pub trait Problem: Sync {
         let _ = hint;
         self.best_at(step, x)
     }
+    /// Steps between the cost-to-go rows the backward pass keeps for the forward pass: 1 keeps
+    /// them all; `e` > 1 keeps those of steps 0, e, 2e, … (see the module doc).
+    fn keep_every(&self) -> usize {
+        1
+    }
 }
 
 /// The reference minimisation (every control through [`Problem::stage`]); problems without a fast
@@ -129,58 +139,109 @@ pub fn reference_best<P: Problem + ?Sized>(
     best
 }
 
-/// Cost-to-go and policy tables of a backward pass: `value[k]` has n + 1 entries (the last is
-/// padding), `policy[k][i]` the chosen control index (BIG and 0 where no control is feasible).
-#[derive(Debug, Clone)]
+/// Cost-to-go and policy tables of a backward pass at the kept steps k = r·`every`:
+/// `value[r]` has n + 1 entries (the last is padding), `policy[r][i]` the chosen control index
+/// (BIG and 0 where no control is feasible).
+#[derive(Debug, Clone, PartialEq)]
 pub struct Tables {
     pub grid: Grid,
+    /// Steps between kept rows ([`Problem::keep_every`]).
+    pub every: usize,
     pub value: Vec<Vec<f64>>,
     pub policy: Vec<Vec<u32>>,
 }
 
 impl Tables {
-    /// Interpolated cost-to-go at step k, state x (BIG outside the grid).
+    /// Interpolated cost-to-go at a kept step k (a multiple of `every`), state x (BIG outside
+    /// the grid).
     pub fn value_at(&self, k: usize, x: f64) -> f64 {
+        assert_eq!(k % self.every, 0, "step {k} is not kept");
         match self.grid.locate(x) {
-            Some((lo, w)) => interp(&self.value[k], lo, w),
+            Some((lo, w)) => interp(&self.value[k / self.every], lo, w),
             None => BIG,
+        }
+    }
+
+    /// The row of step k if it is kept.
+    pub fn row(&self, k: usize) -> Option<&[f64]> {
+        if k.is_multiple_of(self.every) {
+            self.value.get(k / self.every).map(|v| v.as_slice())
+        } else {
+            None
         }
     }
 }
 
+/// One step of the backward pass: prepare step k on `v_next` and search every node; the row
+/// (padded) and policy, infeasible nodes stored canonically.
+fn backward_step<P: Problem>(
+    p: &P,
+    k: usize,
+    v_next: Option<&[f64]>,
+    best: &mut [(f64, u32)],
+) -> (P::Step, Vec<f64>, Vec<u32>) {
+    let step = p.prepare(k, v_next);
+    p.best_at_nodes(&step, best);
+    let mut row = Vec::with_capacity(best.len() + 1);
+    let mut pol = Vec::with_capacity(best.len());
+    for &(v, j) in best.iter() {
+        // Infeasible nodes are stored canonically (BIG, control 0): which infeasible value a
+        // search meets first is no part of the result.
+        let (v, j) = if v < INFEASIBLE { (v, j) } else { (BIG, 0) };
+        row.push(v);
+        pol.push(j);
+    }
+    row.push(0.0);
+    (step, row, pol)
+}
+
 /// The backward pass: V_k(x_i) = min_j J_k(x_i, u_j) + V_{k+1}(next), from the terminal rule at
-/// the last step down to k = 0.
+/// the last step down to k = 0, keeping the rows of every [`Problem::keep_every`]-th step.
 pub fn backward<P: Problem>(p: &P) -> Tables {
     let g = p.grid();
-    let n = g.n;
     let steps = p.n_steps();
+    let every = p.keep_every().max(1);
     // rows are built from the last step down (each written once, so never zero-filled first)
-    let mut value: Vec<Vec<f64>> = Vec::with_capacity(steps);
-    let mut policy: Vec<Vec<u32>> = Vec::with_capacity(steps);
-    let mut best = vec![(0.0, 0u32); n];
+    let mut value: Vec<Vec<f64>> = Vec::with_capacity(steps.div_ceil(every));
+    let mut policy: Vec<Vec<u32>> = Vec::with_capacity(steps.div_ceil(every));
+    // V_{k+1} when step k + 1 is not kept (else it is `value.last()`)
+    let mut next: Option<Vec<f64>> = None;
+    let mut best = vec![(0.0, 0u32); g.n];
     for k in (0..steps).rev() {
-        let step = p.prepare(k, value.last().map(|v| v.as_slice()));
-        p.best_at_nodes(&step, &mut best);
-        let mut row = Vec::with_capacity(n + 1);
-        let mut pol = Vec::with_capacity(n);
-        for &(v, j) in &best {
-            // Infeasible nodes are stored canonically (BIG, control 0): which infeasible value a
-            // search meets first is no part of the result.
-            let (v, j) = if v < INFEASIBLE { (v, j) } else { (BIG, 0) };
-            row.push(v);
-            pol.push(j);
+        let v_next = next.as_deref().or(value.last().map(|v| v.as_slice()));
+        let (_, row, pol) = backward_step(p, k, v_next, &mut best);
+        if k.is_multiple_of(every) {
+            value.push(row);
+            policy.push(pol);
+            next = None;
+        } else {
+            next = Some(row);
         }
-        row.push(0.0);
-        value.push(row);
-        policy.push(pol);
     }
     value.reverse();
     policy.reverse();
     Tables {
         grid: g,
+        every,
         value,
         policy,
     }
+}
+
+/// Steps k0..k1 of a backward pass recomputed from the kept row of step k1 (the terminal rule
+/// if k1 is the end): each step as prepared, and its policy.
+fn segment<P: Problem>(p: &P, t: &Tables, k0: usize, k1: usize) -> Vec<(P::Step, Vec<u32>)> {
+    let mut best = vec![(0.0, 0u32); t.grid.n];
+    let mut next: Option<Vec<f64>> = None;
+    let mut out = Vec::with_capacity(k1 - k0);
+    for k in (k0..k1).rev() {
+        let v_next = next.as_deref().or_else(|| t.row(k + 1));
+        let (step, row, pol) = backward_step(p, k, v_next, &mut best);
+        out.push((step, pol));
+        next = Some(row);
+    }
+    out.reverse();
+    out
 }
 
 /// One forward pass from `x0`: at each step re-minimise J_k + V_{k+1} over all controls at the
@@ -213,29 +274,18 @@ pub fn forward_many<P: Problem>(p: &P, t: &Tables, x0: &[f64]) -> Vec<Forward> {
             feasible: true,
         })
         .collect();
-    for k in 0..steps {
-        let v_next = t.value.get(k + 1).map(|v| v.as_slice());
-        let step = p.prepare(k, v_next);
-        for f in runs.iter_mut() {
-            let x = *f.states.last().unwrap_or(&0.0);
-            let hint = t.grid.locate(x).map_or(u32::MAX, |(lo, w)| {
-                t.policy[k][if w > 0.5 { lo + 1 } else { lo }]
-            });
-            let (v, j) = p.best_at_hint(&step, x, hint);
-            if v >= INFEASIBLE {
-                f.feasible = false;
-            }
-            f.controls.push(j);
-            match p.stage(k, x, j as usize) {
-                Some((c, next)) => {
-                    f.cost += c;
-                    f.states.push(next);
-                }
-                None => {
-                    f.feasible = false;
-                    f.states.push(x);
-                }
-            }
+    // every row kept: step by step; else segment by segment between kept rows
+    let seg_len = if t.every == 1 { 1 } else { t.every };
+    for k0 in (0..steps).step_by(seg_len) {
+        let k1 = (k0 + seg_len).min(steps);
+        let seg = if t.every == 1 {
+            vec![(p.prepare(k0, t.row(k0 + 1)), Vec::new())]
+        } else {
+            segment(p, t, k0, k1)
+        };
+        for (k, (step, pol)) in (k0..k1).zip(&seg) {
+            let pol = if t.every == 1 { &t.policy[k] } else { pol };
+            forward_step(p, step, k, pol, &mut runs);
         }
     }
     for f in runs.iter_mut() {
@@ -249,6 +299,33 @@ pub fn forward_many<P: Problem>(p: &P, t: &Tables, x0: &[f64]) -> Vec<Forward> {
         }
     }
     runs
+}
+
+/// Step k of the forward passes `runs`: re-minimise at each run's exact state, hinted by the
+/// policy `pol` of step k at the nearest node, and step the problem.
+fn forward_step<P: Problem>(p: &P, step: &P::Step, k: usize, pol: &[u32], runs: &mut [Forward]) {
+    let g = p.grid();
+    for f in runs.iter_mut() {
+        let x = *f.states.last().unwrap_or(&0.0);
+        let hint = g
+            .locate(x)
+            .map_or(u32::MAX, |(lo, w)| pol[if w > 0.5 { lo + 1 } else { lo }]);
+        let (v, j) = p.best_at_hint(step, x, hint);
+        if v >= INFEASIBLE {
+            f.feasible = false;
+        }
+        f.controls.push(j);
+        match p.stage(k, x, j as usize) {
+            Some((c, next)) => {
+                f.cost += c;
+                f.states.push(next);
+            }
+            None => {
+                f.feasible = false;
+                f.states.push(x);
+            }
+        }
+    }
 }
 
 #[cfg(test)]

@@ -21,7 +21,7 @@ use crate::config::Preset;
 use crate::cycle::Cycle;
 use crate::plant::supercap::ScConfig;
 use crate::sim::scenario::Scenario;
-use crate::sim::simulate::{RunResult, RunSummary};
+use crate::sim::simulate::{self, RunOptions, RunResult, RunSummary};
 use crate::sim::strategy::{BatteryOnly, Replay};
 use anyhow::{bail, Result};
 use engine::Tables;
@@ -46,9 +46,18 @@ impl DpSetup {
     }
 
     pub fn from_scenario(scenario: Scenario) -> DpSetup {
-        let bo = scenario.run(&mut BatteryOnly, scenario.preset.dp.soc_final, true);
+        // V_oc per step, without the run's trace (a few hundred bytes per step)
+        let mut voc_v = Vec::with_capacity(scenario.demand.steps.len());
+        let opts = RunOptions {
+            soc_sc0: scenario.preset.dp.soc_final,
+            record_trace: false,
+        };
+        let (plant, demand) = (&scenario.plant, &scenario.demand);
+        let bo = simulate::run_observed(plant, demand, &mut BatteryOnly, opts, |o| {
+            voc_v.push(o.voc_v)
+        });
         DpSetup {
-            voc_v: bo.outcomes.iter().map(|o| o.voc_v).collect(),
+            voc_v,
             reference_window_steps: bo.summary.battery_empty_steps + bo.summary.battery_full_steps,
             p_d_w: scenario.demand.p_d_w(),
             scenario,
@@ -99,6 +108,17 @@ pub fn solve(
             bail!("initial SoC_sc {x} is outside the SC window [{lo}, {hi}]");
         }
     }
+    let need = memory_estimate_bytes(&p, soc0.len(), record_trace);
+    if let Some(avail) = available_memory_bytes() {
+        if need > avail {
+            bail!(
+                "the DP of this cycle ({} steps) needs about {} MB, but only {} MB are available: use a shorter cycle or free memory",
+                p.voc_v().len(),
+                need >> 20,
+                avail >> 20
+            );
+        }
+    }
     let tables = engine::backward(&p);
     let forwards = engine::forward_many(&p, &tables, soc0);
     let trajs = soc0
@@ -131,6 +151,32 @@ pub fn solve(
         })
         .collect();
     Ok((tables, trajs))
+}
+
+/// What [`solve`] holds at its peak [bytes], an estimate: the problem's tables
+/// ([`HessProblem::memory_estimate_bytes`]) and, per step and initial SoC, the forward pass
+/// (control, state), the controls in W (twice: trajectory and replay) and, if recorded, the
+/// re-simulation's trace and outcomes.
+pub fn memory_estimate_bytes(p: &HessProblem, n_soc0: usize, record_trace: bool) -> usize {
+    let per_step = 4
+        + 8
+        + 2 * 8
+        + if record_trace {
+            std::mem::size_of::<simulate::TraceRow>()
+                + std::mem::size_of::<crate::plant::StepOutcome>()
+        } else {
+            0
+        };
+    p.memory_estimate_bytes() + p.voc_v().len() * n_soc0 * per_step
+}
+
+/// The memory available to a new allocation [bytes] (`MemAvailable` of `/proc/meminfo`), `None`
+/// where the system does not say.
+fn available_memory_bytes() -> Option<usize> {
+    let info = std::fs::read_to_string("/proc/meminfo").ok()?;
+    let line = info.lines().find(|l| l.starts_with("MemAvailable:"))?;
+    let kb: usize = line.split_whitespace().nth(1)?.parse().ok()?;
+    Some(kb.saturating_mul(1024))
 }
 
 /// The battery-only vehicle without SC mass: the reference of every reduction (MODEL.md §10).

@@ -132,6 +132,18 @@ pub fn run(
     strategy: &mut dyn Strategy,
     opts: RunOptions,
 ) -> RunResult {
+    run_observed(plant, demand, strategy, opts, |_| {})
+}
+
+/// [`run`], handing every step's outcome to `observe` (e.g. to keep one quantity per step
+/// without the whole trace).
+pub fn run_observed(
+    plant: &Plant,
+    demand: &Demand,
+    strategy: &mut dyn Strategy,
+    opts: RunOptions,
+    mut observe: impl FnMut(&StepOutcome),
+) -> RunResult {
     strategy.reset(plant);
     let ts = plant.ts_s;
     let mut state: PlantState = plant.initial_state(if plant.sc.is_some() {
@@ -179,6 +191,7 @@ pub fn run(
         };
         let u = strategy.command(&obs, plant);
         let (o, limited) = plant.step_saturating(&state, u, d.p_d_w);
+        observe(&o);
         let delivered = o.delivered_w();
         e_dem += delivered;
         e_tr += delivered.max(0.0);

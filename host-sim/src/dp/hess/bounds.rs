@@ -1,7 +1,8 @@
 //! The stage-cost bounds of the HESS DP's branch and bound: per step and control, a lower
-//! bound of J_k over every node and its first-order version at a node (they do not depend on
+//! bound of J_k over every node and its first-order version at a node. They do not depend on
 //! the cost-to-go, so they are computed once per candidate and shared by the backward and
-//! forward passes), and the pool that recycles their buffers between candidates.
+//! forward passes, with the pool that recycles their buffers between candidates; on long
+//! horizons (where that would take ~9 KB per step) each prepared step computes its own.
 
 use super::super::engine::BIG;
 use super::super::kernel::{exp_poly, StepCoeffs, LANES};
@@ -15,36 +16,48 @@ use std::sync::OnceLock;
 impl HessProblem<'_> {
     /// The stage-cost bounds of every step ([`Bounds`]), computed on first use.
     pub(super) fn bounds(&self) -> &Bounds {
-        self.bounds.get_or_init(|| {
-            let (steps, mp, nb) = (self.p_d_w.len(), self.ctl.m_pad, self.ctl.n_blocks);
-            debug_assert_eq!(nb * LANES, mp);
-            let mut lj = pooled(steps * mp);
-            let mut ln0 = pooled(steps * mp);
-            let mut ln1 = pooled(steps * mp);
-            let mut lbj = pooled(steps * nb);
-            let mut slack_abs = vec![0.0; steps];
-            for k in 0..steps {
-                let r = k * mp..(k + 1) * mp;
-                let (lj, ln0, ln1) = (&mut lj[r.clone()], &mut ln0[r.clone()], &mut ln1[r]);
-                let lbj = &mut lbj[k * nb..(k + 1) * nb];
-                slack_abs[k] = match self.isa {
-                    #[cfg(target_arch = "x86_64")]
-                    // SAFETY: Isa::detect() returned Avx2 or better only after checking AVX2.
-                    Isa::Avx512 | Isa::Avx2 => unsafe {
-                        bounds_row_avx2(self, k, lj, ln0, ln1, lbj)
-                    },
-                    _ => self.bounds_row(k, lj, ln0, ln1, lbj),
-                };
-            }
-            Bounds {
-                lj,
-                ln0,
-                ln1,
-                lbj,
-                slack_abs,
-                price: (0..steps).map(|_| OnceLock::new()).collect(),
-            }
-        })
+        self.bounds
+            .get_or_init(|| self.compute_bounds(0..self.p_d_w.len(), true))
+    }
+
+    /// The [`Bounds`] of steps `ks`, in buffers from [`BOUNDS_POOL`] if `pool`.
+    pub(super) fn compute_bounds(&self, ks: std::ops::Range<usize>, pool: bool) -> Bounds {
+        let (steps, mp, nb) = (ks.len(), self.ctl.m_pad, self.ctl.n_blocks);
+        debug_assert_eq!(nb * LANES, mp);
+        let buf = |len| if pool { pooled(len) } else { vec![0.0; len] };
+        let mut lj = buf(steps * mp);
+        let mut ln0 = buf(steps * mp);
+        let mut ln1 = buf(steps * mp);
+        let mut lbj = buf(steps * nb);
+        let mut slack_abs = vec![0.0; steps];
+        for (r, k) in ks.clone().enumerate() {
+            let rows = r * mp..(r + 1) * mp;
+            let (lj, ln0) = (&mut lj[rows.clone()], &mut ln0[rows.clone()]);
+            let (ln1, lbj) = (&mut ln1[rows], &mut lbj[r * nb..(r + 1) * nb]);
+            slack_abs[r] = match self.isa {
+                #[cfg(target_arch = "x86_64")]
+                // SAFETY: Isa::detect() returned Avx2 or better only after checking AVX2.
+                Isa::Avx512 | Isa::Avx2 => unsafe { bounds_row_avx2(self, k, lj, ln0, ln1, lbj) },
+                _ => self.bounds_row(k, lj, ln0, ln1, lbj),
+            };
+        }
+        Bounds {
+            first: ks.start,
+            pooled: pool,
+            lj,
+            ln0,
+            ln1,
+            lbj,
+            slack_abs,
+            price: (0..steps).map(|_| OnceLock::new()).collect(),
+        }
+    }
+
+    /// Step `s`'s bounds: its own (long horizons) or the candidate's (`None` outside the pruned
+    /// mode).
+    #[inline(always)]
+    pub(super) fn step_bounds<'s>(&'s self, s: &'s HessStep) -> Option<&'s Bounds> {
+        s.own.as_deref().or_else(|| self.bounds.get())
     }
 
     /// Step k's row of [`Bounds`]: the per-control J bounds, their minimum per block, and the
@@ -76,16 +89,15 @@ impl HessProblem<'_> {
     /// Step `s`'s per-node J bounds ln0 + ln1·bus (see [`Self::lb_controls`]; empty outside
     /// the pruned mode).
     #[inline(always)]
-    pub(super) fn lj_node(&self, s: &HessStep) -> (&[f64], &[f64]) {
-        self.bounds
-            .get()
+    pub(super) fn lj_node<'s>(&'s self, s: &'s HessStep) -> (&'s [f64], &'s [f64]) {
+        self.step_bounds(s)
             .map_or((&[], &[]), |b| (&b.ln0[s.lj.clone()], &b.ln1[s.lj.clone()]))
     }
 
     /// Step `s`'s per-block J bounds (empty outside the pruned mode).
     #[inline(always)]
-    pub(super) fn lbj(&self, s: &HessStep) -> &[f64] {
-        self.bounds.get().map_or(&[], |b| &b.lbj[s.lbj.clone()])
+    pub(super) fn lbj<'s>(&'s self, s: &'s HessStep) -> &'s [f64] {
+        self.step_bounds(s).map_or(&[], |b| &b.lbj[s.lbj.clone()])
     }
 
     /// Lower bound of J_k of each control over every node: its battery power lies in
@@ -209,6 +221,9 @@ fn pooled(len: usize) -> Vec<f64> {
 
 impl Drop for Bounds {
     fn drop(&mut self) {
+        if !self.pooled {
+            return;
+        }
         let bufs = [
             std::mem::take(&mut self.lj),
             std::mem::take(&mut self.ln0),
@@ -227,10 +242,14 @@ impl Drop for Bounds {
     }
 }
 
-/// The stage-cost bounds of every step, computed once per candidate (they do not depend on the
-/// cost-to-go), and a slot per step for its energy price.
+/// The stage-cost bounds of steps `first..`, computed once per candidate (they do not depend on
+/// the cost-to-go) or once per prepared step, and a slot per step for its energy price.
 #[derive(Debug)]
 pub(super) struct Bounds {
+    /// The step of the first row.
+    pub first: usize,
+    /// The buffers go back to [`BOUNDS_POOL`] when dropped.
+    pooled: bool,
     /// Per (step, control): [`HessProblem::lb_controls`], and its first-order version at a
     /// node, ln0 + ln1·(the control's bus power there).
     pub lj: Vec<f64>,
@@ -245,10 +264,18 @@ pub(super) struct Bounds {
 
 impl Bounds {
     pub(super) fn lj_at(&self, k: usize, m_pad: usize) -> std::ops::Range<usize> {
-        k * m_pad..(k + 1) * m_pad
+        let r = k - self.first;
+        r * m_pad..(r + 1) * m_pad
     }
     pub(super) fn lbj_at(&self, k: usize, n_blocks: usize) -> std::ops::Range<usize> {
-        k * n_blocks..(k + 1) * n_blocks
+        let r = k - self.first;
+        r * n_blocks..(r + 1) * n_blocks
+    }
+    pub(super) fn slack_abs_at(&self, k: usize) -> f64 {
+        self.slack_abs[k - self.first]
+    }
+    pub(super) fn price_at(&self, k: usize) -> &OnceLock<StepPrice> {
+        &self.price[k - self.first]
     }
 }
 

@@ -56,6 +56,13 @@ const PRUNE_SLACK: f64 = 1e-9;
 /// more fall back to the exhaustive search.
 const MAX_BLOCKS: usize = 64;
 
+/// The most memory one problem keeps across its passes to make them fast: every row of the
+/// cost-to-go and policy, and the bounds and energy prices of every step for the forward pass
+/// (~10 KB per step, so ~6,500 steps; the paper's cycles have ≤ 1,800). A longer horizon keeps
+/// only every √steps-th row and recomputes the rest in the forward pass ([`Problem::keep_every`]),
+/// a few hundred bytes per step in all, at the price of a second backward pass.
+const FULL_TABLES_MAX_BYTES: usize = 64 << 20;
+
 /// The HESS DP problem of one vehicle + SC pack on one cycle.
 pub struct HessProblem<'a> {
     pub plant: &'a Plant,
@@ -80,8 +87,11 @@ pub struct HessProblem<'a> {
     /// m_pad zeros: the J bounds where none are computed (non-pruned modes).
     zeros_ctl: Vec<f64>,
     /// [`Self::lb_controls`] of every step (steps × padded controls): J_k's bounds do not depend on the
-    /// cost-to-go, so the backward pass and the forward passes share one computation.
+    /// cost-to-go, so the backward pass and the forward passes share one computation (unless
+    /// `keep_every` > 1: then each prepared step computes its own).
     bounds: OnceLock<Bounds>,
+    /// [`Problem::keep_every`].
+    keep_every: usize,
 }
 
 /// What one step prepares: coefficients, the next cost-to-go, this step's ranges of the
@@ -90,6 +100,8 @@ pub struct HessStep {
     k: usize,
     c: StepCoeffs,
     v_next: Option<Vec<f64>>,
+    /// This step's own bounds when the candidate keeps none for every step.
+    own: Option<Box<Bounds>>,
     /// This step's range of [`Bounds::lbj`].
     lbj: std::ops::Range<usize>,
     /// The backward pass's tables of the energy-price bound ([`HessProblem::price_tables`]),
@@ -146,6 +158,12 @@ impl<'a> HessProblem<'a> {
         };
         let t = tables::build(plant, &sc, grid, dp);
         let (n, m_pad) = (grid.n, t.ctl.m_pad);
+        let steps = p_d_w.len();
+        let keep_every = if steps * full_bytes_per_step(n, &t.ctl) <= FULL_TABLES_MAX_BYTES {
+            1
+        } else {
+            steps.isqrt().max(2)
+        };
         Ok(HessProblem {
             plant,
             sc,
@@ -164,7 +182,33 @@ impl<'a> HessProblem<'a> {
             zeros: vec![0.0; n + 1],
             zeros_ctl: vec![0.0; m_pad],
             bounds: OnceLock::new(),
+            keep_every,
         })
+    }
+
+    /// Keep every `e`-th cost-to-go row ([`Problem::keep_every`]; 1: all) instead of the choice
+    /// by [`FULL_TABLES_MAX_BYTES`]. The results are the same bit for bit.
+    pub fn set_keep_every(&mut self, e: usize) {
+        self.keep_every = e.max(1);
+    }
+
+    /// The memory the DP of this problem holds at its peak [bytes], an estimate from the sizes
+    /// of its tables: the per-candidate tables, and the cost-to-go rows, policy, bounds and
+    /// energy prices kept across the passes (every step's, or the kept rows' plus one segment's
+    /// steps, see [`Problem::keep_every`]).
+    pub fn memory_estimate_bytes(&self) -> usize {
+        let (n, steps) = (self.grid.n, self.p_d_w.len());
+        let candidate = self.tables.bus_w.len() * (4 * 8 + 4) + steps * 2 * 8;
+        let row = row_bytes(n);
+        if self.keep_every == 1 {
+            candidate + steps * full_bytes_per_step(n, &self.ctl)
+        } else {
+            let e = self.keep_every;
+            // a prepared step: its own bounds and price, its copy of V_{k+1}, the price
+            // thresholds, and its policy row
+            let step = bounds_bytes(&self.ctl) + 2 * row;
+            candidate + steps.div_ceil(e) * row + e * step
+        }
     }
 
     /// Use instruction set `isa`, capped at what the CPU supports (so never unsafe).
@@ -221,6 +265,22 @@ impl<'a> HessProblem<'a> {
     }
 }
 
+/// Bytes of one cost-to-go row (n + 1 entries) or policy row, with their allocation.
+fn row_bytes(n: usize) -> usize {
+    (n + 1) * 8 + 2 * std::mem::size_of::<Vec<f64>>()
+}
+
+/// Bytes of one step's [`Bounds`] and energy price ([`prices::StepPrice`]).
+fn bounds_bytes(ctl: &Controls) -> usize {
+    (3 * ctl.m_pad + ctl.n_blocks + 1) * 8 + prices::step_price_bytes(ctl.n_blocks)
+}
+
+/// Bytes per step when every row and every step's bounds are kept: the bounds and price, the
+/// cost-to-go row and the policy row.
+fn full_bytes_per_step(n: usize, ctl: &Controls) -> usize {
+    bounds_bytes(ctl) + row_bytes(n) + n * 4 + std::mem::size_of::<Vec<u32>>()
+}
+
 /// Fold the values of block `b` into `best`: smaller value wins, ties to the smaller control.
 #[inline(always)]
 fn fold_best(out: &[f64; LANES], b: usize, best: &mut (f64, u32)) {
@@ -268,6 +328,7 @@ impl Problem for HessProblem<'_> {
             k,
             c,
             v_next: v_next.map(|v| v.to_vec()),
+            own: None,
             lbj: 0..0,
             price: OnceCell::new(),
             lj: 0..0,
@@ -276,10 +337,18 @@ impl Problem for HessProblem<'_> {
         if self.mode != KernelMode::Pruned {
             return s;
         }
-        let b = self.bounds();
-        (s.lj, s.lbj) = (b.lj_at(k, self.ctl.m_pad), b.lbj_at(k, self.ctl.n_blocks));
-        s.slack_abs = b.slack_abs[k];
+        if self.keep_every > 1 {
+            s.own = Some(Box::new(self.compute_bounds(k..k + 1, false)));
+        }
+        let b = self.step_bounds(&s).unwrap_or_else(|| self.bounds());
+        let (lj, lbj) = (b.lj_at(k, self.ctl.m_pad), b.lbj_at(k, self.ctl.n_blocks));
+        s.slack_abs = b.slack_abs_at(k);
+        (s.lj, s.lbj) = (lj, lbj);
         s
+    }
+
+    fn keep_every(&self) -> usize {
+        self.keep_every
     }
 
     fn best_at_node(&self, s: &HessStep, i: usize) -> (f64, u32) {

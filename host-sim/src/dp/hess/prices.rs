@@ -44,9 +44,12 @@ impl HessProblem<'_> {
     /// [`Self::price_tables`]: −λ·SoC_i² − min W, so a block can hold a value ≤ cut only if
     /// `a_lam[b] ≤ cut + threshold`. Where V is close to linear in the stored energy the
     /// bound is tight, and a single comparison per block replaces a bound over its lanes.
-    pub(super) fn step_price(&self, s: &HessStep, v: &[f64]) -> &StepPrice {
-        let b = self.bounds();
-        b.price[s.k].get_or_init(|| match self.isa {
+    pub(super) fn step_price<'s>(&'s self, s: &'s HessStep, v: &[f64]) -> &'s StepPrice {
+        let b = match &s.own {
+            Some(b) => b,
+            None => self.bounds(),
+        };
+        b.price_at(s.k).get_or_init(|| match self.isa {
             #[cfg(target_arch = "x86_64")]
             // SAFETY: Isa::detect() returned Avx2 or better only after checking AVX2.
             Isa::Avx512 | Isa::Avx2 => unsafe { new_step_price_avx2(self, &b.lj[s.lj.clone()], v) },
@@ -286,6 +289,11 @@ pub(super) struct StepPrice {
     per: usize,
     lam_r: [f64; REGIONS],
     a_r: Vec<f64>,
+}
+
+/// Bytes of one step's [`StepPrice`] with `nb` blocks (its slot and block parts).
+pub(super) fn step_price_bytes(nb: usize) -> usize {
+    std::mem::size_of::<std::sync::OnceLock<StepPrice>>() + (1 + REGIONS) * nb * 8
 }
 
 impl StepPrice {
