@@ -204,7 +204,7 @@ impl Plant {
     /// soc_min); full, it takes only what it has room for. The power it could not give or take
     /// is recorded as `window_w` (not delivered, not costed; a full battery's surplus regeneration
     /// goes to the friction brakes) and the run is flagged.
-    #[inline]
+    #[inline(always)]
     pub fn step_saturating(
         &self,
         state: &PlantState,
