@@ -95,8 +95,17 @@ section! {
         pub r_cell_ohm: f64 ["Ω"] 1e-6 <= _ <= 1.0,
             "≥ 1 µΩ: below, the exact law's V − √(V² − 4RP) cancels to a few digits; large-format cells have milliohms, so 8.2 (mΩ typed as Ω) is refused",
         /// Initial battery state of charge SoC_bat (MODEL.md §4).
-        pub soc0: f64 ["1"] 0.0 < _ < 1.0,
-            "strictly inside the SoC window [0, 1] (MODEL.md §4): from 0 the first traction step runs the battery below empty, from 1 the first regeneration above full",
+        pub soc0: f64 ["1"] (battery_cell.soc_min) < _ < (battery_cell.soc_max),
+            "strictly inside the SoC window (MODEL.md §4): at its lower edge the first traction step finds the battery empty, at its upper edge the first regeneration finds it full",
+        /// Lower end of the battery SoC window (MODEL.md §4): the plant step never takes SoC_bat
+        /// below it; an empty battery delivers nothing more, the shortfall is recorded and the
+        /// run flagged (MODEL.md §6).
+        pub soc_min: f64 ["1"] 0.0 <= _ < (battery_cell.soc_max),
+            "a state of charge; a reserve above 0 models a pack kept from deep discharge",
+        /// Upper end of the battery SoC window (MODEL.md §4): a full battery absorbs nothing
+        /// more; refused regeneration goes to the friction brakes and the run is flagged.
+        pub soc_max: f64 ["1"] (battery_cell.soc_min) < _ <= 1.0,
+            "a state of charge; below 1 models a pack kept from full charge",
         /// Volume packaging coefficient: Vol_bat = Ns·Np·Vol_cell / k_vol (MODEL.md §4).
         pub k_vol: f64 ["1"] 0.0 < _ <= 1.0,
             "the share of the pack volume the cells fill",

@@ -4,6 +4,14 @@
 //! The figures reported for a DP solution always come from re-simulating its controls through
 //! the scalar plant ([`Scenario::run`] with [`Replay`], SoC_bat integrated); the DP's own model
 //! cost (V_oc fixed to the battery-only run) is reported beside them.
+//!
+//! The battery's SoC window (MODEL.md §4) enters the DP through that split: its state is SoC_sc
+//! alone, and SoC_bat only through V_oc(k) of the battery-only run, which is a model of SoC_bat
+//! only while that run stays inside the window. So a trajectory is feasible only if the DP's
+//! forward pass is (terminal set reached, every step within the limits of §4–§6) **and** neither
+//! the battery-only reference run nor the re-simulation of the DP's controls takes SoC_bat to an
+//! edge of its window (the plant step then gives or takes less than asked, MODEL.md §6). The
+//! sweep drops such candidates; `hess dp` reports them with `dp_feasible = false` and flagged.
 
 pub mod engine;
 pub mod hess;
@@ -13,7 +21,7 @@ use crate::config::Preset;
 use crate::cycle::Cycle;
 use crate::plant::supercap::ScConfig;
 use crate::sim::scenario::Scenario;
-use crate::sim::simulate::{RunResult, RunSummary};
+use crate::sim::simulate::{self, RunOptions, RunResult, RunSummary};
 use crate::sim::strategy::{BatteryOnly, Replay};
 use anyhow::{bail, Result};
 use engine::Tables;
@@ -26,6 +34,9 @@ pub struct DpSetup {
     pub scenario: Scenario,
     pub voc_v: Vec<f64>,
     pub p_d_w: Vec<f64>,
+    /// Steps where that run found the battery empty or full (MODEL.md §4): V_oc(k) is then no
+    /// model of SoC_bat, and every trajectory is infeasible (see the module doc).
+    pub reference_window_steps: usize,
 }
 
 impl DpSetup {
@@ -35,9 +46,19 @@ impl DpSetup {
     }
 
     pub fn from_scenario(scenario: Scenario) -> DpSetup {
-        let bo = scenario.run(&mut BatteryOnly, scenario.preset.dp.soc_final, true);
+        // V_oc per step, without the run's trace (a few hundred bytes per step)
+        let mut voc_v = Vec::with_capacity(scenario.demand.steps.len());
+        let opts = RunOptions {
+            soc_sc0: scenario.preset.dp.soc_final,
+            record_trace: false,
+        };
+        let (plant, demand) = (&scenario.plant, &scenario.demand);
+        let bo = simulate::run_observed(plant, demand, &mut BatteryOnly, opts, |o| {
+            voc_v.push(o.voc_v)
+        });
         DpSetup {
-            voc_v: bo.outcomes.iter().map(|o| o.voc_v).collect(),
+            voc_v,
+            reference_window_steps: bo.summary.battery_empty_steps + bo.summary.battery_full_steps,
             p_d_w: scenario.demand.p_d_w(),
             scenario,
         }
@@ -63,6 +84,10 @@ pub struct DpTrajectory {
     pub model_cost_cny: f64,
     /// Cost-to-go promised by the backward pass at SoC_sc0 \[CNY\].
     pub value0_cny: f64,
+    /// The DP's forward pass reached the terminal set within the limits of MODEL.md §4–§6.
+    pub model_feasible: bool,
+    /// `model_feasible`, and SoC_bat stayed inside its window in the battery-only reference run
+    /// and in the re-simulation (see the module doc).
     pub feasible: bool,
     /// The re-simulation through the scalar plant (SoC_bat integrated).
     pub run: RunResult,
@@ -83,6 +108,17 @@ pub fn solve(
             bail!("initial SoC_sc {x} is outside the SC window [{lo}, {hi}]");
         }
     }
+    let need = memory_estimate_bytes(&p, soc0.len(), record_trace);
+    if let Some(avail) = available_memory_bytes() {
+        if need > avail {
+            bail!(
+                "the DP of this cycle ({} steps) needs about {} MB, but only {} MB are available: use a shorter cycle or free memory",
+                p.voc_v().len(),
+                need >> 20,
+                avail >> 20
+            );
+        }
+    }
     let tables = engine::backward(&p);
     let forwards = engine::forward_many(&p, &tables, soc0);
     let trajs = soc0
@@ -99,17 +135,48 @@ pub fn solve(
                 u_w: u_w.clone(),
             };
             let run = setup.scenario.run(&mut replay, x0, record_trace);
+            let s = &run.summary;
+            let window_ok = setup.reference_window_steps == 0
+                && s.battery_empty_steps == 0
+                && s.battery_full_steps == 0;
             DpTrajectory {
                 soc_sc0: x0,
                 u_w,
                 model_cost_cny: f.cost,
                 value0_cny: f.value0,
-                feasible: f.feasible,
+                model_feasible: f.feasible,
+                feasible: f.feasible && window_ok,
                 run,
             }
         })
         .collect();
     Ok((tables, trajs))
+}
+
+/// What [`solve`] holds at its peak [bytes], an estimate: the problem's tables
+/// ([`HessProblem::memory_estimate_bytes`]) and, per step and initial SoC, the forward pass
+/// (control, state), the controls in W (twice: trajectory and replay) and, if recorded, the
+/// re-simulation's trace and outcomes.
+pub fn memory_estimate_bytes(p: &HessProblem, n_soc0: usize, record_trace: bool) -> usize {
+    let per_step = 4
+        + 8
+        + 2 * 8
+        + if record_trace {
+            std::mem::size_of::<simulate::TraceRow>()
+                + std::mem::size_of::<crate::plant::StepOutcome>()
+        } else {
+            0
+        };
+    p.memory_estimate_bytes() + p.voc_v().len() * n_soc0 * per_step
+}
+
+/// The memory available to a new allocation [bytes] (`MemAvailable` of `/proc/meminfo`), `None`
+/// where the system does not say.
+fn available_memory_bytes() -> Option<usize> {
+    let info = std::fs::read_to_string("/proc/meminfo").ok()?;
+    let line = info.lines().find(|l| l.starts_with("MemAvailable:"))?;
+    let kb: usize = line.split_whitespace().nth(1)?.parse().ok()?;
+    Some(kb.saturating_mul(1024))
 }
 
 /// The battery-only vehicle without SC mass: the reference of every reduction (MODEL.md §10).
@@ -148,11 +215,18 @@ pub struct DpReport {
     pub dp_model_cost_cny: f64,
     /// (re-simulated − model) / model.
     pub resim_vs_model_rel: f64,
+    /// The trajectory is feasible: the DP's model reached the terminal set, and SoC_bat stayed
+    /// inside its window in the reference run and the re-simulation (see the module doc).
     pub dp_feasible: bool,
+    /// Steps where the battery-only run that gives the DP its V_oc(k) found the battery empty or
+    /// full (MODEL.md §4).
+    pub reference_window_steps: usize,
     pub kernel: String,
 }
 
-/// `hess dp`: solve, re-simulate, compare with the battery-only vehicle.
+/// `hess dp`: solve, re-simulate, compare with the battery-only vehicle. An error if the DP's
+/// model has no feasible trajectory; a report with `dp_feasible = false` (and the summary
+/// flagged) if SoC_bat leaves its window.
 pub fn run_dp(
     preset: &Preset,
     cycle: &Cycle,
@@ -164,11 +238,17 @@ pub fn run_dp(
     let setup = DpSetup::new(preset, cycle, sc, era)?;
     let (_, mut trajs) = solve(&setup, &[soc0], KernelMode::Pruned, record_trace)?;
     let t = trajs.remove(0);
-    if !t.feasible {
-        bail!("no feasible DP trajectory for {sc} on {} from SoC_sc {soc0}: the terminal set |SoC_sc,N − {}| ≤ {} cannot be reached without breaking a limit", cycle.name, preset.dp.soc_final, preset.dp.soc_final_tol);
+    if !t.model_feasible {
+        let why = if setup.reference_window_steps > 0 {
+            format!(" (and the battery-only run that gives the DP its V_oc(k) finds the battery empty or full on {} steps: SoC_bat leaves its window [{}, {}])", setup.reference_window_steps, preset.battery_cell.soc_min, preset.battery_cell.soc_max)
+        } else {
+            String::new()
+        };
+        bail!("no feasible DP trajectory for {sc} on {} from SoC_sc {soc0}: the terminal set |SoC_sc,N − {}| ≤ {} cannot be reached without breaking a limit{why}", cycle.name, preset.dp.soc_final, preset.dp.soc_final_tol);
     }
     let base = battery_only_reference(preset, cycle, era)?;
-    let s = t.run.summary.clone();
+    let mut s = t.run.summary.clone();
+    s.flagged |= !t.feasible;
     let report = DpReport {
         capacity_loss_reduction_pct: reduction_pct(s.capacity_loss_pct, base.capacity_loss_pct),
         cost_reduction_pct: reduction_pct(s.cost_per_100km, base.cost_per_100km),
@@ -178,6 +258,7 @@ pub fn run_dp(
         dp_model_cost_cny: t.model_cost_cny,
         resim_vs_model_rel: (s.cost_cny - t.model_cost_cny) / t.model_cost_cny,
         dp_feasible: t.feasible,
+        reference_window_steps: setup.reference_window_steps,
         kernel: format!("{:?}/{:?}", Isa::detect(), KernelMode::Pruned),
         summary: s,
     };
