@@ -1,5 +1,6 @@
 //! SC sizing arithmetic (MODEL.md §9): the series range, parallel limits and pack physicals.
 
+pub mod store;
 pub mod sweep;
 
 use crate::config::Preset;

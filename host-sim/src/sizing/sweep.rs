@@ -1,8 +1,9 @@
 //! `hess size`: the SC sizing sweep (MODEL.md §9, §10). For every candidate (Ns, Np) of a vehicle,
 //! one DP backward pass serves the initial SoC_sc of `dp.soc0` (0.50 / 0.75 / 0.95); each is
 //! re-simulated through the scalar plant. Candidates run in parallel (rayon, one pass per core);
-//! each finished candidate is written atomically to its own file, so Ctrl-C or a crash loses
-//! nothing finished and a rerun skips it (`--fresh` starts over).
+//! each finished candidate is written atomically to its own file of the result store
+//! ([`super::store`]), so Ctrl-C or a crash loses nothing finished and a rerun skips it
+//! (`--fresh` starts over); runs of the same inputs may share the store, others are refused.
 
 use crate::config::Preset;
 use crate::cycle::Cycle;
@@ -10,13 +11,13 @@ use crate::dp::{self, DpSetup, KernelMode};
 use crate::io::atomic::{csv_string, write_atomic};
 use crate::paper;
 use crate::plant::supercap::ScConfig;
+use crate::sizing::store::{self, Manifest, Reuse, Store};
 use crate::sizing::{candidate_configs, pack_physicals};
 use anyhow::{anyhow, bail, Context, Result};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::str::FromStr;
-use std::time::Instant;
 
 /// The default selection rule (see [`Rule`]).
 pub const DEFAULT_RULE: &str = "fewest-cells-within=5";
@@ -140,41 +141,29 @@ pub struct ScenarioResult {
     pub paper_candidate: Option<CandidateResult>,
     pub selected_candidate: Option<CandidateResult>,
     pub candidates: Vec<CandidateResult>,
+    /// Problems found in the store and repaired (damaged, misplaced or stale candidate files;
+    /// each was also printed on stderr when found).
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub warnings: Vec<String>,
 }
 
-/// One scenario of a sweep: preset, cycle and where its results live.
+/// The solver setting of every candidate (part of the store's fingerprint).
+const KERNEL: KernelMode = KernelMode::Pruned;
+
+/// One scenario of a sweep: preset, cycle and its result store.
 struct Job {
     label: String,
     preset: Preset,
     cycle: Cycle,
-    dir: PathBuf,
+    store: Store,
     paper_sc: Option<String>,
     all: Vec<ScConfig>,
-    pending: Vec<ScConfig>,
-}
-
-/// FNV-1a 64: a stable fingerprint of the inputs a results directory was computed from.
-fn fingerprint(parts: &[&str]) -> String {
-    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
-    for p in parts {
-        for b in p.bytes().chain([0u8]) {
-            h ^= b as u64;
-            h = h.wrapping_mul(0x0100_0000_01b3);
-        }
-    }
-    format!("{h:016x}")
-}
-
-#[derive(Debug, Serialize, Deserialize, PartialEq)]
-struct Meta {
-    vehicle: String,
-    cycle: String,
-    era: String,
-    fingerprint: String,
-}
-
-fn cand_path(dir: &Path, sc: &ScConfig) -> PathBuf {
-    dir.join("candidates").join(format!("{sc}.json"))
+    /// Per candidate of `all`: its result once known (reused from the store or computed).
+    found: Vec<Option<CandidateResult>>,
+    /// Indices into `all` still to compute, and whether the file was absent when scanned (then
+    /// another run of the same inputs may still write it: look again before computing).
+    pending: Vec<(usize, bool)>,
+    warnings: Vec<String>,
 }
 
 fn prepare_job(
@@ -192,56 +181,32 @@ fn prepare_job(
             .clone(),
         None => preset.default_era().name.clone(),
     };
-    let dir = opts.out_dir.join(format!(
-        "{}_{}_{}",
-        preset.name,
-        cycle.name,
-        era.replace('+', "plus")
-    ));
-    let meta = Meta {
-        vehicle: preset.name.clone(),
-        cycle: cycle.name.clone(),
-        era: era.clone(),
-        fingerprint: fingerprint(&[
-            env!("CARGO_PKG_VERSION"),
-            "hess-dp-1",
-            &preset.to_toml_string(),
-            &cycle.to_csv_string(),
-            &era,
-        ]),
-    };
-    let meta_path = dir.join("meta.json");
-    if opts.fresh && dir.join("candidates").exists() {
-        std::fs::remove_dir_all(dir.join("candidates"))
-            .with_context(|| format!("--fresh: cannot clear {}", dir.display()))?;
-    }
-    if meta_path.exists() && !opts.fresh {
-        let text = std::fs::read_to_string(&meta_path)
-            .with_context(|| format!("cannot read {}", meta_path.display()))?;
-        let old: Meta = serde_json::from_str(&text)
-            .with_context(|| format!("{}: not a sweep meta file", meta_path.display()))?;
-        if old != meta {
-            bail!(
-                "{}: these results were computed from different inputs (preset, cycle, era or code version); rerun with --fresh or choose another --out",
-                dir.display()
-            );
-        }
-    }
-    write_atomic(&meta_path, serde_json::to_string_pretty(&meta)?.as_bytes())?;
+    let fingerprint = store::fingerprint(&preset, &cycle, &era, &format!("{KERNEL:?}"))?;
+    let manifest = Manifest::new(&preset.name, &cycle.name, &era, fingerprint);
+    let (store, mut warnings) = Store::open(&opts.out_dir, manifest, opts.fresh)?;
     let all = candidate_configs(&preset);
-    let pending = all
+    let (found, scan_warnings) = store.scan(&all);
+    warnings.extend(scan_warnings);
+    // Reported now, before the sweep's minutes of work, not at its end.
+    for w in &warnings {
+        eprintln!("warning: {w}");
+    }
+    let pending = found
         .iter()
-        .copied()
-        .filter(|c| !cand_path(&dir, c).exists())
+        .enumerate()
+        .filter(|(_, f)| f.is_none())
+        .map(|(k, _)| (k, !store.candidate_path(all[k]).exists()))
         .collect();
     Ok(Job {
         label: label.into(),
         preset,
         cycle,
-        dir,
+        store,
         paper_sc,
         all,
+        found,
         pending,
+        warnings,
     })
 }
 
@@ -254,7 +219,7 @@ pub fn evaluate_candidate(
     reference: &Reference,
 ) -> Result<CandidateResult> {
     let setup = DpSetup::new(preset, cycle, sc, era)?;
-    let (_, trajs) = dp::solve(&setup, &preset.dp.soc0, KernelMode::Pruned, false)?;
+    let (_, trajs) = dp::solve(&setup, &preset.dp.soc0, KERNEL, false)?;
     let ph = pack_physicals(preset, sc);
     let era_name = setup.scenario.plant.era.name.clone();
     let cost = ph
@@ -304,8 +269,9 @@ pub fn evaluate_candidate(
     })
 }
 
-fn reference_of(job: &Job, era: Option<&str>) -> Result<Reference> {
-    let s = dp::battery_only_reference(&job.preset, &job.cycle, era)?;
+/// The battery-only vehicle on the cycle (the reference of every reduction).
+pub fn battery_only(preset: &Preset, cycle: &Cycle, era: Option<&str>) -> Result<Reference> {
+    let s = dp::battery_only_reference(preset, cycle, era)?;
     Ok(Reference {
         capacity_loss_pct: s.capacity_loss_pct,
         cost_per_100km: s.cost_per_100km,
@@ -369,16 +335,16 @@ pub fn select<'c>(
     }
 }
 
-fn run_jobs(jobs: Vec<Job>, opts: &SizeOptions) -> Result<Vec<ScenarioResult>> {
+fn run_jobs(mut jobs: Vec<Job>, opts: &SizeOptions) -> Result<Vec<ScenarioResult>> {
     let era = opts.era.as_deref();
     let refs: Vec<Reference> = jobs
         .iter()
-        .map(|j| reference_of(j, era))
+        .map(|j| battery_only(&j.preset, &j.cycle, era))
         .collect::<Result<_>>()?;
-    let work: Vec<(usize, ScConfig)> = jobs
+    let work: Vec<(usize, usize, bool)> = jobs
         .iter()
         .enumerate()
-        .flat_map(|(i, j)| j.pending.iter().map(move |c| (i, *c)))
+        .flat_map(|(i, j)| j.pending.iter().map(move |&(k, recheck)| (i, k, recheck)))
         .collect();
     let bar = if opts.progress {
         let b = indicatif::ProgressBar::new(work.len() as u64);
@@ -393,42 +359,53 @@ fn run_jobs(jobs: Vec<Job>, opts: &SizeOptions) -> Result<Vec<ScenarioResult>> {
     } else {
         indicatif::ProgressBar::hidden()
     };
-    let started = Instant::now();
-    work.par_iter().try_for_each(|&(i, sc)| -> Result<()> {
-        let j = &jobs[i];
-        let r = evaluate_candidate(&j.preset, &j.cycle, sc, era, &refs[i])
-            .with_context(|| format!("{} {sc}", j.label))?;
-        write_atomic(
-            &cand_path(&j.dir, &sc),
-            serde_json::to_string_pretty(&r)?.as_bytes(),
-        )?;
-        bar.set_message(format!("{} {sc}", j.label));
-        bar.inc(1);
-        Ok(())
-    })?;
+    // (job, candidate, result, computed here)
+    let done: Vec<(usize, usize, CandidateResult, bool)> = work
+        .par_iter()
+        .map(|&(i, k, recheck)| -> Result<_> {
+            let j = &jobs[i];
+            let sc = j.all[k];
+            // another run of the same inputs may have finished it meanwhile
+            if recheck {
+                if let Reuse::Valid(r) = j.store.load(sc) {
+                    bar.inc(1);
+                    return Ok((i, k, r, false));
+                }
+            }
+            let r = evaluate_candidate(&j.preset, &j.cycle, sc, era, &refs[i])
+                .with_context(|| format!("{} {sc}", j.label))?;
+            j.store.save(sc, &r)?;
+            bar.set_message(format!("{} {sc}", j.label));
+            bar.inc(1);
+            Ok((i, k, r, true))
+        })
+        .collect::<Result<_>>()?;
     bar.finish_and_clear();
-    let _ = started;
-    jobs.iter()
+    let mut computed = vec![0usize; jobs.len()];
+    for (i, k, r, here) in done {
+        jobs[i].found[k] = Some(r);
+        computed[i] += usize::from(here);
+    }
+    jobs.into_iter()
         .zip(refs)
-        .map(|(j, reference)| collect(j, reference, opts))
+        .zip(computed)
+        .map(|((j, reference), n)| collect(j, reference, n, opts))
         .collect()
 }
 
-/// Read every candidate file of a finished job and summarise it.
-fn collect(j: &Job, reference: Reference, opts: &SizeOptions) -> Result<ScenarioResult> {
-    let mut cands = Vec::with_capacity(j.all.len());
-    for sc in &j.all {
-        let p = cand_path(&j.dir, sc);
-        let text =
-            std::fs::read_to_string(&p).with_context(|| format!("cannot read {}", p.display()))?;
-        let c: CandidateResult = serde_json::from_str(&text).with_context(|| {
-            format!(
-                "{}: not a candidate result (rerun with --fresh)",
-                p.display()
-            )
-        })?;
-        cands.push(c);
-    }
+/// Summarise a finished job (`computed`: candidates this run computed) and write its summary.
+fn collect(
+    j: Job,
+    reference: Reference,
+    computed: usize,
+    opts: &SizeOptions,
+) -> Result<ScenarioResult> {
+    let cands: Vec<CandidateResult> = j
+        .found
+        .into_iter()
+        .zip(&j.all)
+        .map(|(c, sc)| c.ok_or_else(|| anyhow!("{} {sc}: no result (internal error)", j.label)))
+        .collect::<Result<_>>()?;
     let selected = select(&cands, opts.rule, &reference).cloned();
     let paper_candidate = j
         .paper_sc
@@ -442,11 +419,11 @@ fn collect(j: &Job, reference: Reference, opts: &SizeOptions) -> Result<Scenario
             .era
             .clone()
             .unwrap_or_else(|| j.preset.default_era().name.clone()),
-        dir: j.dir.display().to_string(),
+        dir: j.store.dir().display().to_string(),
         rule: opts.rule.to_string(),
         candidates_total: j.all.len(),
-        computed_now: j.pending.len(),
-        resumed: j.all.len() - j.pending.len(),
+        computed_now: computed,
+        resumed: j.all.len() - computed,
         battery_only: reference,
         pareto: pareto(&cands),
         selected: selected.as_ref().map(|c| c.sc.clone()),
@@ -454,13 +431,14 @@ fn collect(j: &Job, reference: Reference, opts: &SizeOptions) -> Result<Scenario
         paper_candidate,
         selected_candidate: selected,
         candidates: cands,
+        warnings: j.warnings,
     };
     write_atomic(
-        &j.dir.join("summary.json"),
+        &j.store.dir().join("summary.json"),
         serde_json::to_string_pretty(&res)?.as_bytes(),
     )?;
     write_atomic(
-        &j.dir.join("candidates.csv"),
+        &j.store.dir().join("candidates.csv"),
         candidates_csv(&res.candidates)?.as_bytes(),
     )?;
     Ok(res)
