@@ -87,12 +87,16 @@ fn sedan_sweep_is_complete_resumable_and_selects() {
         serde_json::to_string(a).unwrap(),
         serde_json::to_string(b).unwrap()
     );
-    // a damaged file is named in the error
+    // a damaged file is named in a warning and recomputed alone
     std::fs::write(cand_dir.join("79s1p.json"), "{ not json").unwrap();
-    let e = sweep::run_vehicle("sedan", None, &opts(&dir, false))
-        .err()
-        .unwrap();
-    assert!(format!("{e:#}").contains("79s1p.json"), "{e:#}");
+    let again = sweep::run_vehicle("sedan", None, &opts(&dir, false)).unwrap();
+    assert_eq!(again.computed_now, 1);
+    assert!(
+        again.warnings.iter().any(|w| w.contains("79s1p.json")),
+        "{:?}",
+        again.warnings
+    );
+    assert_eq!(again.selected, r.selected);
     // results from other inputs are refused unless --fresh
     let meta = PathBuf::from(&r.dir).join("meta.json");
     let text = std::fs::read_to_string(&meta).unwrap();

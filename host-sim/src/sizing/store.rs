@@ -156,10 +156,7 @@ impl Manifest {
             self.vehicle, self.cycle, self.era, self.fingerprint
         );
         if let Some(r) = &self.set_up_by {
-            s.push_str(&format!(
-                "; set up by pid {} on host {} at {} s after the Unix epoch",
-                r.pid, r.host, r.started_unix_s
-            ));
+            s.push_str(&format!("; set up by pid {} on host {}", r.pid, r.host));
         }
         s
     }

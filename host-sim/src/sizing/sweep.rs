@@ -166,6 +166,21 @@ struct Job {
     warnings: Vec<String>,
 }
 
+/// The store manifest of a sweep of `preset` on `cycle` in `era` (default: the preset's).
+pub fn manifest(preset: &Preset, cycle: &Cycle, era: Option<&str>) -> Result<Manifest> {
+    let era = match era {
+        Some(e) => {
+            &preset
+                .era(e)
+                .ok_or_else(|| anyhow!("unknown era `{e}`"))?
+                .name
+        }
+        None => &preset.default_era().name,
+    };
+    let fingerprint = store::fingerprint(preset, cycle, era, &format!("{KERNEL:?}"))?;
+    Ok(Manifest::new(&preset.name, &cycle.name, era, fingerprint))
+}
+
 fn prepare_job(
     label: &str,
     preset: Preset,
@@ -173,16 +188,7 @@ fn prepare_job(
     paper_sc: Option<String>,
     opts: &SizeOptions,
 ) -> Result<Job> {
-    let era = match &opts.era {
-        Some(e) => preset
-            .era(e)
-            .ok_or_else(|| anyhow!("unknown era `{e}`"))?
-            .name
-            .clone(),
-        None => preset.default_era().name.clone(),
-    };
-    let fingerprint = store::fingerprint(&preset, &cycle, &era, &format!("{KERNEL:?}"))?;
-    let manifest = Manifest::new(&preset.name, &cycle.name, &era, fingerprint);
+    let manifest = manifest(&preset, &cycle, opts.era.as_deref())?;
     let (store, mut warnings) = Store::open(&opts.out_dir, manifest, opts.fresh)?;
     let all = candidate_configs(&preset);
     let (found, scan_warnings) = store.scan(&all);
