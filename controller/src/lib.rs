@@ -22,12 +22,17 @@ pub mod policy;
 mod tanh_table;
 pub mod weights;
 
-pub use limiter::{ActiveLimits, Fault, Field, LimitedCommand, Limiter, LimiterConfig};
+pub use limiter::{
+    ActiveLimits, ConfigError, Fault, Field, LimitedCommand, Limiter, LimiterConfig,
+};
 pub use observation::{Measurement, Normalisation};
-pub use policy::{Actor, ActorView, Mlp, MlpView, QuantActor, QuantMlp, N_H1, N_H2, N_IN};
+pub use policy::{
+    Actor, ActorView, Mlp, MlpView, QuantActor, QuantError, QuantMlp, N_H1, N_H2, N_IN,
+};
 pub use weights::{Meta, Policy, PolicyBlob, WeightsError};
 
-/// Which arithmetic evaluates the actor.
+/// Which arithmetic evaluates the actor (a selector, e.g. for a command-line flag; a control
+/// step takes a [`Network`], which holds the weights of its path).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Path {
     /// f32 weights, fast tanh.
@@ -36,47 +41,62 @@ pub enum Path {
     Int,
 }
 
-/// One control step: fault check, observation → state, actor, limiter.
-///
-/// `quant` is required for [`Path::Int`]; when it is missing the step faults safely.
-pub fn step(
-    policy: &Policy,
-    quant: Option<&QuantActor>,
-    limiter: &mut Limiter,
-    m: &Measurement,
-    path: Path,
-) -> LimitedCommand {
-    step_view(
-        &policy.meta.norm,
-        policy.meta.action_scale_w,
-        &policy.net.as_view(),
-        quant,
-        limiter,
-        m,
-        path,
-    )
+/// The actor network a control step evaluates, with the weights its arithmetic needs: the f32
+/// weights (owned by a [`Policy`] or borrowed in place from a blob, [`weights::view`]) or the
+/// quantised integer actor. An integer step without an integer actor cannot be written.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Network<'a> {
+    /// f32 path.
+    F32(ActorView<'a>),
+    /// Integer path.
+    Int(&'a QuantActor),
 }
 
-/// [`step`] on borrowed f32 weights (e.g. used in place from a blob in flash, see
-/// [`weights::view`]); the one implementation of a control step.
-pub fn step_view(
+impl<'a> Network<'a> {
+    /// The f32 path of a decoded policy.
+    pub fn f32(policy: &'a Policy) -> Self {
+        Self::F32(policy.net.as_view())
+    }
+
+    /// The f32 network, or the integer one, of a policy and its quantised actor.
+    pub fn select(path: Path, f32_net: ActorView<'a>, int_net: &'a QuantActor) -> Self {
+        match path {
+            Path::F32 => Self::F32(f32_net),
+            Path::Int => Self::Int(int_net),
+        }
+    }
+
+    /// Which arithmetic this network uses.
+    pub fn path(&self) -> Path {
+        match self {
+            Self::F32(_) => Path::F32,
+            Self::Int(_) => Path::Int,
+        }
+    }
+
+    /// Command in W for state `s`: `action_scale_w · tanh(…)`.
+    #[inline]
+    pub fn forward(&self, s: &[f32; N_IN], action_scale_w: f32) -> f32 {
+        match self {
+            Self::F32(net) => net.forward(s, action_scale_w),
+            Self::Int(q) => q.forward(s, action_scale_w),
+        }
+    }
+}
+
+/// One control step: fault check, observation → state (MODEL.md §11), actor, limiter (MODEL.md §5).
+/// `norm` and `action_scale_w` come from the weights blob ([`Meta`], or [`weights::Header`]).
+pub fn step(
     norm: &Normalisation,
     action_scale_w: f32,
-    net: &ActorView<'_>,
-    quant: Option<&QuantActor>,
+    net: Network<'_>,
     limiter: &mut Limiter,
     m: &Measurement,
-    path: Path,
 ) -> LimitedCommand {
-    if limiter.validate(m).is_err() {
-        // `limit` repeats the check and returns the safe command with the fault flag.
-        return limiter.limit(0.0, m);
+    if let Err(f) = limiter.validate(m) {
+        return limiter.safe(f);
     }
     let s = observation::state(m, norm, limiter.config().v_sc_max_v);
-    let u = match (path, quant) {
-        (Path::F32, _) => net.forward(&s, action_scale_w),
-        (Path::Int, Some(q)) => q.forward(&s, action_scale_w),
-        (Path::Int, None) => f32::NAN,
-    };
-    limiter.limit(u, m)
+    let u = net.forward(&s, action_scale_w);
+    limiter.limit_validated(u, m)
 }

@@ -4,43 +4,76 @@
 //! (0 W: converter idle, SC state unchanged, the battery carries the demand) and a fault flag.
 
 use crate::observation::{soc_sc_from_voltage, Measurement};
+use core::fmt;
 use serde::{Deserialize, Serialize};
 
 /// SoC² margin kept inside the window so that f32 rounding (≈1e-7 in SoC²) can never push the
-/// exactly computed next SoC outside [0.5, 1]: the limiter aims at SoC² ∈ [0.25 + m, 1 − m].
+/// exactly computed next SoC outside [SoC_min, SoC_max]: the limiter aims at
+/// SoC² ∈ [SoC_min² + m, SoC_max² − m].
 pub const SOC_SQ_MARGIN: f32 = 1.0e-6;
 /// Relative margin on the current limit for the same reason.
 const CURRENT_MARGIN: f32 = 1.0e-6;
+/// Relative band around the SoC window in which a measured V_sc is still accepted (not a fault).
+/// An SC exactly at a window edge reads up to ~3e-7 outside the f32 window once the edge and the
+/// voltage are rounded to f32 (the edge, V_max and V_sc each ≤ 6e-8 relative, plus the
+/// product); 1 ppm covers that. Inside the band the limiter only lets the SoC move back toward the
+/// window (u ≤ 0 below it, u ≥ 0 above it), so an SC at its edge is never stuck in the fault path.
+pub const V_SC_EDGE_TOLERANCE: f32 = 1.0e-6;
 
-/// Lower and upper SoC_sc window (MODEL.md §5), squared: the exact energy update works in SoC².
-const SOC_SQ_MIN: f32 = 0.25;
-const SOC_SQ_MAX: f32 = 1.0;
-
-/// Converter and SC-pack parameters the limiter enforces.
+/// Converter and SC-pack parameters the limiter enforces. The host fills it from a preset and a
+/// pack size (`hess::sim::strategy::sil::limiter_config`, `hess limiter-config`); the firmware
+/// takes it from the file that command writes.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct LimiterConfig {
     /// DC/DC rating, W: |u| ≤ rating (MODEL.md §5).
     pub rating_w: f32,
-    /// Pack capacitance C_sc = 3000·Np/Ns, F.
+    /// Pack capacitance C_sc = C_cell·Np/Ns, F.
     pub capacitance_f: f32,
-    /// Pack maximum voltage V_sc,max = 2.7·Ns, V.
+    /// Pack maximum voltage V_sc,max = V_cell,max·Ns, V.
     pub v_sc_max_v: f32,
-    /// Pack current limit (1900 A per parallel string × Np), A.
+    /// Pack current limit (I_max per parallel string × Np), A.
     pub i_sc_max_a: f32,
+    /// Lower end of the SC SoC window, SoC_sc = V_sc/V_sc,max (preset `sc_cell.soc_min`, MODEL.md §5).
+    pub soc_sc_min: f32,
+    /// Upper end of the SC SoC window (preset `sc_cell.soc_max`, MODEL.md §5).
+    pub soc_sc_max: f32,
     /// Control period Ts, s.
     pub ts_s: f32,
     /// Optional slew-rate limit on u, W/s.
+    #[serde(default)]
     pub slew_w_per_s: Option<f32>,
     /// Largest plausible |P_d| measurement, W; beyond it the measurement is a fault.
     pub p_d_abs_max_w: f32,
 }
 
-/// Why a configuration was refused.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+/// Why a configuration was refused; each variant names the field and its value.
+#[derive(Clone, Copy, Debug, PartialEq)]
 pub enum ConfigError {
-    /// A parameter is not finite and strictly positive (named by field).
-    NotPositive(&'static str),
+    /// A parameter is not finite and strictly positive.
+    NotPositive { field: &'static str, value: f32 },
+    /// The SoC window is not 0 < soc_sc_min ≤ soc_sc_max ≤ 1.
+    SocWindow { soc_sc_min: f32, soc_sc_max: f32 },
 }
+
+impl fmt::Display for ConfigError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            Self::NotPositive { field, value } => {
+                write!(f, "limiter `{field}` = {value:e} must be finite and > 0")
+            }
+            Self::SocWindow {
+                soc_sc_min,
+                soc_sc_max,
+            } => write!(
+                f,
+                "limiter SoC window [{soc_sc_min}, {soc_sc_max}] must satisfy 0 < soc_sc_min ≤ soc_sc_max ≤ 1"
+            ),
+        }
+    }
+}
+
+impl core::error::Error for ConfigError {}
 
 /// Which measurement (or the command itself) tripped the fault path.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
@@ -59,6 +92,30 @@ pub enum Fault {
     NonFinite(Field),
     OutOfRange(Field),
 }
+
+impl fmt::Display for Field {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(match self {
+            Self::Demand => "demand P_d",
+            Self::SocBat => "battery SoC",
+            Self::ScVoltage => "SC voltage",
+            Self::Distance => "trip distance",
+            Self::ExpectedDistance => "expected trip distance",
+            Self::Command => "policy command",
+        })
+    }
+}
+
+impl fmt::Display for Fault {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            Self::NonFinite(field) => write!(f, "{field} is not finite"),
+            Self::OutOfRange(field) => write!(f, "{field} is out of range"),
+        }
+    }
+}
+
+impl core::error::Error for Fault {}
 
 /// Which limits changed the command this step (several can be active at once).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
@@ -131,14 +188,20 @@ pub struct Limiter {
     cfg: LimiterConfig,
     /// `C_sc·V_sc,max²/(2·Ts)`, see [`soc_sq_next`].
     k_w: f32,
+    /// SoC_min² and SoC_max²: the exact energy update works in SoC².
+    soc_sq_min: f32,
+    soc_sq_max: f32,
+    /// Accepted SC voltages: [SoC_min, SoC_max]·V_max widened by [`V_SC_EDGE_TOLERANCE`].
+    v_sc_lo_v: f32,
+    v_sc_hi_v: f32,
     prev_u_w: f32,
 }
 
-fn positive(v: f32, name: &'static str) -> Result<(), ConfigError> {
-    if v.is_finite() && v > 0.0 {
+fn positive(value: f32, field: &'static str) -> Result<(), ConfigError> {
+    if value.is_finite() && value > 0.0 {
         Ok(())
     } else {
-        Err(ConfigError::NotPositive(name))
+        Err(ConfigError::NotPositive { field, value })
     }
 }
 
@@ -153,7 +216,8 @@ fn check(v: f32, field: Field, lo: f32, hi: f32) -> Result<(), Fault> {
 }
 
 impl Limiter {
-    /// Validate the configuration (every parameter finite and > 0).
+    /// Validate the configuration: every parameter finite and > 0, and
+    /// 0 < soc_sc_min ≤ soc_sc_max ≤ 1 (SoC_sc = V/V_max cannot exceed 1: V_max is the rated voltage).
     pub fn new(cfg: LimiterConfig) -> Result<Self, ConfigError> {
         positive(cfg.rating_w, "rating_w")?;
         positive(cfg.capacitance_f, "capacitance_f")?;
@@ -164,11 +228,22 @@ impl Limiter {
         if let Some(s) = cfg.slew_w_per_s {
             positive(s, "slew_w_per_s")?;
         }
+        let (lo, hi) = (cfg.soc_sc_min, cfg.soc_sc_max);
+        if !(lo > 0.0 && lo <= hi && hi <= 1.0) {
+            return Err(ConfigError::SocWindow {
+                soc_sc_min: lo,
+                soc_sc_max: hi,
+            });
+        }
         let k_w = cfg.capacitance_f * cfg.v_sc_max_v * cfg.v_sc_max_v / (2.0 * cfg.ts_s);
         positive(k_w, "capacitance_f·v_sc_max_v²/(2·ts_s)")?;
         Ok(Self {
             cfg,
             k_w,
+            soc_sq_min: lo * lo,
+            soc_sq_max: hi * hi,
+            v_sc_lo_v: lo * cfg.v_sc_max_v * (1.0 - V_SC_EDGE_TOLERANCE),
+            v_sc_hi_v: hi * cfg.v_sc_max_v * (1.0 + V_SC_EDGE_TOLERANCE),
             prev_u_w: 0.0,
         })
     }
@@ -189,9 +264,9 @@ impl Limiter {
     }
 
     /// Fault check of one measurement: all finite, SoC_bat in [0, 1], V_sc in
-    /// [0.5, 1]·V_sc,max, |P_d| ≤ p_d_abs_max_w, distance ≥ 0, expected distance not NaN/inf.
+    /// [SoC_min, SoC_max]·V_sc,max (± [`V_SC_EDGE_TOLERANCE`]), |P_d| ≤ p_d_abs_max_w,
+    /// distance ≥ 0, expected distance not NaN/inf.
     pub fn validate(&self, m: &Measurement) -> Result<(), Fault> {
-        let vmax = self.cfg.v_sc_max_v;
         check(
             m.p_d_w,
             Field::Demand,
@@ -199,7 +274,7 @@ impl Limiter {
             self.cfg.p_d_abs_max_w,
         )?;
         check(m.soc_bat, Field::SocBat, 0.0, 1.0)?;
-        check(m.v_sc_v, Field::ScVoltage, 0.5 * vmax, vmax)?;
+        check(m.v_sc_v, Field::ScVoltage, self.v_sc_lo_v, self.v_sc_hi_v)?;
         check(m.distance_m, Field::Distance, 0.0, f32::MAX)?;
         check(
             m.expected_trip_m,
@@ -210,7 +285,8 @@ impl Limiter {
         Ok(())
     }
 
-    fn safe(&mut self, fault: Fault) -> LimitedCommand {
+    /// The safe command for a fault (0 W, converter idle) and its flag.
+    pub(crate) fn safe(&mut self, fault: Fault) -> LimitedCommand {
         // Safety beats the slew limit: the converter goes idle at once.
         self.prev_u_w = 0.0;
         LimitedCommand {
@@ -225,12 +301,20 @@ impl Limiter {
     /// Order: rating, then slew (soft: relative to the previous command), then the hard limits
     /// again — rating, SC current |u/V| ≤ I_max and the SoC window — so the hard envelope always
     /// wins. The SoC window is the exact energy update solved for u: next SoC² in
-    /// [0.25 + m, 1 − m] ⇔ u ∈ [(SoC² − 1 + m)·k, (SoC² − 0.25 − m)·k], widened to include 0 at the
-    /// window edges (u = 0 keeps the SoC where it is, which is inside).
+    /// [SoC_min² + m, SoC_max² − m] ⇔ u ∈ [(SoC² − SoC_max² + m)·k, (SoC² − SoC_min² − m)·k],
+    /// widened to include 0 at the window edges (u = 0 keeps the SoC where it is). So the next SoC
+    /// stays in the window, and from the tolerance band just outside it only moves back inwards.
     pub fn limit(&mut self, u_raw_w: f32, m: &Measurement) -> LimitedCommand {
         if let Err(f) = self.validate(m) {
             return self.safe(f);
         }
+        self.limit_validated(u_raw_w, m)
+    }
+
+    /// [`Self::limit`] for a measurement that already passed [`Self::validate`] (the control step
+    /// validates before evaluating the actor and does not repeat it).
+    #[inline(always)]
+    pub(crate) fn limit_validated(&mut self, u_raw_w: f32, m: &Measurement) -> LimitedCommand {
         if !u_raw_w.is_finite() {
             return self.safe(Fault::NonFinite(Field::Command));
         }
@@ -261,8 +345,8 @@ impl Limiter {
         }
         let soc = soc_sc_from_voltage(m.v_sc_v, self.cfg.v_sc_max_v);
         let soc_sq = soc * soc;
-        let u_hi = ((soc_sq - SOC_SQ_MIN - SOC_SQ_MARGIN) * self.k_w).max(0.0);
-        let u_lo = ((soc_sq - SOC_SQ_MAX + SOC_SQ_MARGIN) * self.k_w).min(0.0);
+        let u_hi = ((soc_sq - self.soc_sq_min - SOC_SQ_MARGIN) * self.k_w).max(0.0);
+        let u_lo = ((soc_sq - self.soc_sq_max + SOC_SQ_MARGIN) * self.k_w).min(0.0);
         if u > u_hi || u < u_lo {
             u = u.clamp(u_lo, u_hi);
             active.soc_window = true;
@@ -287,6 +371,8 @@ mod tests {
             capacitance_f: 3000.0 * 10.0 / 18.0,
             v_sc_max_v: 2.7 * 18.0,
             i_sc_max_a: 1900.0 * 10.0,
+            soc_sc_min: 0.5,
+            soc_sc_max: 1.0,
             ts_s: 1.0,
             slew_w_per_s: None,
             p_d_abs_max_w: 1.0e6,
@@ -373,10 +459,115 @@ mod tests {
         c.capacitance_f = 0.0;
         assert_eq!(
             Limiter::new(c),
-            Err(ConfigError::NotPositive("capacitance_f"))
+            Err(ConfigError::NotPositive {
+                field: "capacitance_f",
+                value: 0.0
+            })
         );
         let mut c = cfg();
         c.slew_w_per_s = Some(f32::NAN);
         assert!(Limiter::new(c).is_err());
+        for (lo, hi) in [
+            (0.0, 1.0),
+            (0.6, 0.5),
+            (0.5, 1.01),
+            (f32::NAN, 1.0),
+            (0.5, f32::NAN),
+            (-0.1, 0.5),
+        ] {
+            let c = LimiterConfig {
+                soc_sc_min: lo,
+                soc_sc_max: hi,
+                ..cfg()
+            };
+            let e = Limiter::new(c).unwrap_err();
+            assert!(matches!(e, ConfigError::SocWindow { .. }), "{lo} {hi}");
+            let msg = std::format!("{e}");
+            assert!(msg.contains("soc_sc_min"), "{msg}");
+        }
+    }
+
+    extern crate std;
+
+    #[test]
+    fn errors_display_the_field_and_value() {
+        let e = ConfigError::NotPositive {
+            field: "ts_s",
+            value: -1.0,
+        };
+        assert_eq!(
+            std::format!("{e}"),
+            "limiter `ts_s` = -1e0 must be finite and > 0"
+        );
+        let f: &dyn core::error::Error = &Fault::OutOfRange(Field::ScVoltage);
+        assert_eq!(std::format!("{f}"), "SC voltage is out of range");
+    }
+
+    /// The window is the configured one, not 0.5/1: with [0.6, 0.9] the limiter blocks discharge
+    /// at 0.6 and charge at 0.9, and the voltage check refuses 0.55·V_max and 0.95·V_max.
+    #[test]
+    fn soc_window_comes_from_the_config() {
+        let c = LimiterConfig {
+            soc_sc_min: 0.6,
+            soc_sc_max: 0.9,
+            ..cfg()
+        };
+        let mut l = Limiter::new(c).unwrap();
+        let vmax = c.v_sc_max_v;
+        let at = |soc: f32| Measurement {
+            v_sc_v: soc * vmax,
+            ..meas(0.75)
+        };
+        let r = l.limit(40_000.0, &at(0.6));
+        assert_eq!((r.u_w, r.active.soc_window, r.fault), (0.0, true, None));
+        let r = l.limit(-40_000.0, &at(0.9));
+        assert_eq!((r.u_w, r.active.soc_window, r.fault), (0.0, true, None));
+        // Just above the bottom: discharge only down to SoC 0.6 (exact f64 update).
+        let m = at(0.61);
+        let r = l.limit(40_000.0, &m);
+        assert!(r.active.soc_window && r.u_w > 0.0);
+        let s = f64::from(m.v_sc_v) / f64::from(vmax);
+        let next = s * s
+            - 2.0 * f64::from(r.u_w) * f64::from(c.ts_s)
+                / (f64::from(c.capacitance_f) * f64::from(vmax) * f64::from(vmax));
+        assert!((0.36..0.3601).contains(&next), "{next}");
+        for soc in [0.55, 0.95] {
+            let r = l.limit(0.0, &meas(soc));
+            assert_eq!(r.fault, Some(Fault::OutOfRange(Field::ScVoltage)), "{soc}");
+        }
+    }
+
+    /// An SC a hair below (above) the window is accepted, and may only charge (discharge).
+    #[test]
+    fn edge_band_only_moves_back_inwards() {
+        let c = LimiterConfig {
+            soc_sc_min: 0.6,
+            soc_sc_max: 0.9,
+            ..cfg()
+        };
+        let mut l = Limiter::new(c).unwrap();
+        let vmax = c.v_sc_max_v;
+        let below = Measurement {
+            v_sc_v: 0.6 * vmax * (1.0 - 5.0e-7),
+            ..meas(0.75)
+        };
+        let r = l.limit(10_000.0, &below);
+        assert_eq!((r.u_w, r.fault), (0.0, None));
+        assert_eq!(l.limit(-10_000.0, &below).u_w, -10_000.0);
+        let above = Measurement {
+            v_sc_v: 0.9 * vmax * (1.0 + 5.0e-7),
+            ..meas(0.75)
+        };
+        let r = l.limit(-10_000.0, &above);
+        assert_eq!((r.u_w, r.fault), (0.0, None));
+        assert_eq!(l.limit(10_000.0, &above).u_w, 10_000.0);
+        let far = Measurement {
+            v_sc_v: 0.6 * vmax * (1.0 - 3.0e-6),
+            ..meas(0.75)
+        };
+        assert_eq!(
+            l.limit(0.0, &far).fault,
+            Some(Fault::OutOfRange(Field::ScVoltage))
+        );
     }
 }

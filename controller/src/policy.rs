@@ -9,6 +9,7 @@
 //!   table tanh [`tanh_q12`]; bit-exact on every platform.
 
 use crate::activation::{tanh_fast, tanh_q12, Q12_ONE};
+use core::fmt;
 
 /// Default layer sizes of the paper's actor (4-64-64-1).
 pub const N_IN: usize = 4;
@@ -169,9 +170,9 @@ impl Requant {
     /// Represent `factor` as `mult · 2^−(32 + post_shift)` with `mult` in [2^30, 2^31) and
     /// a total shift in 33..=62, i.e. factor in [2^−32, 0.125) ≈ [2.3e-10, 0.125) — far wider
     /// than any real network needs (factor = weight LSB · input LSB · 4096 ≈ 1e-5).
-    fn from_factor(factor: f64) -> Result<Self, QuantError> {
+    fn from_factor(factor: f64) -> Option<Self> {
         if !(factor.is_finite() && factor > 0.0 && factor < 0.125) {
-            return Err(QuantError::ScaleOutOfRange);
+            return None;
         }
         let mut shift = 0_u32;
         let mut m = factor;
@@ -185,9 +186,9 @@ impl Requant {
             shift -= 1;
         }
         if !(33..=62).contains(&shift) {
-            return Err(QuantError::ScaleOutOfRange);
+            return None;
         }
-        Ok(Self {
+        Some(Self {
             mult: mult as i32,
             post_shift: shift - 32,
         })
@@ -201,14 +202,51 @@ impl Requant {
     }
 }
 
-/// Why a float network could not be quantised.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+/// Why a float network could not be quantised; each variant names the field and the value.
+#[derive(Clone, Copy, Debug, PartialEq)]
 pub enum QuantError {
-    /// A weight or bias is NaN or infinite.
-    NonFinite,
-    /// A scale or rescale factor is outside what i16 weights / i32 accumulators can carry.
-    ScaleOutOfRange,
+    /// A weight or bias is NaN or infinite (`index` counts within the field, row-major).
+    NonFinite {
+        field: &'static str,
+        index: usize,
+        value: f32,
+    },
+    /// A layer's rescale factor (weight LSB × input LSB × 4096) is outside what int16 weights and
+    /// i32 accumulators carry, [2^−32, 0.125): the layer's weights (largest |w| given) or biases
+    /// are too large, or all but vanishing.
+    ScaleOutOfRange {
+        field: &'static str,
+        max_abs_weight: f32,
+        factor: f64,
+    },
 }
+
+impl fmt::Display for QuantError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            Self::NonFinite {
+                field,
+                index,
+                value,
+            } => write!(
+                f,
+                "cannot quantise `{field}`[{index}] = {value}: not finite"
+            ),
+            Self::ScaleOutOfRange {
+                field,
+                max_abs_weight,
+                factor,
+            } => write!(
+                f,
+                "cannot quantise `{field}` (largest |weight| {max_abs_weight:e}): its rescale \
+                 factor {factor:e} is outside [2^-32, 0.125) that int16 weights with i32 \
+                 accumulators carry"
+            ),
+        }
+    }
+}
+
+impl core::error::Error for QuantError {}
 
 /// Integer actor: int16 weights with one scale per layer, i32 biases in accumulator units.
 #[derive(Clone, Debug, PartialEq)]
@@ -451,37 +489,59 @@ pub fn quantise_input(x: f32) -> i16 {
 }
 
 /// Layer quantisation: weight scale `s` such that every weight fits in i16 and no accumulator can
-/// overflow i32 for inputs bounded by `in_abs_max` (in input LSBs). Returns `s`.
+/// overflow i32 for inputs bounded by `in_abs_max` (in input LSBs). Returns `s` and the largest
+/// |weight|. `w_field`/`b_field` name the layer's weights and biases in errors.
 fn layer_scale<'a>(
     rows: impl Iterator<Item = (&'a [f32], f32)>,
     in_lsb: f64,
     in_abs_max: f64,
-) -> Result<f64, QuantError> {
-    let mut max_w = 0.0_f64;
+    (w_field, b_field): (&'static str, &'static str),
+) -> Result<(f64, f32), QuantError> {
+    let mut max_w = 0.0_f32;
     let mut need = 0.0_f64;
-    for (row, b) in rows {
+    let mut w_index = 0;
+    for (b_index, (row, b)) in rows.enumerate() {
         let mut l1 = 0.0_f64;
         for w in row {
             if !w.is_finite() {
-                return Err(QuantError::NonFinite);
+                return Err(QuantError::NonFinite {
+                    field: w_field,
+                    index: w_index,
+                    value: *w,
+                });
             }
-            max_w = max_w.max(f64::from(w.abs()));
+            max_w = max_w.max(w.abs());
             l1 += f64::from(w.abs());
+            w_index += 1;
         }
         if !b.is_finite() {
-            return Err(QuantError::NonFinite);
+            return Err(QuantError::NonFinite {
+                field: b_field,
+                index: b_index,
+                value: b,
+            });
         }
         // |acc| ≤ Σ(|w|/s + ½)·A + |b|/(s·lsb) + ½ must stay below 2^31 − 1.
         let headroom = 2_147_483_647.0 - 0.5 * (row.len() as f64 * in_abs_max + 1.0) - 1.0;
         need = need.max((l1 * in_abs_max + f64::from(b.abs()) / in_lsb) / headroom);
     }
-    let s = (max_w / 32_767.0).max(need);
+    let s = (f64::from(max_w) / 32_767.0).max(need);
     if s > 0.0 {
-        Ok(s)
+        Ok((s, max_w))
     } else {
         // All-zero layer: any positive scale works.
-        Ok(1.0 / 32_767.0)
+        Ok((1.0 / 32_767.0, max_w))
     }
+}
+
+/// The layer's rescale, or the error naming it.
+fn requant(field: &'static str, s: f64, max_w: f32, in_lsb: f64) -> Result<Requant, QuantError> {
+    let factor = s * in_lsb * f64::from(Q12_ONE);
+    Requant::from_factor(factor).ok_or(QuantError::ScaleOutOfRange {
+        field,
+        max_abs_weight: max_w,
+        factor,
+    })
 }
 
 fn q_weight(w: f32, s: f64) -> i16 {
@@ -522,29 +582,35 @@ impl<const I: usize, const H1: usize, const H2: usize> QuantMlp<I, H1, H2> {
         let in1_max = f64::from(INPUT_ABS_MAX) * f64::from(1_u32 << INPUT_Q_SHIFT);
         let hid_lsb = 1.0 / f64::from(Q12_ONE);
         let hid_max = f64::from(Q12_ONE);
-        let q12 = f64::from(Q12_ONE);
 
-        let s1 = layer_scale(
+        let (s1, m1) = layer_scale(
             net.w1
                 .iter()
                 .map(|r| r.as_slice())
                 .zip(net.b1.iter().copied()),
             in1_lsb,
             in1_max,
+            ("w1", "b1"),
         )?;
-        let s2 = layer_scale(
+        let (s2, m2) = layer_scale(
             net.w2
                 .iter()
                 .map(|r| r.as_slice())
                 .zip(net.b2.iter().copied()),
             hid_lsb,
             hid_max,
+            ("w2", "b2"),
         )?;
-        let s3 = layer_scale(
+        let (s3, m3) = layer_scale(
             core::iter::once((net.w3.as_slice(), net.b3)),
             hid_lsb,
             hid_max,
+            ("w3", "b3"),
         )?;
+        // Validate all three rescales before writing anything (`self` is untouched on error).
+        let r1 = requant("w1", s1, m1, in1_lsb)?;
+        let r2 = requant("w2", s2, m2, hid_lsb)?;
+        let r3 = requant("w3", s3, m3, hid_lsb)?;
         for (qr, r) in self.w1.iter_mut().zip(net.w1.iter()) {
             for (q, w) in qr.0.iter_mut().zip(r.iter()) {
                 *q = q_weight(*w, s1);
@@ -565,9 +631,9 @@ impl<const I: usize, const H1: usize, const H2: usize> QuantMlp<I, H1, H2> {
             *q = q_weight(*w, s3);
         }
         self.b3 = q_bias(net.b3, s3, hid_lsb);
-        self.r1 = Requant::from_factor(s1 * in1_lsb * q12)?;
-        self.r2 = Requant::from_factor(s2 * hid_lsb * q12)?;
-        self.r3 = Requant::from_factor(s3 * hid_lsb * q12)?;
+        self.r1 = r1;
+        self.r2 = r2;
+        self.r3 = r3;
         self.weight_scale = [s1 as f32, s2 as f32, s3 as f32];
         Ok(())
     }
@@ -712,7 +778,33 @@ mod tests {
         let mut net = random_actor(1.0, 0.25);
         net.w2[3][7] = f32::NAN;
         let mut q = std::boxed::Box::new(QuantActor::ZERO);
-        assert_eq!(q.quantise_from(&net), Err(QuantError::NonFinite));
+        let e = q.quantise_from(&net).unwrap_err();
+        assert!(
+            matches!(e, QuantError::NonFinite { field: "w2", index, value }
+                if index == 3 * N_H1 + 7 && value.is_nan()),
+            "{e:?}"
+        );
+        assert_eq!(
+            std::format!("{e}"),
+            "cannot quantise `w2`[199] = NaN: not finite"
+        );
+        // Untouched on error.
+        assert_eq!(*q, QuantActor::ZERO);
+    }
+
+    #[test]
+    fn quantisation_error_names_the_layer_and_value() {
+        let mut net = random_actor(1.0, 0.25);
+        net.w1[5][2] = 3.0e38;
+        let mut q = std::boxed::Box::new(QuantActor::ZERO);
+        let e = q.quantise_from(&net).unwrap_err();
+        assert!(
+            matches!(e, QuantError::ScaleOutOfRange { field: "w1", max_abs_weight, .. }
+                if max_abs_weight == 3.0e38),
+            "{e:?}"
+        );
+        let msg = std::format!("{e}");
+        assert!(msg.contains("`w1`") && msg.contains("3e38"), "{msg}");
     }
 
     #[test]
@@ -722,10 +814,10 @@ mod tests {
             let back = f64::from(r.mult) / (2.0_f64).powi(32 + r.post_shift as i32);
             assert!(((back - f) / f).abs() < 1.0e-9, "{f}");
         }
-        assert!(Requant::from_factor(0.0).is_err());
-        assert!(Requant::from_factor(f64::NAN).is_err());
-        assert!(Requant::from_factor(0.125).is_err());
-        assert!(Requant::from_factor(1.0e-12).is_err());
+        assert!(Requant::from_factor(0.0).is_none());
+        assert!(Requant::from_factor(f64::NAN).is_none());
+        assert!(Requant::from_factor(0.125).is_none());
+        assert!(Requant::from_factor(1.0e-12).is_none());
     }
 
     #[test]

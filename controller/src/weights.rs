@@ -36,6 +36,29 @@ pub const PROVENANCE_CAP: usize = 256;
 const CRC32: crc::Crc<u32> = crc::Crc::<u32>::new(&crc::CRC_32_ISO_HDLC);
 const CRC_LEN: usize = 4;
 
+/// Largest plausible |P_d| of any vehicle the controller can drive, W: 10 MW, more than twice the
+/// DC-bus power of the largest electric haul trucks (≈ 4 MW traction) and 30× the largest preset
+/// (Truck, 300 kW converter). The same figure bounds the P_d measurement on the host
+/// (`hess::sim::strategy::sil::P_D_PLAUSIBLE_MAX_W`).
+pub const P_D_ABS_MAX_W: f32 = 1.0e7;
+
+/// Physical range of μ of P_d, W: a mean of a signal bounded by |P_d| ≤ [`P_D_ABS_MAX_W`] is
+/// itself bounded by it (negative on a net-regenerating cycle, e.g. downhill).
+pub const P_D_MEAN_RANGE_W: (f32, f32) = (-P_D_ABS_MAX_W, P_D_ABS_MAX_W);
+
+/// Physical range of σ of P_d, W. Upper: σ² = E[P_d²] − μ² ≤ E[P_d²] ≤ P_max², so σ ≤
+/// [`P_D_ABS_MAX_W`]. Lower: P̃_d = (P_d − μ)/σ saturates at ±15 (MODEL.md §11), so with σ < 10 W
+/// every demand more than 150 W from the mean — less than the auxiliary load of any EV — would
+/// read as saturated and the policy would see only the sign of the demand; no drive cycle has a
+/// demand spread that small.
+pub const P_D_STD_RANGE_W: (f32, f32) = (10.0, P_D_ABS_MAX_W);
+
+/// Physical range of the action scale (the DC/DC rating the tanh output is scaled to), W.
+/// Upper: no vehicle converter exceeds the largest plausible bus power [`P_D_ABS_MAX_W`]. Lower:
+/// 100 W, a tenth of the smallest traction DC/DC converters (light EVs, ≈ 1 kW); it also catches a
+/// rating written in kW (50 for 50 kW) for every converter below 100 kW.
+pub const ACTION_SCALE_RANGE_W: (f32, f32) = (100.0, P_D_ABS_MAX_W);
+
 /// Everything in a blob except the network parameters.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Meta {
@@ -78,7 +101,7 @@ impl<const I: usize, const H1: usize, const H2: usize> PolicyBlob<I, H1, H2> {
 }
 
 /// Why a blob was refused. Every variant names what is wrong; none leaves a usable policy.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, PartialEq)]
 pub enum WeightsError {
     /// The blob ends before `needed` bytes (it has `found`).
     Truncated { needed: usize, found: usize },
@@ -96,8 +119,14 @@ pub enum WeightsError {
     Corrupt { field: &'static str },
     /// A parameter or constant is NaN or infinite (`index` counts parameters in file order).
     NonFinite { field: &'static str, index: usize },
-    /// A constant is out of its domain (σ ≤ 0, scale ≤ 0).
-    InvalidValue { field: &'static str },
+    /// A constant is outside its physical range (see [`P_D_MEAN_RANGE_W`],
+    /// [`P_D_STD_RANGE_W`], [`ACTION_SCALE_RANGE_W`]).
+    OutOfRange {
+        field: &'static str,
+        value: f32,
+        min: f32,
+        max: f32,
+    },
     /// Encoding: the output buffer is too small.
     BufferTooSmall,
     /// [`view`]: the blob is not 4-byte aligned in memory (or the target is big endian).
@@ -131,7 +160,15 @@ impl fmt::Display for WeightsError {
             Self::NonFinite { field, index } => {
                 write!(f, "non-finite value in field `{field}` (index {index})")
             }
-            Self::InvalidValue { field } => write!(f, "invalid value in field `{field}`"),
+            Self::OutOfRange {
+                field,
+                value,
+                min,
+                max,
+            } => write!(
+                f,
+                "field `{field}` = {value:e} W is outside its physical range [{min:e}, {max:e}] W"
+            ),
             Self::BufferTooSmall => write!(f, "output buffer too small for the weights blob"),
             Self::Misaligned => write!(
                 f,
@@ -140,6 +177,8 @@ impl fmt::Display for WeightsError {
         }
     }
 }
+
+impl core::error::Error for WeightsError {}
 
 /// Header of a blob (everything before the parameters except the provenance text).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -165,6 +204,27 @@ fn finite(v: f32, field: &'static str, index: usize) -> Result<f32, WeightsError
     } else {
         Err(WeightsError::NonFinite { field, index })
     }
+}
+
+fn in_range(value: f32, field: &'static str, (min, max): (f32, f32)) -> Result<(), WeightsError> {
+    finite(value, field, 0)?;
+    if (min..=max).contains(&value) {
+        Ok(())
+    } else {
+        Err(WeightsError::OutOfRange {
+            field,
+            value,
+            min,
+            max,
+        })
+    }
+}
+
+/// The blob's constants against their physical ranges (decoder and encoder alike).
+fn check_constants(mean: f32, std: f32, scale: f32) -> Result<(), WeightsError> {
+    in_range(mean, "p_d_mean_w", P_D_MEAN_RANGE_W)?;
+    in_range(std, "p_d_std_w", P_D_STD_RANGE_W)?;
+    in_range(scale, "action_scale_w", ACTION_SCALE_RANGE_W)
 }
 
 /// Name of parameter `index` for error messages.
@@ -270,17 +330,7 @@ fn parse_header<const I: usize, const H1: usize, const H2: usize>(
     let (mean, rest) = take::<f32>(rest, "p_d_mean_w")?;
     let (std, rest) = take::<f32>(rest, "p_d_std_w")?;
     let (scale, rest) = take::<f32>(rest, "action_scale_w")?;
-    let mean = finite(mean, "p_d_mean_w", 0)?;
-    let std = finite(std, "p_d_std_w", 0)?;
-    let scale = finite(scale, "action_scale_w", 0)?;
-    if std.is_nan() || std <= 0.0 {
-        return Err(WeightsError::InvalidValue { field: "p_d_std_w" });
-    }
-    if scale.is_nan() || scale <= 0.0 {
-        return Err(WeightsError::InvalidValue {
-            field: "action_scale_w",
-        });
-    }
+    check_constants(mean, std, scale)?;
     let (prov, rest) = take::<&str>(rest, "provenance")?;
     if prov.len() > PROVENANCE_CAP {
         return Err(WeightsError::Corrupt {
@@ -410,24 +460,15 @@ fn put<T: serde::Serialize>(v: &T, out: &mut [u8], pos: &mut usize) -> Result<()
     Ok(())
 }
 
-/// Encode `policy` into `out`; returns the number of bytes written. Refuses non-finite values,
-/// σ ≤ 0 and scale ≤ 0 (the same checks as the decoder), so every written blob decodes.
+/// Encode `policy` into `out`; returns the number of bytes written. Refuses non-finite values and
+/// constants outside their physical ranges (the same checks as the decoder), so every written
+/// blob decodes.
 pub fn encode<const I: usize, const H1: usize, const H2: usize>(
     policy: &PolicyBlob<I, H1, H2>,
     out: &mut [u8],
 ) -> Result<usize, WeightsError> {
     let m = &policy.meta;
-    finite(m.norm.p_d_mean_w, "p_d_mean_w", 0)?;
-    finite(m.norm.p_d_std_w, "p_d_std_w", 0)?;
-    finite(m.action_scale_w, "action_scale_w", 0)?;
-    if m.norm.p_d_std_w <= 0.0 {
-        return Err(WeightsError::InvalidValue { field: "p_d_std_w" });
-    }
-    if m.action_scale_w <= 0.0 {
-        return Err(WeightsError::InvalidValue {
-            field: "action_scale_w",
-        });
-    }
+    check_constants(m.norm.p_d_mean_w, m.norm.p_d_std_w, m.action_scale_w)?;
     let mut bad: Option<usize> = None;
     let mut idx = 0;
     policy.net.for_each_param(|v| {
@@ -723,6 +764,103 @@ mod tests {
                 index: Actor::PARAMS - 1
             })
         );
+    }
+
+    /// Overwrite the first occurrence of the f32 `old` in `b` with `new` and fix the CRC: a blob
+    /// that passes every integrity check but carries the new constant.
+    fn patched(b: &[u8], old: f32, new: f32) -> Vec<u8> {
+        let mut b = b.to_vec();
+        let at = b
+            .windows(4)
+            .position(|w| w == old.to_le_bytes())
+            .expect("constant present");
+        b[at..at + 4].copy_from_slice(&new.to_le_bytes());
+        let n = b.len();
+        let crc = CRC32.checksum(&b[..n - 4]);
+        b[n - 4..].copy_from_slice(&crc.to_le_bytes());
+        b
+    }
+
+    /// Issue 10 item 9: absurd constants behind a valid CRC are refused, naming field and value.
+    #[test]
+    fn absurd_constants_are_refused_with_field_and_value() {
+        let p = sample();
+        let b = blob(&p);
+        let cases = [
+            (50_000.0, 3.0e38, "action_scale_w"),
+            (50_000.0, 1.0e-44, "action_scale_w"),
+            (50_000.0, 50.0, "action_scale_w"),
+            (50_000.0, -50_000.0, "action_scale_w"),
+            (9876.0, 1.0e-44, "p_d_std_w"),
+            (9876.0, 0.0, "p_d_std_w"),
+            (9876.0, 2.0e7, "p_d_std_w"),
+            (1234.5, 3.0e38, "p_d_mean_w"),
+            (1234.5, -1.1e7, "p_d_mean_w"),
+        ];
+        for (old, new, field) in cases {
+            let bad = patched(&b, old, new);
+            let mut q = Box::new(Policy::ZERO);
+            let e = decode_into(&bad, &mut q).unwrap_err();
+            assert!(
+                matches!(e, WeightsError::OutOfRange { field: f, value, .. } if f == field && value == new),
+                "{field} = {new:e}: {e:?}"
+            );
+            let msg = std::format!("{e}");
+            assert!(
+                msg.contains(field) && msg.contains(&std::format!("{new:e}")),
+                "{msg}"
+            );
+            assert_eq!(*q, Policy::ZERO);
+            assert!(inspect::<4, 64, 64>(&bad).is_err());
+        }
+        // The edges of each range are accepted.
+        for (old, new) in [
+            (50_000.0, ACTION_SCALE_RANGE_W.0),
+            (50_000.0, ACTION_SCALE_RANGE_W.1),
+            (9876.0, P_D_STD_RANGE_W.0),
+            (1234.5, P_D_MEAN_RANGE_W.0),
+        ] {
+            let mut q = Box::new(Policy::ZERO);
+            decode_into(&patched(&b, old, new), &mut q).unwrap();
+        }
+        // NaN stays a NonFinite error.
+        let mut q = Box::new(Policy::ZERO);
+        assert!(matches!(
+            decode_into(&patched(&b, 9876.0, f32::NAN), &mut q),
+            Err(WeightsError::NonFinite {
+                field: "p_d_std_w",
+                ..
+            })
+        ));
+    }
+
+    #[test]
+    fn encoder_refuses_absurd_constants() {
+        let mut p = sample();
+        p.meta.action_scale_w = 3.0e38;
+        let mut out = vec![0_u8; encoded_len(&p)];
+        assert!(matches!(
+            encode(&p, &mut out),
+            Err(WeightsError::OutOfRange {
+                field: "action_scale_w",
+                ..
+            })
+        ));
+        let mut p = sample();
+        p.meta.norm.p_d_std_w = 1.0e-44;
+        assert!(matches!(
+            encode(&p, &mut out),
+            Err(WeightsError::OutOfRange {
+                field: "p_d_std_w",
+                ..
+            })
+        ));
+    }
+
+    #[test]
+    fn errors_are_core_errors() {
+        let e: &dyn core::error::Error = &WeightsError::BadMagic;
+        assert!(std::format!("{e}").contains("HESW"));
     }
 
     use crate::policy::Actor;

@@ -3,6 +3,7 @@
 
 pub mod blob;
 pub mod cycle_timer;
+pub mod limits;
 pub mod markers;
 pub mod pil_io;
 pub mod stack_probe;

@@ -2,8 +2,9 @@
 //! (not stdin: QEMU's semihosting stdin is unreliable). tests/tests/pil.rs writes and reads the
 //! same layout; keep the two in step.
 //!
-//! Input `pil_in.bin`:  `b"PILI"`, u32 record count, limiter config as 7 × f32
-//! (rating W, C F, V_max V, I_max A, Ts s, slew W/s (≤ 0: none), |P_d| max W), then per record
+//! Input `pil_in.bin`:  `b"PILI"`, u32 record count, limiter config as 9 × f32
+//! (rating W, C F, V_max V, I_max A, SoC_min, SoC_max, Ts s, slew W/s (≤ 0: none), |P_d| max W),
+//! then per record
 //! 5 × f32: P_d W, SoC_bat, V_sc V, distance m, expected trip m.
 //!
 //! Output `pil_out.bin`: `b"PILO"`, u32 record count, u32 stack bytes of the boot-time load
@@ -15,7 +16,7 @@ use controller::{LimiterConfig, Measurement};
 
 pub const IN_MAGIC: [u8; 4] = *b"PILI";
 pub const OUT_MAGIC: [u8; 4] = *b"PILO";
-pub const CONFIG_BYTES: usize = 7 * 4;
+pub const CONFIG_BYTES: usize = 9 * 4;
 pub const RECORD_IN_BYTES: usize = 5 * 4;
 pub const RECORD_OUT_BYTES: usize = 6 * 4;
 pub const OUT_HEADER_BYTES: usize = 5 * 4;
@@ -30,15 +31,17 @@ fn f32_at(b: &[u8], i: usize) -> f32 {
 
 /// Decode the limiter configuration block.
 pub fn config(b: &[u8; CONFIG_BYTES]) -> LimiterConfig {
-    let slew = f32_at(b, 5);
+    let slew = f32_at(b, 7);
     LimiterConfig {
         rating_w: f32_at(b, 0),
         capacitance_f: f32_at(b, 1),
         v_sc_max_v: f32_at(b, 2),
         i_sc_max_a: f32_at(b, 3),
-        ts_s: f32_at(b, 4),
+        soc_sc_min: f32_at(b, 4),
+        soc_sc_max: f32_at(b, 5),
+        ts_s: f32_at(b, 6),
         slew_w_per_s: if slew > 0.0 { Some(slew) } else { None },
-        p_d_abs_max_w: f32_at(b, 6),
+        p_d_abs_max_w: f32_at(b, 8),
     }
 }
 

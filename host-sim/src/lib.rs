@@ -23,7 +23,6 @@ pub mod cycle;
 pub mod dp;
 pub mod io;
 pub mod paper;
-pub mod placeholder_policy;
 pub mod plant;
 pub mod report;
 pub mod sim;

@@ -12,7 +12,6 @@ use std::path::PathBuf;
 
 // Weight-blob tools (`hess weights …`).
 use hess::io::weights as weights_cli;
-use hess::placeholder_policy;
 
 #[derive(Parser)]
 #[command(
@@ -61,10 +60,21 @@ enum Cmd {
     Dp(DpArgs),
     /// SC sizing sweep: DP for every candidate × initial SoC (MODEL.md §9).
     Size(SizeArgs),
-    /// Controller weight blobs: fit the placeholder, inspect, convert to and from JSON.
+    /// Controller weight blobs: inspect, convert to and from JSON.
     Weights {
         #[command(subcommand)]
         cmd: WeightsCmd,
+    },
+    /// The controller's limits (rating, SC pack, SoC window) for the firmware build, as TOML.
+    LimiterConfig {
+        #[arg(long)]
+        vehicle: String,
+        /// SC pack, e.g. 109s1p (default: the paper's size for the vehicle).
+        #[arg(long)]
+        sc: Option<String>,
+        /// Write the file here (atomically) instead of printing it.
+        #[arg(long)]
+        out: Option<PathBuf>,
     },
     /// Reproduce the paper's tables on built-in defaults into a results directory.
     Reproduce {
@@ -78,13 +88,6 @@ enum Cmd {
 
 #[derive(Subcommand)]
 enum WeightsCmd {
-    /// Fit the placeholder policy (seed 42, about a minute) and write its blob.
-    Placeholder {
-        #[arg(long, default_value = "firmware-example/weights/placeholder.bin")]
-        out: PathBuf,
-        #[arg(long)]
-        json: bool,
-    },
     /// Validate a blob; print its header, provenance and integer-vs-f32 error.
     Inspect {
         file: PathBuf,
@@ -103,19 +106,6 @@ enum WeightsCmd {
 
 fn weights(cmd: WeightsCmd) -> Result<()> {
     match cmd {
-        WeightsCmd::Placeholder { out, json } => {
-            let (policy, report) = placeholder_policy::fit(&Default::default())?;
-            let n = weights_cli::write_blob(&out, &policy)?;
-            if json {
-                return print_json(&report);
-            }
-            println!(
-                "wrote {} ({n} bytes): test rms {:.4}, max {:.4} of the rating",
-                out.display(),
-                report.test_rms,
-                report.test_max_abs
-            );
-        }
         WeightsCmd::Inspect { file, json } => {
             let s = weights_cli::inspect(&file)?;
             if json {
@@ -553,6 +543,10 @@ fn run(cli: Cli) -> Result<()> {
         Cmd::Simulate(a) => simulate(a)?,
         Cmd::Sil(a) => sil(a)?,
         Cmd::Weights { cmd } => weights(cmd)?,
+        Cmd::LimiterConfig { vehicle, sc, out } => print!(
+            "{}",
+            hess::sim::strategy::sil::limiter_config_file(&vehicle, sc.as_deref(), out.as_deref())?
+        ),
         Cmd::Sizing {
             cmd: SizingCmd::Candidates { vehicle, json },
         } => {

@@ -17,7 +17,9 @@
 //! passes, unless `HESS_REQUIRE_PIL=1` (CI), where a missing tool is a failure.
 //! File layout: firmware-example/src/pil_io.rs.
 
-use controller::{step, Limiter, LimiterConfig, Measurement, Path as CtrlPath, QuantActor};
+use controller::{
+    step, Limiter, LimiterConfig, Measurement, Network, Path as CtrlPath, QuantActor,
+};
 use hess::sim::strategy::sil::{self, Sil};
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -103,6 +105,8 @@ fn input_file(cfg: &LimiterConfig, ms: &[Measurement]) -> Vec<u8> {
         cfg.capacitance_f,
         cfg.v_sc_max_v,
         cfg.i_sc_max_a,
+        cfg.soc_sc_min,
+        cfg.soc_sc_max,
         cfg.ts_s,
         cfg.slew_w_per_s.unwrap_or(0.0),
         cfg.p_d_abs_max_w,
@@ -178,8 +182,9 @@ fn host_reference(cfg: &LimiterConfig, ms: &[Measurement]) -> Vec<Rec> {
     let mut li = Limiter::new(*cfg).unwrap();
     ms.iter()
         .map(|m| {
-            let a = step(&policy, Some(&quant), &mut lf, m, CtrlPath::F32);
-            let b = step(&policy, Some(&quant), &mut li, m, CtrlPath::Int);
+            let (norm, scale) = (&policy.meta.norm, policy.meta.action_scale_w);
+            let a = step(norm, scale, Network::f32(&policy), &mut lf, m);
+            let b = step(norm, scale, Network::Int(&quant), &mut li, m);
             [
                 a.u_w.to_bits(),
                 a.status_word(),
@@ -253,7 +258,10 @@ fn adversarial(cfg: &LimiterConfig) -> Vec<Measurement> {
         v.push(m);
     }
     // SoC window edges and huge demands in both directions.
-    for soc in [0.5_f32, 0.500_001, 0.75, 0.999_999, 1.0] {
+    // (0.6 and 0.95: the edges of the narrower window the test also runs.)
+    for soc in [
+        0.5_f32, 0.500_001, 0.6, 0.600_001, 0.75, 0.949_999, 0.95, 0.999_999, 1.0,
+    ] {
         for p in [
             -1.0e7_f32,
             -3.0e5,
@@ -300,7 +308,13 @@ fn pil_matches_host_bit_for_bit() {
         slew_w_per_s: Some(20_000.0),
         ..cfg
     };
-    for c in [cfg, slewed] {
+    // A narrower SoC window than the preset's (the configured window, not 0.5/1, on the MCU too).
+    let narrow = LimiterConfig {
+        soc_sc_min: 0.6,
+        soc_sc_max: 0.95,
+        ..cfg
+    };
+    for c in [cfg, slewed, narrow] {
         let (fw, load_stack, decode_stack) = run_qemu(&elf, &dir, &input_file(&c, &ms));
         let host = host_reference(&c, &ms);
         assert_eq!(fw.len(), host.len());
@@ -308,8 +322,10 @@ fn pil_matches_host_bit_for_bit() {
         for (k, (a, b)) in fw.iter().zip(&host).enumerate() {
             assert_eq!(
                 a, b,
-                "record {k} (slew {:?}) {:?}: firmware [u_f32 {}, st {:#x}, u_int {}, st {:#x}] vs host [{}, {:#x}, {}, {:#x}]",
+                "record {k} (slew {:?}, window [{}, {}]) {:?}: firmware [u_f32 {}, st {:#x}, u_int {}, st {:#x}] vs host [{}, {:#x}, {}, {:#x}]",
                 c.slew_w_per_s,
+                c.soc_sc_min,
+                c.soc_sc_max,
                 ms[k],
                 f32::from_bits(a[0]),
                 a[1],
@@ -328,9 +344,11 @@ fn pil_matches_host_bit_for_bit() {
             "weights decoder used {decode_stack} B of stack"
         );
         println!(
-            "PIL: {} records (slew {:?}) identical on both paths; {} faults; stack: decoder {} B, boot load {} B",
+            "PIL: {} records (slew {:?}, window [{}, {}]) identical on both paths; {} faults; stack: decoder {} B, boot load {} B",
             ms.len(),
             c.slew_w_per_s,
+            c.soc_sc_min,
+            c.soc_sc_max,
             faults,
             decode_stack,
             load_stack

@@ -5,7 +5,7 @@
 #![no_std]
 #![no_main]
 
-use controller::{step_view, Limiter, Path};
+use controller::{step, Limiter};
 use cortex_m_rt::entry;
 use firmware_example::{blob, cycle_timer, markers, pil_io, stack_probe};
 use semihosting::fs::File;
@@ -66,27 +66,11 @@ fn run() -> Result<(), i32> {
 
         let t0 = cycle_timer::now();
         markers::hess_mark_begin_f32();
-        let a = step_view(
-            &p.norm,
-            p.action_scale_w,
-            &p.net,
-            Some(p.quant),
-            &mut lim_f32,
-            &m,
-            Path::F32,
-        );
+        let a = step(&p.norm, p.action_scale_w, p.f32(), &mut lim_f32, &m);
         markers::hess_mark_end_f32();
         let t1 = cycle_timer::now();
         markers::hess_mark_begin_int();
-        let b = step_view(
-            &p.norm,
-            p.action_scale_w,
-            &p.net,
-            Some(p.quant),
-            &mut lim_int,
-            &m,
-            Path::Int,
-        );
+        let b = step(&p.norm, p.action_scale_w, p.int(), &mut lim_int, &m);
         markers::hess_mark_end_int();
         let t2 = cycle_timer::now();
 

@@ -6,12 +6,12 @@
 #![no_std]
 #![no_main]
 
-use controller::{step_view, LimitedCommand, Limiter, LimiterConfig, Measurement, Path};
+use controller::{step, LimitedCommand, Limiter, Measurement};
 use core::cell::RefCell;
 use cortex_m::interrupt::Mutex;
 use cortex_m::peripheral::syst::SystClkSource;
 use cortex_m_rt::{entry, exception};
-use firmware_example::blob;
+use firmware_example::{blob, limits};
 
 /// Core clock: the reset default HSI16 (this example does no clock tree setup; a board bring-up
 /// that switches to the PLL, e.g. 170 MHz, must change this so Ts stays 1 s).
@@ -19,9 +19,6 @@ const CORE_HZ: u32 = 16_000_000;
 /// SysTick rate and the number of ticks per control period (Ts = 1 s, MODEL.md).
 const TICK_HZ: u32 = 1_000;
 const TICKS_PER_STEP: u32 = TICK_HZ;
-
-/// Which path this build runs: the integer path (exact, cheapest).
-const PATH: Path = Path::Int;
 
 /// Latest measurement, written by the acquisition driver.
 pub static MEASUREMENT: Mutex<RefCell<Option<Measurement>>> = Mutex::new(RefCell::new(None));
@@ -35,17 +32,6 @@ struct State {
 
 static STATE: Mutex<RefCell<Option<State>>> = Mutex::new(RefCell::new(None));
 
-/// The converter this firmware drives: 50 kW DC/DC, 18s10p BCAP3000 pack (Sedan preset).
-const CONFIG: LimiterConfig = LimiterConfig {
-    rating_w: 50_000.0,
-    capacitance_f: 3000.0 * 10.0 / 18.0,
-    v_sc_max_v: 2.7 * 18.0,
-    i_sc_max_a: 1900.0 * 10.0,
-    ts_s: 1.0,
-    slew_w_per_s: None,
-    p_d_abs_max_w: 500_000.0,
-};
-
 #[entry]
 fn main() -> ! {
     let Some(mut cp) = cortex_m::Peripherals::take() else {
@@ -54,7 +40,9 @@ fn main() -> ! {
         }
     };
     // A blob that does not decode leaves the converter idle (no command is ever published).
-    if let (Ok(policy), Ok(limiter)) = (blob::load(), Limiter::new(CONFIG)) {
+    // The converter and pack limits come from config/limiter.toml (`hess limiter-config`, see
+    // `firmware_example::limits`), validated at build time and again here.
+    if let (Ok(policy), Ok(limiter)) = (blob::load(), Limiter::new(limits::LIMITER)) {
         cortex_m::interrupt::free(|cs| {
             STATE.borrow(cs).replace(Some(State { policy, limiter }));
         });
@@ -81,15 +69,8 @@ fn SysTick() {
         let m = *MEASUREMENT.borrow(cs).borrow();
         if let (Some(m), Some(s)) = (m, STATE.borrow(cs).borrow_mut().as_mut()) {
             let p = &s.policy;
-            let c = step_view(
-                &p.norm,
-                p.action_scale_w,
-                &p.net,
-                Some(p.quant),
-                &mut s.limiter,
-                &m,
-                PATH,
-            );
+            // The integer path: exact and the cheapest.
+            let c = step(&p.norm, p.action_scale_w, p.int(), &mut s.limiter, &m);
             COMMAND.borrow(cs).replace(Some(c));
         }
     });

@@ -93,7 +93,7 @@ pub fn inspect(path: &Path) -> anyhow::Result<BlobSummary> {
     let mut quant = Box::new(QuantActor::ZERO);
     quant
         .quantise_from(&policy.net)
-        .map_err(|e| anyhow::anyhow!("{}: cannot quantise: {e:?}", path.display()))?;
+        .map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?;
     let mut max_abs = 0.0_f32;
     policy
         .net
@@ -223,14 +223,34 @@ pub fn json_to_blob(json: &Path, out: &Path) -> anyhow::Result<usize> {
     write_blob(out, &p).map_err(|e| anyhow::anyhow!("{}: {e}", json.display()))
 }
 
-/// Human-readable rendering of a [`BlobSummary`].
+/// `text` safe to print on a terminal: control characters (C0, DEL, C1: ESC starts terminal
+/// escape sequences) and the invisible bidirectional/format characters (which can reorder or hide
+/// what is shown) are written as `\u{..}` escapes; everything else is kept.
+pub fn terminal_safe(text: &str) -> String {
+    let hidden = |c: char| {
+        c.is_control()
+            || matches!(c, '\u{200b}'..='\u{200f}' | '\u{202a}'..='\u{202e}' | '\u{2060}'..='\u{2069}' | '\u{feff}')
+    };
+    text.chars()
+        .map(|c| {
+            if hidden(c) {
+                c.escape_unicode().to_string()
+            } else {
+                c.to_string()
+            }
+        })
+        .collect()
+}
+
+/// Human-readable rendering of a [`BlobSummary`] (file name and provenance made terminal-safe,
+/// [`terminal_safe`]: a blob's provenance is free text from whoever wrote the blob).
 pub fn render(s: &BlobSummary) -> String {
     format!(
         "file            {}\nbytes           {}\nformat version  {}\nshape           {:?}\nparameters      {}\n\
          P_d mean / std  {} W / {} W\naction scale    {} W\nplaceholder     {}\nCRC-32          {}\n\
          max |weight|    {}\nint LSB scales  {:?}\nint vs f32      max |Δ| = {:.3e} of the action scale over {} states\n\
          provenance      {}\n",
-        s.file,
+        terminal_safe(&s.file),
         s.bytes,
         s.format_version,
         s.shape,
@@ -244,7 +264,7 @@ pub fn render(s: &BlobSummary) -> String {
         s.int_weight_scales,
         s.int_vs_f32_max_error,
         s.int_error_states,
-        s.provenance
+        terminal_safe(&s.provenance)
     )
 }
 
@@ -257,7 +277,7 @@ mod tests {
         let dir = tempfile::tempdir().unwrap();
         let path = dir.path().join("w.bin");
         let mut p = Box::new(Policy::ZERO);
-        p.meta.norm.p_d_std_w = 1.0;
+        p.meta.norm.p_d_std_w = 1000.0;
         p.meta.action_scale_w = 1000.0;
         p.net.b3 = 0.25;
         write_blob(&path, &p).unwrap();
@@ -284,5 +304,14 @@ mod tests {
         std::fs::write(&json, serde_json::to_string(&w).unwrap()).unwrap();
         let e = json_to_blob(&json, &back).unwrap_err().to_string();
         assert!(e.contains("w.json") && e.contains("`b2`"), "{e}");
+    }
+
+    #[test]
+    fn terminal_safe_escapes_control_and_bidi_characters() {
+        assert_eq!(terminal_safe("plain ünïcode €"), "plain ünïcode €");
+        assert_eq!(
+            terminal_safe("a\u{1b}[31mred\u{7}\u{9b}2J\r\n\u{202e}x"),
+            "a\\u{1b}[31mred\\u{7}\\u{9b}2J\\u{d}\\u{a}\\u{202e}x"
+        );
     }
 }

@@ -1,6 +1,7 @@
-//! Placeholder actor until the trainer lands: the 4-64-64-1 network fitted by least squares
-//! (full-batch Adam on the mean squared error, f64, seed 42) to a simple, documented reference
-//! policy of the state. The blob's provenance says "PLACEHOLDER".
+//! Placeholder actor until a trained one replaces it: the 4-64-64-1 network fitted by least
+//! squares (full-batch Adam on the mean squared error, f64, seed 42) to a simple, documented
+//! reference policy of the state. The blob's provenance says "PLACEHOLDER". Written by
+//! `cargo run --release -p trainer --bin hess-placeholder` (firmware-example/weights/placeholder.bin).
 //!
 //! Reference policy (a proportional high-pass power split with SoC regulation), in W:
 //!
@@ -10,8 +11,9 @@
 //!
 //! The SC takes the fraction `k` of the demand's deviation from its mean μ (the fast part of the
 //! load, as a low-pass-filter split would give it) and is pulled back to SoC 0.75 with gain `g`
-//! (u > 0 discharges the SC, so at SoC 0.5 it asks for g·rating of charging). SoC_bat and τ̂ are inputs of the network but the
-//! reference ignores them. The limiter still enforces every hard limit at run time.
+//! (u > 0 discharges the SC, so at SoC 0.5 it asks for g·rating of charging). SoC_bat and τ̂ are
+//! inputs of the network but the reference ignores them. The limiter still enforces every hard
+//! limit at run time.
 
 use controller::weights::Policy;
 use controller::{Actor, Normalisation, N_H1, N_H2, N_IN};
@@ -311,8 +313,8 @@ mod tests {
         assert_eq!(reference_unit(&c, &[100.0, 0.5, 0.75, 0.0]), 0.9);
     }
 
-    /// The committed blob is exactly what `hess weights placeholder` produces (about a minute in
-    /// release, so behind HESS_SLOW_TESTS=1, which CI sets).
+    /// The committed blob is exactly what `hess-placeholder` produces (about a minute in release,
+    /// so behind HESS_SLOW_TESTS=1, which CI sets).
     #[test]
     fn committed_blob_is_reproducible() {
         if !matches!(std::env::var("HESS_SLOW_TESTS").as_deref(), Ok("1")) {
