@@ -2,7 +2,7 @@
 //!
 //! libm's `tanhf` costs about 150 instructions per call on a Cortex-M4F (128 calls per step would eat
 //! most of the step budget), so the f32 path uses a rational approximation and the integer path a
-//! 257-entry table with linear interpolation. Both are pure functions of their input and use only
+//! 513-entry table with linear interpolation. Both are pure functions of their input and use only
 //! `+ - * /` and comparisons (no `mul_add`), so the host and the MCU produce identical bits.
 
 use crate::tanh_table::TANH_Q12;

@@ -365,7 +365,7 @@ mod tests {
     use super::*;
 
     fn cfg() -> LimiterConfig {
-        // Sedan-like pack: Ns = 18, Np = 10 → C = 1666.7 F, Vmax = 48.6 V, I_max = 19 kA.
+        // A test pack (not a preset): Ns = 18, Np = 10 → C = 1666.7 F, Vmax = 48.6 V, I_max = 19 kA.
         LimiterConfig {
             rating_w: 50_000.0,
             capacitance_f: 3000.0 * 10.0 / 18.0,

@@ -1,5 +1,5 @@
 //! STM32G474 (Cortex-M4F) build: the controller runs from the SysTick exception once per
-//! control period Ts = 1 s (SysTick at 1 kHz, every 1000th tick). Measurements come in through
+//! control period Ts (SysTick at 1 kHz; Ts = 1 s from config/limiter.toml: every 1000th tick). Measurements come in through
 //! [`MEASUREMENT`] and the command goes out through [`COMMAND`]: those two mailboxes are where the
 //! converter's ADC/CAN driver and PWM loop plug in (board-specific, not part of this example).
 //! Flash and run with `cargo run --release --bin stm32g474` (probe-rs runner, .cargo/config.toml).
@@ -16,9 +16,14 @@ use firmware_example::{blob, limits};
 /// Core clock: the reset default HSI16 (this example does no clock tree setup; a board bring-up
 /// that switches to the PLL, e.g. 170 MHz, must change this so Ts stays 1 s).
 const CORE_HZ: u32 = 16_000_000;
-/// SysTick rate and the number of ticks per control period (Ts = 1 s, MODEL.md).
+/// SysTick rate and the number of ticks per control period Ts (from config/limiter.toml, the
+/// preset's `constants.ts_s`: 1 s, so 1000 ticks).
 const TICK_HZ: u32 = 1_000;
-const TICKS_PER_STEP: u32 = TICK_HZ;
+const TICKS_PER_STEP: u32 = (limits::LIMITER.ts_s * TICK_HZ as f32) as u32;
+const _: () = assert!(
+    TICKS_PER_STEP >= 1,
+    "control period shorter than one SysTick tick"
+);
 
 /// Latest measurement, written by the acquisition driver.
 pub static MEASUREMENT: Mutex<RefCell<Option<Measurement>>> = Mutex::new(RefCell::new(None));
