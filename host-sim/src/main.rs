@@ -7,7 +7,6 @@ use hess::cycle::mine::{MineKind, MineParams};
 use hess::cycle::Cycle;
 use hess::io::atomic::{csv_string, write_atomic};
 use hess::io::weights as weights_cli;
-use hess::placeholder_policy;
 use hess::report::text;
 use hess::sim::scenario::{ScenarioInputs, ScenarioSpec};
 use std::io::Write as _;
@@ -60,10 +59,21 @@ enum Cmd {
     Dp(DpArgs),
     /// SC sizing sweep: DP for every candidate × initial SoC (MODEL.md §9).
     Size(SizeArgs),
-    /// Controller weight blobs: fit the placeholder, inspect, convert to and from JSON.
+    /// Controller weight blobs: inspect, convert to and from JSON.
     Weights {
         #[command(subcommand)]
         cmd: WeightsCmd,
+    },
+    /// The controller's limits (rating, SC pack, SoC window) for the firmware build, as TOML.
+    LimiterConfig {
+        #[arg(long)]
+        vehicle: String,
+        /// SC pack, e.g. 109s1p (default: the paper's size for the vehicle).
+        #[arg(long)]
+        sc: Option<String>,
+        /// Write the file here (atomically) instead of printing it.
+        #[arg(long)]
+        out: Option<PathBuf>,
     },
     /// Reproduce the paper's tables on built-in defaults into a results directory.
     Reproduce {
@@ -165,13 +175,6 @@ struct SocArg {
 
 #[derive(Subcommand)]
 enum WeightsCmd {
-    /// Fit the placeholder policy (seed 42, about a minute) and write its blob.
-    Placeholder {
-        #[arg(long, default_value = "firmware-example/weights/placeholder.bin")]
-        out: PathBuf,
-        #[command(flatten)]
-        json: JsonArg,
-    },
     /// Validate a blob; print its header, provenance and integer-vs-f32 error.
     Inspect {
         file: PathBuf,
@@ -409,18 +412,6 @@ fn write_trace(out: Option<&Path>, r: &hess::sim::simulate::RunResult) -> Result
 
 fn weights(cmd: WeightsCmd) -> Result<()> {
     match cmd {
-        WeightsCmd::Placeholder { out, json } => {
-            let (policy, report) = placeholder_policy::fit(&Default::default())?;
-            let n = weights_cli::write_blob(&out, &policy)?;
-            emit_either(&json, &report, |r| {
-                format!(
-                    "wrote {} ({n} bytes): test rms {:.4}, max {:.4} of the rating\n",
-                    out.display(),
-                    r.test_rms,
-                    r.test_max_abs
-                )
-            })
-        }
         WeightsCmd::Inspect { file, json } => {
             emit_either(&json, &weights_cli::inspect(&file)?, weights_cli::render)
         }
@@ -605,6 +596,13 @@ fn run(cli: Cli) -> Result<()> {
         Cmd::Simulate(a) => simulate(a),
         Cmd::Sil(a) => sil(a),
         Cmd::Weights { cmd } => weights(cmd),
+        Cmd::LimiterConfig { vehicle, sc, out } => {
+            emit(&hess::sim::strategy::sil::limiter_config_file(
+                &vehicle,
+                sc.as_deref(),
+                out.as_deref(),
+            )?)
+        }
         Cmd::Sizing {
             cmd: SizingCmd::Candidates { vehicle, json },
         } => emit_either(
