@@ -317,7 +317,7 @@ fn weights_blob_writer_follows_symlinks_and_refuses_read_only_files() {
     use controller::weights::Policy;
     let dir = tempfile::tempdir().unwrap();
     let mut p = Box::new(Policy::ZERO);
-    p.meta.norm.p_d_std_w = 1.0;
+    p.meta.norm.p_d_std_w = 100.0;
     p.meta.action_scale_w = 1000.0;
     let real = dir.path().join("real.bin");
     fs::write(&real, "old").unwrap();

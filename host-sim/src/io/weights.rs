@@ -9,12 +9,18 @@ use std::path::Path;
 
 /// Encode `policy` and write it atomically to `path`.
 pub fn write_blob(path: &Path, policy: &Policy) -> anyhow::Result<usize> {
-    let mut buf = vec![0_u8; weights::encoded_len(policy)];
-    let n = weights::encode(policy, &mut buf)
+    let buf = encode_blob(policy)
         .map_err(|e| anyhow::anyhow!("{}: cannot encode weights: {e}", path.display()))?;
-    buf.truncate(n);
     crate::io::atomic::write_atomic(path, &buf)?;
-    Ok(n)
+    Ok(buf.len())
+}
+
+/// The blob bytes of `policy` (the encoder validates every constant).
+fn encode_blob(policy: &Policy) -> Result<Vec<u8>, weights::WeightsError> {
+    let mut buf = vec![0_u8; weights::encoded_len(policy)];
+    let n = weights::encode(policy, &mut buf)?;
+    buf.truncate(n);
+    Ok(buf)
 }
 
 /// Largest file read as a blob: the encoded size of this build's network with a provenance of
@@ -245,8 +251,11 @@ pub fn json_to_blob(json: &Path, out: &Path) -> anyhow::Result<usize> {
     let p = w
         .to_policy()
         .map_err(|e| anyhow::anyhow!("{}: {e}", json.display()))?;
-    // Write errors name `out`, the file they are about.
-    write_blob(out, &p)
+    // Content errors name the JSON file, write errors `out`: each the file they are about.
+    let buf = encode_blob(&p)
+        .map_err(|e| anyhow::anyhow!("{}: cannot encode weights: {e}", json.display()))?;
+    crate::io::atomic::write_atomic(out, &buf)?;
+    Ok(buf.len())
 }
 
 /// `text` safe to print on a terminal: control characters (C0, DEL, C1: ESC starts terminal

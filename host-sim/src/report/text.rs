@@ -74,9 +74,16 @@ pub fn run_text(s: &RunSummary) -> String {
     }
     let _ = writeln!(
         t,
-        "  SoC_bat              {:.4} → {:.4}",
-        s.soc_bat_initial, s.soc_bat_final
+        "  SoC_bat              {:.4} → {:.4} (min {:.4}, max {:.4})",
+        s.soc_bat_initial, s.soc_bat_final, s.min_soc_bat, s.max_soc_bat
     );
+    if s.battery_empty_steps + s.battery_full_steps > 0 {
+        let _ = writeln!(
+            t,
+            "  battery SoC window   empty on {} steps ({:.5} kWh not delivered), full on {} steps ({:.5} kWh of regeneration refused)",
+            s.battery_empty_steps, s.battery_empty_kwh, s.battery_full_steps, s.battery_full_kwh
+        );
+    }
     let _ = writeln!(t, "  capacity loss        {:.4e} %", s.capacity_loss_pct);
     let _ = writeln!(
         t,
@@ -89,7 +96,7 @@ pub fn run_text(s: &RunSummary) -> String {
     if s.flagged {
         let _ = writeln!(
             t,
-            "  FLAGGED: the demand was not fully met (pack limit or motor envelope); see the counts above"
+            "  FLAGGED: the demand was not fully met (pack limit, motor envelope, battery empty or full) or the cell voltage left its window; see the counts above"
         );
     }
     t
