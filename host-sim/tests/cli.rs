@@ -391,13 +391,11 @@ fn reproduce_writes_tables() {
     assert!(md.contains("paper") && md.contains("stand-in"));
 }
 
-/// The README's main job end to end (runs the whole sizing sweep: minutes, so behind the flag).
+/// The README's main job end to end (runs the whole sizing sweep: minutes, so ignored by default;
+/// CI runs it with --include-ignored).
 #[test]
+#[ignore = "slow (the whole sizing sweep, ~1 min on 2 cores); CI runs it with --include-ignored"]
 fn reproduce_main_job() {
-    if std::env::var_os("HESS_SLOW_TESTS").is_none() {
-        eprintln!("skipped: set HESS_SLOW_TESTS=1 to run the full `hess reproduce`");
-        return;
-    }
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("results");
     ok_stdout(&["reproduce", "--out", out.to_str().unwrap()]);

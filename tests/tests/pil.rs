@@ -13,8 +13,9 @@
 //! x86 SSE. The integer path is exact integer arithmetic; on the MCU it uses `SMLAD`, on the host
 //! a portable equivalent, which this test also cross-checks.
 //!
-//! Needs `qemu-system-arm` and the `thumbv7em-none-eabihf` target. Without them it prints SKIP and
-//! passes, unless `HESS_REQUIRE_PIL=1` (CI), where a missing tool is a failure.
+//! Needs `qemu-system-arm` and the `thumbv7em-none-eabihf` target (`.ci/pil-setup.sh` installs
+//! them), so it is `#[ignore]`d by default and shows as ignored; run with `--include-ignored` (CI
+//! does), where a missing tool is a failure naming it.
 //! File layout: firmware-example/src/pil_io.rs.
 
 use controller::{
@@ -27,10 +28,6 @@ use std::time::{Duration, Instant};
 
 fn repo() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("..")
-}
-
-fn require() -> bool {
-    std::env::var("HESS_REQUIRE_PIL").is_ok_and(|v| v == "1")
 }
 
 /// `None` when everything needed is there, otherwise why not.
@@ -283,13 +280,10 @@ fn adversarial(cfg: &LimiterConfig) -> Vec<Measurement> {
 }
 
 #[test]
+#[ignore = "needs qemu-system-arm and the thumbv7em-none-eabihf target; CI runs it with --include-ignored"]
 fn pil_matches_host_bit_for_bit() {
     if let Some(why) = missing_tools() {
-        if require() {
-            panic!("PIL required (HESS_REQUIRE_PIL=1) but {why}");
-        }
-        println!("SKIP pil: {why}");
-        return;
+        panic!("PIL cannot run: {why} (see .ci/pil-setup.sh)");
     }
     let elf = build_firmware();
     let (cfg, trace) = sil_trace();

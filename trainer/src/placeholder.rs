@@ -314,13 +314,10 @@ mod tests {
     }
 
     /// The committed blob is exactly what `hess-placeholder` produces (about a minute in release,
-    /// so behind HESS_SLOW_TESTS=1, which CI sets).
+    /// so ignored by default; CI runs it with --include-ignored).
     #[test]
+    #[ignore = "slow (refits the placeholder, ~1 min); CI runs it with --include-ignored"]
     fn committed_blob_is_reproducible() {
-        if !matches!(std::env::var("HESS_SLOW_TESTS").as_deref(), Ok("1")) {
-            eprintln!("skipped: set HESS_SLOW_TESTS=1 to refit the placeholder (about 1 min)");
-            return;
-        }
         let (policy, _) = fit(&PlaceholderConfig::default()).unwrap();
         let mut buf = vec![0_u8; controller::weights::encoded_len(&*policy)];
         let n = controller::weights::encode(&*policy, &mut buf).unwrap();

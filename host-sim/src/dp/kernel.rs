@@ -2,7 +2,7 @@
 //! (MODEL.md §4–§8) restated lane-wise on blocks of [`LANES`] controls so it vectorises.
 //!
 //! The physics still has one definition: the SC side of every (state, control) pair is
-//! precomputed by the plant's own functions, and `tests/tests/dp_hess.rs` checks kernel and
+//! precomputed by the plant's own functions, and `host-sim/tests/dp_hess.rs` checks kernel and
 //! scalar step agree on random (state, control, step) triples. Only +, −, ×, ÷, √ and a
 //! polynomial exp are used (no fused multiply-add), so every instruction-set variant selected at
 //! run time gives bit-identical results.

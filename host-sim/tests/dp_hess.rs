@@ -1,6 +1,10 @@
 //! The HESS DP (MODEL.md §10): fast kernel against the scalar plant step, pruning against
 //! exhaustive search, terminal SoC, energy identity, and DP ≤ simple strategies.
-//! The six paper scenarios run with HESS_SLOW_TESTS=1; the Bus by default.
+//! The Bus by default; the six paper scenarios are `#[ignore]`d as slow (CI runs them with
+//! `--include-ignored`).
+
+mod common;
+use common::{dp_setup as setup, rand01};
 
 use hess::config::Preset;
 use hess::cycle::Cycle;
@@ -9,24 +13,6 @@ use hess::dp::{self, DpSetup, HessProblem, Isa, KernelMode};
 use hess::paper::SCENARIOS;
 use hess::plant::PlantState;
 use hess::sim::strategy::{BatteryOnly, ConstantSplit};
-
-fn slow() -> bool {
-    std::env::var("HESS_SLOW_TESTS").is_ok_and(|v| v == "1")
-}
-
-fn setup(vehicle: &str, cycle: &str, sc: &str) -> DpSetup {
-    let p = Preset::load(vehicle).unwrap();
-    let c = Cycle::builtin(cycle).unwrap();
-    DpSetup::new(&p, &c, sc.parse().unwrap(), None).unwrap()
-}
-
-/// SplitMix64 in [0, 1).
-fn rand01(seed: u64) -> f64 {
-    let mut z = seed.wrapping_add(0x9e37_79b9_7f4a_7c15);
-    z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-    z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-    ((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 53) as f64
-}
 
 /// The kernel's restated arithmetic agrees with `Plant::step_at` on random (state, control, step)
 /// triples: same feasibility, cost to 1e-12 relative, next state exactly.
@@ -219,11 +205,8 @@ fn bus_dp_properties() {
 }
 
 #[test]
+#[ignore = "slow (six scenarios, ~1 min); CI runs it with --include-ignored"]
 fn six_paper_scenarios_dp_properties() {
-    if !slow() {
-        eprintln!("skipped (set HESS_SLOW_TESTS=1)");
-        return;
-    }
     for sc in SCENARIOS {
         check_scenario(sc.vehicle, sc.cycle, sc.paper_sc);
     }
@@ -247,11 +230,8 @@ fn exact_aging_is_refused() {
 /// pruned and exhaustive backward passes give bit-identical tables, and identical forward
 /// controls from every initial SoC.
 #[test]
+#[ignore = "slow (18 exhaustive passes); CI runs it with --include-ignored"]
 fn pruning_is_exact_across_candidates() {
-    if !slow() {
-        eprintln!("skipped (set HESS_SLOW_TESTS=1)");
-        return;
-    }
     for sc in SCENARIOS {
         let p = Preset::load(sc.vehicle).unwrap();
         let all = hess::sizing::candidate_configs(&p);
@@ -278,18 +258,25 @@ fn pruning_is_exact_across_candidates() {
 /// Keeping only every e-th cost-to-go row (long horizons, issue 10.8) changes nothing: the kept
 /// rows and policies equal those of the full tables, and the forward passes (controls, states,
 /// costs) are the same bit for bit, for segments shorter than, equal to and longer than the
-/// horizon. The Bus by default; the paper candidate of all six scenarios with HESS_SLOW_TESTS=1.
+/// horizon.
 #[test]
-fn keeping_fewer_rows_is_exact() {
-    let cases: Vec<(&str, &str, &str)> = if slow() {
-        SCENARIOS
-            .iter()
-            .map(|s| (s.vehicle, s.cycle, s.paper_sc))
-            .collect()
-    } else {
-        vec![("bus", "china_city_bus", "166s1p")]
-    };
-    for (veh, cyc, sc) in cases {
+fn keeping_fewer_rows_is_exact_bus() {
+    keeping_fewer_rows_is_exact(&[("bus", "china_city_bus", "166s1p")]);
+}
+
+/// The same on the paper candidate of all six scenarios.
+#[test]
+#[ignore = "slow (six scenarios); CI runs it with --include-ignored"]
+fn keeping_fewer_rows_is_exact_six_scenarios() {
+    let cases: Vec<(&str, &str, &str)> = SCENARIOS
+        .iter()
+        .map(|s| (s.vehicle, s.cycle, s.paper_sc))
+        .collect();
+    keeping_fewer_rows_is_exact(&cases);
+}
+
+fn keeping_fewer_rows_is_exact(cases: &[(&str, &str, &str)]) {
+    for &(veh, cyc, sc) in cases {
         let s = setup(veh, cyc, sc);
         let soc0 = &s.scenario.preset.dp.soc0;
         let full = s.problem(KernelMode::Pruned).unwrap();

@@ -5,13 +5,8 @@ use hess::cycle::Cycle;
 use hess::dp::engine::{self, Grid, Problem, BIG, INFEASIBLE};
 use hess::dp::{DpSetup, HessProblem, KernelMode};
 
-/// Deterministic pseudo-random numbers in [0, 1) (SplitMix64).
-fn rand01(seed: u64) -> f64 {
-    let mut z = seed.wrapping_add(0x9e37_79b9_7f4a_7c15);
-    z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-    z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-    ((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 53) as f64
-}
+mod common;
+use common::rand01;
 
 /// A toy problem whose transitions land exactly on nodes (x' = x + u on integers), with random
 /// costs, random infeasible transitions and the terminal set {3}: the DP optimum must equal the

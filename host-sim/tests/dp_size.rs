@@ -109,11 +109,10 @@ fn sedan_sweep_is_complete_resumable_and_selects() {
         .err()
         .unwrap();
     assert!(format!("{e:#}").contains("--fresh"), "{e:#}");
-    if std::env::var("HESS_SLOW_TESTS").is_ok_and(|v| v == "1") {
-        let fresh = sweep::run_vehicle("sedan", None, &opts(&dir, true)).unwrap();
-        assert_eq!(fresh.computed_now, 62);
-        assert_eq!(fresh.selected, r.selected);
-    }
+    // --fresh starts over (62 candidates, about a second)
+    let fresh = sweep::run_vehicle("sedan", None, &opts(&dir, true)).unwrap();
+    assert_eq!(fresh.computed_now, 62);
+    assert_eq!(fresh.selected, r.selected);
     let _ = std::fs::remove_dir_all(&dir);
 }
 

@@ -1,13 +1,13 @@
 //! Bad-input catalogue for cycle files (MODEL.md §1): every malformed file gives a clear error
 //! that starts with `file:line:` and says what is wrong — never a panic, never a silent default.
-//! The fixtures live in `tests/fixtures/cycles/`; the huge-file cases are written at test time.
+//! The fixtures live in `host-sim/tests/fixtures/cycles/`; the huge-file cases are written at test time.
 
 use hess::cycle::{Cycle, CycleError, CycleSource, MAX_FILE_BYTES, MAX_ROWS};
 use std::path::PathBuf;
 
 fn fixture(name: &str) -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-        .join("fixtures/cycles")
+        .join("tests/fixtures/cycles")
         .join(name)
 }
 
@@ -173,15 +173,12 @@ fn huge_file_is_refused_without_reading_it_whole() {
     );
 }
 
-/// The full one-million-row case takes several seconds in a debug build, so it runs only with
-/// HESS_SLOW_TESTS=1 (as CI sets); the limit logic itself is unit-tested in `cycle/mod.rs` with a
-/// small limit.
+/// The full one-million-row case takes several seconds in a debug build, so it is ignored by
+/// default (CI runs it with --include-ignored); the limit logic itself is unit-tested in
+/// `cycle/mod.rs` with a small limit.
 #[test]
+#[ignore = "slow (builds and parses a 1,000,001-row cycle); CI runs it with --include-ignored"]
 fn too_many_rows_is_an_error_at_the_first_row_past_the_limit() {
-    if std::env::var("HESS_SLOW_TESTS").as_deref() != Ok("1") {
-        eprintln!("skipped: set HESS_SLOW_TESTS=1 to build and parse a {MAX_ROWS}-row cycle");
-        return;
-    }
     use std::fmt::Write;
     let mut text = String::from("time_s,speed_kmh\n");
     for t in 0..=MAX_ROWS {

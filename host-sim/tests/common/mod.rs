@@ -1,0 +1,22 @@
+//! Helpers shared by host-sim's integration tests (`mod common;` in each test file).
+#![allow(dead_code)] // each test binary uses its own subset
+
+use hess::config::Preset;
+use hess::cycle::Cycle;
+use hess::dp::DpSetup;
+
+/// Deterministic pseudo-random numbers in [0, 1): SplitMix64 of `seed`, so a test's random
+/// draws are the same on every machine and run.
+pub fn rand01(seed: u64) -> f64 {
+    let mut z = seed.wrapping_add(0x9e37_79b9_7f4a_7c15);
+    z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+    ((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 53) as f64
+}
+
+/// The DP setup of a built-in vehicle on a built-in cycle with an SC pack `NsXpY`.
+pub fn dp_setup(vehicle: &str, cycle: &str, sc: &str) -> DpSetup {
+    let p = Preset::load(vehicle).unwrap();
+    let c = Cycle::builtin(cycle).unwrap();
+    DpSetup::new(&p, &c, sc.parse().unwrap(), None).unwrap()
+}
