@@ -85,6 +85,9 @@ enum Cmd {
         /// Also rewrite the generated result blocks of this README from the fresh results.
         #[arg(long)]
         readme: Option<PathBuf>,
+        /// Discard the sweep's finished candidates under OUT/size and start over.
+        #[arg(long)]
+        fresh: bool,
     },
 }
 
@@ -631,8 +634,9 @@ fn run(cli: Cli) -> Result<()> {
             out,
             skip_sizing,
             readme,
+            fresh,
         } => {
-            let r = hess::report::reproduce_with(&out, !skip_sizing)
+            let r = hess::report::reproduce_with(&out, !skip_sizing, fresh)
                 .with_context(|| format!("reproduce into {}", out.display()))?;
             let mut listed: String = r
                 .files

@@ -171,12 +171,13 @@ pub struct ReproduceReport {
 /// Write every reproduced table under `out` (Markdown + CSV, each file atomically), with an index
 /// `report.md`.
 pub fn reproduce(out: &Path) -> Result<ReproduceReport> {
-    reproduce_with(out, true)
+    reproduce_with(out, true, false)
 }
 
 /// [`reproduce`], optionally without the sizing sweep (`sizing = false`: no Fig. 6 and no
-/// selection table; everything else is written).
-pub fn reproduce_with(out: &Path, sizing: bool) -> Result<ReproduceReport> {
+/// selection table; everything else is written); `fresh` discards the sweep's finished
+/// candidates (e.g. results of an older model version, which the sweep refuses to reuse).
+pub fn reproduce_with(out: &Path, sizing: bool, fresh: bool) -> Result<ReproduceReport> {
     let t4 = table4()?;
     let bo = battery_only_table()?;
     // DP and sizing (MODEL.md §9–§10): the resumable sweep lives under out/size.
@@ -185,7 +186,7 @@ pub fn reproduce_with(out: &Path, sizing: bool) -> Result<ReproduceReport> {
             out_dir: out.join("size"),
             rule: crate::sizing::sweep::DEFAULT_RULE.parse()?,
             era: None,
-            fresh: false,
+            fresh,
             progress: false,
         })?
     } else {
