@@ -500,8 +500,15 @@ pub fn run_vehicle(
     cycle: Option<&str>,
     opts: &SizeOptions,
 ) -> Result<ScenarioResult> {
-    let preset = Preset::load(vehicle)?;
-    let cycle = Cycle::load(cycle.unwrap_or(&preset.default_cycle))?;
+    // The one entry point validates the vehicle, the cycle and the era.
+    let inputs = crate::sim::scenario::ScenarioSpec {
+        vehicle,
+        cycle,
+        era: opts.era.as_deref(),
+        ..Default::default()
+    }
+    .load()?;
+    let (preset, cycle) = (inputs.preset, inputs.cycle);
     let paper_sc = paper::SCENARIOS
         .iter()
         .find(|s| s.vehicle == preset.name)

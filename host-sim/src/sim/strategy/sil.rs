@@ -200,9 +200,14 @@ impl Strategy for Sil {
 /// for a built-in vehicle), written atomically to `out` or returned for printing. Returns what to
 /// print (the file, or a line saying where it went).
 pub fn limiter_config_file(vehicle: &str, sc: Option<&str>, out: Option<&Path>) -> Result<String> {
-    let preset = Preset::load(vehicle)?;
-    let sc: ScConfig = sc_or_paper(vehicle, sc)?.parse()?;
-    let text = limiter_config_toml(vehicle, sc, &limiter_config(&preset, sc)?);
+    let inputs = ScenarioSpec {
+        vehicle,
+        sc: Some(sc_or_paper(vehicle, sc)?),
+        ..Default::default()
+    }
+    .load()?;
+    let sc = inputs.require_sc("hess limiter-config")?;
+    let text = limiter_config_toml(vehicle, sc, &limiter_config(&inputs.preset, sc)?);
     match out {
         None => Ok(text),
         Some(path) => {
