@@ -216,6 +216,7 @@ fn defines(src: &str, name: &str) -> bool {
     src.lines().any(|line| {
         let t = line.trim_start();
         let t = t.strip_prefix("pub(crate) ").unwrap_or(t);
+        let t = t.strip_prefix("pub(super) ").unwrap_or(t);
         let t = t.strip_prefix("pub ").unwrap_or(t);
         let t = t.strip_prefix("unsafe ").unwrap_or(t);
         items.iter().any(|kw| {
@@ -389,7 +390,7 @@ fn preset_keys_and_defaults_in_model_md_exist() {
 
 /// The layer table of docs/ARCHITECTURE.md: each top-level module of the library and the
 /// modules it may use (`io` is usable everywhere).
-const LAYERS: [(&str, &[&str]); 11] = [
+const LAYERS: [(&str, &[&str]); 10] = [
     ("io", &[]),
     ("config", &["io"]),
     ("cycle", &["io"]),
@@ -416,7 +417,6 @@ const LAYERS: [(&str, &[&str]); 11] = [
             "io", "config", "cycle", "paper", "vehicle", "plant", "sim", "dp", "sizing",
         ],
     ),
-    ("placeholder_policy", &[]),
 ];
 
 #[test]
