@@ -1,5 +1,5 @@
-//! The on-board HESS controller, shared by SIL (host-sim), the host weight tools and the firmware
-//! (and meant for the trainer, which is not written yet):
+//! The on-board HESS controller, shared by SIL (host-sim), the host weight tools, the trainer's
+//! placeholder fit and the firmware:
 //! observation → state (MODEL.md §11), actor inference (f32 and integer paths), the DC/DC command
 //! limiter (MODEL.md §5) and the weights blob format. `no_std`, no allocation, no panics.
 //!
