@@ -47,7 +47,7 @@ pub const P_D_ABS_MAX_W: f32 = 1.0e7;
 /// itself bounded by it (negative on a net-regenerating cycle, e.g. downhill).
 pub const P_D_MEAN_RANGE_W: (f32, f32) = (-P_D_ABS_MAX_W, P_D_ABS_MAX_W);
 
-/// Physical range of σ of P_d, W. Upper: σ² = E[P_d²] − μ² ≤ E[P_d²] ≤ P_max², so σ ≤
+/// Physical range of σ of P_d, W. Upper: σ² = E\[P_d²\] − μ² ≤ E\[P_d²\] ≤ P_max², so σ ≤
 /// [`P_D_ABS_MAX_W`]. Lower: P̃_d = (P_d − μ)/σ saturates at ±15 (MODEL.md §11), so with σ < 10 W
 /// every demand more than 150 W from the mean — less than the auxiliary load of any EV — would
 /// read as saturated and the policy would see only the sign of the demand; no drive cycle has a

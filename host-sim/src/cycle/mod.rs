@@ -82,7 +82,7 @@ pub enum CycleError {
         found: usize,
         hint: String,
     },
-    /// `text` is the cell as written, quoted (cut to [`MAX_EXCERPT_CHARS`]); `hint` as for
+    /// `text` is the cell as written, quoted (cut to `MAX_EXCERPT_CHARS`); `hint` as for
     /// `ColumnCount`.
     #[error("{label}:{line}: {column}: cannot read {text} as a number{hint}")]
     Number {
@@ -99,7 +99,7 @@ pub enum CycleError {
         column: &'static str,
         message: String,
     },
-    /// `found` is the cell as written (cut to [`MAX_EXCERPT_CHARS`]).
+    /// `found` is the cell as written (cut to `MAX_EXCERPT_CHARS`).
     #[error(
         "{label}:{line}: time_s is {found} but {expected} was expected: times must start at 0 and rise by exactly 1 s"
     )]

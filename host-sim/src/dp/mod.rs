@@ -153,7 +153,7 @@ pub fn solve(
     Ok((tables, trajs))
 }
 
-/// What [`solve`] holds at its peak [bytes], an estimate: the problem's tables
+/// What [`solve`] holds at its peak \[bytes\], an estimate: the problem's tables
 /// ([`HessProblem::memory_estimate_bytes`]) and, per step and initial SoC, the forward pass
 /// (control, state), the controls in W (twice: trajectory and replay) and, if recorded, the
 /// re-simulation's trace and outcomes.

@@ -34,7 +34,7 @@ pub enum WindowLimit {
     /// SoC_bat(k+1) stays inside.
     Inside,
     /// It would fall below soc_min (or above soc_max): the current that ends the step exactly
-    /// at that edge instead, [A].
+    /// at that edge instead, \[A\].
     Empty(f64),
     Full(f64),
 }

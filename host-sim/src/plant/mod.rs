@@ -81,7 +81,7 @@ pub struct StepOutcome {
     /// Power the battery could not give (battery beyond its pack limit) \[W\].
     pub shortfall_w: f64,
     /// Power the battery could not give (> 0, empty) or take (< 0, full) because SoC_bat would
-    /// have left its window (MODEL.md §4, §6) [W]: not delivered, not costed.
+    /// have left its window (MODEL.md §4, §6) \[W\]: not delivered, not costed.
     pub window_w: f64,
     pub window: BatteryWindow,
 }
@@ -92,7 +92,7 @@ impl StepOutcome {
         self.cost_deg_cny + self.cost_ele_cny
     }
 
-    /// The demand actually met, P_d − shortfall − window part (MODEL.md §6) [W].
+    /// The demand actually met, P_d − shortfall − window part (MODEL.md §6) \[W\].
     pub fn delivered_w(&self) -> f64 {
         self.p_d_w - self.shortfall_w - self.window_w
     }

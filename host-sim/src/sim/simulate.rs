@@ -79,11 +79,11 @@ pub struct RunSummary {
     pub over_limit_steps: usize,
     pub shortfall_kwh: f64,
     /// Steps where SoC_bat reached `battery_cell.soc_min` and the battery could not give what
-    /// was asked (MODEL.md §4, §6), and the energy it could not give [kWh].
+    /// was asked (MODEL.md §4, §6), and the energy it could not give \[kWh\].
     pub battery_empty_steps: usize,
     pub battery_empty_kwh: f64,
     /// Steps where SoC_bat reached `battery_cell.soc_max` and the battery could not take the
-    /// regeneration offered, and the energy it could not take (to the friction brakes) [kWh].
+    /// regeneration offered, and the energy it could not take (to the friction brakes) \[kWh\].
     pub battery_full_steps: usize,
     pub battery_full_kwh: f64,
     pub trace_miss_steps: usize,

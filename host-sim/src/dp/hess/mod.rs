@@ -4,14 +4,14 @@
 //! terminal set |SoC_sc,N − soc_final| ≤ soc_final_tol on the exact next state.
 //!
 //! Fast path: everything independent of k (SC side, next-state interpolation, feasibility) is
-//! precomputed once per candidate ([`tables`]); per step only the battery side runs, in blocks of
-//! [`LANES`] controls with run-time selected AVX-512 / AVX2 / portable code ([`isa`]), and blocks
+//! precomputed once per candidate (`tables`); per step only the battery side runs, in blocks of
+//! [`LANES`] controls with run-time selected AVX-512 / AVX2 / portable code (`isa`), and blocks
 //! whose lower bound exceeds the best value found are skipped (exact branch and bound, cheapest
-//! bound first: the energy-price bound of `HessProblem::step_price` per block ([`prices`]), then
-//! per lane the first-order J bound of `HessProblem::lb_controls` at the node ([`bounds`]) plus
+//! bound first: the energy-price bound of `HessProblem::step_price` per block (`prices`), then
+//! per lane the first-order J bound of `HessProblem::lb_controls` at the node (`bounds`) plus
 //! the exact interpolated cost-to-go). Nodes whose every reachable next state is infeasible skip
-//! the search. The searches themselves: at the grid nodes ([`backward`]) and at the continuous
-//! states of the forward pass ([`forward`]).
+//! the search. The searches themselves: at the grid nodes (`backward`) and at the continuous
+//! states of the forward pass (`forward`).
 
 mod backward;
 mod bounds;
@@ -187,12 +187,12 @@ impl<'a> HessProblem<'a> {
     }
 
     /// Keep every `e`-th cost-to-go row ([`Problem::keep_every`]; 1: all) instead of the choice
-    /// by [`FULL_TABLES_MAX_BYTES`]. The results are the same bit for bit.
+    /// by `FULL_TABLES_MAX_BYTES`. The results are the same bit for bit.
     pub fn set_keep_every(&mut self, e: usize) {
         self.keep_every = e.max(1);
     }
 
-    /// The memory the DP of this problem holds at its peak [bytes], an estimate from the sizes
+    /// The memory the DP of this problem holds at its peak \[bytes\], an estimate from the sizes
     /// of its tables: the per-candidate tables, and the cost-to-go rows, policy, bounds and
     /// energy prices kept across the passes (every step's, or the kept rows' plus one segment's
     /// steps, see [`Problem::keep_every`]).
