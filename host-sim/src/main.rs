@@ -65,6 +65,11 @@ enum Cmd {
         #[command(subcommand)]
         cmd: WeightsCmd,
     },
+    /// Rule-based strategy: extract a rules file from a scenario's DP, or show one (MODEL.md §11).
+    Rules {
+        #[command(subcommand)]
+        cmd: RulesCmd,
+    },
     /// Reproduce the paper's tables on built-in defaults into a results directory.
     Reproduce {
         #[arg(long, default_value = "results")]
@@ -346,6 +351,26 @@ struct SizeArgs {
     json: JsonArg,
 }
 
+#[derive(Subcommand)]
+enum RulesCmd {
+    /// Fit the rule table to the DP optimum of a scenario from every `dp.soc0` and write it (TOML).
+    Extract {
+        #[command(flatten)]
+        scenario: ScenarioArgs,
+        /// The rules file to write (atomically).
+        #[arg(long)]
+        out: PathBuf,
+        #[command(flatten)]
+        json: JsonArg,
+    },
+    /// Validate a rules file and print its table.
+    Show {
+        file: PathBuf,
+        #[command(flatten)]
+        json: JsonArg,
+    },
+}
+
 // ---- Output: every byte to stdout goes through `emit`, so a failed write is an error ----
 
 /// Write `text` to standard output. A closed stdout (fd 1 not open) or a failed write (ENOSPC on
@@ -479,6 +504,26 @@ fn dp(a: DpArgs) -> Result<()> {
     )?;
     write_trace(a.output.out.as_deref(), &run)?;
     emit_either(&a.output.json, &r, text::dp_text)
+}
+
+fn rules(cmd: RulesCmd) -> Result<()> {
+    use hess::sim::strategy::{rule, rules_file::RulesFile};
+    match cmd {
+        RulesCmd::Extract {
+            scenario,
+            out,
+            json,
+        } => {
+            let r = rule::extract(&scenario.spec(None).load()?)?;
+            r.write(&out)?;
+            emit_either(&json, &r, |r| {
+                format!("wrote {}\n{}", out.display(), text::rules_text(r))
+            })
+        }
+        RulesCmd::Show { file, json } => {
+            emit_either(&json, &RulesFile::load(&file)?, text::rules_text)
+        }
+    }
 }
 
 fn size(a: SizeArgs) -> Result<()> {
@@ -627,6 +672,7 @@ fn run(cli: Cli) -> Result<()> {
         } => calibrate(&target, paper, &json),
         Cmd::Dp(a) => dp(a),
         Cmd::Size(a) => size(a),
+        Cmd::Rules { cmd } => rules(cmd),
         Cmd::Reproduce {
             out,
             skip_sizing,

@@ -170,6 +170,16 @@ pub struct DpConfig {
     pub soc0: Vec<f64>,
 }
 
+/// Rule extraction from DP results (MODEL.md §11): the resolution of the rule table.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RulesConfig {
+    /// Bands of P_d (edges at quantiles of the DP trajectories' demand, plus 0).
+    pub p_d_bands: usize,
+    /// Equal bands of SoC_sc over the SC window.
+    pub soc_bands: usize,
+}
+
 #[derive(Debug, Clone, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Feasibility {
@@ -233,6 +243,7 @@ pub struct Preset {
     pub prices: Prices,
     pub sizing: Sizing,
     pub dp: DpConfig,
+    pub rules: RulesConfig,
     pub feasibility: Feasibility,
     pub vehicle: VehicleBody,
     pub motor: Motor,
@@ -311,6 +322,50 @@ impl Preset {
     /// Serialise back to TOML (for `hess presets show`).
     pub fn to_toml_string(&self) -> String {
         toml::to_string_pretty(self).unwrap_or_else(|e| format!("# cannot serialise: {e}\n"))
+    }
+
+    /// The preset as TOML without the online-strategy section `[rules]`: what a DP
+    /// result depends on (the sizing sweep's fingerprint), so a change of those keys does not
+    /// invalidate stored sweep results.
+    pub fn to_toml_string_for_dp(&self) -> String {
+        #[derive(Serialize)]
+        struct DpView<'a> {
+            name: &'a String,
+            description: &'a String,
+            default_cycle: &'a String,
+            constants: &'a Constants,
+            powertrain: &'a Powertrain,
+            battery_cell: &'a BatteryCell,
+            sc_cell: &'a ScCell,
+            dcdc: &'a Dcdc,
+            aging: &'a Aging,
+            prices: &'a Prices,
+            sizing: &'a Sizing,
+            dp: &'a DpConfig,
+            feasibility: &'a Feasibility,
+            vehicle: &'a VehicleBody,
+            motor: &'a Motor,
+            battery: &'a BatteryPackCfg,
+        }
+        let v = DpView {
+            name: &self.name,
+            description: &self.description,
+            default_cycle: &self.default_cycle,
+            constants: &self.constants,
+            powertrain: &self.powertrain,
+            battery_cell: &self.battery_cell,
+            sc_cell: &self.sc_cell,
+            dcdc: &self.dcdc,
+            aging: &self.aging,
+            prices: &self.prices,
+            sizing: &self.sizing,
+            dp: &self.dp,
+            feasibility: &self.feasibility,
+            vehicle: &self.vehicle,
+            motor: &self.motor,
+            battery: &self.battery,
+        };
+        toml::to_string_pretty(&v).unwrap_or_else(|e| format!("# cannot serialise: {e}\n"))
     }
 
     fn validate(&self, file: &str) -> Result<(), PresetError> {
@@ -435,6 +490,8 @@ impl Preset {
         for (i, x) in dp.soc0.iter().enumerate() {
             v.range(&format!("dp.soc0[{i}]"), *x, s.soc_min, s.soc_max);
         }
+        v.range("rules.p_d_bands", self.rules.p_d_bands as f64, 1.0, 1000.0);
+        v.range("rules.soc_bands", self.rules.soc_bands as f64, 1.0, 1000.0);
         let f = &self.feasibility;
         for (key, pair) in [
             (
@@ -588,6 +645,19 @@ mod tests {
         let p = Preset::from_toml_str("x.toml", &text).unwrap();
         assert_eq!(p.battery_cell.r_cell_ohm, 0.004);
         assert_eq!(p.battery_cell.v_nom, 3.2);
+    }
+
+    #[test]
+    fn dp_view_is_the_preset_without_the_online_sections() {
+        for n in builtin_names() {
+            let p = Preset::load(n).unwrap();
+            let mut full: toml::Table = toml::from_str(&p.to_toml_string()).unwrap();
+            for online in ["mpc", "rules"] {
+                full.remove(online);
+            }
+            let dp: toml::Table = toml::from_str(&p.to_toml_string_for_dp()).unwrap();
+            assert_eq!(dp, full, "{n}: a preset section is missing from the DP view");
+        }
     }
 
     #[test]

@@ -6,6 +6,7 @@ use crate::dp;
 use crate::sim::calibrate::Fit;
 use crate::sim::cycle_report::CycleReport;
 use crate::sim::simulate::RunSummary;
+use crate::sim::strategy::rules_file::RulesFile;
 use crate::sim::strategy::sil::SilStats;
 use crate::sizing::sweep::{CandidateResult, ScenarioResult};
 use crate::sizing::{Candidates, PackPhysicals};
@@ -361,5 +362,48 @@ pub fn dp_text(r: &dp::DpReport) -> String {
             s.over_limit_steps, s.trace_miss_steps
         );
     }
+    t
+}
+
+/// `hess rules extract` / `hess rules show`: the rule table, one line per P_d band.
+pub fn rules_text(r: &RulesFile) -> String {
+    let (s, tb) = (&r.source, &r.table);
+    let mut t = String::new();
+    let _ = writeln!(
+        t,
+        "rules of {} on {} (SC {}, era {}): {} DP samples from SoC_sc,0 {:?}",
+        s.vehicle, s.cycle, s.sc, s.era, s.samples, s.soc_sc0
+    );
+    let _ = writeln!(
+        t,
+        "  u [kW] = offset + slope·P_d per cell (P_d clamped to the cell's fitted range); columns: SoC_sc bands"
+    );
+    let _ = write!(t, "  {:>22}", "P_d band [kW]");
+    for j in 0..tb.n_soc() {
+        let _ = write!(
+            t,
+            " | {:^19}",
+            format!("{:.2}–{:.2}", tb.soc_edges[j], tb.soc_edges[j + 1])
+        );
+    }
+    let _ = writeln!(t);
+    for i in 0..tb.n_p_d() {
+        let _ = write!(
+            t,
+            "  {:>22}",
+            format!("[{:.1}, {:.1})", tb.p_d_edges_kw[i], tb.p_d_edges_kw[i + 1])
+        );
+        for j in 0..tb.n_soc() {
+            let _ = write!(
+                t,
+                " | {:>8.2} {:+.3}·P{}",
+                tb.offset_kw[i][j],
+                tb.slope[i][j],
+                if tb.samples[i][j] == 0 { "*" } else { " " }
+            );
+        }
+        let _ = writeln!(t);
+    }
+    let _ = writeln!(t, "  (* no samples: copied from the nearest SoC band)");
     t
 }

@@ -205,7 +205,7 @@ fn prepare_job(
         fingerprint: fingerprint(&[
             env!("CARGO_PKG_VERSION"),
             "hess-dp-1",
-            &preset.to_toml_string(),
+            &preset.to_toml_string_for_dp(),
             &cycle.to_csv_string(),
             &era,
         ]),

@@ -9,7 +9,7 @@
 use crate::plant::Plant;
 use crate::sim::scenario::ScenarioSpec;
 use crate::sim::simulate::RunResult;
-use crate::sim::strategy::{Observation, Strategy};
+use crate::sim::strategy::{Observation, Strategy, StrategyStats};
 use anyhow::{anyhow, Context, Result};
 use controller::weights::{self, Policy};
 use controller::{Limiter, LimiterConfig, Measurement, Path as CtrlPath, QuantActor};
@@ -128,6 +128,13 @@ impl Strategy for Sil {
         s.soc_window_limited_steps += usize::from(c.active.soc_window);
         s.slew_limited_steps += usize::from(c.active.slew);
         f64::from(c.u_w)
+    }
+
+    fn stats(&self) -> StrategyStats {
+        StrategyStats {
+            limiter: Some(self.stats),
+            ..Default::default()
+        }
     }
 }
 
