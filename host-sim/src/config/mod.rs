@@ -170,6 +170,14 @@ pub struct DpConfig {
     pub soc0: Vec<f64>,
 }
 
+/// The online MPC (MODEL.md §11).
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct MpcConfig {
+    /// Prediction horizon [s] (the paper's footnote 2: 10 s, perfect P_d preview).
+    pub horizon_s: f64,
+}
+
 /// Rule extraction from DP results (MODEL.md §11): the resolution of the rule table.
 #[derive(Debug, Clone, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -243,6 +251,7 @@ pub struct Preset {
     pub prices: Prices,
     pub sizing: Sizing,
     pub dp: DpConfig,
+    pub mpc: MpcConfig,
     pub rules: RulesConfig,
     pub feasibility: Feasibility,
     pub vehicle: VehicleBody,
@@ -324,7 +333,7 @@ impl Preset {
         toml::to_string_pretty(self).unwrap_or_else(|e| format!("# cannot serialise: {e}\n"))
     }
 
-    /// The preset as TOML without the online-strategy section `[rules]`: what a DP
+    /// The preset as TOML without the online-strategy sections `[mpc]` and `[rules]`: what a DP
     /// result depends on (the sizing sweep's fingerprint), so a change of those keys does not
     /// invalidate stored sweep results.
     pub fn to_toml_string_for_dp(&self) -> String {
@@ -490,6 +499,7 @@ impl Preset {
         for (i, x) in dp.soc0.iter().enumerate() {
             v.range(&format!("dp.soc0[{i}]"), *x, s.soc_min, s.soc_max);
         }
+        v.range("mpc.horizon_s", self.mpc.horizon_s, c.ts_s, 1e6);
         v.range("rules.p_d_bands", self.rules.p_d_bands as f64, 1.0, 1000.0);
         v.range("rules.soc_bands", self.rules.soc_bands as f64, 1.0, 1000.0);
         let f = &self.feasibility;
@@ -656,7 +666,10 @@ mod tests {
                 full.remove(online);
             }
             let dp: toml::Table = toml::from_str(&p.to_toml_string_for_dp()).unwrap();
-            assert_eq!(dp, full, "{n}: a preset section is missing from the DP view");
+            assert_eq!(
+                dp, full,
+                "{n}: a preset section is missing from the DP view"
+            );
         }
     }
 

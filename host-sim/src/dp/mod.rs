@@ -35,9 +35,8 @@ impl DpSetup {
     }
 
     pub fn from_scenario(scenario: Scenario) -> DpSetup {
-        let bo = scenario.run(&mut BatteryOnly, scenario.preset.dp.soc_final, true);
         DpSetup {
-            voc_v: bo.outcomes.iter().map(|o| o.voc_v).collect(),
+            voc_v: battery_only_voc(&scenario),
             p_d_w: scenario.demand.p_d_w(),
             scenario,
         }
@@ -52,6 +51,13 @@ impl DpSetup {
             mode,
         )
     }
+}
+
+/// V_oc(k) of the battery-only run of `scenario`'s vehicle (SC mass included): the battery OCV
+/// series the DP's model uses (MODEL.md §10). It follows from the demand P_d alone.
+pub fn battery_only_voc(scenario: &Scenario) -> Vec<f64> {
+    let bo = scenario.run(&mut BatteryOnly, scenario.preset.dp.soc_final, true);
+    bo.outcomes.iter().map(|o| o.voc_v).collect()
 }
 
 /// One DP trajectory from one initial SoC_sc.

@@ -3,9 +3,10 @@
 //! A new strategy is one file implementing [`Strategy`]; the simulation loop is written once
 //! ([`crate::sim::simulate::run`]). Every command line names a strategy with one syntax,
 //! [`StrategySpec`]: `battery-only`, `constant-split=F`, `rules=FILE` ([`rule`]),
-//! `policy=BLOB[:f32|:int]` (the controller crate through [`sil`]) and `dp` (the offline
-//! optimum, replayed).
+//! `mpc[=HORIZON_S]` ([`mpc`]), `policy=BLOB[:f32|:int]` (the controller crate through [`sil`])
+//! and `dp` (the offline optimum, replayed).
 
+pub mod mpc;
 pub mod rule;
 pub mod rules_file;
 pub mod sil;
@@ -55,6 +56,8 @@ pub trait Strategy {
 pub struct StrategyStats {
     /// The controller crate's counters (`policy=`).
     pub limiter: Option<sil::SilStats>,
+    /// The MPC's solve counters and times (`mpc`).
+    pub mpc: Option<mpc::MpcStats>,
 }
 
 /// u = 0: the battery supplies everything.
@@ -111,6 +114,8 @@ pub enum StrategySpec {
     ConstantSplit { fraction: f64 },
     /// The rule table of a rules file ([`rule`]).
     Rules { file: PathBuf },
+    /// The MPC ([`mpc`]); `None`: the preset's `mpc.horizon_s`.
+    Mpc { horizon_s: Option<f64> },
     /// A controller weights blob through SIL ([`sil`]), f32 or integer actor.
     Policy { blob: PathBuf, int: bool },
     /// The DP optimum for the run's initial SoC_sc, replayed (offline: it knows the whole cycle).
@@ -118,7 +123,8 @@ pub enum StrategySpec {
 }
 
 /// The accepted forms, for error messages and `--help`.
-pub const SYNTAX: &str = "battery-only, constant-split=F, rules=FILE, policy=BLOB[:f32|:int] or dp";
+pub const SYNTAX: &str =
+    "battery-only, constant-split=F, rules=FILE, mpc[=HORIZON_S], policy=BLOB[:f32|:int] or dp";
 
 impl std::str::FromStr for StrategySpec {
     type Err = String;
@@ -132,12 +138,18 @@ impl std::str::FromStr for StrategySpec {
         match (name, arg) {
             ("battery-only", None) => Ok(StrategySpec::BatteryOnly),
             ("dp", None) => Ok(StrategySpec::Dp),
+            ("mpc", None) => Ok(StrategySpec::Mpc { horizon_s: None }),
             ("constant-split", Some(f)) => match f.parse::<f64>() {
                 Ok(fraction) if (0.0..=1.0).contains(&fraction) => {
                     Ok(StrategySpec::ConstantSplit { fraction })
                 }
                 Ok(_) => bad("the fraction must lie in [0, 1]".into()),
                 Err(_) => bad(format!("`{f}` is not a number")),
+            },
+            ("mpc", Some(h)) => match h.parse::<f64>() {
+                Ok(x) if x.is_finite() && x > 0.0 => Ok(StrategySpec::Mpc { horizon_s: Some(x) }),
+                Ok(_) => bad("the horizon must be a positive number of seconds".into()),
+                Err(_) => bad(format!("horizon `{h}` is not a number of seconds")),
             },
             ("rules", Some(f)) if !f.is_empty() => Ok(StrategySpec::Rules { file: f.into() }),
             ("policy", Some(b)) if !b.is_empty() => {
@@ -170,6 +182,8 @@ impl fmt::Display for StrategySpec {
             StrategySpec::BatteryOnly => write!(f, "battery-only"),
             StrategySpec::ConstantSplit { fraction } => write!(f, "constant-split={fraction}"),
             StrategySpec::Rules { file } => write!(f, "rules={}", file.display()),
+            StrategySpec::Mpc { horizon_s: None } => write!(f, "mpc"),
+            StrategySpec::Mpc { horizon_s: Some(h) } => write!(f, "mpc={h}"),
             StrategySpec::Policy { blob, int } => {
                 write!(
                     f,
@@ -198,12 +212,12 @@ pub fn parse_list(list: &str) -> Result<Vec<StrategySpec>, String> {
 }
 
 impl StrategySpec {
-    /// Whether the strategy needs the scenario (the DP's whole cycle).
+    /// Whether the strategy needs the scenario (the MPC's P_d preview, the DP's whole cycle).
     pub fn needs_scenario(&self) -> bool {
-        matches!(self, StrategySpec::Dp)
+        matches!(self, StrategySpec::Mpc { .. } | StrategySpec::Dp)
     }
 
-    /// A strategy that needs no scenario (every one but `dp`); files are read and
+    /// A strategy that needs no scenario (every one but `mpc` and `dp`); files are read and
     /// validated here, errors name them.
     pub fn build_standalone(&self) -> Result<Box<dyn Strategy>> {
         Ok(match self {
@@ -220,8 +234,8 @@ impl StrategySpec {
                 };
                 Box::new(sil::Sil::from_file(blob, path)?)
             }
-            StrategySpec::Dp => {
-                bail!("strategy `{self}` needs the scenario (its whole cycle): build it with the scenario")
+            StrategySpec::Mpc { .. } | StrategySpec::Dp => {
+                bail!("strategy `{self}` needs the scenario (its demand preview or whole cycle): build it with the scenario")
             }
         })
     }
@@ -233,6 +247,10 @@ impl StrategySpec {
             bail!("strategy `{self}` needs an SC pack (--sc NsXpY)");
         }
         match self {
+            StrategySpec::Mpc { horizon_s } => Ok(Box::new(mpc::Mpc::new(
+                scen,
+                horizon_s.unwrap_or(scen.preset.mpc.horizon_s),
+            )?)),
             StrategySpec::Dp => {
                 let setup = DpSetup::from_scenario(scen.clone());
                 let (_, mut t) = dp::solve(&setup, &[soc_sc0], KernelMode::Pruned, false)?;
@@ -263,7 +281,7 @@ impl StrategySpec {
 }
 
 /// Parse a `--strategy` value and build a strategy that needs no scenario (see
-/// [`StrategySpec::build_standalone`]; `dp` needs [`StrategySpec::build`]).
+/// [`StrategySpec::build_standalone`]; `mpc` and `dp` need [`StrategySpec::build`]).
 pub fn parse(spec: &str) -> Result<Box<dyn Strategy>, String> {
     spec.parse::<StrategySpec>()?
         .build_standalone()
