@@ -65,6 +65,8 @@ enum Cmd {
         #[command(subcommand)]
         cmd: WeightsCmd,
     },
+    /// Compare strategies on one vehicle + SC pack + cycle: cost split, SoC, capacity loss, gap to DP.
+    Compare(CompareArgs),
     /// Rule-based strategy: extract a rules file from a scenario's DP, or show one (MODEL.md §11).
     Rules {
         #[command(subcommand)]
@@ -351,6 +353,24 @@ struct SizeArgs {
     json: JsonArg,
 }
 
+#[derive(clap::Args)]
+struct CompareArgs {
+    #[command(flatten)]
+    scenario: ScenarioArgs,
+    /// Comma-separated strategies: battery-only, constant-split=F, rules=FILE, mpc[=HORIZON_S],
+    /// policy=BLOB[:f32|:int], dp (battery-only = the vehicle without SC, the reference).
+    #[arg(long, default_value = hess::sim::compare::DEFAULT_STRATEGIES)]
+    strategies: String,
+    /// Initial SC state of charge (checked against the preset's SC window).
+    #[arg(long, visible_alias = "soc-sc0", default_value_t = 0.75)]
+    soc0: f64,
+    /// Write compare.json, compare.csv, compare.md and one trace CSV per strategy here.
+    #[arg(long)]
+    out: Option<PathBuf>,
+    #[command(flatten)]
+    json: JsonArg,
+}
+
 #[derive(Subcommand)]
 enum RulesCmd {
     /// Fit the rule table to the DP optimum of a scenario from every `dp.soc0` and write it (TOML).
@@ -504,6 +524,32 @@ fn dp(a: DpArgs) -> Result<()> {
     )?;
     write_trace(a.output.out.as_deref(), &run)?;
     emit_either(&a.output.json, &r, text::dp_text)
+}
+
+fn compare(a: CompareArgs) -> Result<()> {
+    let specs =
+        hess::sim::strategy::parse_list(&a.strategies).map_err(|e| anyhow!("--strategies: {e}"))?;
+    let inputs = a.scenario.spec(Some(a.soc0)).load()?;
+    let c = hess::sim::compare::compare(&inputs, &specs, a.soc0, a.out.is_some())?;
+    if let Some(dir) = &a.out {
+        write_atomic(
+            &dir.join("compare.json"),
+            serde_json::to_string_pretty(&c)?.as_bytes(),
+        )?;
+        write_atomic(&dir.join("compare.csv"), csv_string(&c.rows)?.as_bytes())?;
+        write_atomic(
+            &dir.join("compare.md"),
+            hess::report::tables::compare_markdown(&c).as_bytes(),
+        )?;
+        for (i, (row, run)) in c.rows.iter().zip(&c.runs).enumerate() {
+            let name = format!(
+                "trace_{i}_{}.csv",
+                hess::sim::compare::file_stem(&row.strategy)
+            );
+            write_atomic(&dir.join(name), csv_string(&run.trace)?.as_bytes())?;
+        }
+    }
+    emit_either(&a.json, &c, text::compare_text)
 }
 
 fn rules(cmd: RulesCmd) -> Result<()> {
@@ -672,6 +718,7 @@ fn run(cli: Cli) -> Result<()> {
         } => calibrate(&target, paper, &json),
         Cmd::Dp(a) => dp(a),
         Cmd::Size(a) => size(a),
+        Cmd::Compare(a) => compare(a),
         Cmd::Rules { cmd } => rules(cmd),
         Cmd::Reproduce {
             out,

@@ -1,6 +1,7 @@
 //! Rules files (MODEL.md §11): `hess rules extract` writes a file that reads back to the same
 //! table, and every malformed file is refused with an error naming the file and the key, a
-//! non-zero exit and no panic, wherever a rules file is read (`rules show`, `--strategy rules=`).
+//! non-zero exit and no panic, wherever a rules file is read (`rules show`, `--strategies rules=`,
+//! `--strategy rules=`).
 
 use hess::sim::strategy::rules_file::RulesFile;
 use std::path::{Path, PathBuf};
@@ -72,6 +73,15 @@ fn assert_refused(dir: &Path, text: &str, needles: &[&str]) {
     let spec = format!("rules={b}");
     for args in [
         vec!["rules", "show", b],
+        vec![
+            "compare",
+            "--vehicle",
+            "sedan",
+            "--sc",
+            "109s1p",
+            "--strategies",
+            &spec,
+        ],
         vec![
             "simulate",
             "--vehicle",

@@ -5,6 +5,7 @@ use crate::config::Preset;
 use crate::cycle::Cycle;
 use crate::dp;
 use crate::paper;
+use crate::sim::compare::Comparison;
 use crate::sizing::sweep::{CandidateResult, ScenarioResult, SocResult};
 use anyhow::Result;
 use serde::Serialize;
@@ -186,6 +187,47 @@ pub fn selection_markdown(rows: &[SelectionRow]) -> String {
             r.paper_cost_reduction_pct,
             r.paper_rank_by_loss,
             if r.paper_on_pareto { "yes" } else { "no" }
+        );
+    }
+    md
+}
+
+/// `hess compare --out`: the comparison as a Markdown table.
+pub fn compare_markdown(c: &Comparison) -> String {
+    let opt = |x: Option<f64>, prec: usize| x.map_or("–".to_string(), |v| format!("{v:.prec$}"));
+    let mut md = format!(
+        "## Strategies on {} / {} (SC {}, era {}, SoC_sc,0 {})\n\n\
+         Operation cost in CNY/100 km split into traction / loss / degradation (MODEL.md §8); \
+         reductions against the battery-only vehicle without SC (cost {:.3}, capacity loss {:.4e} %); \
+         gap relative to the DP optimum{}.\n\n\
+         | strategy | cost | traction | loss | degradation | final SoC_sc | capacity loss % | loss reduction % | cost reduction % | gap to DP % | projected steps | run time s |\n\
+         |---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n",
+        c.vehicle,
+        c.cycle,
+        c.sc,
+        c.era,
+        c.soc_sc0,
+        c.battery_only_cost_per_100km,
+        c.battery_only_capacity_loss_pct,
+        c.dp_cost_per_100km
+            .map_or(" (none: the DP is infeasible from this SoC_sc,0)".to_string(), |d| format!(" ({d:.3})"))
+    );
+    for r in &c.rows {
+        let _ = writeln!(
+            md,
+            "| {} | {:.3} | {:.3} | {:.3} | {:.3} | {} | {:.4e} | {:.1} | {:.1} | {} | {} | {:.3} |",
+            r.strategy,
+            r.cost_per_100km,
+            r.cost_traction_per_100km,
+            r.cost_loss_per_100km,
+            r.cost_degradation_per_100km,
+            opt(r.final_soc_sc, 4),
+            r.capacity_loss_pct,
+            r.capacity_loss_reduction_pct,
+            r.cost_reduction_pct,
+            opt(r.gap_to_dp_pct, 2),
+            r.projected_steps,
+            r.run_time_s
         );
     }
     md

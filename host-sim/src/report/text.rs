@@ -4,6 +4,7 @@
 use crate::config::Preset;
 use crate::dp;
 use crate::sim::calibrate::Fit;
+use crate::sim::compare::Comparison;
 use crate::sim::cycle_report::CycleReport;
 use crate::sim::simulate::RunSummary;
 use crate::sim::strategy::rules_file::RulesFile;
@@ -360,6 +361,90 @@ pub fn dp_text(r: &dp::DpReport) -> String {
             t,
             "  FLAGGED: pack-limit steps {}, trace-miss steps {}",
             s.over_limit_steps, s.trace_miss_steps
+        );
+    }
+    t
+}
+
+/// `hess compare`: one line per strategy, the battery-only reference and the DP gap.
+pub fn compare_text(c: &Comparison) -> String {
+    let mut t = String::new();
+    let _ = writeln!(
+        t,
+        "{} on {} — SC {}, era {}, SoC_sc,0 {}, {:.3} km; CNY/100 km; reductions against the battery-only vehicle without SC",
+        c.vehicle, c.cycle, c.sc, c.era, c.soc_sc0, c.distance_km
+    );
+    let w = c
+        .rows
+        .iter()
+        .map(|r| r.strategy.chars().count())
+        .max()
+        .unwrap_or(0)
+        .max(8);
+    let _ = writeln!(
+        t,
+        "  {:w$} {:>9} {:>9} {:>8} {:>9} {:>8} {:>11} {:>8} {:>8} {:>8} {:>9} {:>8}",
+        "strategy",
+        "cost",
+        "traction",
+        "loss",
+        "degrad.",
+        "SoC_sc,N",
+        "Q_loss %",
+        "Q red.%",
+        "cost r.%",
+        "DP gap%",
+        "projected",
+        "time s"
+    );
+    let opt = |x: Option<f64>, prec: usize| x.map_or("-".to_string(), |v| format!("{v:.prec$}"));
+    for r in &c.rows {
+        let _ = writeln!(
+            t,
+            "  {:w$} {:>9.3} {:>9.3} {:>8.3} {:>9.3} {:>8} {:>11.4e} {:>8.1} {:>8.1} {:>8} {:>9} {:>8.3}",
+            r.strategy,
+            r.cost_per_100km,
+            r.cost_traction_per_100km,
+            r.cost_loss_per_100km,
+            r.cost_degradation_per_100km,
+            opt(r.final_soc_sc, 4),
+            r.capacity_loss_pct,
+            r.capacity_loss_reduction_pct,
+            r.cost_reduction_pct,
+            opt(r.gap_to_dp_pct, 1),
+            r.projected_steps,
+            r.run_time_s
+        );
+        if let (Some(f), Some(a), Some(b), Some(s), Some(sl)) = (
+            r.controller_fault_steps,
+            r.limiter_rating_steps,
+            r.limiter_current_steps,
+            r.limiter_soc_window_steps,
+            r.limiter_slew_steps,
+        ) {
+            let _ = writeln!(
+                t,
+                "  {:w$} controller: {f} fault steps; limits active: rating {a}, SC current {b}, SoC window {s}, slew {sl}",
+                ""
+            );
+        }
+        if let (Some(e), Some(i), Some(m), Some(x)) = (
+            r.mpc_extended_steps,
+            r.mpc_infeasible_steps,
+            r.mpc_solve_mean_ms,
+            r.mpc_solve_max_ms,
+        ) {
+            let _ = writeln!(
+                t,
+                "  {:w$} MPC: solve {m:.3} ms per step (max {x:.3}); horizon extended on {e} steps, no feasible command on {i}",
+                ""
+            );
+        }
+    }
+    if c.dp_cost_per_100km.is_none() {
+        let _ = writeln!(
+            t,
+            "  (no feasible DP trajectory from this SoC_sc,0: no gap to DP)"
         );
     }
     t

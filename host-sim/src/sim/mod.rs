@@ -1,7 +1,8 @@
 //! Running a scenario: the one entry point ([`scenario`]), the simulation loop written once for
 //! every strategy ([`simulate`]), the strategies themselves ([`strategy`], SIL included), the
-//! `Q_ref` calibration and the cycle report.
+//! `Q_ref` calibration, the cycle report and the strategy comparison (`hess compare`).
 pub mod calibrate;
+pub mod compare;
 pub mod cycle_report;
 pub mod scenario;
 pub mod simulate;
