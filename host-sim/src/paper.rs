@@ -115,3 +115,80 @@ pub const TABLE4: [Table4Entry; 4] = [
 pub fn diff_pct(ours: f64, paper: f64) -> f64 {
     100.0 * (ours - paper) / paper
 }
+
+/// One online-strategy row of the paper's Table tab_comp: the paper's operation cost
+/// [CNY/100 km] and final SoC_sc for each of [`SCENARIOS`], in that order.
+#[derive(Debug, Clone, Copy)]
+pub struct PaperMethod {
+    pub method: &'static str,
+    /// The paper's footnote for the row ("" if none).
+    pub note: &'static str,
+    pub per_scenario: [(f64, f64); 6],
+}
+
+/// Table tab_comp: every DP entry ends at SoC_sc 0.75 (the battery-only row has none).
+pub const DP_FINAL_SOC_SC: f64 = 0.75;
+
+/// Table tab_comp, rows Rule, MPC, BC, TD3 and DRL-BC ("operation cost / final SC SoC").
+pub const TAB_COMP: [PaperMethod; 5] = [
+    PaperMethod {
+        method: "Rule",
+        note: "Rules are extracted from the DP results of Sedan/SUV/Bus/Truck (CHTC-D). Results for Truck (Downhill/Uphill) are executed from the CHTC-D rules for simplicity, thus perform worse than battery-only in terms of operation cost and SoC.",
+        per_scenario: [
+            (27.94, 0.85),
+            (27.23, 0.73),
+            (67.02, 0.77),
+            (313.02, 0.74),
+            (289.59, 1.00),
+            (453.64, 0.91),
+        ],
+    },
+    PaperMethod {
+        method: "MPC",
+        note: "MPC has a prediction horizon of 10(s) and perfect DC-side power demand P_d prediction.",
+        per_scenario: [
+            (27.25, 0.75),
+            (30.87, 0.75),
+            (96.98, 0.75),
+            (331.99, 0.75),
+            (294.86, 0.75),
+            (466.34, 0.75),
+        ],
+    },
+    PaperMethod {
+        method: "BC",
+        note: "",
+        per_scenario: [
+            (19.25, 0.77),
+            (23.47, 0.75),
+            (65.58, 0.75),
+            (286.77, 0.75),
+            (264.92, 0.76),
+            (442.94, 0.74),
+        ],
+    },
+    PaperMethod {
+        method: "TD3",
+        note: "",
+        per_scenario: [
+            (23.52, 0.75),
+            (28.46, 0.75),
+            (80.93, 0.75),
+            (310.91, 0.75),
+            (269.05, 0.75),
+            (458.66, 0.75),
+        ],
+    },
+    PaperMethod {
+        method: "DRL-BC",
+        note: "",
+        per_scenario: [
+            (19.24, 0.75),
+            (23.40, 0.75),
+            (65.43, 0.75),
+            (286.44, 0.75),
+            (264.88, 0.75),
+            (442.97, 0.75),
+        ],
+    },
+];

@@ -188,3 +188,58 @@ fn every_strategy_keeps_the_soc_window_on_every_builtin_cycle() {
     // 48 pairs, of which 10 are beyond a motor's n_max (bus: 7, truck: 3)
     assert_eq!(ran, 38);
 }
+
+#[test]
+fn tab_comp_has_our_rule_and_mpc_rows_and_marks_the_untrained_ones_missing() {
+    use hess::report::tables;
+    let dir = tempfile::tempdir().unwrap();
+    let runs = tables::strategy_runs(dir.path()).unwrap();
+    // the rules: one file per vehicle, extracted on its first scenario's cycle
+    for f in [
+        "rules_sedan_cltc_p.toml",
+        "rules_suv_cltc_p.toml",
+        "rules_bus_china_city_bus.toml",
+        "rules_truck_chtc_ht.toml",
+    ] {
+        assert!(dir.path().join(f).is_file(), "{f}");
+    }
+    let rows = tables::tab_comp_rows(&runs);
+    assert_eq!(rows.len(), 6 * 7);
+    for r in &rows {
+        match r.method.as_str() {
+            "Bat-only" | "DP" | "Rule" | "MPC" => {
+                assert_eq!(r.status, "ours", "{} {}", r.scenario, r.method);
+                assert!(r.cost_per_100km.is_some_and(|c| c > 0.0));
+            }
+            _ => {
+                assert_eq!(r.status, "missing", "{} {}", r.scenario, r.method);
+                assert!(r.cost_per_100km.is_none() && r.final_soc_sc.is_none());
+                assert!(r.gap_to_dp_pct.is_none() && r.diff_pct.is_none());
+            }
+        }
+        if r.method == "DP" || r.method == "MPC" {
+            let end = r.final_soc_sc.unwrap();
+            assert!(
+                (end - 0.75).abs() <= 0.001,
+                "{} {}: {end}",
+                r.scenario,
+                r.method
+            );
+        }
+        if r.method == "DP" {
+            assert_eq!(r.gap_to_dp_pct, Some(0.0));
+        }
+    }
+    // the mine cycles run the Truck CHTC rules, as in the paper
+    for r in rows.iter().filter(|r| r.method == "Rule") {
+        let want = if r.vehicle == "truck" {
+            "Truck CHTC"
+        } else {
+            r.scenario.as_str()
+        };
+        assert_eq!(r.rules_from.as_deref(), Some(want));
+    }
+    let md = tables::tab_comp_markdown(&rows);
+    assert!(md.contains("missing (paper 19.25 / 0.77)"), "{md}");
+    assert!(md.contains("| MPC² |") && md.contains("| Rule¹ |"));
+}

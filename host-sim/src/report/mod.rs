@@ -161,6 +161,28 @@ fn battery_only_markdown(rows: &[BatteryOnlyRow]) -> String {
     md
 }
 
+/// The strategy table tab_comp (DP, Rule and MPC ours beside the paper's). Returns the tables to
+/// write (name, text) and the files already written under `out`: the rules files the Rule rows
+/// run from.
+fn strategies(out: &Path) -> Result<(Vec<(String, String)>, Vec<String>)> {
+    let runs = tables::strategy_runs(out)?;
+    let mut written: Vec<String> = Vec::new();
+    for r in &runs {
+        if !written.contains(&r.rules_file) {
+            written.push(r.rules_file.clone());
+        }
+    }
+    let rows = tables::tab_comp_rows(&runs);
+    let texts = vec![
+        ("strategies_tab_comp.csv".to_string(), csv_string(&rows)?),
+        (
+            "strategies_tab_comp.md".to_string(),
+            tables::tab_comp_markdown(&rows),
+        ),
+    ];
+    Ok((texts, written))
+}
+
 /// Files written by [`reproduce`].
 #[derive(Debug, Clone, Serialize)]
 pub struct ReproduceReport {
@@ -231,6 +253,12 @@ pub fn reproduce_with(out: &Path, sizing: bool) -> Result<ReproduceReport> {
     report.push_str(&tables::selection_markdown(&selection));
     report.push_str("\nFigures: fig5_mass_volume.svg (paper Fig. 5), fig6_*.svg (Fig. 6), fig8_*.svg (Fig. 8); per-candidate sweep results under size/.\n");
     put("report.md", report)?;
+    // the strategy table (new files; everything above is unchanged by them)
+    let (texts, written) = strategies(out)?;
+    for (name, text) in texts {
+        put(&name, text)?;
+    }
+    files.extend(written);
     Ok(ReproduceReport {
         out_dir: out.display().to_string(),
         files,

@@ -1,15 +1,19 @@
-//! The paper-comparison tables computed from our runs: the DP row of tab_comp and the selected
-//! SC sizes beside the paper's Table 4 choices, with their Markdown renderings.
+//! The paper-comparison tables computed from our runs: the DP row of tab_comp, the whole strategy
+//! table tab_comp, and the selected SC sizes beside the paper's Table 4 choices, with their
+//! Markdown renderings.
 
 use crate::config::Preset;
 use crate::cycle::Cycle;
 use crate::dp;
 use crate::paper;
-use crate::sim::compare::Comparison;
+use crate::sim::compare::{self, Comparison};
+use crate::sim::scenario::ScenarioSpec;
+use crate::sim::strategy::{rule, StrategySpec};
 use crate::sizing::sweep::{CandidateResult, ScenarioResult, SocResult};
-use anyhow::Result;
+use anyhow::{Context, Result};
 use serde::Serialize;
 use std::fmt::Write as _;
+use std::path::Path;
 
 /// One scenario of the DP row of the paper's strategy table (tab_comp): the DP at the paper's
 /// Table 4 size from SoC_sc 0.75, re-simulated, beside the paper's DP cost.
@@ -230,5 +234,261 @@ pub fn compare_markdown(c: &Comparison) -> String {
             r.run_time_s
         );
     }
+    md
+}
+
+/// The strategies of tab_comp we compute, in row order after Bat-only and DP.
+pub const ONLINE_METHODS: [&str; 2] = ["Rule", "MPC"];
+
+/// One paper scenario's strategy runs: battery-only (no SC), DP, Rule and MPC from SoC_sc 0.75 at
+/// the paper's Table 4 size, rows in that order.
+#[derive(Debug, Clone)]
+pub struct StrategyRuns {
+    pub scenario: &'static paper::PaperScenario,
+    /// The scenario whose DP the rules were extracted from (label), and the rules file's name.
+    pub rules_from: String,
+    pub rules_file: String,
+    pub comparison: Comparison,
+}
+
+/// The scenario whose DP gives a scenario's rules: the first scenario of the same vehicle, i.e.
+/// its own cycle, except the Truck's mine cycles, which reuse the Truck CHTC rules (`chtc_ht`, our
+/// stand-in for CHTC-D), as the paper does (tab_comp footnote 1).
+pub fn rules_scenario(s: &paper::PaperScenario) -> &'static paper::PaperScenario {
+    paper::SCENARIOS
+        .iter()
+        .find(|x| x.vehicle == s.vehicle)
+        .unwrap_or(&paper::SCENARIOS[0])
+}
+
+/// Extract the rules of every vehicle into `rules_dir` (`rules_<vehicle>_<cycle>.toml`) and run
+/// battery-only, DP, Rule and MPC on the six paper scenarios (traces recorded for the figures).
+pub fn strategy_runs(rules_dir: &Path) -> Result<Vec<StrategyRuns>> {
+    let mut out = Vec::new();
+    for s in &paper::SCENARIOS {
+        let src = rules_scenario(s);
+        let name = format!("rules_{}_{}.toml", src.vehicle, src.cycle);
+        let file = rules_dir.join(&name);
+        if std::ptr::eq(src, s) {
+            let inputs = ScenarioSpec {
+                vehicle: src.vehicle,
+                cycle: Some(src.cycle),
+                sc: Some(src.paper_sc),
+                ..Default::default()
+            }
+            .load()?;
+            rule::extract(&inputs)
+                .with_context(|| format!("rules of {}", src.label))?
+                .write(&file)?;
+        }
+        let inputs = ScenarioSpec {
+            vehicle: s.vehicle,
+            cycle: Some(s.cycle),
+            sc: Some(s.paper_sc),
+            ..Default::default()
+        }
+        .load()?;
+        let soc0 = inputs.preset.dp.soc_final;
+        let specs = [
+            StrategySpec::BatteryOnly,
+            StrategySpec::Dp,
+            StrategySpec::Rules { file },
+            StrategySpec::Mpc { horizon_s: None },
+        ];
+        let comparison = compare::compare(&inputs, &specs, soc0, true)
+            .with_context(|| format!("strategies on {}", s.label))?;
+        out.push(StrategyRuns {
+            scenario: s,
+            rules_from: src.label.into(),
+            rules_file: name,
+            comparison,
+        });
+    }
+    Ok(out)
+}
+
+/// One cell of tab_comp: a method on a scenario, ours (when we have the strategy) beside the
+/// paper's.
+#[derive(Debug, Clone, Serialize)]
+pub struct TabCompRow {
+    pub scenario: String,
+    pub vehicle: String,
+    pub cycle: String,
+    pub paper_cycle: String,
+    pub stand_in: bool,
+    pub sc: String,
+    pub method: String,
+    /// "ours", or "missing" (no trained policy shipped: never filled in).
+    pub status: String,
+    /// For Rule: the scenario whose DP the rules come from.
+    pub rules_from: Option<String>,
+    pub cost_per_100km: Option<f64>,
+    pub final_soc_sc: Option<f64>,
+    pub cost_traction_per_100km: Option<f64>,
+    pub cost_loss_per_100km: Option<f64>,
+    pub cost_degradation_per_100km: Option<f64>,
+    pub capacity_loss_pct: Option<f64>,
+    pub capacity_loss_reduction_pct: Option<f64>,
+    pub cost_reduction_pct: Option<f64>,
+    pub gap_to_dp_pct: Option<f64>,
+    pub paper_cost_per_100km: f64,
+    pub paper_final_soc_sc: Option<f64>,
+    /// (ours − paper) / paper [%].
+    pub diff_pct: Option<f64>,
+    pub paper_gap_to_dp_pct: f64,
+}
+
+/// tab_comp in long form: for every scenario the rows Bat-only, DP, Rule, MPC, BC, TD3, DRL-BC.
+pub fn tab_comp_rows(runs: &[StrategyRuns]) -> Vec<TabCompRow> {
+    let mut rows = Vec::new();
+    for (si, r) in runs.iter().enumerate() {
+        let s = r.scenario;
+        let paper_rows: Vec<(&str, f64, Option<f64>)> = [
+            ("Bat-only", s.battery_only_cost_per_100km, None),
+            ("DP", s.dp_cost_per_100km, Some(paper::DP_FINAL_SOC_SC)),
+        ]
+        .into_iter()
+        .chain(paper::TAB_COMP.iter().map(|m| {
+            let (c, soc) = m.per_scenario[si];
+            (m.method, c, Some(soc))
+        }))
+        .collect();
+        for (i, (method, paper_cost, paper_soc)) in paper_rows.into_iter().enumerate() {
+            // our rows of the comparison are battery-only, DP, Rule, MPC: the first four methods
+            let ours = r.comparison.rows.get(i).filter(|_| i < 4);
+            rows.push(TabCompRow {
+                scenario: s.label.into(),
+                vehicle: s.vehicle.into(),
+                cycle: s.cycle.into(),
+                paper_cycle: s.paper_cycle.into(),
+                stand_in: s.stand_in,
+                sc: s.paper_sc.into(),
+                method: method.into(),
+                status: if ours.is_some() { "ours" } else { "missing" }.into(),
+                rules_from: (method == "Rule").then(|| r.rules_from.clone()),
+                cost_per_100km: ours.map(|o| o.cost_per_100km),
+                final_soc_sc: ours.and_then(|o| o.final_soc_sc),
+                cost_traction_per_100km: ours.map(|o| o.cost_traction_per_100km),
+                cost_loss_per_100km: ours.map(|o| o.cost_loss_per_100km),
+                cost_degradation_per_100km: ours.map(|o| o.cost_degradation_per_100km),
+                capacity_loss_pct: ours.map(|o| o.capacity_loss_pct),
+                capacity_loss_reduction_pct: ours.map(|o| o.capacity_loss_reduction_pct),
+                cost_reduction_pct: ours.map(|o| o.cost_reduction_pct),
+                gap_to_dp_pct: ours.and_then(|o| o.gap_to_dp_pct),
+                paper_cost_per_100km: paper_cost,
+                paper_final_soc_sc: paper_soc,
+                diff_pct: ours.map(|o| paper::diff_pct(o.cost_per_100km, paper_cost)),
+                paper_gap_to_dp_pct: paper::diff_pct(paper_cost, s.dp_cost_per_100km),
+            });
+        }
+    }
+    rows
+}
+
+/// tab_comp as Markdown: the paper's layout (method × scenario, "cost / final SoC_sc") with ours
+/// beside the paper's, then the gaps to the DP and the notes.
+pub fn tab_comp_markdown(rows: &[TabCompRow]) -> String {
+    let scenarios: Vec<&TabCompRow> = rows.iter().filter(|r| r.method == "Bat-only").collect();
+    let methods: Vec<&str> = rows
+        .iter()
+        .filter(|r| r.scenario == scenarios[0].scenario)
+        .map(|r| r.method.as_str())
+        .collect();
+    let cell = |scen: &str, method: &str| {
+        rows.iter()
+            .find(|r| r.scenario == scen && r.method == method)
+    };
+    let soc = |x: Option<f64>, prec: usize| x.map_or("–".to_string(), |v| format!("{v:.prec$}"));
+    let mut md = String::from(
+        "## Strategy comparison of the six scenarios (paper Table tab_comp)\n\n\
+         Operation cost [CNY/100 km] / final SoC_sc, **ours** beside the paper's, at the paper's Table 4 SC sizes \
+         from SoC_sc 0.75, 2026 prices. Bat-only is the vehicle without SC. *Stand-in*: our cycle replaces the \
+         paper's (MODEL.md §14), so its paper value is for another cycle. BC, TD3 and DRL-BC need trained \
+         policies, which are not shipped yet: those rows are marked missing, never filled in.\n\n| method |",
+    );
+    for s in &scenarios {
+        let _ = write!(
+            md,
+            " {}{} ({}) |",
+            s.scenario,
+            if s.stand_in { " (stand-in)" } else { "" },
+            s.sc
+        );
+    }
+    md.push_str("\n|---|");
+    md.push_str(&"---|".repeat(scenarios.len()));
+    md.push('\n');
+    for m in &methods {
+        let label = match *m {
+            "Rule" => "Rule¹",
+            "MPC" => "MPC²",
+            x => x,
+        };
+        let _ = write!(md, "| {label} |");
+        for s in &scenarios {
+            let Some(c) = cell(&s.scenario, m) else {
+                md.push_str(" |");
+                continue;
+            };
+            let paper = format!(
+                "paper {:.2} / {}",
+                c.paper_cost_per_100km,
+                soc(c.paper_final_soc_sc, 2)
+            );
+            match c.cost_per_100km {
+                Some(ours) => {
+                    let _ = write!(
+                        md,
+                        " **{ours:.2} / {}** ({paper}) |",
+                        soc(c.final_soc_sc, 3)
+                    );
+                }
+                None => {
+                    let _ = write!(md, " missing ({paper}) |");
+                }
+            }
+        }
+        md.push('\n');
+    }
+    md.push_str(
+        "\n### Gap to the DP and reductions against battery-only\n\n\
+         Gap = (cost − DP cost) / DP cost, ours against our DP, the paper's against its DP.\n\n\
+         | scenario | method | gap to DP ours % | paper % | cost reduction % | capacity-loss reduction % | final SoC_sc | rules from |\n\
+         |---|---|---:|---:|---:|---:|---:|---|\n",
+    );
+    for r in rows
+        .iter()
+        .filter(|r| r.status == "ours" && r.method != "Bat-only")
+    {
+        let _ = writeln!(
+            md,
+            "| {} | {} | {} | {:.1} | {} | {} | {} | {} |",
+            r.scenario,
+            r.method,
+            soc(r.gap_to_dp_pct, 1),
+            r.paper_gap_to_dp_pct,
+            soc(r.cost_reduction_pct, 1),
+            soc(r.capacity_loss_reduction_pct, 1),
+            soc(r.final_soc_sc, 4),
+            r.rules_from.as_deref().unwrap_or("")
+        );
+    }
+    let _ = write!(
+        md,
+        "\n¹ {}\n\
+         Ours: `hess rules extract` on the scenario's own cycle ({}); each Truck mine cycle runs the Truck CHTC \
+         rules (`chtc_ht`, our stand-in for CHTC-D), as the paper does. Method: {}.\n\n\
+         ² {} Ours: an exact DP on the DP's grid over the 10 s window, re-solved every step, with the DP's terminal \
+         band 0.75 ± 0.001 at the window's end (`mpc.horizon_s`).\n",
+        paper::TAB_COMP[0].note,
+        ["sedan", "suv", "bus", "truck"]
+            .iter()
+            .filter_map(|v| rows.iter().find(|r| r.vehicle == *v && r.method == "Rule"))
+            .map(|r| r.rules_from.clone().unwrap_or_default())
+            .collect::<Vec<_>>()
+            .join(", "),
+        rule::METHOD,
+        paper::TAB_COMP[1].note
+    );
     md
 }

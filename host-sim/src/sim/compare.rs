@@ -168,7 +168,7 @@ pub fn compare(
     for r in &mut rows {
         r.capacity_loss_reduction_pct = reduction_pct(r.capacity_loss_pct, base.capacity_loss_pct);
         r.cost_reduction_pct = reduction_pct(r.cost_per_100km, base.cost_per_100km);
-        r.gap_to_dp_pct = dp_cost.map(|d| -reduction_pct(r.cost_per_100km, d));
+        r.gap_to_dp_pct = dp_cost.map(|d| 100.0 * (r.cost_per_100km - d) / d);
     }
     Ok(Comparison {
         vehicle: inputs.preset.name.clone(),

@@ -28,8 +28,8 @@ use anyhow::{bail, Result};
 
 /// How the table is fitted (written into every rules file).
 pub const METHOD: &str = "least squares u = a + b*P_d per cell of (P_d band, SoC_sc band) over the DP-optimal \
-    (P_d, SoC_sc, u) of the trajectories from soc_sc0; P_d band edges at equal quantiles plus 0, equal SoC_sc bands; \
-    P_d clamped to the cell's fitted range; empty cells copy the nearest SoC band";
+    (P_d, SoC_sc, u) of the trajectories from soc_sc0; P_d band edges at equal quantiles plus 0 (empty bands merged), equal SoC_sc \
+    bands; P_d clamped to the cell's fitted range; empty cells copy the nearest SoC band";
 
 /// One DP decision: demand, SC state at the start of the step, optimal command.
 #[derive(Debug, Clone, Copy)]
