@@ -190,7 +190,7 @@ fn every_strategy_keeps_the_soc_window_on_every_builtin_cycle() {
 }
 
 #[test]
-fn tab_comp_has_our_rule_and_mpc_rows_and_marks_the_untrained_ones_missing() {
+fn tab_comp_and_figures_9_to_11() {
     use hess::report::tables;
     let dir = tempfile::tempdir().unwrap();
     let runs = tables::strategy_runs(dir.path()).unwrap();
@@ -242,4 +242,72 @@ fn tab_comp_has_our_rule_and_mpc_rows_and_marks_the_untrained_ones_missing() {
     let md = tables::tab_comp_markdown(&rows);
     assert!(md.contains("missing (paper 19.25 / 0.77)"), "{md}");
     assert!(md.contains("| MPC² |") && md.contains("| Rule¹ |"));
+    // Figs. 9–11 from the same runs (rows: battery-only, DP, Rule, MPC)
+    use hess::report::figures::{self, CostBar, Labelled};
+    fn lab<'a>(c: &'a hess::sim::compare::Comparison, i: usize, label: &'a str) -> Labelled<'a> {
+        Labelled {
+            label,
+            trace: &c.runs[i].trace,
+        }
+    }
+    let c = &runs[2].comparison;
+    let f9 = dir.path().join("fig9.svg");
+    figures::fig9(
+        &lab(c, 3, "MPC"),
+        &c.runs[1].trace,
+        &[lab(c, 3, "MPC"), lab(c, 2, "Rule")],
+        "Bus",
+        &f9,
+    )
+    .unwrap();
+    let panels10: Vec<_> = runs
+        .iter()
+        .map(|r| {
+            let c = &r.comparison;
+            (
+                r.scenario.label.to_string(),
+                vec![lab(c, 0, "battery-only"), lab(c, 3, "MPC"), lab(c, 1, "DP")],
+            )
+        })
+        .collect();
+    let f10 = dir.path().join("fig10.svg");
+    figures::fig10(&panels10, &f10).unwrap();
+    let panels11: Vec<_> = runs
+        .iter()
+        .map(|r| {
+            let bars = r
+                .comparison
+                .rows
+                .iter()
+                .map(|row| CostBar {
+                    label: row.strategy.clone(),
+                    traction: row.cost_traction_per_100km,
+                    loss: row.cost_loss_per_100km,
+                    degradation: row.cost_degradation_per_100km,
+                })
+                .collect();
+            (r.scenario.label.to_string(), bars)
+        })
+        .collect();
+    let f11 = dir.path().join("fig11.svg");
+    figures::fig11(&panels11, &f11).unwrap();
+    for (f, needles) in [
+        (
+            &f9,
+            vec!["Fig. 9", "MPC power split", "DP power split", "Rule"],
+        ),
+        (&f10, vec!["Fig. 10", "Truck Uphill", "battery-only"]),
+        (&f11, vec!["Fig. 11", "degradation", "battery-only"]),
+    ] {
+        let svg = std::fs::read_to_string(f).unwrap();
+        assert!(svg.starts_with("<svg"), "{}", f.display());
+        for n in needles {
+            assert!(svg.contains(n), "{}: no `{n}`", f.display());
+        }
+    }
+    // Fig. 11 labels each bar with its total cost
+    let svg11 = std::fs::read_to_string(&f11).unwrap();
+    let dp_total = format!("{:.2}", runs[0].comparison.rows[1].cost_per_100km);
+    assert!(svg11.contains(&dp_total), "no total {dp_total}");
+    assert!(figures::fig11(&[], &f11).is_err());
 }

@@ -1,6 +1,8 @@
 //! SVG figures (plotters): paper Fig. 5 (mass and volume of the SC candidates), Fig. 6 (capacity
-//! loss and SC cost against total cells for the three initial SoC) and Fig. 8 (DP power split and
-//! SoC trajectories). Each figure is rendered into memory and written atomically.
+//! loss and SC cost against total cells for the three initial SoC), Fig. 8 (DP power split and
+//! SoC trajectories), Fig. 9 (an online strategy's power split and SoC beside the DP's), Fig. 10
+//! (capacity-loss trajectories per strategy) and Fig. 11 (stacked cost split per strategy). Each
+//! figure is rendered into memory and written atomically.
 
 use crate::config::Preset;
 use crate::io::atomic::write_atomic;
@@ -9,6 +11,7 @@ use crate::sizing::sweep::ScenarioResult;
 use crate::sizing::{candidate_configs, pack_physicals};
 use anyhow::{anyhow, Result};
 use plotters::prelude::*;
+use plotters::style::text_anchor::{HPos, Pos, VPos};
 use std::path::Path;
 
 fn pe<E: std::fmt::Debug>(e: E) -> anyhow::Error {
@@ -319,4 +322,284 @@ where
         .draw()
         .map_err(pe)?;
     Ok(())
+}
+
+/// A strategy's trace under its label, for the strategy figures.
+pub struct Labelled<'a> {
+    pub label: &'a str,
+    pub trace: &'a [TraceRow],
+}
+
+/// (t, kW) of P_d, P_bat and the SC's bus-side power of a trace.
+fn power_split(trace: &[TraceRow]) -> [(&'static str, Vec<(f64, f64)>); 3] {
+    let kw = |w: f64| w / 1000.0;
+    [
+        (
+            "P_d",
+            trace.iter().map(|r| (r.time_s, kw(r.p_d_w))).collect(),
+        ),
+        (
+            "P_bat",
+            trace.iter().map(|r| (r.time_s, kw(r.p_bat_w))).collect(),
+        ),
+        (
+            "SC to bus (P_d − P_bat)",
+            trace
+                .iter()
+                .map(|r| (r.time_s, kw(r.p_d_w - r.shortfall_w - r.p_bat_w)))
+                .collect(),
+        ),
+    ]
+}
+
+/// Paper Fig. 9 for one scenario: an online strategy's power split above the DP's, and SoC_sc of
+/// the DP and every online strategy given.
+pub fn fig9(
+    online: &Labelled<'_>,
+    dp: &[TraceRow],
+    soc_of: &[Labelled<'_>],
+    title: &str,
+    path: &Path,
+) -> Result<()> {
+    if online.trace.is_empty() || dp.is_empty() {
+        return Err(anyhow!("fig9: empty trace"));
+    }
+    let t1 = dp.last().map_or(1.0, |r| r.time_s + 1.0);
+    let soc: Vec<(&str, Vec<(f64, f64)>)> = std::iter::once(Labelled {
+        label: "DP",
+        trace: dp,
+    })
+    .chain(soc_of.iter().map(|l| Labelled {
+        label: l.label,
+        trace: l.trace,
+    }))
+    .map(|l| {
+        (
+            l.label,
+            l.trace.iter().map(|r| (r.time_s, r.soc_sc)).collect(),
+        )
+    })
+    .collect();
+    let mut svg = String::new();
+    {
+        let root = SVGBackend::with_string(&mut svg, (1200, 1100)).into_drawing_area();
+        root.fill(&WHITE).map_err(pe)?;
+        let (top, rest) = root.split_vertically(400);
+        let (middle, bottom) = rest.split_vertically(380);
+        for (area, label, trace) in [(&top, online.label, online.trace), (&middle, "DP", dp)] {
+            let caption = if label == "DP" {
+                "DP power split (offline optimum)".to_string()
+            } else {
+                format!("Fig. 9: {title} — {label} power split (online)")
+            };
+            let p = Panel {
+                caption,
+                caption_px: if label == "DP" { 16 } else { 18 },
+                y_desc: "power [kW]",
+                palette_offset: 0,
+                stroke: 1,
+                legend: SeriesLabelPosition::UpperRight,
+            };
+            time_panel(area, p, t1, &power_split(trace))?;
+        }
+        let p = Panel {
+            caption: "SC state of charge".into(),
+            caption_px: 16,
+            y_desc: "SoC_sc",
+            palette_offset: 3,
+            stroke: 2,
+            legend: SeriesLabelPosition::LowerRight,
+        };
+        if 3 + soc.len() > PALETTE.len() {
+            return Err(anyhow!("fig9: at most {} SoC curves", PALETTE.len() - 3));
+        }
+        time_panel(&bottom, p, t1, &soc)?;
+        root.present().map_err(pe)?;
+    }
+    write_atomic(path, svg.as_bytes())
+}
+
+/// Paper Fig. 10: battery capacity loss over the cycle [%] of each strategy, one panel per
+/// scenario (`panels`: title and the strategies' traces).
+pub fn fig10(panels: &[(String, Vec<Labelled<'_>>)], path: &Path) -> Result<()> {
+    if panels.is_empty() {
+        return Err(anyhow!("fig10: no scenario"));
+    }
+    let cols = 2;
+    let rows = panels.len().div_ceil(cols);
+    let mut svg = String::new();
+    {
+        let root =
+            SVGBackend::with_string(&mut svg, (1200, 60 + 360 * rows as u32)).into_drawing_area();
+        root.fill(&WHITE).map_err(pe)?;
+        let (head, body) = root.split_vertically(50);
+        head.draw(&Text::new(
+            "Fig. 10: battery capacity loss over the cycle, SoC_sc,0 = 0.75",
+            (20, 15),
+            ("sans-serif", 20).into_font(),
+        ))
+        .map_err(pe)?;
+        let areas = body.split_evenly((rows, cols));
+        for ((title, series), area) in panels.iter().zip(areas.iter()) {
+            let lines: Vec<(&str, Vec<(f64, f64)>)> = series
+                .iter()
+                .map(|l| {
+                    let mut q = 0.0;
+                    let pts = l
+                        .trace
+                        .iter()
+                        .map(|r| {
+                            q += r.dq_loss * 100.0;
+                            (r.time_s + 1.0, q)
+                        })
+                        .collect();
+                    (l.label, pts)
+                })
+                .collect();
+            let t1 = lines
+                .iter()
+                .flat_map(|(_, p)| p.last().map(|q| q.0))
+                .fold(1.0, f64::max);
+            let (_, y1) = range(lines.iter().flat_map(|(_, p)| p.iter().map(|q| q.1)));
+            let mut chart = ChartBuilder::on(area)
+                .caption(title, ("sans-serif", 16))
+                .margin(10)
+                .x_label_area_size(35)
+                .y_label_area_size(80)
+                .build_cartesian_2d(0.0..t1, 0.0..y1)
+                .map_err(pe)?;
+            chart
+                .configure_mesh()
+                .x_desc("time [s]")
+                .y_desc("capacity loss [%]")
+                .y_label_formatter(&|v| format!("{v:.1e}"))
+                .draw()
+                .map_err(pe)?;
+            for (k, (name, pts)) in lines.iter().enumerate() {
+                let c = PALETTE[k % PALETTE.len()];
+                chart
+                    .draw_series(LineSeries::new(pts.iter().copied(), c.stroke_width(2)))
+                    .map_err(pe)?
+                    .label(*name)
+                    .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], c));
+            }
+            chart
+                .configure_series_labels()
+                .position(SeriesLabelPosition::UpperLeft)
+                .background_style(WHITE.mix(0.85))
+                .border_style(BLACK)
+                .draw()
+                .map_err(pe)?;
+        }
+        root.present().map_err(pe)?;
+    }
+    write_atomic(path, svg.as_bytes())
+}
+
+/// One stacked bar of Fig. 11: a strategy's operation cost split [CNY/100 km].
+pub struct CostBar {
+    pub label: String,
+    pub traction: f64,
+    pub loss: f64,
+    pub degradation: f64,
+}
+
+/// Paper Fig. 11: the operation cost of each strategy stacked as traction + loss + degradation,
+/// one panel per scenario.
+pub fn fig11(panels: &[(String, Vec<CostBar>)], path: &Path) -> Result<()> {
+    if panels.is_empty() || panels.iter().any(|(_, b)| b.is_empty()) {
+        return Err(anyhow!("fig11: no bars"));
+    }
+    let cols = 3;
+    let rows = panels.len().div_ceil(cols);
+    let parts: [(&str, RGBColor); 3] = [
+        ("traction", PALETTE[0]),
+        ("loss", PALETTE[1]),
+        ("degradation", PALETTE[3]),
+    ];
+    let mut svg = String::new();
+    {
+        let root =
+            SVGBackend::with_string(&mut svg, (1300, 60 + 420 * rows as u32)).into_drawing_area();
+        root.fill(&WHITE).map_err(pe)?;
+        let (head, body) = root.split_vertically(50);
+        head.draw(&Text::new(
+            "Fig. 11: operation cost split per strategy [CNY/100 km], SoC_sc,0 = 0.75",
+            (20, 15),
+            ("sans-serif", 20).into_font(),
+        ))
+        .map_err(pe)?;
+        let areas = body.split_evenly((rows, cols));
+        for ((title, bars), area) in panels.iter().zip(areas.iter()) {
+            let top = bars
+                .iter()
+                .map(|b| b.traction.max(0.0) + b.loss.max(0.0) + b.degradation.max(0.0))
+                .fold(0.0, f64::max)
+                * 1.5;
+            let n = bars.len();
+            let names: Vec<String> = bars.iter().map(|b| b.label.clone()).collect();
+            let mut chart = ChartBuilder::on(area)
+                .caption(title, ("sans-serif", 16))
+                .margin(10)
+                .x_label_area_size(35)
+                .y_label_area_size(60)
+                // an inclusive discrete range: 0..n−1 gives the n segments of the n bars
+                .build_cartesian_2d((0..n - 1).into_segmented(), 0.0..top.max(1e-9))
+                .map_err(pe)?;
+            chart
+                .configure_mesh()
+                .disable_x_mesh()
+                .x_labels(n)
+                .x_label_formatter(&|v| match v {
+                    SegmentValue::CenterOf(i) => names.get(*i).cloned().unwrap_or_default(),
+                    _ => String::new(),
+                })
+                .y_desc("CNY/100 km")
+                .draw()
+                .map_err(pe)?;
+            for (k, (part, colour)) in parts.iter().enumerate() {
+                let rects = bars.iter().enumerate().map(|(i, b)| {
+                    let vals = [b.traction, b.loss, b.degradation];
+                    let y0: f64 = vals[..k].iter().map(|v| v.max(0.0)).sum();
+                    let y1 = y0 + vals[k].max(0.0);
+                    let mut r = Rectangle::new(
+                        [
+                            (SegmentValue::Exact(i), y0),
+                            (SegmentValue::Exact(i + 1), y1),
+                        ],
+                        colour.filled(),
+                    );
+                    r.set_margin(0, 0, 18, 18);
+                    r
+                });
+                chart
+                    .draw_series(rects)
+                    .map_err(pe)?
+                    .label(*part)
+                    .legend(move |(x, y)| {
+                        Rectangle::new([(x, y - 5), (x + 12, y + 5)], colour.filled())
+                    });
+            }
+            chart
+                .draw_series(bars.iter().enumerate().map(|(i, b)| {
+                    let total = b.traction + b.loss + b.degradation;
+                    Text::new(
+                        format!("{total:.2}"),
+                        (SegmentValue::CenterOf(i), total.max(0.0) + top * 0.01),
+                        TextStyle::from(("sans-serif", 13).into_font())
+                            .pos(Pos::new(HPos::Center, VPos::Bottom)),
+                    )
+                }))
+                .map_err(pe)?;
+            chart
+                .configure_series_labels()
+                .position(SeriesLabelPosition::UpperRight)
+                .background_style(WHITE.mix(0.85))
+                .border_style(BLACK)
+                .draw()
+                .map_err(pe)?;
+        }
+        root.present().map_err(pe)?;
+    }
+    write_atomic(path, svg.as_bytes())
 }

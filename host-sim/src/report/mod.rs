@@ -161,9 +161,9 @@ fn battery_only_markdown(rows: &[BatteryOnlyRow]) -> String {
     md
 }
 
-/// The strategy table tab_comp (DP, Rule and MPC ours beside the paper's). Returns the tables to
-/// write (name, text) and the files already written under `out`: the rules files the Rule rows
-/// run from.
+/// The strategy table tab_comp (DP, Rule and MPC ours beside the paper's) and Figs. 9–11. Returns
+/// the tables to write (name, text) and the files already written under `out`: the rules files
+/// the Rule rows run from, then the figures.
 fn strategies(out: &Path) -> Result<(Vec<(String, String)>, Vec<String>)> {
     let runs = tables::strategy_runs(out)?;
     let mut written: Vec<String> = Vec::new();
@@ -180,6 +180,55 @@ fn strategies(out: &Path) -> Result<(Vec<(String, String)>, Vec<String>)> {
             tables::tab_comp_markdown(&rows),
         ),
     ];
+    // comparison rows: battery-only, DP, Rule, MPC (tables::strategy_runs)
+    const LABELS: [&str; 4] = ["battery-only", "DP", "Rule", "MPC"];
+    let label = |i: usize| LABELS[i];
+    fn labelled(c: &crate::sim::compare::Comparison, i: usize) -> figures::Labelled<'_> {
+        figures::Labelled {
+            label: LABELS[i],
+            trace: &c.runs[i].trace,
+        }
+    }
+    let mut fig10 = Vec::new();
+    let mut fig11 = Vec::new();
+    for r in &runs {
+        let (s, c) = (r.scenario, &r.comparison);
+        let title = format!("{} (SC {})", s.label, s.paper_sc);
+        let name = format!("fig9_{}_{}.svg", s.vehicle, s.cycle);
+        figures::fig9(
+            &labelled(c, 3),
+            &c.runs[1].trace,
+            &[labelled(c, 3), labelled(c, 2)],
+            &title,
+            &out.join(&name),
+        )?;
+        written.push(name);
+        fig10.push((title.clone(), (0..4).map(|i| labelled(c, i)).collect()));
+        fig11.push((
+            title,
+            c.rows
+                .iter()
+                .enumerate()
+                .map(|(i, row)| figures::CostBar {
+                    label: label(i).into(),
+                    traction: row.cost_traction_per_100km,
+                    loss: row.cost_loss_per_100km,
+                    degradation: row.cost_degradation_per_100km,
+                })
+                .collect(),
+        ));
+    }
+    for (name, draw) in [
+        ("fig10_capacity_loss.svg", 10),
+        ("fig11_cost_split.svg", 11),
+    ] {
+        if draw == 10 {
+            figures::fig10(&fig10, &out.join(name))?;
+        } else {
+            figures::fig11(&fig11, &out.join(name))?;
+        }
+        written.push(name.into());
+    }
     Ok((texts, written))
 }
 
@@ -253,7 +302,7 @@ pub fn reproduce_with(out: &Path, sizing: bool) -> Result<ReproduceReport> {
     report.push_str(&tables::selection_markdown(&selection));
     report.push_str("\nFigures: fig5_mass_volume.svg (paper Fig. 5), fig6_*.svg (Fig. 6), fig8_*.svg (Fig. 8); per-candidate sweep results under size/.\n");
     put("report.md", report)?;
-    // the strategy table (new files; everything above is unchanged by them)
+    // the strategy table and Figs. 9–11 (new files; everything above is unchanged by them)
     let (texts, written) = strategies(out)?;
     for (name, text) in texts {
         put(&name, text)?;
