@@ -161,10 +161,13 @@ fn battery_only_markdown(rows: &[BatteryOnlyRow]) -> String {
     md
 }
 
+/// Tables to write (name, text), and files already written.
+type StrategyFiles = (Vec<(String, String)>, Vec<String>);
+
 /// The strategy table tab_comp (DP, Rule and MPC ours beside the paper's) and Figs. 9–11. Returns
 /// the tables to write (name, text) and the files already written under `out`: the rules files
 /// the Rule rows run from, then the figures.
-fn strategies(out: &Path) -> Result<(Vec<(String, String)>, Vec<String>)> {
+fn strategies(out: &Path) -> Result<StrategyFiles> {
     let runs = tables::strategy_runs(out)?;
     let mut written: Vec<String> = Vec::new();
     for r in &runs {

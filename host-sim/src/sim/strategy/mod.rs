@@ -235,7 +235,7 @@ impl StrategySpec {
                 Box::new(sil::Sil::from_file(blob, path)?)
             }
             StrategySpec::Mpc { .. } | StrategySpec::Dp => {
-                bail!("strategy `{self}` needs the scenario (its demand preview or whole cycle): build it with the scenario")
+                bail!("strategy `{self}` needs the whole scenario (the P_d preview or the whole cycle) and cannot run here; `hess compare --strategies {self}` runs it")
             }
         })
     }

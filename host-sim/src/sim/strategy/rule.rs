@@ -76,7 +76,8 @@ fn p_d_edges_kw(p_kw: &[f64], bands: usize) -> Result<Vec<f64>> {
     let mut s: Vec<f64> = p_kw.to_vec();
     s.sort_by(f64::total_cmp);
     let (lo, hi) = (s[0], s[s.len() - 1]);
-    if !(hi > lo) {
+    // the samples are finite (checked by `fit`), so `hi <= lo` means a constant demand
+    if hi <= lo {
         bail!("cannot extract rules: the demand P_d is constant ({lo} kW) over the cycle");
     }
     let mut e = vec![lo];
