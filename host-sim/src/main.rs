@@ -75,6 +75,13 @@ enum Cmd {
         #[arg(long)]
         out: Option<PathBuf>,
     },
+    /// Compare strategies on one vehicle + SC pack + cycle: cost split, SoC, capacity loss, gap to DP.
+    Compare(CompareArgs),
+    /// Rule-based strategy: extract a rules file from a scenario's DP, or show one (MODEL.md §11).
+    Rules {
+        #[command(subcommand)]
+        cmd: RulesCmd,
+    },
     /// Reproduce the paper's tables on built-in defaults into a results directory.
     Reproduce {
         #[arg(long, default_value = "results")]
@@ -269,7 +276,7 @@ enum SizingCmd {
 struct SimulateArgs {
     #[command(flatten)]
     scenario: ScenarioArgs,
-    /// battery-only | constant-split=FRACTION
+    /// battery-only | constant-split=F | rules=FILE | mpc[=HORIZON_S] | policy=BLOB[:f32|:int] | dp
     #[arg(long, default_value = "battery-only")]
     strategy: String,
     #[command(flatten)]
@@ -352,6 +359,44 @@ struct SizeArgs {
     json: JsonArg,
 }
 
+#[derive(clap::Args)]
+struct CompareArgs {
+    #[command(flatten)]
+    scenario: ScenarioArgs,
+    /// Comma-separated strategies: battery-only, constant-split=F, rules=FILE, mpc[=HORIZON_S],
+    /// policy=BLOB[:f32|:int], dp (battery-only = the vehicle without SC, the reference).
+    #[arg(long, default_value = hess::sim::compare::DEFAULT_STRATEGIES)]
+    strategies: String,
+    /// Initial SC state of charge (checked against the preset's SC window).
+    #[arg(long, visible_alias = "soc-sc0", default_value_t = 0.75)]
+    soc0: f64,
+    /// Write compare.json, compare.csv, compare.md and one trace CSV per strategy here.
+    #[arg(long)]
+    out: Option<PathBuf>,
+    #[command(flatten)]
+    json: JsonArg,
+}
+
+#[derive(Subcommand)]
+enum RulesCmd {
+    /// Fit the rule table to the DP optimum of a scenario from every `dp.soc0` and write it (TOML).
+    Extract {
+        #[command(flatten)]
+        scenario: ScenarioArgs,
+        /// The rules file to write (atomically).
+        #[arg(long)]
+        out: PathBuf,
+        #[command(flatten)]
+        json: JsonArg,
+    },
+    /// Validate a rules file and print its table.
+    Show {
+        file: PathBuf,
+        #[command(flatten)]
+        json: JsonArg,
+    },
+}
+
 // ---- Output: every byte to stdout goes through `emit`, so a failed write is an error ----
 
 /// Write `text` to standard output. A closed stdout (fd 1 not open) or a failed write (ENOSPC on
@@ -429,13 +474,14 @@ fn weights(cmd: WeightsCmd) -> Result<()> {
 fn simulate(a: SimulateArgs) -> Result<()> {
     let inputs = a.scenario.spec(None).load()?;
     inputs.check_soc_sc0(a.soc.soc_sc0).context("--soc-sc0")?;
-    let mut strategy = hess::sim::strategy::parse(&a.strategy).map_err(anyhow::Error::msg)?;
-    if inputs.sc.is_none() && a.strategy != "battery-only" {
-        bail!("--strategy {} needs an SC pack (--sc NsXpY)", a.strategy);
-    }
-    let r = inputs
-        .scenario()?
-        .run(strategy.as_mut(), a.soc.soc_sc0, a.output.out.is_some());
+    let spec: hess::sim::strategy::StrategySpec = a
+        .strategy
+        .parse()
+        .map_err(|e: String| anyhow!("--strategy {}: {e}", a.strategy))?;
+    let scen = inputs.scenario()?;
+    // also refuses an SC strategy without --sc
+    let mut strategy = spec.build(&scen, a.soc.soc_sc0)?;
+    let r = scen.run(strategy.as_mut(), a.soc.soc_sc0, a.output.out.is_some());
     write_trace(a.output.out.as_deref(), &r)?;
     emit_either(&a.output.json, &r.summary, text::run_text)
 }
@@ -475,6 +521,52 @@ fn dp(a: DpArgs) -> Result<()> {
     )?;
     write_trace(a.output.out.as_deref(), &run)?;
     emit_either(&a.output.json, &r, text::dp_text)
+}
+
+fn compare(a: CompareArgs) -> Result<()> {
+    let specs =
+        hess::sim::strategy::parse_list(&a.strategies).map_err(|e| anyhow!("--strategies: {e}"))?;
+    let inputs = a.scenario.spec(Some(a.soc0)).load()?;
+    let c = hess::sim::compare::compare(&inputs, &specs, a.soc0, a.out.is_some())?;
+    if let Some(dir) = &a.out {
+        write_atomic(
+            &dir.join("compare.json"),
+            serde_json::to_string_pretty(&c)?.as_bytes(),
+        )?;
+        write_atomic(&dir.join("compare.csv"), csv_string(&c.rows)?.as_bytes())?;
+        write_atomic(
+            &dir.join("compare.md"),
+            hess::report::tables::compare_markdown(&c).as_bytes(),
+        )?;
+        for (i, (row, run)) in c.rows.iter().zip(&c.runs).enumerate() {
+            let name = format!(
+                "trace_{i}_{}.csv",
+                hess::sim::compare::file_stem(&row.strategy)
+            );
+            write_atomic(&dir.join(name), csv_string(&run.trace)?.as_bytes())?;
+        }
+    }
+    emit_either(&a.json, &c, text::compare_text)
+}
+
+fn rules(cmd: RulesCmd) -> Result<()> {
+    use hess::sim::strategy::{rule, rules_file::RulesFile};
+    match cmd {
+        RulesCmd::Extract {
+            scenario,
+            out,
+            json,
+        } => {
+            let r = rule::extract(&scenario.spec(None).load()?)?;
+            r.write(&out)?;
+            emit_either(&json, &r, |r| {
+                format!("wrote {}\n{}", out.display(), text::rules_text(r))
+            })
+        }
+        RulesCmd::Show { file, json } => {
+            emit_either(&json, &RulesFile::load(&file)?, text::rules_text)
+        }
+    }
 }
 
 fn size(a: SizeArgs) -> Result<()> {
@@ -630,6 +722,8 @@ fn run(cli: Cli) -> Result<()> {
         } => calibrate(&target, paper, &json),
         Cmd::Dp(a) => dp(a),
         Cmd::Size(a) => size(a),
+        Cmd::Compare(a) => compare(a),
+        Cmd::Rules { cmd } => rules(cmd),
         Cmd::Reproduce {
             out,
             skip_sizing,

@@ -27,7 +27,8 @@ mod validate;
 pub use check::{KeyInfo, KeyProblem, Problem};
 pub use schema::{
     Aging, AgingMode, BatteryCell, BatteryPackCfg, Constants, CurrentLaw, Dcdc, DpConfig, Era,
-    Feasibility, Motor, Powertrain, Preset, Prices, ScCell, Sizing, VehicleBody, RESERVED_KEYS,
+    Feasibility, Motor, MpcConfig, Powertrain, Preset, Prices, RulesConfig, ScCell, Sizing,
+    VehicleBody, RESERVED_KEYS,
 };
 
 use check::{Entry, KeyReport};

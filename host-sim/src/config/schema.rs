@@ -312,6 +312,27 @@ section! {
 }
 
 section! {
+    /// The online MPC (MODEL.md §11).
+    pub struct MpcConfig |mpc| {
+        /// Prediction horizon with perfect P_d preview (MODEL.md §11, the paper's footnote 2: 10 s).
+        pub horizon_s: f64 ["s"] 1.0 <= _ <= 1e6,
+            "at least one 1 s step; 1e6 s is longer than any cycle the parser accepts (the window is clipped at the cycle's end)",
+    }
+}
+
+section! {
+    /// Rule extraction from DP results (MODEL.md §11): the resolution of the rule table.
+    pub struct RulesConfig |rules| {
+        /// Bands of P_d: edges at equal quantiles of the DP trajectories' demand, plus 0 (MODEL.md §11).
+        pub p_d_bands: usize ["1"] 1 <= _ <= 1000,
+            "at least one band; a cell needs samples to fit, and 1,000 bands exceed the steps of most cycles",
+        /// Equal bands of SoC_sc over the SC window (MODEL.md §11).
+        pub soc_bands: usize ["1"] 1 <= _ <= 1000,
+            "at least one band; more bands than the DP grid's 101 nodes resolve nothing new",
+    }
+}
+
+section! {
     /// Feasibility scores (MODEL.md §12): each pair is (value at 0 points, value at 100 points).
     /// Reserved: parsed and checked, read by the feasibility analysis (issue 13), not read yet.
     pub struct Feasibility |feasibility| {
@@ -437,6 +458,10 @@ section! {
         pub sizing: Sizing,
         /// MODEL.md §10.
         pub dp: DpConfig,
+        /// MODEL.md §11 (MPC).
+        pub mpc: MpcConfig,
+        /// MODEL.md §11 (rule extraction).
+        pub rules: RulesConfig,
         /// MODEL.md §12 (reserved).
         pub feasibility: Feasibility,
         /// MODEL.md §2–§3.

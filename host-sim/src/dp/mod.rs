@@ -46,19 +46,10 @@ impl DpSetup {
     }
 
     pub fn from_scenario(scenario: Scenario) -> DpSetup {
-        // V_oc per step, without the run's trace (a few hundred bytes per step)
-        let mut voc_v = Vec::with_capacity(scenario.demand.steps.len());
-        let opts = RunOptions {
-            soc_sc0: scenario.preset.dp.soc_final,
-            record_trace: false,
-        };
-        let (plant, demand) = (&scenario.plant, &scenario.demand);
-        let bo = simulate::run_observed(plant, demand, &mut BatteryOnly, opts, |o| {
-            voc_v.push(o.voc_v)
-        });
+        let (voc_v, reference_window_steps) = battery_only_voc_and_window(&scenario);
         DpSetup {
             voc_v,
-            reference_window_steps: bo.summary.battery_empty_steps + bo.summary.battery_full_steps,
+            reference_window_steps,
             p_d_w: scenario.demand.p_d_w(),
             scenario,
         }
@@ -73,6 +64,28 @@ impl DpSetup {
             mode,
         )
     }
+}
+
+/// V_oc(k) of the battery-only run of `scenario`'s vehicle (SC mass included): the battery OCV
+/// series the DP's model uses (MODEL.md §10). It follows from the demand P_d alone.
+pub fn battery_only_voc(scenario: &Scenario) -> Vec<f64> {
+    battery_only_voc_and_window(scenario).0
+}
+
+/// [`battery_only_voc`] and the number of steps that run spends at an edge of the battery's SoC
+/// window; V_oc is collected without the run's trace (a few hundred bytes per step).
+fn battery_only_voc_and_window(scenario: &Scenario) -> (Vec<f64>, usize) {
+    let mut voc_v = Vec::with_capacity(scenario.demand.steps.len());
+    let opts = RunOptions {
+        soc_sc0: scenario.preset.dp.soc_final,
+        record_trace: false,
+    };
+    let (plant, demand) = (&scenario.plant, &scenario.demand);
+    let bo = simulate::run_observed(plant, demand, &mut BatteryOnly, opts, |o| {
+        voc_v.push(o.voc_v)
+    });
+    let window_steps = bo.summary.battery_empty_steps + bo.summary.battery_full_steps;
+    (voc_v, window_steps)
 }
 
 /// One DP trajectory from one initial SoC_sc.

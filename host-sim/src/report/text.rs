@@ -4,8 +4,10 @@
 use crate::config::Preset;
 use crate::dp;
 use crate::sim::calibrate::Fit;
+use crate::sim::compare::Comparison;
 use crate::sim::cycle_report::CycleReport;
 use crate::sim::simulate::RunSummary;
+use crate::sim::strategy::rules_file::RulesFile;
 use crate::sim::strategy::sil::SilStats;
 use crate::sizing::sweep::{CandidateResult, ScenarioResult};
 use crate::sizing::{Candidates, PackPhysicals};
@@ -383,5 +385,132 @@ pub fn dp_text(r: &dp::DpReport) -> String {
             s.cell_voltage_violation_steps
         );
     }
+    t
+}
+
+/// `hess compare`: one line per strategy, the battery-only reference and the DP gap.
+pub fn compare_text(c: &Comparison) -> String {
+    let mut t = String::new();
+    let _ = writeln!(
+        t,
+        "{} on {} — SC {}, era {}, SoC_sc,0 {}, {:.3} km; CNY/100 km; reductions against the battery-only vehicle without SC",
+        c.vehicle, c.cycle, c.sc, c.era, c.soc_sc0, c.distance_km
+    );
+    let w = c
+        .rows
+        .iter()
+        .map(|r| r.strategy.chars().count())
+        .max()
+        .unwrap_or(0)
+        .max(8);
+    let _ = writeln!(
+        t,
+        "  {:w$} {:>9} {:>9} {:>8} {:>9} {:>8} {:>11} {:>8} {:>8} {:>8} {:>9} {:>8}",
+        "strategy",
+        "cost",
+        "traction",
+        "loss",
+        "degrad.",
+        "SoC_sc,N",
+        "Q_loss %",
+        "Q red.%",
+        "cost r.%",
+        "DP gap%",
+        "projected",
+        "time s"
+    );
+    let opt = |x: Option<f64>, prec: usize| x.map_or("-".to_string(), |v| format!("{v:.prec$}"));
+    for r in &c.rows {
+        let _ = writeln!(
+            t,
+            "  {:w$} {:>9.3} {:>9.3} {:>8.3} {:>9.3} {:>8} {:>11.4e} {:>8.1} {:>8.1} {:>8} {:>9} {:>8.3}",
+            r.strategy,
+            r.cost_per_100km,
+            r.cost_traction_per_100km,
+            r.cost_loss_per_100km,
+            r.cost_degradation_per_100km,
+            opt(r.final_soc_sc, 4),
+            r.capacity_loss_pct,
+            r.capacity_loss_reduction_pct,
+            r.cost_reduction_pct,
+            opt(r.gap_to_dp_pct, 1),
+            r.projected_steps,
+            r.run_time_s
+        );
+        if let (Some(f), Some(a), Some(b), Some(s), Some(sl)) = (
+            r.controller_fault_steps,
+            r.limiter_rating_steps,
+            r.limiter_current_steps,
+            r.limiter_soc_window_steps,
+            r.limiter_slew_steps,
+        ) {
+            let _ = writeln!(
+                t,
+                "  {:w$} controller: {f} fault steps; limits active: rating {a}, SC current {b}, SoC window {s}, slew {sl}",
+                ""
+            );
+        }
+        if let (Some(e), Some(i), Some(m), Some(x)) = (
+            r.mpc_extended_steps,
+            r.mpc_infeasible_steps,
+            r.mpc_solve_mean_ms,
+            r.mpc_solve_max_ms,
+        ) {
+            let _ = writeln!(
+                t,
+                "  {:w$} MPC: solve {m:.3} ms per step (max {x:.3}); horizon extended on {e} steps, no feasible command on {i}",
+                ""
+            );
+        }
+    }
+    if c.dp_cost_per_100km.is_none() {
+        let _ = writeln!(
+            t,
+            "  (no feasible DP trajectory from this SoC_sc,0: no gap to DP)"
+        );
+    }
+    t
+}
+
+/// `hess rules extract` / `hess rules show`: the rule table, one line per P_d band.
+pub fn rules_text(r: &RulesFile) -> String {
+    let (s, tb) = (&r.source, &r.table);
+    let mut t = String::new();
+    let _ = writeln!(
+        t,
+        "rules of {} on {} (SC {}, era {}): {} DP samples from SoC_sc,0 {:?}",
+        s.vehicle, s.cycle, s.sc, s.era, s.samples, s.soc_sc0
+    );
+    let _ = writeln!(
+        t,
+        "  u [kW] = offset + slope·P_d per cell (P_d clamped to the cell's fitted range); columns: SoC_sc bands"
+    );
+    let _ = write!(t, "  {:>22}", "P_d band [kW]");
+    for j in 0..tb.n_soc() {
+        let _ = write!(
+            t,
+            " | {:^19}",
+            format!("{:.2}–{:.2}", tb.soc_edges[j], tb.soc_edges[j + 1])
+        );
+    }
+    let _ = writeln!(t);
+    for i in 0..tb.n_p_d() {
+        let _ = write!(
+            t,
+            "  {:>22}",
+            format!("[{:.1}, {:.1})", tb.p_d_edges_kw[i], tb.p_d_edges_kw[i + 1])
+        );
+        for j in 0..tb.n_soc() {
+            let _ = write!(
+                t,
+                " | {:>8.2} {:+.3}·P{}",
+                tb.offset_kw[i][j],
+                tb.slope[i][j],
+                if tb.samples[i][j] == 0 { "*" } else { " " }
+            );
+        }
+        let _ = writeln!(t);
+    }
+    let _ = writeln!(t, "  (* no samples: copied from the nearest SoC band)");
     t
 }

@@ -57,7 +57,14 @@ pub fn scenario_name(vehicle: &str, cycle: &str, era: &str) -> String {
 /// the resolved preset (every key, `dp` included), the cycle's name and data, the era and the
 /// solver setting. Each part is length-prefixed so no two input sets hash the same bytes.
 pub fn fingerprint(preset: &Preset, cycle: &Cycle, era: &str, solver: &str) -> Result<String> {
-    let preset_json = serde_json::to_string(preset).context("cannot serialise the preset")?;
+    // Every key a DP result depends on: the online-strategy sections ([mpc], [rules]) are left
+    // out so that tuning them does not invalidate stored sweep results.
+    let mut preset_value = serde_json::to_value(preset).context("cannot serialise the preset")?;
+    if let Some(map) = preset_value.as_object_mut() {
+        map.remove("mpc");
+        map.remove("rules");
+    }
+    let preset_json = preset_value.to_string();
     let version = MODEL_VERSION.to_string();
     let mut h = Sha256::new();
     for part in [

@@ -11,7 +11,7 @@ use crate::plant::supercap::{ScConfig, ScPack};
 use crate::plant::Plant;
 use crate::sim::scenario::ScenarioSpec;
 use crate::sim::simulate::RunResult;
-use crate::sim::strategy::{Observation, Strategy};
+use crate::sim::strategy::{Observation, Strategy, StrategyStats};
 use anyhow::{anyhow, Result};
 use controller::weights::Policy;
 use controller::{Limiter, LimiterConfig, Measurement, Network, Path as CtrlPath, QuantActor};
@@ -193,6 +193,13 @@ impl Strategy for Sil {
         s.soc_window_limited_steps += usize::from(c.active.soc_window);
         s.slew_limited_steps += usize::from(c.active.slew);
         f64::from(c.u_w)
+    }
+
+    fn stats(&self) -> StrategyStats {
+        StrategyStats {
+            limiter: Some(self.stats),
+            ..Default::default()
+        }
     }
 }
 
