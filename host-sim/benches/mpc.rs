@@ -6,8 +6,8 @@
 //! solves + plant). `cargo bench -p host-sim --bench mpc` (single-threaded).
 //! `HESS_BENCH_CASE="truck mine_uphill 200s5p"` benches another vehicle / cycle / pack.
 use criterion::{black_box, criterion_group, criterion_main, Criterion};
+use hess::ems::mpc::Mpc;
 use hess::sim::scenario::ScenarioSpec;
-use hess::sim::strategy::mpc::Mpc;
 
 fn bench(c: &mut Criterion) {
     let case = std::env::var("HESS_BENCH_CASE").unwrap_or_else(|_| "sedan cltc_p 109s1p".into());

@@ -15,6 +15,7 @@
 //! | [`paper`] | the paper's scenarios and published figures (comparison columns only) |
 //! | [`sim`] | scenario (the one entry point), simulation loop, strategies, SIL |
 //! | [`dp`] | the DP engine and the HESS problem on it |
+//! | [`ems`] | strategies built on the DP: extracted rules, MPC, DP replay, `--strategy` syntax, compare |
 //! | [`sizing`] | the §9 candidate arithmetic and the sizing sweep |
 //! | [`report`] | every text/Markdown renderer and figure, `hess reproduce` |
 //!
@@ -23,6 +24,7 @@
 pub mod config;
 pub mod cycle;
 pub mod dp;
+pub mod ems;
 pub mod io;
 pub mod paper;
 pub mod plant;

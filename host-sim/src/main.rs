@@ -365,7 +365,7 @@ struct CompareArgs {
     scenario: ScenarioArgs,
     /// Comma-separated strategies: battery-only, constant-split=F, rules=FILE, mpc[=HORIZON_S],
     /// policy=BLOB[:f32|:int], dp (battery-only = the vehicle without SC, the reference).
-    #[arg(long, default_value = hess::sim::compare::DEFAULT_STRATEGIES)]
+    #[arg(long, default_value = hess::ems::compare::DEFAULT_STRATEGIES)]
     strategies: String,
     /// Initial SC state of charge (checked against the preset's SC window).
     #[arg(long, visible_alias = "soc-sc0", default_value_t = 0.75)]
@@ -474,7 +474,7 @@ fn weights(cmd: WeightsCmd) -> Result<()> {
 fn simulate(a: SimulateArgs) -> Result<()> {
     let inputs = a.scenario.spec(None).load()?;
     inputs.check_soc_sc0(a.soc.soc_sc0).context("--soc-sc0")?;
-    let spec: hess::sim::strategy::StrategySpec = a
+    let spec: hess::ems::StrategySpec = a
         .strategy
         .parse()
         .map_err(|e: String| anyhow!("--strategy {}: {e}", a.strategy))?;
@@ -524,10 +524,9 @@ fn dp(a: DpArgs) -> Result<()> {
 }
 
 fn compare(a: CompareArgs) -> Result<()> {
-    let specs =
-        hess::sim::strategy::parse_list(&a.strategies).map_err(|e| anyhow!("--strategies: {e}"))?;
+    let specs = hess::ems::parse_list(&a.strategies).map_err(|e| anyhow!("--strategies: {e}"))?;
     let inputs = a.scenario.spec(Some(a.soc0)).load()?;
-    let c = hess::sim::compare::compare(&inputs, &specs, a.soc0, a.out.is_some())?;
+    let c = hess::ems::compare::compare(&inputs, &specs, a.soc0, a.out.is_some())?;
     if let Some(dir) = &a.out {
         write_atomic(
             &dir.join("compare.json"),
@@ -541,7 +540,7 @@ fn compare(a: CompareArgs) -> Result<()> {
         for (i, (row, run)) in c.rows.iter().zip(&c.runs).enumerate() {
             let name = format!(
                 "trace_{i}_{}.csv",
-                hess::sim::compare::file_stem(&row.strategy)
+                hess::ems::compare::file_stem(&row.strategy)
             );
             write_atomic(&dir.join(name), csv_string(&run.trace)?.as_bytes())?;
         }
@@ -550,7 +549,7 @@ fn compare(a: CompareArgs) -> Result<()> {
 }
 
 fn rules(cmd: RulesCmd) -> Result<()> {
-    use hess::sim::strategy::{rule, rules_file::RulesFile};
+    use hess::ems::{rule, rules_file::RulesFile};
     match cmd {
         RulesCmd::Extract {
             scenario,

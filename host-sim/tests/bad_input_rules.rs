@@ -3,7 +3,7 @@
 //! non-zero exit and no panic, wherever a rules file is read (`rules show`, `--strategies rules=`,
 //! `--strategy rules=`).
 
-use hess::sim::strategy::rules_file::RulesFile;
+use hess::ems::rules_file::RulesFile;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 

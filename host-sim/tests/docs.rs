@@ -390,7 +390,7 @@ fn preset_keys_and_defaults_in_model_md_exist() {
 
 /// The layer table of docs/ARCHITECTURE.md: each top-level module of the library and the
 /// modules it may use (`io` is usable everywhere).
-const LAYERS: [(&str, &[&str]); 10] = [
+const LAYERS: [(&str, &[&str]); 11] = [
     ("io", &[]),
     ("config", &["io"]),
     ("cycle", &["io"]),
@@ -406,15 +406,21 @@ const LAYERS: [(&str, &[&str]); 10] = [
         &["io", "config", "cycle", "paper", "vehicle", "plant", "sim"],
     ),
     (
-        "sizing",
+        "ems",
         &[
             "io", "config", "cycle", "paper", "vehicle", "plant", "sim", "dp",
         ],
     ),
     (
+        "sizing",
+        &[
+            "io", "config", "cycle", "paper", "vehicle", "plant", "sim", "dp", "ems",
+        ],
+    ),
+    (
         "report",
         &[
-            "io", "config", "cycle", "paper", "vehicle", "plant", "sim", "dp", "sizing",
+            "io", "config", "cycle", "paper", "vehicle", "plant", "sim", "dp", "ems", "sizing",
         ],
     ),
 ];

@@ -7,10 +7,10 @@
 
 use hess::config::Preset;
 use hess::cycle::{Cycle, CycleSource};
+use hess::ems::mpc::Mpc;
+use hess::ems::{rule, StrategySpec};
 use hess::sim::scenario::{Scenario, ScenarioSpec};
-use hess::sim::strategy::mpc::Mpc;
 use hess::sim::strategy::sil::paper_sc_for;
-use hess::sim::strategy::{rule, StrategySpec};
 use std::path::{Path, PathBuf};
 
 /// The first `steps` steps of a built-in cycle, as a cycle of its own.
@@ -244,7 +244,7 @@ fn tab_comp_and_figures_9_to_11() {
     assert!(md.contains("| MPC² |") && md.contains("| Rule¹ |"));
     // Figs. 9–11 from the same runs (rows: battery-only, DP, Rule, MPC)
     use hess::report::figures::{self, CostBar, Labelled};
-    fn lab<'a>(c: &'a hess::sim::compare::Comparison, i: usize, label: &'a str) -> Labelled<'a> {
+    fn lab<'a>(c: &'a hess::ems::compare::Comparison, i: usize, label: &'a str) -> Labelled<'a> {
         Labelled {
             label,
             trace: &c.runs[i].trace,

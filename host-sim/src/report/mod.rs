@@ -186,7 +186,7 @@ fn strategies(out: &Path) -> Result<StrategyFiles> {
     // comparison rows: battery-only, DP, Rule, MPC (tables::strategy_runs)
     const LABELS: [&str; 4] = ["battery-only", "DP", "Rule", "MPC"];
     let label = |i: usize| LABELS[i];
-    fn labelled(c: &crate::sim::compare::Comparison, i: usize) -> figures::Labelled<'_> {
+    fn labelled(c: &crate::ems::compare::Comparison, i: usize) -> figures::Labelled<'_> {
         figures::Labelled {
             label: LABELS[i],
             trace: &c.runs[i].trace,

@@ -5,10 +5,10 @@
 use crate::config::Preset;
 use crate::cycle::Cycle;
 use crate::dp;
+use crate::ems::compare::{self, Comparison};
+use crate::ems::{rule, StrategySpec};
 use crate::paper;
-use crate::sim::compare::{self, Comparison};
 use crate::sim::scenario::ScenarioSpec;
-use crate::sim::strategy::{rule, StrategySpec};
 use crate::sizing::sweep::{CandidateResult, ScenarioResult, SocResult};
 use anyhow::{Context, Result};
 use serde::Serialize;

@@ -3,11 +3,11 @@
 
 use crate::config::Preset;
 use crate::dp;
+use crate::ems::compare::Comparison;
+use crate::ems::rules_file::RulesFile;
 use crate::sim::calibrate::Fit;
-use crate::sim::compare::Comparison;
 use crate::sim::cycle_report::CycleReport;
 use crate::sim::simulate::RunSummary;
-use crate::sim::strategy::rules_file::RulesFile;
 use crate::sim::strategy::sil::SilStats;
 use crate::sizing::sweep::{CandidateResult, ScenarioResult};
 use crate::sizing::{Candidates, PackPhysicals};

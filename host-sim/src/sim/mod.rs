@@ -2,7 +2,6 @@
 //! every strategy ([`simulate`]), the strategies themselves ([`strategy`], SIL included), the
 //! `Q_ref` calibration, the cycle report and the strategy comparison (`hess compare`).
 pub mod calibrate;
-pub mod compare;
 pub mod cycle_report;
 pub mod scenario;
 pub mod simulate;

@@ -1,23 +1,13 @@
 //! Energy-management strategies: each decides the SC command u from what it observes.
 //!
 //! A new strategy is one file implementing [`Strategy`]; the simulation loop is written once
-//! ([`crate::sim::simulate::run`]). Every command line names a strategy with one syntax,
-//! [`StrategySpec`]: `battery-only`, `constant-split=F`, `rules=FILE` ([`rule`]),
-//! `mpc[=HORIZON_S]` ([`mpc`]), `policy=BLOB[:f32|:int]` (the controller crate through [`sil`])
-//! and `dp` (the offline optimum, replayed).
+//! ([`crate::sim::simulate::run`]). The strategies that need the DP (rules extracted from it, the
+//! MPC, the DP replayed) and the one `--strategy` syntax live a layer up, in [`crate::ems`].
 
-pub mod mpc;
-pub mod rule;
-pub mod rules_file;
 pub mod sil;
 
-use crate::dp::{self, DpSetup, KernelMode};
 use crate::plant::Plant;
-use crate::sim::scenario::Scenario;
-use anyhow::{anyhow, bail, Result};
 use serde::Serialize;
-use std::fmt;
-use std::path::PathBuf;
 
 /// What a strategy sees at the start of step k.
 #[derive(Debug, Clone, Copy, Serialize)]
@@ -57,7 +47,25 @@ pub struct StrategyStats {
     /// The controller crate's counters (`policy=`).
     pub limiter: Option<sil::SilStats>,
     /// The MPC's solve counters and times (`mpc`).
-    pub mpc: Option<mpc::MpcStats>,
+    pub mpc: Option<MpcStats>,
+}
+
+/// Counters of one MPC run.
+#[derive(Debug, Clone, Copy, Default, Serialize)]
+pub struct MpcStats {
+    pub horizon_s: f64,
+    pub horizon_steps: usize,
+    /// Steps solved.
+    pub steps: usize,
+    /// Steps where the terminal band was out of reach within the horizon and the window grew.
+    pub extended_steps: usize,
+    /// The longest window solved [steps].
+    pub longest_window_steps: usize,
+    /// Steps without any feasible command (0 was sent; the plant projects it).
+    pub infeasible_steps: usize,
+    /// Wall time of the solves [s] (total and the slowest step).
+    pub solve_time_total_s: f64,
+    pub solve_time_max_s: f64,
 }
 
 /// u = 0: the battery supplies everything.
@@ -102,188 +110,4 @@ impl Strategy for Replay {
     fn command(&mut self, obs: &Observation, _plant: &Plant) -> f64 {
         self.u_w.get(obs.k).copied().unwrap_or(0.0)
     }
-}
-
-/// A strategy as named on the command line (`--strategy`, `--strategies`). Parse with
-/// [`str::parse`]; [`StrategySpec::build`] makes the strategy for a scenario.
-#[derive(Debug, Clone, PartialEq)]
-pub enum StrategySpec {
-    /// u = 0.
-    BatteryOnly,
-    /// u = F·P_d, F in [0, 1].
-    ConstantSplit { fraction: f64 },
-    /// The rule table of a rules file ([`rule`]).
-    Rules { file: PathBuf },
-    /// The MPC ([`mpc`]); `None`: the preset's `mpc.horizon_s`.
-    Mpc { horizon_s: Option<f64> },
-    /// A controller weights blob through SIL ([`sil`]), f32 or integer actor.
-    Policy { blob: PathBuf, int: bool },
-    /// The DP optimum for the run's initial SoC_sc, replayed (offline: it knows the whole cycle).
-    Dp,
-}
-
-/// The accepted forms, for error messages and `--help`.
-pub const SYNTAX: &str =
-    "battery-only, constant-split=F, rules=FILE, mpc[=HORIZON_S], policy=BLOB[:f32|:int] or dp";
-
-impl std::str::FromStr for StrategySpec {
-    type Err = String;
-
-    fn from_str(spec: &str) -> Result<StrategySpec, String> {
-        let bad = |why: String| Err(format!("strategy `{spec}`: {why}"));
-        let (name, arg) = match spec.split_once('=') {
-            Some((n, a)) => (n, Some(a)),
-            None => (spec, None),
-        };
-        match (name, arg) {
-            ("battery-only", None) => Ok(StrategySpec::BatteryOnly),
-            ("dp", None) => Ok(StrategySpec::Dp),
-            ("mpc", None) => Ok(StrategySpec::Mpc { horizon_s: None }),
-            ("constant-split", Some(f)) => match f.parse::<f64>() {
-                Ok(fraction) if (0.0..=1.0).contains(&fraction) => {
-                    Ok(StrategySpec::ConstantSplit { fraction })
-                }
-                Ok(_) => bad("the fraction must lie in [0, 1]".into()),
-                Err(_) => bad(format!("`{f}` is not a number")),
-            },
-            ("mpc", Some(h)) => match h.parse::<f64>() {
-                Ok(x) if x.is_finite() && x > 0.0 => Ok(StrategySpec::Mpc { horizon_s: Some(x) }),
-                Ok(_) => bad("the horizon must be a positive number of seconds".into()),
-                Err(_) => bad(format!("horizon `{h}` is not a number of seconds")),
-            },
-            ("rules", Some(f)) if !f.is_empty() => Ok(StrategySpec::Rules { file: f.into() }),
-            ("policy", Some(b)) if !b.is_empty() => {
-                let (blob, int) = match b.rsplit_once(':') {
-                    Some((path, "f32")) => (path, false),
-                    Some((path, "int")) => (path, true),
-                    _ => (b, false),
-                };
-                if blob.is_empty() {
-                    return bad("give the weights blob: policy=BLOB[:f32|:int]".into());
-                }
-                Ok(StrategySpec::Policy {
-                    blob: blob.into(),
-                    int,
-                })
-            }
-            ("rules", _) => bad("give the rules file: rules=FILE".into()),
-            ("policy", _) => bad("give the weights blob: policy=BLOB[:f32|:int]".into()),
-            ("battery-only" | "dp", Some(_)) => bad(format!("`{name}` takes no value")),
-            ("constant-split", None) => bad("give the fraction: constant-split=F".into()),
-            _ => bad(format!("unknown strategy (expected {SYNTAX})")),
-        }
-    }
-}
-
-impl fmt::Display for StrategySpec {
-    /// The canonical spelling (it parses back to the same spec).
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        match self {
-            StrategySpec::BatteryOnly => write!(f, "battery-only"),
-            StrategySpec::ConstantSplit { fraction } => write!(f, "constant-split={fraction}"),
-            StrategySpec::Rules { file } => write!(f, "rules={}", file.display()),
-            StrategySpec::Mpc { horizon_s: None } => write!(f, "mpc"),
-            StrategySpec::Mpc { horizon_s: Some(h) } => write!(f, "mpc={h}"),
-            StrategySpec::Policy { blob, int } => {
-                write!(
-                    f,
-                    "policy={}:{}",
-                    blob.display(),
-                    if *int { "int" } else { "f32" }
-                )
-            }
-            StrategySpec::Dp => write!(f, "dp"),
-        }
-    }
-}
-
-/// A comma-separated list of strategies (`--strategies`).
-pub fn parse_list(list: &str) -> Result<Vec<StrategySpec>, String> {
-    let specs = list
-        .split(',')
-        .map(str::trim)
-        .filter(|s| !s.is_empty())
-        .map(str::parse)
-        .collect::<Result<Vec<StrategySpec>, String>>()?;
-    if specs.is_empty() {
-        return Err(format!("--strategies `{list}`: no strategy given (expected a comma-separated list of {SYNTAX})"));
-    }
-    Ok(specs)
-}
-
-impl StrategySpec {
-    /// Whether the strategy needs the scenario (the MPC's P_d preview, the DP's whole cycle).
-    pub fn needs_scenario(&self) -> bool {
-        matches!(self, StrategySpec::Mpc { .. } | StrategySpec::Dp)
-    }
-
-    /// A strategy that needs no scenario (every one but `mpc` and `dp`); files are read and
-    /// validated here, errors name them.
-    pub fn build_standalone(&self) -> Result<Box<dyn Strategy>> {
-        Ok(match self {
-            StrategySpec::BatteryOnly => Box::new(BatteryOnly),
-            StrategySpec::ConstantSplit { fraction } => Box::new(ConstantSplit {
-                fraction: *fraction,
-            }),
-            StrategySpec::Rules { file } => Box::new(rule::Rules::from_file(file)?),
-            StrategySpec::Policy { blob, int } => {
-                let path = if *int {
-                    controller::Path::Int
-                } else {
-                    controller::Path::F32
-                };
-                Box::new(sil::Sil::from_file(blob, path)?)
-            }
-            StrategySpec::Mpc { .. } | StrategySpec::Dp => {
-                bail!("strategy `{self}` needs the whole scenario (the P_d preview or the whole cycle) and cannot run here; `hess compare --strategies {self}` runs it")
-            }
-        })
-    }
-
-    /// The strategy for a run of `scen` from `soc_sc0`. Everything but `battery-only` needs an
-    /// SC pack; `dp` solves the DP here (an error if no feasible trajectory exists).
-    pub fn build<'s>(&self, scen: &'s Scenario, soc_sc0: f64) -> Result<Box<dyn Strategy + 's>> {
-        if scen.plant.sc.is_none() && *self != StrategySpec::BatteryOnly {
-            bail!("strategy `{self}` needs an SC pack (--sc NsXpY)");
-        }
-        match self {
-            StrategySpec::Mpc { horizon_s } => Ok(Box::new(mpc::Mpc::new(
-                scen,
-                horizon_s.unwrap_or(scen.preset.mpc.horizon_s),
-            )?)),
-            StrategySpec::Dp => {
-                let setup = DpSetup::from_scenario(scen.clone());
-                let (_, mut t) = dp::solve(&setup, &[soc_sc0], KernelMode::Pruned, false)?;
-                let t = t.remove(0);
-                if !t.feasible {
-                    bail!(
-                        "strategy dp: no feasible DP trajectory on {} from SoC_sc {soc_sc0}: the terminal set |SoC_sc,N − {}| ≤ {} cannot be reached without breaking a limit",
-                        scen.cycle.name, scen.preset.dp.soc_final, scen.preset.dp.soc_final_tol
-                    );
-                }
-                Ok(Box::new(Replay {
-                    label: "dp".into(),
-                    u_w: t.u_w,
-                }))
-            }
-            StrategySpec::Policy { .. } => {
-                // the strategy cannot report errors from `reset`: refuse bad converter limits here
-                let cfg = sil::Sil::limiter_config(&scen.plant)
-                    .ok_or_else(|| anyhow!("SIL needs an SC pack"))?;
-                controller::Limiter::new(cfg).map_err(|e| {
-                    anyhow!("{}: invalid controller limits: {e:?}", scen.preset.name)
-                })?;
-                self.build_standalone()
-            }
-            _ => self.build_standalone(),
-        }
-    }
-}
-
-/// Parse a `--strategy` value and build a strategy that needs no scenario (see
-/// [`StrategySpec::build_standalone`]; `mpc` and `dp` need [`StrategySpec::build`]).
-pub fn parse(spec: &str) -> Result<Box<dyn Strategy>, String> {
-    spec.parse::<StrategySpec>()?
-        .build_standalone()
-        .map_err(|e| format!("{e:#}"))
 }

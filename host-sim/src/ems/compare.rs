@@ -7,9 +7,10 @@
 //! (solved even when `dp` is not among the strategies, so that every row has its gap).
 
 use crate::dp::reduction_pct;
+use crate::ems::StrategySpec;
 use crate::sim::scenario::{Scenario, ScenarioInputs};
 use crate::sim::simulate::{RunResult, RunSummary};
-use crate::sim::strategy::{BatteryOnly, StrategySpec};
+use crate::sim::strategy::BatteryOnly;
 use anyhow::{Context, Result};
 use serde::Serialize;
 use std::time::Instant;

@@ -27,26 +27,10 @@ use crate::plant::Plant;
 use crate::sim::scenario::Scenario;
 use crate::sim::strategy::{Observation, Strategy, StrategyStats};
 use anyhow::{bail, Result};
-use serde::Serialize;
 use std::time::Instant;
 
-/// Counters of one MPC run.
-#[derive(Debug, Clone, Copy, Default, Serialize)]
-pub struct MpcStats {
-    pub horizon_s: f64,
-    pub horizon_steps: usize,
-    /// Steps solved.
-    pub steps: usize,
-    /// Steps where the terminal band was out of reach within the horizon and the window grew.
-    pub extended_steps: usize,
-    /// The longest window solved [steps].
-    pub longest_window_steps: usize,
-    /// Steps without any feasible command (0 was sent; the plant projects it).
-    pub infeasible_steps: usize,
-    /// Wall time of the solves [s] (total and the slowest step).
-    pub solve_time_total_s: f64,
-    pub solve_time_max_s: f64,
-}
+/// Counters of one MPC run (declared with the other strategy reports in `sim`).
+pub use crate::sim::strategy::MpcStats;
 
 /// A problem restricted to the steps `k0 .. k0 + len` (the engine sees steps 0 .. len).
 struct Window<'p, P: Problem> {

@@ -20,9 +20,9 @@
 
 use crate::config::RulesConfig;
 use crate::dp::{self, DpSetup, KernelMode};
+use crate::ems::rules_file::{RuleTable, RulesFile, RulesSource, FORMAT};
 use crate::plant::Plant;
 use crate::sim::scenario::ScenarioInputs;
-use crate::sim::strategy::rules_file::{RuleTable, RulesFile, RulesSource, FORMAT};
 use crate::sim::strategy::{Observation, Strategy};
 use anyhow::{bail, Result};
 
