@@ -282,6 +282,24 @@ struct Panel {
     legend: SeriesLabelPosition,
 }
 
+/// Fill `root` white, write `title` into a 50-pixel head and split the rest into a
+/// `rows` × `cols` grid of panels (the multi-scenario figures 10 and 11).
+fn titled_grid<DB: DrawingBackend>(
+    root: &DrawingArea<DB, plotters::coord::Shift>,
+    title: &str,
+    rows: usize,
+    cols: usize,
+) -> Result<Vec<DrawingArea<DB, plotters::coord::Shift>>>
+where
+    DB::ErrorType: 'static,
+{
+    root.fill(&WHITE).map_err(pe)?;
+    let (head, body) = root.split_vertically(50);
+    head.draw(&Text::new(title, (20, 15), ("sans-serif", 20).into_font()))
+        .map_err(pe)?;
+    Ok(body.split_evenly((rows, cols)))
+}
+
 /// Draw named (t, y) series over [0, t1] into `area`, with a mesh and a legend.
 fn time_panel<DB: DrawingBackend>(
     area: &DrawingArea<DB, plotters::coord::Shift>,
@@ -431,15 +449,12 @@ pub fn fig10(panels: &[(String, Vec<Labelled<'_>>)], path: &Path) -> Result<()> 
     {
         let root =
             SVGBackend::with_string(&mut svg, (1200, 60 + 360 * rows as u32)).into_drawing_area();
-        root.fill(&WHITE).map_err(pe)?;
-        let (head, body) = root.split_vertically(50);
-        head.draw(&Text::new(
+        let areas = titled_grid(
+            &root,
             "Fig. 10: battery capacity loss over the cycle, SoC_sc,0 = 0.75",
-            (20, 15),
-            ("sans-serif", 20).into_font(),
-        ))
-        .map_err(pe)?;
-        let areas = body.split_evenly((rows, cols));
+            rows,
+            cols,
+        )?;
         for ((title, series), area) in panels.iter().zip(areas.iter()) {
             let lines: Vec<(&str, Vec<(f64, f64)>)> = series
                 .iter()
@@ -521,15 +536,12 @@ pub fn fig11(panels: &[(String, Vec<CostBar>)], path: &Path) -> Result<()> {
     {
         let root =
             SVGBackend::with_string(&mut svg, (1300, 60 + 420 * rows as u32)).into_drawing_area();
-        root.fill(&WHITE).map_err(pe)?;
-        let (head, body) = root.split_vertically(50);
-        head.draw(&Text::new(
+        let areas = titled_grid(
+            &root,
             "Fig. 11: operation cost split per strategy [CNY/100 km], SoC_sc,0 = 0.75",
-            (20, 15),
-            ("sans-serif", 20).into_font(),
-        ))
-        .map_err(pe)?;
-        let areas = body.split_evenly((rows, cols));
+            rows,
+            cols,
+        )?;
         for ((title, bars), area) in panels.iter().zip(areas.iter()) {
             let top = bars
                 .iter()
