@@ -6,6 +6,9 @@
 //! These run the `hess` binary as a user would; we usually run as root in containers, where
 //! permission bits are not enforced by the kernel, so the read-only case is the one that matters.
 
+mod common;
+use common::hess;
+
 use std::fs;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output, Stdio};
@@ -13,13 +16,6 @@ use std::process::{Command, Output, Stdio};
 /// A 20-step cycle: the trace CSV is small and the run instant.
 const TINY_CYCLE: &str = "time_s,speed_kmh\n0,0\n1,5\n2,10\n3,15\n4,20\n5,25\n6,30\n7,30\n8,30\n\
 9,30\n10,30\n11,25\n12,20\n13,15\n14,10\n15,5\n16,0\n17,0\n18,0\n19,0\n20,0\n";
-
-fn hess(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_hess"))
-        .args(args)
-        .output()
-        .expect("run hess")
-}
 
 /// `hess simulate` of the tiny cycle with `--out out`.
 fn simulate_to(dir: &Path, out: &Path) -> Output {

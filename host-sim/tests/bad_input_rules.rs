@@ -3,16 +3,11 @@
 //! non-zero exit and no panic, wherever a rules file is read (`rules show`, `--strategies rules=`,
 //! `--strategy rules=`).
 
+mod common;
+use common::hess;
+
 use hess::ems::rules_file::RulesFile;
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
-
-fn hess(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_hess"))
-        .args(args)
-        .output()
-        .expect("run hess")
-}
 
 /// Extract the Sedan's rules on a short user cycle into `dir` (fast: a 2-minute cycle).
 fn extract(dir: &Path) -> PathBuf {

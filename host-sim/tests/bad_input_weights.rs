@@ -3,16 +3,11 @@
 //! quantised. Each gets a clear error naming the field and the value (or is printed safely),
 //! a non-zero exit and never a panic.
 
+mod common;
+use common::hess;
+
 use controller::weights::{encode, encoded_len, Policy};
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
-
-fn hess(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_hess"))
-        .args(args)
-        .output()
-        .expect("run hess")
-}
 
 /// Fails with a non-zero exit, an `error:` message mentioning every `needle` and no panic (nor a
 /// Debug rendering of an error variant).

@@ -1,25 +1,11 @@
 //! The `hess` command line: happy paths and the bad-input catalogue (clear error, non-zero exit,
 //! never a panic, never a half-written output).
 
+mod common;
+use common::{hess, ok_stdout};
+
 use std::path::Path;
-use std::process::{Command, Output};
-
-fn hess(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_hess"))
-        .args(args)
-        .output()
-        .expect("run hess")
-}
-
-fn ok_stdout(args: &[&str]) -> String {
-    let o = hess(args);
-    assert!(
-        o.status.success(),
-        "{args:?}: {}",
-        String::from_utf8_lossy(&o.stderr)
-    );
-    String::from_utf8(o.stdout).unwrap()
-}
+use std::process::Command;
 
 /// Fails with exit code 1, an `error:` line mentioning every `needle`, and no panic.
 fn assert_clean_error(args: &[&str], needles: &[&str]) {

@@ -2,25 +2,10 @@
 //! the issue asks for, the battery-only reference, the DP's gap, the output files, and clear
 //! errors for bad strategy lists.
 
+mod common;
+use common::{hess, ok_stdout as ok};
+
 use std::path::Path;
-use std::process::{Command, Output};
-
-fn hess(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_hess"))
-        .args(args)
-        .output()
-        .expect("run hess")
-}
-
-fn ok(args: &[&str]) -> String {
-    let o = hess(args);
-    assert!(
-        o.status.success(),
-        "{args:?}: {}",
-        String::from_utf8_lossy(&o.stderr)
-    );
-    String::from_utf8(o.stdout).unwrap()
-}
 
 /// A van (a heavier sedan with a 60 kW converter, as a user would write it) and a 4-minute
 /// stop-and-go cycle with a grade, both as user files.

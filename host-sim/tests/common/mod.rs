@@ -4,6 +4,7 @@
 use hess::config::Preset;
 use hess::cycle::Cycle;
 use hess::dp::DpSetup;
+use std::process::{Command, Output};
 
 /// Deterministic pseudo-random numbers in [0, 1): SplitMix64 of `seed`, so a test's random
 /// draws are the same on every machine and run.
@@ -19,4 +20,23 @@ pub fn dp_setup(vehicle: &str, cycle: &str, sc: &str) -> DpSetup {
     let p = Preset::load(vehicle).unwrap();
     let c = Cycle::builtin(cycle).unwrap();
     DpSetup::new(&p, &c, sc.parse().unwrap(), None).unwrap()
+}
+
+/// Run the `hess` binary of this build with `args`.
+pub fn hess(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_hess"))
+        .args(args)
+        .output()
+        .expect("run hess")
+}
+
+/// `hess args` must succeed; its standard output.
+pub fn ok_stdout(args: &[&str]) -> String {
+    let o = hess(args);
+    assert!(
+        o.status.success(),
+        "{args:?}: {}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    String::from_utf8(o.stdout).unwrap()
 }
