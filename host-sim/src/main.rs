@@ -95,6 +95,10 @@ enum Cmd {
         /// Discard the sweep's finished candidates under OUT/size and start over.
         #[arg(long)]
         fresh: bool,
+        /// The shipped policies (`<DIR>/<method>/<vehicle>-<cycle>-<NsXpY>.bin`) for the BC, TD3
+        /// and DRL-BC rows of tab_comp.
+        #[arg(long, default_value = hess::report::DEFAULT_POLICIES_DIR)]
+        policies: PathBuf,
     },
 }
 
@@ -728,8 +732,9 @@ fn run(cli: Cli) -> Result<()> {
             skip_sizing,
             readme,
             fresh,
+            policies,
         } => {
-            let r = hess::report::reproduce_with(&out, !skip_sizing, fresh)
+            let r = hess::report::reproduce_with(&out, !skip_sizing, fresh, &policies)
                 .with_context(|| format!("reproduce into {}", out.display()))?;
             let mut listed: String = r
                 .files

@@ -38,6 +38,11 @@ pub struct CompareRow {
     pub cost_reduction_pct: f64,
     /// (cost − DP cost) / DP cost [%]; None if the DP has no feasible trajectory.
     pub gap_to_dp_pct: Option<f64>,
+    /// The cost corrected to end where it started: (cost − `sc_energy_change_cny`) / distance
+    /// [CNY/100 km] (MODEL.md §10: SC energy valued at the electricity price).
+    pub corrected_cost_per_100km: f64,
+    /// The gap on the corrected costs (the row's and the DP's) [%].
+    pub gap_to_dp_corrected_pct: Option<f64>,
     /// Steps where the simulator projected the command into the SC's feasible range.
     pub projected_steps: usize,
     /// Steps where the battery was asked beyond its pack limit (MODEL.md §6).
@@ -76,6 +81,16 @@ pub struct Comparison {
     pub runs: Vec<RunResult>,
 }
 
+/// A run's cost corrected to its initial SoC_sc \[CNY/100 km\] (see
+/// [`CompareRow::corrected_cost_per_100km`]).
+pub fn corrected_per_100km(s: &RunSummary) -> f64 {
+    if s.distance_km > 0.0 {
+        (s.cost_cny - s.sc_energy_change_cny) / s.distance_km * 100.0
+    } else {
+        0.0
+    }
+}
+
 /// A row from a run's summary; reductions and gap filled by [`compare`].
 fn row(label: String, s: &RunSummary, run_time_s: f64) -> CompareRow {
     CompareRow {
@@ -92,6 +107,8 @@ fn row(label: String, s: &RunSummary, run_time_s: f64) -> CompareRow {
         capacity_loss_reduction_pct: 0.0,
         cost_reduction_pct: 0.0,
         gap_to_dp_pct: None,
+        corrected_cost_per_100km: corrected_per_100km(s),
+        gap_to_dp_corrected_pct: None,
         projected_steps: s.sc_limited_steps,
         over_limit_steps: s.over_limit_steps,
         controller_fault_steps: None,
@@ -128,6 +145,7 @@ pub fn compare(
     let mut rows = Vec::new();
     let mut runs = Vec::new();
     let mut dp_cost = None;
+    let mut dp_corrected = None;
     for spec in strategies {
         if *spec == StrategySpec::BatteryOnly {
             rows.push(row(spec.to_string(), &base, reference_time));
@@ -156,6 +174,7 @@ pub fn compare(
         }
         if *spec == StrategySpec::Dp {
             dp_cost = Some(r.summary.cost_per_100km);
+            dp_corrected = Some(corrected_per_100km(&r.summary));
         }
         rows.push(row);
         runs.push(r);
@@ -163,13 +182,17 @@ pub fn compare(
     if dp_cost.is_none() {
         // the gap's reference: the DP of the same run (an infeasible DP leaves the gaps empty)
         if let Ok(mut dp) = StrategySpec::Dp.build(&scen, soc_sc0) {
-            dp_cost = Some(scen.run(dp.as_mut(), soc_sc0, false).summary.cost_per_100km);
+            let s = scen.run(dp.as_mut(), soc_sc0, false).summary;
+            dp_cost = Some(s.cost_per_100km);
+            dp_corrected = Some(corrected_per_100km(&s));
         }
     }
     for r in &mut rows {
         r.capacity_loss_reduction_pct = reduction_pct(r.capacity_loss_pct, base.capacity_loss_pct);
         r.cost_reduction_pct = reduction_pct(r.cost_per_100km, base.cost_per_100km);
         r.gap_to_dp_pct = dp_cost.map(|d| 100.0 * (r.cost_per_100km - d) / d);
+        r.gap_to_dp_corrected_pct =
+            dp_corrected.map(|d| 100.0 * (r.corrected_cost_per_100km - d) / d);
     }
     Ok(Comparison {
         vehicle: inputs.preset.name.clone(),

@@ -6,6 +6,7 @@
 //! crate through [`crate::sim::strategy::sil`]) and `dp`.
 
 pub mod compare;
+pub mod expert;
 pub mod mpc;
 pub mod rule;
 pub mod rules_file;
@@ -15,7 +16,17 @@ use crate::sim::scenario::Scenario;
 use crate::sim::strategy::{sil, BatteryOnly, ConstantSplit, Replay, Strategy};
 use anyhow::{anyhow, bail, Result};
 use std::fmt;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
+
+/// The trained policies a project ships (MODEL.md §11): (label in tables, folder under the
+/// policies directory), in tab_comp's row order.
+pub const POLICY_METHODS: [(&str, &str); 3] = [("BC", "bc"), ("TD3", "td3"), ("DRL-BC", "drl-bc")];
+
+/// Where the policy of `method` (a folder of [`POLICY_METHODS`]) for a vehicle, cycle and SC
+/// size lives: `<dir>/<method>/<vehicle>-<cycle>-<NsXpY>.bin`.
+pub fn policy_file(dir: &Path, method: &str, vehicle: &str, cycle: &str, sc: &str) -> PathBuf {
+    dir.join(method).join(format!("{vehicle}-{cycle}-{sc}.bin"))
+}
 
 /// A strategy as named on the command line (`--strategy`, `--strategies`). Parse with
 /// [`str::parse`]; [`StrategySpec::build`] makes the strategy for a scenario.

@@ -322,6 +322,16 @@ impl Plant {
         }
     }
 
+    /// The SC energy gained from SoC_sc `soc_from` to `soc_to` valued at the electricity price,
+    /// price_ele·(E_sc(to) − E_sc(from)) \[CNY\] (MODEL.md §10; 0 without an SC pack): what a run
+    /// reports beside its cost, and the correction of a run that does not end where it started.
+    pub fn sc_energy_change_cny(&self, soc_from: f64, soc_to: f64) -> f64 {
+        self.sc.as_ref().map_or(0.0, |sc| {
+            self.cost
+                .electricity_cny(sc.energy_j(soc_to) - sc.energy_j(soc_from), 1.0)
+        })
+    }
+
     /// The state after `out`.
     pub fn advance(&self, state: &PlantState, out: &StepOutcome) -> PlantState {
         PlantState {

@@ -167,8 +167,8 @@ type StrategyFiles = (Vec<(String, String)>, Vec<String>);
 /// The strategy table tab_comp (DP, Rule and MPC ours beside the paper's) and Figs. 9–11. Returns
 /// the tables to write (name, text) and the files already written under `out`: the rules files
 /// the Rule rows run from, then the figures.
-fn strategies(out: &Path) -> Result<StrategyFiles> {
-    let runs = tables::strategy_runs(out)?;
+fn strategies(out: &Path, policies: &Path) -> Result<StrategyFiles> {
+    let runs = tables::strategy_runs(out, policies)?;
     let mut written: Vec<String> = Vec::new();
     for r in &runs {
         if !written.contains(&r.rules_file) {
@@ -242,16 +242,26 @@ pub struct ReproduceReport {
     pub files: Vec<String>,
 }
 
+/// Where `hess reproduce` looks for the shipped policies (relative to the working directory:
+/// the repository root).
+pub const DEFAULT_POLICIES_DIR: &str = "policies";
+
 /// Write every reproduced table under `out` (Markdown + CSV, each file atomically), with an index
 /// `report.md`.
 pub fn reproduce(out: &Path) -> Result<ReproduceReport> {
-    reproduce_with(out, true, false)
+    reproduce_with(out, true, false, Path::new(DEFAULT_POLICIES_DIR))
 }
 
 /// [`reproduce`], optionally without the sizing sweep (`sizing = false`: no Fig. 6 and no
 /// selection table; everything else is written); `fresh` discards the sweep's finished
-/// candidates (e.g. results of an older model version, which the sweep refuses to reuse).
-pub fn reproduce_with(out: &Path, sizing: bool, fresh: bool) -> Result<ReproduceReport> {
+/// candidates (e.g. results of an older model version, which the sweep refuses to reuse);
+/// `policies` is the directory of the shipped policies (BC, TD3, DRL-BC rows of tab_comp).
+pub fn reproduce_with(
+    out: &Path,
+    sizing: bool,
+    fresh: bool,
+    policies: &Path,
+) -> Result<ReproduceReport> {
     let t4 = table4()?;
     let bo = battery_only_table()?;
     // DP and sizing (MODEL.md §9–§10): the resumable sweep lives under out/size.
@@ -307,7 +317,7 @@ pub fn reproduce_with(out: &Path, sizing: bool, fresh: bool) -> Result<Reproduce
     report.push_str("\nFigures: fig5_mass_volume.svg (paper Fig. 5), fig6_*.svg (Fig. 6), fig8_*.svg (Fig. 8); per-candidate sweep results under size/.\n");
     put("report.md", report)?;
     // the strategy table and Figs. 9–11 (new files; everything above is unchanged by them)
-    let (texts, written) = strategies(out)?;
+    let (texts, written) = strategies(out, policies)?;
     for (name, text) in texts {
         put(&name, text)?;
     }

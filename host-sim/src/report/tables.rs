@@ -248,7 +248,20 @@ pub struct StrategyRuns {
     /// The scenario whose DP the rules were extracted from (label), and the rules file's name.
     pub rules_from: String,
     pub rules_file: String,
+    /// The shipped policies found for this scenario, with their rows in the comparison.
+    pub policies: Vec<PolicyRows>,
     pub comparison: Comparison,
+}
+
+/// A shipped policy's two SIL rows (f32 and integer actor) in a [`StrategyRuns`] comparison.
+#[derive(Debug, Clone)]
+pub struct PolicyRows {
+    /// tab_comp's method label (`BC`, `TD3`, `DRL-BC`).
+    pub method: &'static str,
+    /// The blob, as found (relative to the working directory or absolute).
+    pub blob: String,
+    pub f32_row: usize,
+    pub int_row: usize,
 }
 
 /// The scenario whose DP gives a scenario's rules: the first scenario of the same vehicle, i.e.
@@ -263,7 +276,7 @@ pub fn rules_scenario(s: &paper::PaperScenario) -> &'static paper::PaperScenario
 
 /// Extract the rules of every vehicle into `rules_dir` (`rules_<vehicle>_<cycle>.toml`) and run
 /// battery-only, DP, Rule and MPC on the six paper scenarios (traces recorded for the figures).
-pub fn strategy_runs(rules_dir: &Path) -> Result<Vec<StrategyRuns>> {
+pub fn strategy_runs(rules_dir: &Path, policies_dir: &Path) -> Result<Vec<StrategyRuns>> {
     let mut out = Vec::new();
     for s in &paper::SCENARIOS {
         let src = rules_scenario(s);
@@ -289,18 +302,39 @@ pub fn strategy_runs(rules_dir: &Path) -> Result<Vec<StrategyRuns>> {
         }
         .load()?;
         let soc0 = inputs.preset.dp.soc_final;
-        let specs = [
+        let mut specs = vec![
             StrategySpec::BatteryOnly,
             StrategySpec::Dp,
             StrategySpec::Rules { file },
             StrategySpec::Mpc { horizon_s: None },
         ];
+        let mut policies = Vec::new();
+        for (method, folder) in crate::ems::POLICY_METHODS {
+            let blob =
+                crate::ems::policy_file(policies_dir, folder, s.vehicle, s.cycle, s.paper_sc);
+            if !blob.is_file() {
+                continue;
+            }
+            policies.push(PolicyRows {
+                method,
+                blob: blob.display().to_string(),
+                f32_row: specs.len(),
+                int_row: specs.len() + 1,
+            });
+            for int in [false, true] {
+                specs.push(StrategySpec::Policy {
+                    blob: blob.clone(),
+                    int,
+                });
+            }
+        }
         let comparison = compare::compare(&inputs, &specs, soc0, true)
             .with_context(|| format!("strategies on {}", s.label))?;
         out.push(StrategyRuns {
             scenario: s,
             rules_from: src.label.into(),
             rules_file: name,
+            policies,
             comparison,
         });
     }
@@ -331,6 +365,16 @@ pub struct TabCompRow {
     pub capacity_loss_reduction_pct: Option<f64>,
     pub cost_reduction_pct: Option<f64>,
     pub gap_to_dp_pct: Option<f64>,
+    /// The cost corrected to end at the initial SoC_sc ([`compare::corrected_per_100km`]) and
+    /// the gap on corrected costs.
+    pub corrected_cost_per_100km: Option<f64>,
+    pub gap_to_dp_corrected_pct: Option<f64>,
+    /// A policy's integer actor path (the f32 path is the row's main figures).
+    pub int_cost_per_100km: Option<f64>,
+    pub int_final_soc_sc: Option<f64>,
+    pub int_gap_to_dp_corrected_pct: Option<f64>,
+    /// The policy blob the row ran.
+    pub policy_blob: Option<String>,
     pub paper_cost_per_100km: f64,
     pub paper_final_soc_sc: Option<f64>,
     /// (ours − paper) / paper [%].
@@ -354,8 +398,14 @@ pub fn tab_comp_rows(runs: &[StrategyRuns]) -> Vec<TabCompRow> {
         }))
         .collect();
         for (i, (method, paper_cost, paper_soc)) in paper_rows.into_iter().enumerate() {
-            // our rows of the comparison are battery-only, DP, Rule, MPC: the first four methods
-            let ours = r.comparison.rows.get(i).filter(|_| i < 4);
+            // our rows of the comparison are battery-only, DP, Rule, MPC (the first four methods),
+            // then the f32 and integer rows of each policy found
+            let policy = r.policies.iter().find(|p| p.method == method);
+            let ours = match policy {
+                Some(p) => r.comparison.rows.get(p.f32_row),
+                None => r.comparison.rows.get(i).filter(|_| i < 4),
+            };
+            let int = policy.and_then(|p| r.comparison.rows.get(p.int_row));
             rows.push(TabCompRow {
                 scenario: s.label.into(),
                 vehicle: s.vehicle.into(),
@@ -375,6 +425,12 @@ pub fn tab_comp_rows(runs: &[StrategyRuns]) -> Vec<TabCompRow> {
                 capacity_loss_reduction_pct: ours.map(|o| o.capacity_loss_reduction_pct),
                 cost_reduction_pct: ours.map(|o| o.cost_reduction_pct),
                 gap_to_dp_pct: ours.and_then(|o| o.gap_to_dp_pct),
+                corrected_cost_per_100km: ours.map(|o| o.corrected_cost_per_100km),
+                gap_to_dp_corrected_pct: ours.and_then(|o| o.gap_to_dp_corrected_pct),
+                int_cost_per_100km: int.map(|o| o.cost_per_100km),
+                int_final_soc_sc: int.and_then(|o| o.final_soc_sc),
+                int_gap_to_dp_corrected_pct: int.and_then(|o| o.gap_to_dp_corrected_pct),
+                policy_blob: policy.map(|p| p.blob.clone()),
                 paper_cost_per_100km: paper_cost,
                 paper_final_soc_sc: paper_soc,
                 diff_pct: ours.map(|o| paper::diff_pct(o.cost_per_100km, paper_cost)),
@@ -403,8 +459,9 @@ pub fn tab_comp_markdown(rows: &[TabCompRow]) -> String {
         "## Strategy comparison of the six scenarios (paper Table tab_comp)\n\n\
          Operation cost [CNY/100 km] / final SoC_sc, **ours** beside the paper's, at the paper's Table 4 SC sizes \
          from SoC_sc 0.75, 2026 prices. Bat-only is the vehicle without SC. *Stand-in*: our cycle replaces the \
-         paper's (MODEL.md §14), so its paper value is for another cycle. BC, TD3 and DRL-BC need trained \
-         policies, which are not shipped yet: those rows are marked missing, never filled in.\n\n| method |",
+         paper's (MODEL.md §14), so its paper value is for another cycle. BC, TD3 and DRL-BC are the policies \
+         shipped under `policies/` run through SIL (the controller crate, f32 actor here, both actor paths in the \
+         gap table); a policy not shipped is marked missing, never filled in.\n\n| method |",
     );
     for s in &scenarios {
         let _ = write!(
@@ -452,9 +509,12 @@ pub fn tab_comp_markdown(rows: &[TabCompRow]) -> String {
     }
     md.push_str(
         "\n### Gap to the DP and reductions against battery-only\n\n\
-         Gap = (cost − DP cost) / DP cost, ours against our DP, the paper's against its DP.\n\n\
-         | scenario | method | gap to DP ours % | paper % | cost reduction % | capacity-loss reduction % | final SoC_sc | rules from |\n\
-         |---|---|---:|---:|---:|---:|---:|---|\n",
+         Gap = (cost − DP cost) / DP cost, ours against our DP, the paper's against its DP. Corrected: both \
+         costs corrected to end at the initial SoC_sc 0.75, cost − price_ele·(E_sc,T − E_sc,0) (MODEL.md §10), \
+         so a run that ends with the SC emptier pays for the energy it took. Int: the same policy's integer \
+         actor (the firmware's fast path).\n\n\
+         | scenario | method | gap to DP ours % | corrected gap % | paper % | cost reduction % | capacity-loss reduction % | final SoC_sc | int: cost / final SoC / corrected gap % | rules from |\n\
+         |---|---|---:|---:|---:|---:|---:|---:|---|---|\n",
     );
     for r in rows
         .iter()
@@ -462,14 +522,23 @@ pub fn tab_comp_markdown(rows: &[TabCompRow]) -> String {
     {
         let _ = writeln!(
             md,
-            "| {} | {} | {} | {:.1} | {} | {} | {} | {} |",
+            "| {} | {} | {} | {} | {:.1} | {} | {} | {} | {} | {} |",
             r.scenario,
             r.method,
             soc(r.gap_to_dp_pct, 1),
+            soc(r.gap_to_dp_corrected_pct, 2),
             r.paper_gap_to_dp_pct,
             soc(r.cost_reduction_pct, 1),
             soc(r.capacity_loss_reduction_pct, 1),
             soc(r.final_soc_sc, 4),
+            match r.int_cost_per_100km {
+                Some(c) => format!(
+                    "{c:.2} / {} / {}",
+                    soc(r.int_final_soc_sc, 4),
+                    soc(r.int_gap_to_dp_corrected_pct, 2)
+                ),
+                None => String::new(),
+            },
             r.rules_from.as_deref().unwrap_or("")
         );
     }

@@ -3,6 +3,7 @@
 //! `Q_ref` calibration, the cycle report and the strategy comparison (`hess compare`).
 pub mod calibrate;
 pub mod cycle_report;
+pub mod env;
 pub mod scenario;
 pub mod simulate;
 pub mod strategy;

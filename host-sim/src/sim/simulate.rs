@@ -295,10 +295,7 @@ pub fn run_observed(
         s.min_soc_sc = Some(min_sc);
         s.max_soc_sc = Some(max_sc);
     }
-    if let Some(sc) = &plant.sc {
-        let de_j = sc.energy_j(state.soc_sc) - sc.energy_j(opts.soc_sc0);
-        s.sc_energy_change_cny = plant.cost.electricity_cny(de_j, 1.0);
-    }
+    s.sc_energy_change_cny = plant.sc_energy_change_cny(opts.soc_sc0, state.soc_sc);
     s.capacity_loss_pct = (state.q_loss - plant.aging.p.q_loss0) * 100.0;
     s.cost_cny = c_deg + c_ele;
     let per100 = |x: f64| {
