@@ -77,6 +77,18 @@ enum Cmd {
     },
     /// Compare strategies on one vehicle + SC pack + cycle: cost split, SoC, capacity loss, gap to DP.
     Compare(CompareArgs),
+    /// The shipped policies (BC, TD3, DRL-BC) through SIL on the paper's scenarios and, frozen, on
+    /// unseen cycles: gap to the DP of each cycle, final SoC_sc, both actor paths (MODEL.md §11).
+    Policies {
+        /// The policies directory (`<DIR>/<method>/<vehicle>-<cycle>-<NsXpY>.bin`).
+        #[arg(long, default_value = hess::report::DEFAULT_POLICIES_DIR)]
+        dir: PathBuf,
+        /// Only the training cycles (skip the unseen ones).
+        #[arg(long)]
+        training_only: bool,
+        #[command(flatten)]
+        json: JsonArg,
+    },
     /// Rule-based strategy: extract a rules file from a scenario's DP, or show one (MODEL.md §11).
     Rules {
         #[command(subcommand)]
@@ -552,6 +564,26 @@ fn compare(a: CompareArgs) -> Result<()> {
     emit_either(&a.json, &c, text::compare_text)
 }
 
+fn policies(dir: &Path, unseen: bool, json: &JsonArg) -> Result<()> {
+    if !dir.is_dir() {
+        bail!("policies directory {} does not exist", dir.display());
+    }
+    let rows = hess::report::policies::rows(dir, true, unseen)?;
+    if rows.is_empty() {
+        bail!(
+            "no shipped policy under {} (expected <method>/<vehicle>-<cycle>-<NsXpY>.bin)",
+            dir.display()
+        );
+    }
+    #[derive(serde::Serialize)]
+    struct Out<'a> {
+        rows: &'a [hess::report::policies::PolicyRow],
+    }
+    emit_either(json, &Out { rows: &rows }, |o| {
+        hess::report::policies::markdown(o.rows)
+    })
+}
+
 fn rules(cmd: RulesCmd) -> Result<()> {
     use hess::ems::{rule, rules_file::RulesFile};
     match cmd {
@@ -727,6 +759,11 @@ fn run(cli: Cli) -> Result<()> {
         Cmd::Size(a) => size(a),
         Cmd::Compare(a) => compare(a),
         Cmd::Rules { cmd } => rules(cmd),
+        Cmd::Policies {
+            dir,
+            training_only,
+            json,
+        } => policies(&dir, !training_only, &json),
         Cmd::Reproduce {
             out,
             skip_sizing,

@@ -152,6 +152,34 @@ mod tests {
         assert_eq!(trajs[0].u_w.len(), ex.n_steps());
     }
 
+    /// The expert's feedback policy in closed loop through the training env (controller limiter
+    /// and plant, SoC_bat integrated) ends in the terminal band and costs what the DP promised
+    /// within 0.1 % (the DP's V_oc model and the f32 command rounding are the only differences).
+    #[test]
+    fn closed_loop_expert_through_the_env_is_near_the_dp() {
+        use crate::sim::env::Env;
+        let s = setup();
+        let ex = DpExpert::new(&s).unwrap();
+        let mut env = Env::new(&s.scenario, Env::training_normalisation(&s.scenario)).unwrap();
+        env.reset(0.75);
+        let t0 = std::time::Instant::now();
+        while env.k() < env.n_steps() {
+            let u = ex.label_w(env.k(), env.soc_sc()).unwrap();
+            env.step(u as f32);
+        }
+        let per_label = t0.elapsed().as_secs_f64() / env.n_steps() as f64;
+        let v0 = ex.value_cny(0, 0.75).unwrap();
+        let cost = env.episode_cost_cny() + env.terminal_correction_cny(env.soc_sc());
+        eprintln!(
+            "closed-loop expert: cost {cost:.6} CNY vs V0 {v0:.6} ({:+.4} %), final SoC {:.5}, {:.2} µs/step",
+            100.0 * (cost - v0) / v0,
+            env.soc_sc(),
+            per_label * 1e6
+        );
+        assert!((cost - v0).abs() <= 1e-3 * v0, "{cost} vs {v0}");
+        assert!(env.success(), "final SoC {}", env.soc_sc());
+    }
+
     /// Q at the label is the value (Bellman), and no other DP control does better.
     #[test]
     fn action_value_is_minimised_by_the_label() {

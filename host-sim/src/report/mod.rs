@@ -1,6 +1,7 @@
 //! `hess reproduce`: the paper's tables recomputed, with the paper's value beside ours.
 
 pub mod figures;
+pub mod policies;
 pub mod readme;
 pub mod tables;
 pub mod text;
@@ -167,8 +168,8 @@ type StrategyFiles = (Vec<(String, String)>, Vec<String>);
 /// The strategy table tab_comp (DP, Rule and MPC ours beside the paper's) and Figs. 9–11. Returns
 /// the tables to write (name, text) and the files already written under `out`: the rules files
 /// the Rule rows run from, then the figures.
-fn strategies(out: &Path, policies: &Path) -> Result<StrategyFiles> {
-    let runs = tables::strategy_runs(out, policies)?;
+fn strategies(out: &Path, policies_dir: &Path) -> Result<StrategyFiles> {
+    let runs = tables::strategy_runs(out, policies_dir)?;
     let mut written: Vec<String> = Vec::new();
     for r in &runs {
         if !written.contains(&r.rules_file) {
@@ -176,13 +177,22 @@ fn strategies(out: &Path, policies: &Path) -> Result<StrategyFiles> {
         }
     }
     let rows = tables::tab_comp_rows(&runs);
-    let texts = vec![
+    let mut texts = vec![
         ("strategies_tab_comp.csv".to_string(), csv_string(&rows)?),
         (
             "strategies_tab_comp.md".to_string(),
             tables::tab_comp_markdown(&rows),
         ),
     ];
+    // the shipped policies frozen on unseen cycles (their training-cycle rows are in tab_comp)
+    let unseen = policies::rows(policies_dir, false, true)?;
+    if !unseen.is_empty() {
+        texts.push(("policies_unseen.csv".to_string(), csv_string(&unseen)?));
+        texts.push((
+            "policies_unseen.md".to_string(),
+            policies::markdown(&unseen),
+        ));
+    }
     // comparison rows: battery-only, DP, Rule, MPC (tables::strategy_runs)
     const LABELS: [&str; 4] = ["battery-only", "DP", "Rule", "MPC"];
     let label = |i: usize| LABELS[i];

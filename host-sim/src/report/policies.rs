@@ -1,0 +1,190 @@
+//! The shipped policies evaluated through SIL (MODEL.md §11): each paper scenario's BC, TD3 and
+//! DRL-BC blobs on their own training cycle and, frozen (no retraining, no renormalising: μ and σ
+//! stay the training cycle's), on unseen cycles — the paper's generalisation check. Every row has
+//! the DP of the same vehicle, pack and cycle as its reference; `hess policies` prints them.
+
+use crate::ems::compare::{self, CompareRow};
+use crate::ems::{policy_file, StrategySpec, POLICY_METHODS};
+use crate::paper::{self, PaperScenario};
+use crate::sim::scenario::ScenarioSpec;
+use anyhow::{Context, Result};
+use serde::Serialize;
+use std::fmt::Write as _;
+use std::path::Path;
+
+/// The unseen cycles each paper scenario's policies are tested on (ours; the paper names WLTC for
+/// the passenger cars and "other" cycles for the rest): built-in cycles the vehicle can drive
+/// (within its motor's speed), never used in training or checkpoint selection.
+pub const UNSEEN_CYCLES: [(&str, &str, &[&str]); 6] = [
+    ("sedan", "cltc_p", &["wltc_3b", "udds", "hwfet"]),
+    ("suv", "cltc_p", &["wltc_3b", "udds"]),
+    ("bus", "china_city_bus", &["manhattan", "ny_bus"]),
+    ("truck", "chtc_ht", &["chtc_lt"]),
+    ("truck", "mine_downhill", &["mine_uphill"]),
+    ("truck", "mine_uphill", &["mine_downhill"]),
+];
+
+/// One policy on one cycle: the f32 actor's figures, its integer twin's, the DP of the cycle.
+#[derive(Debug, Clone, Serialize)]
+pub struct PolicyRow {
+    /// The paper scenario the policy was trained on.
+    pub scenario: String,
+    pub vehicle: String,
+    pub train_cycle: String,
+    pub cycle: String,
+    /// The cycle was not the training cycle.
+    pub unseen: bool,
+    pub sc: String,
+    pub method: String,
+    pub policy_blob: String,
+    pub cost_per_100km: f64,
+    pub final_soc_sc: Option<f64>,
+    /// The cost corrected to end at the initial SoC_sc ([`compare::corrected_per_100km`]).
+    pub corrected_cost_per_100km: f64,
+    pub dp_cost_per_100km: Option<f64>,
+    pub gap_to_dp_pct: Option<f64>,
+    pub gap_to_dp_corrected_pct: Option<f64>,
+    /// |SoC_sc,T − 0.75| ≤ 0.001 (MODEL.md §11).
+    pub success: bool,
+    pub cost_reduction_pct: f64,
+    pub capacity_loss_reduction_pct: f64,
+    pub controller_fault_steps: Option<usize>,
+    pub int_cost_per_100km: f64,
+    pub int_final_soc_sc: Option<f64>,
+    pub int_gap_to_dp_corrected_pct: Option<f64>,
+}
+
+/// Every shipped policy (under `dir`) of every paper scenario, on its training cycle (with
+/// `training`) and on the scenario's [`UNSEEN_CYCLES`] (with `unseen`). Scenarios without a
+/// shipped policy are skipped.
+pub fn rows(dir: &Path, training: bool, unseen: bool) -> Result<Vec<PolicyRow>> {
+    let mut out = Vec::new();
+    for s in &paper::SCENARIOS {
+        let blobs: Vec<(&str, std::path::PathBuf)> = POLICY_METHODS
+            .iter()
+            .map(|&(m, folder)| (m, policy_file(dir, folder, s.vehicle, s.cycle, s.paper_sc)))
+            .filter(|(_, b)| b.is_file())
+            .collect();
+        if blobs.is_empty() {
+            continue;
+        }
+        let mut cycles = Vec::new();
+        if training {
+            cycles.push(s.cycle);
+        }
+        if unseen {
+            if let Some((_, _, list)) = UNSEEN_CYCLES
+                .iter()
+                .find(|(v, c, _)| *v == s.vehicle && *c == s.cycle)
+            {
+                cycles.extend_from_slice(list);
+            }
+        }
+        for cycle in cycles {
+            out.extend(scenario_rows(s, cycle, &blobs)?);
+        }
+    }
+    Ok(out)
+}
+
+/// The policies `blobs` of paper scenario `s` on `cycle` (one comparison: one DP solve).
+fn scenario_rows(
+    s: &PaperScenario,
+    cycle: &str,
+    blobs: &[(&str, std::path::PathBuf)],
+) -> Result<Vec<PolicyRow>> {
+    let inputs = ScenarioSpec {
+        vehicle: s.vehicle,
+        cycle: Some(cycle),
+        sc: Some(s.paper_sc),
+        ..Default::default()
+    }
+    .load()?;
+    let soc0 = inputs.preset.dp.soc_final;
+    let tol = inputs.preset.dp.soc_final_tol;
+    let specs: Vec<StrategySpec> = blobs
+        .iter()
+        .flat_map(|(_, b)| {
+            [false, true].map(|int| StrategySpec::Policy {
+                blob: b.clone(),
+                int,
+            })
+        })
+        .collect();
+    let c = compare::compare(&inputs, &specs, soc0, false)
+        .with_context(|| format!("policies of {} on {cycle}", s.label))?;
+    let row = |(i, (method, blob)): (usize, &(&str, std::path::PathBuf))| {
+        let (f, q): (&CompareRow, &CompareRow) = (&c.rows[2 * i], &c.rows[2 * i + 1]);
+        PolicyRow {
+            scenario: s.label.into(),
+            vehicle: s.vehicle.into(),
+            train_cycle: s.cycle.into(),
+            cycle: cycle.into(),
+            unseen: cycle != s.cycle,
+            sc: s.paper_sc.into(),
+            method: (*method).into(),
+            policy_blob: blob.display().to_string(),
+            cost_per_100km: f.cost_per_100km,
+            final_soc_sc: f.final_soc_sc,
+            corrected_cost_per_100km: f.corrected_cost_per_100km,
+            dp_cost_per_100km: c.dp_cost_per_100km,
+            gap_to_dp_pct: f.gap_to_dp_pct,
+            gap_to_dp_corrected_pct: f.gap_to_dp_corrected_pct,
+            success: f.final_soc_sc.is_some_and(|x| (x - soc0).abs() <= tol),
+            cost_reduction_pct: f.cost_reduction_pct,
+            capacity_loss_reduction_pct: f.capacity_loss_reduction_pct,
+            controller_fault_steps: f.controller_fault_steps,
+            int_cost_per_100km: q.cost_per_100km,
+            int_final_soc_sc: q.final_soc_sc,
+            int_gap_to_dp_corrected_pct: q.gap_to_dp_corrected_pct,
+        }
+    };
+    Ok(blobs.iter().enumerate().map(row).collect())
+}
+
+/// The rows as Markdown: trained cycle and unseen cycles in two tables.
+pub fn markdown(rows: &[PolicyRow]) -> String {
+    let opt = |x: Option<f64>, p: usize| x.map_or("–".to_string(), |v| format!("{v:.p$}"));
+    let mut md = String::from(
+        "## Shipped policies through SIL: gap to the DP, training and unseen cycles\n\n\
+         Each policy (`policies/<method>/<vehicle>-<cycle>-<NsXpY>.bin`) runs through the controller crate \
+         from SoC_sc 0.75 (f32 actor; the integer actor beside it), against the DP of the same vehicle, pack \
+         and cycle. Corrected: both costs corrected to end at 0.75, cost − price_ele·(E_sc,T − E_sc,0) \
+         (MODEL.md §10). Success: |SoC_sc,T − 0.75| ≤ 0.001. Unseen cycles: the policy frozen, μ/σ of \
+         its training cycle.\n",
+    );
+    for (title, unseen) in [
+        ("Training cycle", false),
+        ("Unseen cycles (frozen policies)", true),
+    ] {
+        let sel: Vec<&PolicyRow> = rows.iter().filter(|r| r.unseen == unseen).collect();
+        if sel.is_empty() {
+            continue;
+        }
+        let _ = write!(
+            md,
+            "\n### {title}\n\n\
+             | scenario | cycle | method | cost CNY/100 km | final SoC_sc | DP cost | gap % | corrected gap % | success | int: corrected gap % / final SoC | cost reduction % |\n\
+             |---|---|---|---:|---:|---:|---:|---:|---|---|---:|\n"
+        );
+        for r in sel {
+            let _ = writeln!(
+                md,
+                "| {} | {} | {} | {:.3} | {} | {} | {} | {} | {} | {} / {} | {:.1} |",
+                r.scenario,
+                r.cycle,
+                r.method,
+                r.cost_per_100km,
+                opt(r.final_soc_sc, 4),
+                opt(r.dp_cost_per_100km, 3),
+                opt(r.gap_to_dp_pct, 2),
+                opt(r.gap_to_dp_corrected_pct, 2),
+                if r.success { "yes" } else { "no" },
+                opt(r.int_gap_to_dp_corrected_pct, 2),
+                opt(r.int_final_soc_sc, 4),
+                r.cost_reduction_pct
+            );
+        }
+    }
+    md
+}
