@@ -1,4 +1,5 @@
-//! SVG figures (plotters): paper Fig. 5 (mass and volume of the SC candidates), Fig. 6 (capacity
+//! SVG figures (plotters): paper Fig. 5 (the SC candidates of each vehicle on the Ns × Np grid
+//! with the mass and volume limits), Fig. 6 (capacity
 //! loss and SC cost against total cells for the three initial SoC), Fig. 8 (DP power split and
 //! SoC trajectories), Fig. 9 (an online strategy's power split and SoC beside the DP's), Fig. 10
 //! (capacity-loss trajectories per strategy) and Fig. 11 (stacked cost split per strategy). Each
@@ -8,7 +9,7 @@ use crate::config::Preset;
 use crate::io::atomic::write_atomic;
 use crate::sim::simulate::TraceRow;
 use crate::sizing::sweep::ScenarioResult;
-use crate::sizing::{candidate_configs, pack_physicals};
+use crate::sizing::{candidate_configs, np_limits, ns_range, pack_physicals};
 use anyhow::{anyhow, Result};
 use plotters::prelude::*;
 use plotters::style::text_anchor::{HPos, Pos, VPos};
@@ -41,63 +42,121 @@ fn range(vals: impl Iterator<Item = f64>) -> (f64, f64) {
     (lo - pad, hi + pad)
 }
 
-/// Paper Fig. 5: SC pack mass and volume of every candidate of every vehicle, against total cells.
+/// Paper Fig. 5: the feasible SC candidates of each vehicle, one panel per vehicle over the
+/// Ns × Np grid, with the limits of MODEL.md §9 drawn — the series range [Ns,min, Ns,max] and the
+/// mass and volume limits on Np ([`np_limits`]) — and the heaviest candidate marked in red.
 pub fn fig5(vehicles: &[&str], path: &Path) -> Result<()> {
-    let mut data = Vec::new();
-    for v in vehicles {
-        let p = Preset::load(v)?;
-        let pts: Vec<(f64, f64, f64)> = candidate_configs(&p)
-            .into_iter()
-            .map(|c| {
-                let ph = pack_physicals(&p, c);
-                (c.cells() as f64, ph.mass_kg, ph.volume_m3)
-            })
-            .collect();
-        data.push((v.to_string(), pts));
-    }
     let mut svg = String::new();
     {
-        let root = SVGBackend::with_string(&mut svg, (1000, 800)).into_drawing_area();
-        root.fill(&WHITE).map_err(pe)?;
-        let (top, bottom) = root.split_vertically(400);
-        let all = || data.iter().flat_map(|(_, p)| p.iter());
-        let (x0, x1) = range(all().map(|p| p.0));
-        for (area, which, label) in [
-            (&top, 1, "SC pack mass [kg]"),
-            (&bottom, 2, "SC pack volume [m³]"),
-        ] {
-            let (y0, y1) = range(all().map(|p| if which == 1 { p.1 } else { p.2 }));
+        let root = SVGBackend::with_string(&mut svg, (1100, 900)).into_drawing_area();
+        let cols = vehicles.len().clamp(1, 2);
+        let panels = titled_grid(
+            &root,
+            "Fig. 5: feasible SC candidates (Ns, Np) per vehicle, limits of MODEL.md §9; heaviest in red",
+            vehicles.len().div_ceil(cols),
+            cols,
+        )?;
+        for (v, area) in vehicles.iter().zip(&panels) {
+            let p = Preset::load(v)?;
+            let cands = candidate_configs(&p);
+            let (ns_lo, ns_hi) = ns_range(&p);
+            let heaviest = cands.iter().copied().max_by(|a, b| {
+                let (ma, mb) = (
+                    pack_physicals(&p, *a).mass_kg,
+                    pack_physicals(&p, *b).mass_kg,
+                );
+                ma.total_cmp(&mb).then(a.cells().cmp(&b.cells()))
+            });
+            let pad = ((ns_hi - ns_lo) as f64 * 0.15).max(2.0);
+            let (x0, x1) = (ns_lo as f64 - pad, ns_hi as f64 + pad);
+            let np_top = cands.iter().map(|c| c.np).max().unwrap_or(1) as f64;
+            let y1 = (np_top * 1.6).max(np_top + 1.5);
             let mut chart = ChartBuilder::on(area)
                 .caption(
-                    format!("Fig. 5: {label} of every sizing candidate (MODEL.md §9)"),
-                    ("sans-serif", 18),
+                    match heaviest {
+                        Some(h) => format!(
+                            "{v}: {} candidates, heaviest {h} ({:.0} kg)",
+                            cands.len(),
+                            pack_physicals(&p, h).mass_kg
+                        ),
+                        None => format!("{v}: no feasible candidate"),
+                    },
+                    ("sans-serif", 16),
                 )
-                .margin(12)
-                .x_label_area_size(40)
-                .y_label_area_size(70)
-                .build_cartesian_2d(x0..x1, y0..y1)
+                .margin(10)
+                .x_label_area_size(36)
+                .y_label_area_size(50)
+                .build_cartesian_2d(x0..x1, 0.0..y1)
                 .map_err(pe)?;
             chart
                 .configure_mesh()
-                .x_desc("total cells Ns·Np")
-                .y_desc(label)
+                .x_desc("series cells Ns")
+                .y_desc("parallel strings Np")
+                .x_label_formatter(&|v| format!("{v:.0}"))
+                .y_label_formatter(&|v| format!("{v:.0}"))
                 .draw()
                 .map_err(pe)?;
-            for (k, (name, pts)) in data.iter().enumerate() {
-                let c = PALETTE[k % PALETTE.len()];
+            let curve = |which: usize| -> Vec<(f64, f64)> {
+                (0..=200)
+                    .map(|i| x0 + (x1 - x0) * i as f64 / 200.0)
+                    .map(|ns| {
+                        let (m, vol) = np_limits(&p, ns);
+                        (ns, (if which == 0 { m } else { vol }).min(y1))
+                    })
+                    .collect()
+            };
+            for (which, colour, name) in [
+                (0, PALETTE[0], "mass limit 0.3·m_bat"),
+                (1, PALETTE[2], "volume limit Vol_bat"),
+            ] {
                 chart
-                    .draw_series(pts.iter().map(|p| {
-                        Circle::new((p.0, if which == 1 { p.1 } else { p.2 }), 3, c.filled())
-                    }))
+                    .draw_series(LineSeries::new(curve(which), colour.stroke_width(2)))
                     .map_err(pe)?
-                    .label(format!("{name} ({} candidates)", pts.len()))
-                    .legend(move |(x, y)| Circle::new((x, y), 4, c.filled()));
+                    .label(name)
+                    .legend(move |(x, y)| {
+                        PathElement::new(vec![(x, y), (x + 18, y)], colour.stroke_width(2))
+                    });
+            }
+            let grey = RGBColor(120, 120, 120);
+            chart
+                .draw_series([ns_lo, ns_hi].map(|ns| {
+                    PathElement::new(
+                        vec![(ns as f64, 0.0), (ns as f64, y1)],
+                        grey.stroke_width(1),
+                    )
+                }))
+                .map_err(pe)?
+                .label(format!("series range Ns {ns_lo}–{ns_hi} (converter ratio)"))
+                .legend(move |(x, y)| {
+                    PathElement::new(vec![(x, y), (x + 18, y)], grey.stroke_width(1))
+                });
+            chart
+                .draw_series(
+                    cands
+                        .iter()
+                        .filter(|c| Some(**c) != heaviest)
+                        .map(|c| Circle::new((c.ns as f64, c.np as f64), 2, BLACK.filled())),
+                )
+                .map_err(pe)?
+                .label("feasible candidate")
+                .legend(|(x, y)| Circle::new((x, y), 3, BLACK.filled()));
+            if let Some(h) = heaviest {
+                chart
+                    .draw_series(std::iter::once(Circle::new(
+                        (h.ns as f64, h.np as f64),
+                        5,
+                        RED.filled(),
+                    )))
+                    .map_err(pe)?
+                    .label(format!("heaviest: {h}"))
+                    .legend(|(x, y)| Circle::new((x, y), 4, RED.filled()));
             }
             chart
                 .configure_series_labels()
-                .position(SeriesLabelPosition::UpperLeft)
+                .position(SeriesLabelPosition::UpperRight)
                 .background_style(WHITE.mix(0.85))
                 .border_style(BLACK)
+                .label_font(("sans-serif", 12))
                 .draw()
                 .map_err(pe)?;
         }

@@ -1,6 +1,7 @@
 //! `hess reproduce`: the paper's tables recomputed, with the paper's value beside ours.
 
 pub mod figures;
+pub mod html;
 pub mod policies;
 pub mod readme;
 pub mod tables;
@@ -303,35 +304,111 @@ pub fn reproduce_with(
         figs.push(name);
     }
     let mut files = figs;
-    let mut put = |name: &str, text: String| -> Result<()> {
+    fn put(out: &Path, files: &mut Vec<String>, name: &str, text: String) -> Result<()> {
         write_atomic(&out.join(name), text.as_bytes())?;
         files.push(name.to_string());
         Ok(())
+    }
+    put(out, &mut files, "table4_physicals.csv", csv_string(&t4)?)?;
+    put(out, &mut files, "table4_physicals.md", table4_markdown(&t4))?;
+    put(out, &mut files, "battery_only.csv", csv_string(&bo)?)?;
+    put(
+        out,
+        &mut files,
+        "battery_only.md",
+        battery_only_markdown(&bo),
+    )?;
+    put(out, &mut files, "dp_tab_comp.csv", csv_string(&dp_rows)?)?;
+    put(
+        out,
+        &mut files,
+        "dp_tab_comp.md",
+        tables::dp_markdown(&dp_rows),
+    )?;
+    put(
+        out,
+        &mut files,
+        "size_selection.csv",
+        csv_string(&selection)?,
+    )?;
+    put(
+        out,
+        &mut files,
+        "size_selection.md",
+        tables::selection_markdown(&selection),
+    )?;
+    // the strategy table and Figs. 9–11
+    let (texts, written) = strategies(out, policies)?;
+    for (name, text) in &texts {
+        put(out, &mut files, name, text.clone())?;
+    }
+    files.extend(written);
+    // the complete report: every table, each figure after its table
+    let figs_matching = |prefix: &str| -> Vec<String> {
+        files
+            .iter()
+            .filter(|f| f.starts_with(prefix) && f.ends_with(".svg"))
+            .cloned()
+            .collect()
     };
-    put("table4_physicals.csv", csv_string(&t4)?)?;
-    put("table4_physicals.md", table4_markdown(&t4))?;
-    put("battery_only.csv", csv_string(&bo)?)?;
-    put("battery_only.md", battery_only_markdown(&bo))?;
-    put("dp_tab_comp.csv", csv_string(&dp_rows)?)?;
-    put("dp_tab_comp.md", tables::dp_markdown(&dp_rows))?;
-    put("size_selection.csv", csv_string(&selection)?)?;
-    put("size_selection.md", tables::selection_markdown(&selection))?;
-    let mut report = String::from("# hess reproduction report\n\nModel: MODEL.md defaults (built-in presets). Paper values are labelled \"paper\".\n\n");
+    let fig_md = |names: &[String], caption: &str| -> String {
+        names
+            .iter()
+            .map(|n| format!("![{caption} ({n})]({n})\n\n"))
+            .collect()
+    };
+    let text_of = |name: &str| {
+        texts
+            .iter()
+            .find(|(n, _)| n == name)
+            .map(|(_, t)| t.clone())
+    };
+    let mut report = String::from(
+        "# hess reproduction report\n\nModel: MODEL.md defaults (built-in presets); every number below is computed \
+         by this run (`hess reproduce`). Paper values are labelled \"paper\"; where our cycle replaces the paper's \
+         it is labelled a stand-in (MODEL.md §14).\n\n",
+    );
     report.push_str(&table4_markdown(&t4));
     report.push('\n');
+    report.push_str(&fig_md(
+        &figs_matching("fig5_"),
+        "Fig. 5: the SC candidates of each vehicle",
+    ));
     report.push_str(&battery_only_markdown(&bo));
     report.push('\n');
     report.push_str(&tables::dp_markdown(&dp_rows));
     report.push('\n');
-    report.push_str(&tables::selection_markdown(&selection));
-    report.push_str("\nFigures: fig5_mass_volume.svg (paper Fig. 5), fig6_*.svg (Fig. 6), fig8_*.svg (Fig. 8); per-candidate sweep results under size/.\n");
-    put("report.md", report)?;
-    // the strategy table and Figs. 9–11 (new files; everything above is unchanged by them)
-    let (texts, written) = strategies(out, policies)?;
-    for (name, text) in texts {
-        put(&name, text)?;
+    report.push_str(&fig_md(
+        &figs_matching("fig8_"),
+        "Fig. 8: DP power split and SoC",
+    ));
+    if sizing {
+        report.push_str(&tables::selection_markdown(&selection));
+        report.push('\n');
+        report.push_str(&fig_md(
+            &figs_matching("fig6_"),
+            "Fig. 6: capacity loss and SC cost against SC size",
+        ));
     }
-    files.extend(written);
+    for name in ["strategies_tab_comp.md", "policies_unseen.md"] {
+        if let Some(t) = text_of(name) {
+            report.push_str(&t);
+            report.push('\n');
+        }
+    }
+    for (prefix, caption) in [
+        ("fig9_", "Fig. 9: online strategy beside the DP"),
+        ("fig10_", "Fig. 10: capacity loss per strategy"),
+        ("fig11_", "Fig. 11: cost split per strategy"),
+    ] {
+        report.push_str(&fig_md(&figs_matching(prefix), caption));
+    }
+    if sizing {
+        report.push_str("Per-candidate sweep results are under `size/`.\n");
+    }
+    let html = html::render("hess reproduction report", &report, out)?;
+    put(out, &mut files, "report.md", report)?;
+    put(out, &mut files, "report.html", html)?;
     Ok(ReproduceReport {
         out_dir: out.display().to_string(),
         files,

@@ -31,16 +31,23 @@ pub fn ns_range(p: &Preset) -> (u32, u32) {
     (lo.max(1.0) as u32, hi.max(0.0) as u32)
 }
 
-/// MODEL.md §9 Np,max = min(floor(0.3·m_bat/(Ns·m_cell·k_m)), floor(Vol_bat/(Ns·Vol_cell·k_vol))).
-pub fn np_max(p: &Preset, ns: u32) -> u32 {
+/// MODEL.md §9 parallel limits before rounding: (0.3·m_bat/(Ns·m_cell·k_m),
+/// Vol_bat/(Ns·Vol_cell·k_vol)) — the mass and the volume limit on Np at `ns` (real-valued, so a
+/// figure can draw them as curves).
+pub fn np_limits(p: &Preset, ns: f64) -> (f64, f64) {
     let b = BatteryPack::from_preset(p, p.default_era());
     let c = &p.sc_cell;
+    let by_mass = p.sizing.mass_ratio_max * b.mass_kg / (ns * c.mass_kg * c.k_m);
+    let by_vol = p.sizing.volume_ratio_max * b.volume_m3 / (ns * c.volume_m3 * c.k_vol);
+    (by_mass, by_vol)
+}
+
+/// MODEL.md §9 Np,max = min(floor(0.3·m_bat/(Ns·m_cell·k_m)), floor(Vol_bat/(Ns·Vol_cell·k_vol)))
+/// ([`np_limits`] floored with +ε).
+pub fn np_max(p: &Preset, ns: u32) -> u32 {
     let eps = p.sizing.bound_epsilon;
-    let ns = ns as f64;
-    let by_mass = (p.sizing.mass_ratio_max * b.mass_kg / (ns * c.mass_kg * c.k_m) + eps).floor();
-    let by_vol =
-        (p.sizing.volume_ratio_max * b.volume_m3 / (ns * c.volume_m3 * c.k_vol) + eps).floor();
-    by_mass.min(by_vol).max(0.0) as u32
+    let (by_mass, by_vol) = np_limits(p, ns as f64);
+    (by_mass + eps).floor().min((by_vol + eps).floor()).max(0.0) as u32
 }
 
 /// Every feasible (Ns, Np), ordered by Ns then Np.
