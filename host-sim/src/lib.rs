@@ -17,6 +17,7 @@
 //! | [`dp`] | the DP engine and the HESS problem on it |
 //! | [`ems`] | strategies built on the DP: extracted rules, MPC, DP replay, `--strategy` syntax, compare |
 //! | [`sizing`] | the §9 candidate arithmetic and the sizing sweep |
+//! | [`feasibility`] | the §12 scores per scenario and era, payback, break-even, verdicts |
 //! | [`report`] | every text/Markdown renderer and figure, `hess reproduce` |
 //!
 //! See `docs/ARCHITECTURE.md` for how the pieces fit, and why the package is `host-sim` while
@@ -25,6 +26,7 @@ pub mod config;
 pub mod cycle;
 pub mod dp;
 pub mod ems;
+pub mod feasibility;
 pub mod io;
 pub mod paper;
 pub mod plant;

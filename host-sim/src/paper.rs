@@ -192,3 +192,83 @@ pub const TAB_COMP: [PaperMethod; 5] = [
         ],
     },
 ];
+
+/// The paper's feasibility figures (§4.1–§4.2) for each of [`SCENARIOS`], in that order: what the
+/// text gives in numbers (Figs. 12 and 13 themselves are not printed with values).
+#[derive(Debug, Clone, Copy)]
+pub struct PaperFeasibility {
+    /// Battery capacity-loss reduction of DRL-BC against battery-only [%] (§4.1, Fig. 10 text;
+    /// the Truck's three also in the Fig. 14 text).
+    pub degradation_reduction_pct: f64,
+    /// Load spectral centroid f_c [mHz] where the Fig. 14 text gives it (the Truck's three).
+    pub f_c_mhz: Option<f64>,
+}
+
+/// §4.1–§4.2 in numbers, in the order of [`SCENARIOS`] (2026 prices).
+pub const FEASIBILITY: [PaperFeasibility; 6] = [
+    PaperFeasibility {
+        degradation_reduction_pct: 50.4,
+        f_c_mhz: None,
+    },
+    PaperFeasibility {
+        degradation_reduction_pct: 51.0,
+        f_c_mhz: None,
+    },
+    PaperFeasibility {
+        degradation_reduction_pct: 71.5,
+        f_c_mhz: None,
+    },
+    PaperFeasibility {
+        degradation_reduction_pct: 31.8,
+        f_c_mhz: Some(132.4),
+    },
+    PaperFeasibility {
+        degradation_reduction_pct: 16.1,
+        f_c_mhz: Some(10.0),
+    },
+    PaperFeasibility {
+        degradation_reduction_pct: 2.6,
+        f_c_mhz: Some(8.6),
+    },
+];
+
+/// The paper's operation-cost reduction of DRL-BC against battery-only for scenario `i` of
+/// [`SCENARIOS`] [%], from Table tab_comp (the Fig. 13/14 text's 19.9, 8.2 and 0.6 % for the
+/// Truck are these rounded).
+pub fn drl_bc_cost_reduction_pct(i: usize) -> f64 {
+    let bo = SCENARIOS[i].battery_only_cost_per_100km;
+    let drl = TAB_COMP[TAB_COMP.len() - 1].per_scenario[i].0;
+    100.0 * (bo - drl) / bo
+}
+
+/// §4.2, Fig. 13 text: the Truck (CHTC-D) cost reduction in 2030+ is "over 20 %" [%].
+pub const TRUCK_CHTC_2030PLUS_COST_REDUCTION_MIN_PCT: f64 = 20.0;
+
+/// One of the paper's conclusions (§4.2 and §5) that the feasibility analysis checks.
+#[derive(Debug, Clone, Copy)]
+pub struct PaperClaim {
+    /// A short name the analysis refers to it by.
+    pub id: &'static str,
+    /// What the paper says (paraphrased, with where).
+    pub says: &'static str,
+}
+
+/// The conclusions of §4.2 the feasibility analysis checks against its own results.
+pub const CLAIMS: [PaperClaim; 4] = [
+    PaperClaim {
+        id: "bus-most-favourable",
+        says: "in 2026 the Bus is the only highly feasible candidate, and city buses are the most favourable application (§4.2, Fig. 12a; §5)",
+    },
+    PaperClaim {
+        id: "cars-packaging-limited",
+        says: "the Sedan and SUV are held back by placement (and, in 2026, SC cost) in every era: \"still firmly constrained by their packaging\" (§4.2, Fig. 12)",
+    },
+    PaperClaim {
+        id: "mine-below-threshold",
+        says: "the Truck's Uphill and Downhill mine cycles stay below the 15 % cost-reduction threshold in 2026 and 2030, and marginal or infeasible in 2030+ (§4.2, Fig. 13)",
+    },
+    PaperClaim {
+        id: "truck-chtc-crosses-2030plus",
+        says: "the Truck (CHTC-D) cost reduction improves to over 20 % in 2030+, crossing the threshold entirely (§4.2, Fig. 13c)",
+    },
+];

@@ -15,17 +15,9 @@ use super::check::{Entry, Unranged};
 use serde::{Deserialize, Serialize};
 
 /// Keys parsed and validated but read by no code yet, each with who will read it. Every other key
-/// is read by the model (checked by a test that scans the sources).
-pub const RESERVED_KEYS: &[(&str, &str)] = &[
-    ("feasibility", FEASIBILITY_USER),
-    ("dcdc.module_kg", PLACEMENT_USER),
-    ("dcdc.module_m3", PLACEMENT_USER),
-    ("vehicle.cargo_m3", PLACEMENT_USER),
-];
-const FEASIBILITY_USER: &str =
-    "the feasibility analysis (issue 13, MODEL.md §12): scores, commercial threshold";
-const PLACEMENT_USER: &str =
-    "the feasibility analysis' placement check (issue 13, MODEL.md §12): DC/DC module and cargo space";
+/// is read by the model (checked by a test that scans the sources). Empty today: the feasibility
+/// analysis (MODEL.md §12) reads the last ones that were reserved.
+pub const RESERVED_KEYS: &[(&str, &str)] = &[];
 
 section! {
     /// Physical constants (MODEL.md preamble).
@@ -180,10 +172,10 @@ section! {
         /// Power rating: |u| ≤ rating, the DP control range (MODEL.md §5, §10).
         pub rating_w: f64 ["W"] 1e3 <= _ <= 1e7,
             "from 1 kW (a rating in kW, 50 for 50 000, is refused) to 10 MW, above any road vehicle's traction power",
-        /// Mass of one DC/DC module installation (MODEL.md §3 Table 3; placement, §12).
+        /// Mass of the DC/DC module installation, reported beside the SC pack (MODEL.md §3 Table 3; placement, §12).
         pub module_kg: f64 ["kg"] 0.0 < _ <= 1e3,
             "a converter has mass; the Truck's three modules weigh 141 kg, a value in g is refused",
-        /// Volume of the DC/DC module installation (MODEL.md §3 Table 3; placement, §12).
+        /// Volume of the DC/DC module installation, counted with the SC pack against the cargo space (MODEL.md §3 Table 3; placement, §12).
         pub module_m3: f64 ["m³"] 0.0 < _ <= 10.0,
             "a converter has volume; the Truck's three modules take 0.14 m³, a value in L is refused",
     }
@@ -333,8 +325,8 @@ section! {
 }
 
 section! {
-    /// Feasibility scores (MODEL.md §12): each pair is (value at 0 points, value at 100 points).
-    /// Reserved: parsed and checked, read by the feasibility analysis (issue 13), not read yet.
+    /// Feasibility scores, verdicts, payback and the break-even map (MODEL.md §12): each score
+    /// pair is (value at 0 points, value at 100 points).
     pub struct Feasibility |feasibility| {
         /// Battery degradation reduction vs battery-only (MODEL.md §12: 0 %, 80 %); rising.
         pub degradation_reduction_pct: [f64; 2] ["%"] 0.0 <= _ <= 100.0,
@@ -354,6 +346,32 @@ section! {
         /// Commercial threshold: operation-cost reduction that makes a HESS commercial (MODEL.md §12: 15 %).
         pub commercial_threshold_pct: f64 ["%"] 0.0 < _ < 100.0,
             "a cost reduction strictly between none and all",
+        /// Half-width of the marginal band around the commercial threshold: a cost reduction within
+        /// ± this many points of it is "marginal" (MODEL.md §12, ours: 5).
+        pub marginal_band_pct: f64 ["%"] 0.0 <= _ < (feasibility.commercial_threshold_pct),
+            "the paper reads cases close to its 15 % threshold as marginally feasible (§4.2) without a width; 5 points is a third of the threshold, and a band reaching 0 % would call no saving marginal",
+        /// A packaging or SC-cost score below this vetoes the HESS: verdict "infeasible" (MODEL.md §12, ours: 30).
+        pub veto_score: f64 ["points"] 0.0 <= _ <= (feasibility.marginal_score),
+            "the bottom 30 % of a scale: the paper calls the Sedan's and SUV's placement (27 and 8 points from Table 4) a severe penalty and the Truck's (41) adequate; at most the marginal score",
+        /// A packaging or SC-cost score below this (and not below the veto) makes the verdict at
+        /// best "marginal" (MODEL.md §12, ours: 50).
+        pub marginal_score: f64 ["points"] (feasibility.veto_score) <= _ <= 100.0,
+            "the lower half of a scale is a penalty to weigh, not a veto; at least the veto score",
+        /// Vehicle service life (min, max) the payback is judged against (MODEL.md §12: 12–15 years); min first (checked).
+        pub vehicle_life_years: [f64; 2] ["a"] 1.0 <= _ <= 50.0,
+            "the paper's 12–15 years (Burnham et al. 2021, cited in §4.2); one year is no vehicle life, 50 years none of a road vehicle",
+        /// Battery price range of the break-even map, log-spaced (MODEL.md §12); min first (checked).
+        pub breakeven_battery_cny_kwh: [f64; 2] ["CNY/kWh"] 1.0 <= _ <= 1e5,
+            "spans the eras' 560–3500 CNY/kWh with room on both sides; a price of 0 has no logarithm",
+        /// SC price range of the break-even map, log-spaced (MODEL.md §12); min first (checked).
+        pub breakeven_sc_cny_kwh: [f64; 2] ["CNY/kWh"] 1.0 <= _ <= 1e6,
+            "spans the eras' 1400–28000 CNY/kWh with room on both sides; a price of 0 has no logarithm",
+        /// Battery prices of the break-even map: each is one DP solve per vehicle (MODEL.md §12).
+        pub breakeven_battery_points: usize ["1"] 2 <= _ <= 101,
+            "a map needs two columns; each point re-solves the DP, so 101 bounds the run time",
+        /// SC prices of the break-even map (MODEL.md §12): only arithmetic, the SC price does not enter the DP.
+        pub breakeven_sc_points: usize ["1"] 2 <= _ <= 1001,
+            "a map needs two rows; beyond 1001 an SVG gets large without showing more",
     }
 }
 
@@ -388,9 +406,13 @@ section! {
         /// AMT ratios i1, gear 1 (the largest) first and strictly falling; empty for a single-speed vehicle (MODEL.md §2).
         pub amt_ratios: Vec<f64> ["1"] 0.0 < _ <= 20.0,
             "the motor torque divides by them; truck gearboxes span 0.7–15, gear 1 first (ties go to the lower gear, MODEL.md §2)",
-        /// Cargo space (min, max) for the placement check (MODEL.md §3 Table 3, §12). Reserved: not read yet.
+        /// Cargo space (min, max): the share of it the SC pack and the DC/DC module take (MODEL.md §3 Table 3, §12); min first (checked).
         pub cargo_m3: [f64; 2] ["m³"] 0.0 <= _ <= 200.0,
             "a volume, min first; a semitrailer holds about 90 m³, a value in L is refused",
+        /// Annual mileage of the vehicle type: the payback's years (MODEL.md §12). Each built-in
+        /// preset gives the source of its figure.
+        pub annual_km: f64 ["km"] 100.0 <= _ <= 1e6,
+            "a vehicle in service drives more than 100 km a year; 10^6 km is 2,700 km a day, beyond any road vehicle (a value in m is refused)",
     }
 }
 
@@ -462,7 +484,7 @@ section! {
         pub mpc: MpcConfig,
         /// MODEL.md §11 (rule extraction).
         pub rules: RulesConfig,
-        /// MODEL.md §12 (reserved).
+        /// MODEL.md §12.
         pub feasibility: Feasibility,
         /// MODEL.md §2–§3.
         pub vehicle: VehicleBody,

@@ -29,6 +29,7 @@ impl Preset {
         eras(self, &mut v);
         dp_lists(self, &mut v);
         feasibility_directions(self, &mut v);
+        ordered_pairs(self, &mut v);
         let mut seen = std::collections::HashSet::new();
         v.problems.retain(|p| seen.insert(p.key.clone()));
         v.problems
@@ -255,6 +256,33 @@ fn feasibility_directions(p: &Preset, v: &mut Validator) {
     }
 }
 
+/// (min, max) pairs: min first; a map's price range must also have a width (MODEL.md §3, §12).
+fn ordered_pairs(p: &Preset, v: &mut Validator) {
+    for ((pair, key), strict) in [
+        (field!(p.vehicle.cargo_m3), false),
+        (field!(p.feasibility.vehicle_life_years), false),
+        (field!(p.feasibility.breakeven_battery_cny_kwh), true),
+        (field!(p.feasibility.breakeven_sc_cny_kwh), true),
+    ] {
+        let ok = if strict {
+            pair[0] < pair[1]
+        } else {
+            pair[0] <= pair[1]
+        };
+        if !ok {
+            v.fail(
+                key,
+                format!(
+                    "[{}, {}] must be (min, max), min {} max",
+                    Num(pair[0]),
+                    Num(pair[1]),
+                    if strict { "below" } else { "at most" }
+                ),
+            );
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -353,6 +381,18 @@ mod tests {
                 "feasibility.cost_reduction_pct",
                 "feasibility.mass_ratio_pct"
             ]
+        );
+    }
+
+    #[test]
+    fn pairs_are_min_first() {
+        let mut p = sedan();
+        p.vehicle.cargo_m3 = [0.6, 0.4];
+        p.feasibility.vehicle_life_years = [15.0, 15.0];
+        p.feasibility.breakeven_sc_cny_kwh = [900.0, 900.0];
+        assert_eq!(
+            keys(&p),
+            ["vehicle.cargo_m3", "feasibility.breakeven_sc_cny_kwh"]
         );
     }
 
