@@ -82,6 +82,9 @@ enum Cmd {
         #[command(subcommand)]
         cmd: RulesCmd,
     },
+    /// Feasibility analysis (MODEL.md §12): the five scores per scenario and era (each re-solved),
+    /// payback, break-even maps, verdicts and the paper's conclusions checked.
+    Feasibility(FeasibilityArgs),
     /// Reproduce the paper's tables on built-in defaults into a results directory.
     Reproduce {
         #[arg(long, default_value = "results")]
@@ -359,6 +362,59 @@ struct SizeArgs {
     json: JsonArg,
 }
 
+/// What `hess feasibility` evaluates: one scenario or the paper's six.
+#[derive(clap::Args)]
+#[group(required = true, multiple = false)]
+struct FeasibilityTarget {
+    /// Built-in vehicle or a TOML file (one scenario).
+    #[arg(long)]
+    vehicle: Option<String>,
+    /// The paper's six scenarios.
+    #[arg(long)]
+    paper: bool,
+}
+
+/// Which SC sizes the analysis evaluates.
+#[derive(Clone, Copy, ValueEnum)]
+enum SizesArg {
+    /// The paper's Table 4 sizes (or --sc).
+    Paper,
+    /// The sizes the sizing sweep selects (its store under --size-dir; computed there if missing).
+    Selected,
+}
+
+#[derive(clap::Args)]
+struct FeasibilityArgs {
+    #[command(flatten)]
+    target: FeasibilityTarget,
+    #[command(flatten)]
+    cycle: CycleArg,
+    /// SC pack as NsXpY (default: the paper's size for the vehicle).
+    #[arg(long)]
+    sc: Option<String>,
+    /// An era of the preset, or `all`.
+    #[arg(long, default_value = "all")]
+    era: String,
+    /// The online EMS the scores use: `dp` or `policy=BLOB[:f32|:int]` (default: the shipped
+    /// DRL-BC policy of each scenario under --policies where it exists, the DP otherwise).
+    #[arg(long, conflicts_with = "policies")]
+    ems: Option<String>,
+    /// Directory of the shipped DRL-BC policies, `<vehicle>-<cycle>-<NsXpY>.bin`.
+    #[arg(long, default_value = hess::feasibility::SHIPPED_POLICIES)]
+    policies: PathBuf,
+    /// SC sizes: the paper's Table 4, or the sweep's selection.
+    #[arg(long, value_enum, default_value = "paper")]
+    sizes: SizesArg,
+    /// The sizing sweep's store for --sizes selected.
+    #[arg(long, default_value = "results/size")]
+    size_dir: PathBuf,
+    /// Write the tables (Markdown, CSV, JSON) and the figures (Figs. 12–14, break-even maps) here.
+    #[arg(long)]
+    out: Option<PathBuf>,
+    #[command(flatten)]
+    json: JsonArg,
+}
+
 #[derive(clap::Args)]
 struct CompareArgs {
     #[command(flatten)]
@@ -593,6 +649,49 @@ fn size(a: SizeArgs) -> Result<()> {
     emit_either(&a.json, &r, |r| text::size_text(r))
 }
 
+fn feasibility(a: FeasibilityArgs) -> Result<()> {
+    use hess::feasibility::{self as feas, EmsChoice, Sizes, Target};
+    let sizes = match a.sizes {
+        SizesArg::Paper => Sizes::Paper,
+        SizesArg::Selected => Sizes::Selected {
+            store: a.size_dir.clone(),
+            progress: !a.json.json,
+        },
+    };
+    let ems = match &a.ems {
+        Some(s) => EmsChoice::parse(s)?,
+        None => EmsChoice::Shipped(a.policies.clone()),
+    };
+    let targets = match (a.target.paper, &a.target.vehicle) {
+        (true, _) => {
+            if a.cycle.cycle.is_some() || a.sc.is_some() {
+                bail!("--cycle and --sc cannot be used with --paper (each scenario has its own cycle and size)");
+            }
+            Target::paper_all(&sizes)?
+        }
+        (false, Some(v)) => vec![Target::single(
+            v,
+            a.cycle.cycle.as_deref(),
+            a.sc.as_deref(),
+            &sizes,
+        )?],
+        (false, None) => bail!("give --vehicle V or --paper"),
+    };
+    let opts = feas::Options {
+        era: Some(a.era.clone()),
+        ems,
+        breakeven: true,
+    };
+    let rep = feas::analyse(&targets, &opts)?;
+    let mut text = String::new();
+    if let Some(dir) = &a.out {
+        for f in hess::report::feasibility::write(&rep, dir)? {
+            text.push_str(&format!("wrote {}\n", dir.join(f).display()));
+        }
+    }
+    emit_either(&a.json, &rep, |r| format!("{}{text}", text::feasibility_text(r)))
+}
+
 fn calibrate(target: &[String], paper: bool, json: &JsonArg) -> Result<()> {
     let mut targets = target
         .iter()
@@ -722,6 +821,7 @@ fn run(cli: Cli) -> Result<()> {
         Cmd::Dp(a) => dp(a),
         Cmd::Size(a) => size(a),
         Cmd::Compare(a) => compare(a),
+        Cmd::Feasibility(a) => feasibility(a),
         Cmd::Rules { cmd } => rules(cmd),
         Cmd::Reproduce {
             out,

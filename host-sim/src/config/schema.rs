@@ -365,7 +365,7 @@ section! {
             "spans the eras' 560–3500 CNY/kWh with room on both sides; a price of 0 has no logarithm",
         /// SC price range of the break-even map, log-spaced (MODEL.md §12); min first (checked).
         pub breakeven_sc_cny_kwh: [f64; 2] ["CNY/kWh"] 1.0 <= _ <= 1e6,
-            "spans the eras' 1400–28000 CNY/kWh with room on both sides; a price of 0 has no logarithm",
+            "spans the eras' 1400–28000 CNY/kWh with room on both sides (the passenger cars break even near 10× the 2026 price); a price of 0 has no logarithm",
         /// Battery prices of the break-even map: each is one DP solve per vehicle (MODEL.md §12).
         pub breakeven_battery_points: usize ["1"] 2 <= _ <= 101,
             "a map needs two columns; each point re-solves the DP, so 101 bounds the run time",

@@ -14,11 +14,11 @@ use plotters::prelude::*;
 use plotters::style::text_anchor::{HPos, Pos, VPos};
 use std::path::Path;
 
-fn pe<E: std::fmt::Debug>(e: E) -> anyhow::Error {
+pub(super) fn pe<E: std::fmt::Debug>(e: E) -> anyhow::Error {
     anyhow!("plotting: {e:?}")
 }
 
-const PALETTE: [RGBColor; 6] = [
+pub(super) const PALETTE: [RGBColor; 6] = [
     RGBColor(31, 119, 180),
     RGBColor(255, 127, 14),
     RGBColor(44, 160, 44),
@@ -28,7 +28,7 @@ const PALETTE: [RGBColor; 6] = [
 ];
 
 /// (min, max) padded by 5 % (and never empty).
-fn range(vals: impl Iterator<Item = f64>) -> (f64, f64) {
+pub(super) fn range(vals: impl Iterator<Item = f64>) -> (f64, f64) {
     let (lo, hi) = vals
         .filter(|v| v.is_finite())
         .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| {
@@ -284,7 +284,7 @@ struct Panel {
 
 /// Fill `root` white, write `title` into a 50-pixel head and split the rest into a
 /// `rows` × `cols` grid of panels (the multi-scenario figures 10 and 11).
-fn titled_grid<DB: DrawingBackend>(
+pub(super) fn titled_grid<DB: DrawingBackend>(
     root: &DrawingArea<DB, plotters::coord::Shift>,
     title: &str,
     rows: usize,

@@ -1,5 +1,7 @@
 //! `hess reproduce`: the paper's tables recomputed, with the paper's value beside ours.
 
+pub mod feasibility;
+pub mod feasibility_figures;
 pub mod figures;
 pub mod readme;
 pub mod tables;

@@ -514,3 +514,95 @@ pub fn rules_text(r: &RulesFile) -> String {
     let _ = writeln!(t, "  (* no samples: copied from the nearest SoC band)");
     t
 }
+
+/// `hess feasibility`: one line per scenario and era (scores with raw ratios, payback, verdict),
+/// the EMS of each scenario, and the paper's conclusions checked.
+pub fn feasibility_text(rep: &crate::feasibility::FeasibilityReport) -> String {
+    let th = &rep.thresholds;
+    let mut t = String::new();
+    let _ = writeln!(
+        t,
+        "Feasibility (MODEL.md §12): score (raw %) per dimension; each era re-solved by the DP. Verdict: cost reduction against {:.0} ± {:.0} %, SC cost / mass / placement against veto {:.0} / marginal {:.0} points; payback against a {:.0}–{:.0}-year life.",
+        th.commercial_threshold_pct,
+        th.marginal_band_pct,
+        th.veto_score,
+        th.marginal_score,
+        th.vehicle_life_years[0],
+        th.vehicle_life_years[1]
+    );
+    let w = rep
+        .rows
+        .iter()
+        .map(|r| r.label.chars().count())
+        .max()
+        .unwrap_or(0)
+        .max(8);
+    let _ = writeln!(
+        t,
+        "  {:w$} {:>5} {:>7} {:>6} {:>13} {:>13} {:>13} {:>13} {:>13} {:>11}  verdict (deciding)",
+        "scenario", "era", "SC", "EMS", "degradation", "cost", "SC cost", "mass", "placement", "payback a"
+    );
+    let cell = |s: f64, x: f64| format!("{s:>3.0} ({x:>6.2})");
+    for r in &rep.rows {
+        let _ = writeln!(
+            t,
+            "  {:w$} {:>5} {:>7} {:>6} {:>13} {:>13} {:>13} {:>13} {:>13} {:>11}  {} ({})",
+            r.label,
+            r.era,
+            r.sc,
+            r.ems,
+            cell(r.score_degradation, r.degradation_reduction_pct),
+            cell(r.score_cost, r.cost_reduction_pct),
+            cell(r.score_sc_cost, r.sc_cost_ratio_pct),
+            cell(r.score_mass, r.mass_ratio_pct),
+            cell(r.score_placement, r.volume_ratio_pct),
+            r.payback_years.map_or("never".to_string(), |y| format!(
+                "{y:.1} {}",
+                match r.payback_life_fit {
+                    crate::feasibility::payback::LifeFit::Inside => "in",
+                    crate::feasibility::payback::LifeFit::WithinRange => "~",
+                    _ => "out",
+                }
+            )),
+            r.verdict.label(),
+            r.deciding_dimension
+        );
+    }
+    let mut notes: Vec<String> = Vec::new();
+    for r in &rep.rows {
+        let n = format!("  {}: {}", r.label, r.ems_note);
+        if !notes.contains(&n) {
+            notes.push(n);
+        }
+    }
+    let _ = writeln!(t, "EMS:\n{}", notes.join("\n"));
+    if !rep.claims.is_empty() {
+        let _ = writeln!(t, "The paper's conclusions against ours:");
+        for c in &rep.claims {
+            let v = match c.agrees {
+                Some(true) => "agrees",
+                Some(false) => "DIFFERS",
+                None => "not evaluated",
+            };
+            let _ = writeln!(t, "  [{v}] {}: {}\n    ours: {}", c.id, c.paper_says, c.ours);
+            if !c.reason.is_empty() {
+                let _ = writeln!(t, "    why: {}", c.reason);
+            }
+        }
+    }
+    for m in &rep.breakeven {
+        let s = m
+            .eras
+            .iter()
+            .map(|e| format!("{} {:+.1} %", e.era, e.net_reduction_pct))
+            .collect::<Vec<_>>()
+            .join(", ");
+        let _ = writeln!(
+            t,
+            "Break-even {} (SC {}): net of the SC over {:.0} km: {s}",
+            m.label, m.sc, m.life_km
+        );
+    }
+    let _ = writeln!(t, "({:.1} s)", rep.run_time_s);
+    t
+}
