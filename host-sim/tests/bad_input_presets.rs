@@ -217,6 +217,7 @@ fn all_missing_keys_in_one_error() {
         "vehicle.i0",
         "vehicle.amt_ratios",
         "vehicle.cargo_m3",
+        "vehicle.annual_km",
         "motor.t_max_nm",
         "motor.n_max_rpm",
         "battery.ns",
@@ -230,7 +231,7 @@ fn all_missing_keys_in_one_error() {
     assert_eq!(problems.len(), want.len(), "nothing but the missing keys");
     let text = e.to_string();
     assert!(
-        text.contains("23 missing keys") && text.contains("base = \"sedan\""),
+        text.contains("24 missing keys") && text.contains("base = \"sedan\""),
         "{text}"
     );
 }

@@ -15,7 +15,7 @@ fn user_files(dir: &Path) -> (String, String) {
         &van,
         "name = \"van\"\ndescription = \"user van\"\ndefault_cycle = \"cltc_p\"\n\
          [vehicle]\nm_veh_kg = 2600.0\nm_load_kg = 300.0\ncr = 0.011\ncd = 0.32\nrho_kg_m3 = 1.18\n\
-         af_m2 = 3.4\nr_w_m = 0.35\ni0 = 9.34\namt_ratios = []\ncargo_m3 = [2.0, 2.0]\n\
+         af_m2 = 3.4\nr_w_m = 0.35\ni0 = 9.34\namt_ratios = []\ncargo_m3 = [2.0, 2.0]\nannual_km = 20000.0\n\
          [motor]\nt_max_nm = 400.0\nn_max_rpm = 13122.0\n\
          [battery]\nns = 118\nnp = 1\ncell_ah = 150.0\ncell_kg = 3.0\ncell_m3 = 13.97e-4\nk_m = 1.17\n\
          [dcdc]\nrating_w = 60000.0\nmodule_kg = 47.0\nmodule_m3 = 0.0462\n",

@@ -148,7 +148,11 @@ impl Target {
             }
         };
         Ok(Target {
-            label: format!("{} {}", preset.name, cycle.name),
+            // the paper's label where the scenario is one of the paper's
+            label: paper.map_or_else(
+                || format!("{} {}", preset.name, cycle.name),
+                |i| paper::SCENARIOS[i].label.to_string(),
+            ),
             preset,
             cycle,
             sc,

@@ -223,3 +223,32 @@ pub fn write(rep: &FeasibilityReport, out: &Path) -> Result<Vec<String>> {
     }
     Ok(files)
 }
+
+/// The tables of the analysis at the sweep's selected sizes (no figures: those are of the
+/// paper's sizes); returns the file names written.
+pub fn write_selected(rep: &FeasibilityReport, out: &Path) -> Result<Vec<String>> {
+    let mut files = Vec::new();
+    for (name, text) in [
+        ("feasibility_selected.csv", csv_string(&rep.rows)?),
+        (
+            "feasibility_selected_scores.md",
+            scores_markdown(rep).replacen(
+                "## Feasibility scores per scenario and era (MODEL.md §12)",
+                "## Feasibility scores at the sizes the sweep selected (MODEL.md §12)",
+                1,
+            ),
+        ),
+        (
+            "feasibility_selected_recommendations.md",
+            recommendations_markdown(rep).replacen(
+                "## Recommendations (generated",
+                "## Recommendations at the sizes the sweep selected (generated",
+                1,
+            ),
+        ),
+    ] {
+        write_atomic(&out.join(name), text.as_bytes())?;
+        files.push(name.to_string());
+    }
+    Ok(files)
+}

@@ -237,6 +237,16 @@ fn strategies(out: &Path) -> Result<StrategyFiles> {
     Ok((texts, written))
 }
 
+/// The feasibility analysis of `reproduce`: every era, the shipped DRL-BC policies where they
+/// exist (else the DP), break-even maps only for the paper's sizes.
+fn feasibility_options(breakeven: bool) -> crate::feasibility::Options {
+    crate::feasibility::Options {
+        era: None,
+        ems: crate::feasibility::EmsChoice::Shipped(crate::feasibility::SHIPPED_POLICIES.into()),
+        breakeven,
+    }
+}
+
 /// Files written by [`reproduce`].
 #[derive(Debug, Clone, Serialize)]
 pub struct ReproduceReport {
@@ -307,13 +317,50 @@ pub fn reproduce_with(out: &Path, sizing: bool, fresh: bool) -> Result<Reproduce
     report.push('\n');
     report.push_str(&tables::selection_markdown(&selection));
     report.push_str("\nFigures: fig5_mass_volume.svg (paper Fig. 5), fig6_*.svg (Fig. 6), fig8_*.svg (Fig. 8); per-candidate sweep results under size/.\n");
+    // the feasibility analysis (MODEL.md §12): at the paper's sizes with Figs. 12–14 and the
+    // break-even maps, and at the sizes the sweep selected
+    let feas_paper = crate::feasibility::analyse(
+        &crate::feasibility::Target::paper_all(&crate::feasibility::Sizes::Paper)?,
+        &feasibility_options(true),
+    )?;
+    let feas_selected = if sweep.is_empty() {
+        None
+    } else {
+        Some(crate::feasibility::analyse(
+            &crate::feasibility::Target::from_sweep(&sweep)?,
+            &feasibility_options(false),
+        )?)
+    };
+    for md in [
+        feasibility::scores_markdown(&feas_paper),
+        feasibility::recommendations_markdown(&feas_paper),
+        feasibility::payback_markdown(&feas_paper),
+        feasibility::paper_markdown(&feas_paper),
+    ] {
+        report.push('\n');
+        report.push_str(&md);
+    }
+    if let Some(sel) = &feas_selected {
+        report.push_str("\n### At the sizes the sweep selected\n\n");
+        report.push_str(&feasibility::scores_markdown(sel).replacen(
+            "## Feasibility scores per scenario and era (MODEL.md §12)\n\n",
+            "",
+            1,
+        ));
+    }
+    report.push_str("\nFeasibility figures: fig12_radar.svg (paper Fig. 12), fig13_bubble.svg (Fig. 13), fig14_fc.svg (Fig. 14), breakeven_*.svg (ours); tables feasibility*.md/.csv/.json.\n");
     put("report.md", report)?;
+    let mut feas_files = feasibility::write(&feas_paper, out)?;
+    if let Some(sel) = &feas_selected {
+        feas_files.extend(feasibility::write_selected(sel, out)?);
+    }
     // the strategy table and Figs. 9–11 (new files; everything above is unchanged by them)
     let (texts, written) = strategies(out)?;
     for (name, text) in texts {
         put(&name, text)?;
     }
     files.extend(written);
+    files.extend(feas_files);
     Ok(ReproduceReport {
         out_dir: out.display().to_string(),
         files,
