@@ -1,5 +1,7 @@
 //! `hess reproduce`: the paper's tables recomputed, with the paper's value beside ours.
 
+pub mod feasibility;
+pub mod feasibility_figures;
 pub mod figures;
 pub mod html;
 pub mod policies;
@@ -246,6 +248,16 @@ fn strategies(out: &Path, policies_dir: &Path) -> Result<StrategyFiles> {
     Ok((texts, written))
 }
 
+/// The feasibility analysis of `reproduce`: every era, the shipped DRL-BC policies where they
+/// exist (else the DP), break-even maps only for the paper's sizes.
+fn feasibility_options(breakeven: bool) -> crate::feasibility::Options {
+    crate::feasibility::Options {
+        era: None,
+        ems: crate::feasibility::EmsChoice::Shipped(crate::feasibility::SHIPPED_POLICIES.into()),
+        breakeven,
+    }
+}
+
 /// Files written by [`reproduce`].
 #[derive(Debug, Clone, Serialize)]
 pub struct ReproduceReport {
@@ -344,13 +356,13 @@ pub fn reproduce_with(
     }
     files.extend(written);
     // the complete report: every table, each figure after its table
-    let figs_matching = |prefix: &str| -> Vec<String> {
+    fn figs_matching(files: &[String], prefix: &str) -> Vec<String> {
         files
             .iter()
             .filter(|f| f.starts_with(prefix) && f.ends_with(".svg"))
             .cloned()
             .collect()
-    };
+    }
     let fig_md = |names: &[String], caption: &str| -> String {
         names
             .iter()
@@ -371,7 +383,7 @@ pub fn reproduce_with(
     report.push_str(&table4_markdown(&t4));
     report.push('\n');
     report.push_str(&fig_md(
-        &figs_matching("fig5_"),
+        &figs_matching(&files, "fig5_"),
         "Fig. 5: the SC candidates of each vehicle",
     ));
     report.push_str(&battery_only_markdown(&bo));
@@ -379,14 +391,14 @@ pub fn reproduce_with(
     report.push_str(&tables::dp_markdown(&dp_rows));
     report.push('\n');
     report.push_str(&fig_md(
-        &figs_matching("fig8_"),
+        &figs_matching(&files, "fig8_"),
         "Fig. 8: DP power split and SoC",
     ));
     if sizing {
         report.push_str(&tables::selection_markdown(&selection));
         report.push('\n');
         report.push_str(&fig_md(
-            &figs_matching("fig6_"),
+            &figs_matching(&files, "fig6_"),
             "Fig. 6: capacity loss and SC cost against SC size",
         ));
     }
@@ -401,7 +413,55 @@ pub fn reproduce_with(
         ("fig10_", "Fig. 10: capacity loss per strategy"),
         ("fig11_", "Fig. 11: cost split per strategy"),
     ] {
-        report.push_str(&fig_md(&figs_matching(prefix), caption));
+        report.push_str(&fig_md(&figs_matching(&files, prefix), caption));
+    }
+    // the feasibility analysis (MODEL.md §12): at the paper's sizes with Figs. 12–14 and the
+    // break-even maps, and at the sizes the sweep selected
+    let feas_paper = crate::feasibility::analyse(
+        &crate::feasibility::Target::paper_all(&crate::feasibility::Sizes::Paper)?,
+        &feasibility_options(true),
+    )?;
+    let feas_selected = if sweep.is_empty() {
+        None
+    } else {
+        Some(crate::feasibility::analyse(
+            &crate::feasibility::Target::from_sweep(&sweep)?,
+            &feasibility_options(false),
+        )?)
+    };
+    let mut feas_files = feasibility::write(&feas_paper, out)?;
+    if let Some(sel) = &feas_selected {
+        feas_files.extend(feasibility::write_selected(sel, out)?);
+    }
+    for md in [
+        feasibility::scores_markdown(&feas_paper),
+        feasibility::recommendations_markdown(&feas_paper),
+        feasibility::payback_markdown(&feas_paper),
+        feasibility::paper_markdown(&feas_paper),
+    ] {
+        report.push('\n');
+        report.push_str(&md);
+    }
+    if let Some(sel) = &feas_selected {
+        report.push_str("\n### At the sizes the sweep selected\n\n");
+        report.push_str(&feasibility::scores_markdown(sel).replacen(
+            "## Feasibility scores per scenario and era (MODEL.md §12)\n\n",
+            "",
+            1,
+        ));
+    }
+    report.push('\n');
+    files.extend(feas_files);
+    for (prefix, caption) in [
+        ("fig12_", "Fig. 12: feasibility radar per era"),
+        (
+            "fig13_",
+            "Fig. 13: SC cost share against operation-cost reduction",
+        ),
+        ("fig14_", "Fig. 14: load frequency against the reductions"),
+        ("breakeven_", "Break-even map (ours)"),
+    ] {
+        report.push_str(&fig_md(&figs_matching(&files, prefix), caption));
     }
     if sizing {
         report.push_str("Per-candidate sweep results are under `size/`.\n");
