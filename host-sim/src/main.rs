@@ -689,7 +689,9 @@ fn feasibility(a: FeasibilityArgs) -> Result<()> {
             text.push_str(&format!("wrote {}\n", dir.join(f).display()));
         }
     }
-    emit_either(&a.json, &rep, |r| format!("{}{text}", text::feasibility_text(r)))
+    emit_either(&a.json, &rep, |r| {
+        format!("{}{text}", text::feasibility_text(r))
+    })
 }
 
 fn calibrate(target: &[String], paper: bool, json: &JsonArg) -> Result<()> {

@@ -34,7 +34,10 @@ fn era_resolve_is_not_a_rescaled_2026() {
     let (dp26, dp30) = (solve_dp(&s26, soc0).unwrap(), solve_dp(&s30, soc0).unwrap());
     assert_eq!(row.dp_cost_per_100km, dp30.run.summary.cost_per_100km);
     assert_eq!(row.ems_cost_per_100km, row.dp_cost_per_100km);
-    assert_ne!(dp26.u_w, dp30.u_w, "2030+ prices and battery change the optimum");
+    assert_ne!(
+        dp26.u_w, dp30.u_w,
+        "2030+ prices and battery change the optimum"
+    );
     let replayed = s30
         .run(
             &mut Replay {
@@ -130,7 +133,10 @@ fn out_writes_tables_and_figures() {
         "--out",
         out.to_str().unwrap(),
     ]);
-    assert!(text.contains("Truck Uphill") && text.contains("mine-below-threshold"), "{text}");
+    assert!(
+        text.contains("Truck Uphill") && text.contains("mine-below-threshold"),
+        "{text}"
+    );
     for f in [
         "feasibility.json",
         "feasibility.csv",
@@ -150,7 +156,10 @@ fn out_writes_tables_and_figures() {
         }
     }
     let rec = std::fs::read_to_string(out.join("feasibility_recommendations.md")).unwrap();
-    assert!(rec.contains("infeasible") && rec.contains("operation-cost reduction"), "{rec}");
+    assert!(
+        rec.contains("infeasible") && rec.contains("operation-cost reduction"),
+        "{rec}"
+    );
 }
 
 /// The online EMS: a blob given by --ems, the shipped policy found by name, the DP otherwise.
@@ -228,7 +237,10 @@ fn bad_input_is_a_named_error() {
         &[f, "--vehicle", "bus", "--ems", "policy=/nonexistent/p.bin"],
         &["/nonexistent/p.bin"],
     );
-    assert_clean_error(&[f, "--vehicle", "bus", "--ems", "mpc"], &["--ems mpc", "dp"]);
+    assert_clean_error(
+        &[f, "--vehicle", "bus", "--ems", "mpc"],
+        &["--ems mpc", "dp"],
+    );
     assert_clean_error(&[f, "--vehicle", "bus", "--ems", "bogus"], &["bogus"]);
     assert_clean_error(&[f, "--paper", "--cycle", "cltc_p"], &["--paper"]);
     assert_clean_error(&[f, "--vehicle", "bus", "--paper"], &["--paper"]);
@@ -236,18 +248,42 @@ fn bad_input_is_a_named_error() {
     assert_clean_error(&[f, "--vehicle", "lorry"], &["lorry"]);
     assert_clean_error(&[f, "--vehicle", "bus", "--sc", "12x"], &["--sc 12x"]);
     assert_clean_error(
-        &[f, "--vehicle", "bus", "--sc", "166s1p", "--sizes", "selected"],
+        &[
+            f,
+            "--vehicle",
+            "bus",
+            "--sc",
+            "166s1p",
+            "--sizes",
+            "selected",
+        ],
         &["--sc and --sizes selected"],
     );
     // a shipped policy that does not load is an error, not a silent fall-back to the DP
     std::fs::write(dir.path().join("bus-china_city_bus-166s1p.bin"), b"broken").unwrap();
     assert_clean_error(
-        &[f, "--vehicle", "bus", "--policies", dir.path().to_str().unwrap()],
+        &[
+            f,
+            "--vehicle",
+            "bus",
+            "--policies",
+            dir.path().to_str().unwrap(),
+        ],
         &["shipped policy", "bus-china_city_bus-166s1p.bin"],
     );
     // a failed output leaves nothing half-written
     assert_clean_error(
-        &[f, "--vehicle", "bus", "--era", "2026", "--ems", "dp", "--out", "/proc/hess-cannot"],
+        &[
+            f,
+            "--vehicle",
+            "bus",
+            "--era",
+            "2026",
+            "--ems",
+            "dp",
+            "--out",
+            "/proc/hess-cannot",
+        ],
         &["/proc/hess-cannot"],
     );
 }
@@ -257,7 +293,15 @@ fn bad_input_is_a_named_error() {
 #[test]
 #[ignore = "slow (18 DP solves and 52 for the break-even maps, several seconds on 2 cores); CI runs it with --include-ignored"]
 fn paper_all_eras() {
-    let out = ok_stdout(&["feasibility", "--paper", "--era", "all", "--ems", "dp", "--json"]);
+    let out = ok_stdout(&[
+        "feasibility",
+        "--paper",
+        "--era",
+        "all",
+        "--ems",
+        "dp",
+        "--json",
+    ]);
     let v: serde_json::Value = serde_json::from_str(&out).unwrap();
     let rows = v["rows"].as_array().unwrap();
     assert_eq!(rows.len(), 18);
@@ -291,7 +335,13 @@ fn sizes_selected_uses_the_sweep() {
     ]);
     let v: serde_json::Value = serde_json::from_str(&out).unwrap();
     let r = &v["rows"][0];
-    assert!(r["sizes"].as_str().unwrap().starts_with("selected by the sweep"), "{r}");
+    assert!(
+        r["sizes"]
+            .as_str()
+            .unwrap()
+            .starts_with("selected by the sweep"),
+        "{r}"
+    );
     let summary: serde_json::Value = serde_json::from_str(
         &std::fs::read_to_string(
             std::fs::read_dir(&store)

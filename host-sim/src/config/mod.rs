@@ -13,9 +13,9 @@
 //!
 //! | file | holds |
 //! |---|---|
-//! | `schema.rs` | the tables and keys, with units, ranges and reasons; the reserved keys |
+//! | `schema.rs` | the tables and keys, with units, ranges and reasons; the list of reserved keys |
 //! | `check.rs` | the `section!` macro, range checks, the missing/unknown-key walk |
-//! | `validate.rs` | the checks across keys (OCV table, gears, eras, DP SoC lists, score directions) |
+//! | `validate.rs` | the checks across keys (OCV table, gears, eras, DP SoC lists, score directions, (min, max) pairs) |
 //! | `merge.rs` | common → base → file merge |
 
 #[macro_use]

@@ -1,6 +1,6 @@
 //! Checks across keys and tables, which a per-key range cannot express: the OCV table's shape,
 //! the gear order, the era list, the DP's SoC lists against the SC window, the direction of the
-//! feasibility scores. Each key path comes from the field itself ([`field!`]).
+//! feasibility scores, the (min, max) pairs. Each key path comes from the field itself ([`field!`]).
 
 use super::check::{Entry, KeyProblem, Num, Validator};
 use super::schema::Preset;

@@ -140,9 +140,13 @@ impl Target {
             }
             (None, Sizes::Selected { store, progress }) => {
                 // the loaded preset and cycle, not their names: a user file has no built-in name
-                let r = sweep::run_vehicle(vehicle, cycle_arg, &selected_options(store, *progress)?)?;
+                let r =
+                    sweep::run_vehicle(vehicle, cycle_arg, &selected_options(store, *progress)?)?;
                 let sc = r.selected.as_ref().ok_or_else(|| {
-                    anyhow!("{}: the sweep found no feasible SC size to evaluate", r.label)
+                    anyhow!(
+                        "{}: the sweep found no feasible SC size to evaluate",
+                        r.label
+                    )
                 })?;
                 (sc.parse()?, format!("selected by the sweep ({})", r.rule))
             }
@@ -168,7 +172,10 @@ impl Target {
             .iter()
             .map(|r| {
                 let sc = r.selected.as_ref().ok_or_else(|| {
-                    anyhow!("{}: the sweep found no feasible SC size to evaluate", r.label)
+                    anyhow!(
+                        "{}: the sweep found no feasible SC size to evaluate",
+                        r.label
+                    )
                 })?;
                 let preset = Preset::load(&r.vehicle)?;
                 let cycle = Cycle::load(&r.cycle)?;
@@ -218,7 +225,9 @@ impl EmsChoice {
                     .with_context(|| format!("--ems {s}"))?;
                 Ok(EmsChoice::Policy(spec))
             }
-            _ => bail!("--ems {s}: the feasibility analysis takes `dp` or `policy=BLOB[:f32|:int]`"),
+            _ => {
+                bail!("--ems {s}: the feasibility analysis takes `dp` or `policy=BLOB[:f32|:int]`")
+            }
         }
     }
 }
@@ -357,7 +366,10 @@ pub fn solve_dp(scen: &Scenario, soc_sc0: f64) -> Result<DpTrajectory> {
             "{} {} ({}, era {}): no feasible DP trajectory from SoC_sc {soc_sc0}",
             scen.preset.name,
             scen.cycle.name,
-            scen.plant.sc.as_ref().map_or("-".into(), |s| s.config.to_string()),
+            scen.plant
+                .sc
+                .as_ref()
+                .map_or("-".into(), |s| s.config.to_string()),
             scen.plant.era.name
         );
     }
@@ -692,7 +704,9 @@ pub fn breakeven_map(t: &Target, rows: &[Row]) -> Result<BreakEvenMap> {
         .collect();
     let eras = rows
         .iter()
-        .filter(|r| r.label == t.label && r.battery_capacity_factor == base_era.battery_capacity_factor)
+        .filter(|r| {
+            r.label == t.label && r.battery_capacity_factor == base_era.battery_capacity_factor
+        })
         .filter_map(|r| {
             let e = p.era(&r.era)?;
             Some(EraPoint {
@@ -720,7 +734,10 @@ pub fn breakeven_map(t: &Target, rows: &[Row]) -> Result<BreakEvenMap> {
             .iter()
             .map(|&(bo, dp)| threshold_sc_price(bo, dp, basis, life, threshold))
             .collect(),
-        gross_reduction_pct: costs.iter().map(|&(bo, dp)| reduction_pct(dp, bo)).collect(),
+        gross_reduction_pct: costs
+            .iter()
+            .map(|&(bo, dp)| reduction_pct(dp, bo))
+            .collect(),
         battery_only_cost_per_100km: costs.iter().map(|c| c.0).collect(),
         dp_cost_per_100km: costs.iter().map(|c| c.1).collect(),
         battery_cny_kwh: batteries,
@@ -788,7 +805,9 @@ pub fn analyse(targets: &[Target], opts: &Options) -> Result<FeasibilityReport> 
                 continue;
             }
             seen.push(&t.preset.name);
-            breakeven.push(breakeven_map(t, &rows).with_context(|| format!("{}: break-even map", t.label))?);
+            breakeven.push(
+                breakeven_map(t, &rows).with_context(|| format!("{}: break-even map", t.label))?,
+            );
         }
     }
     Ok(FeasibilityReport {

@@ -111,7 +111,11 @@ pub fn decide(r: &Ratios, s: &Scores, f: &Feasibility) -> Decision {
             ),
         });
     }
-    let verdict = judged.iter().map(|j| j.level).min().unwrap_or(Verdict::Feasible);
+    let verdict = judged
+        .iter()
+        .map(|j| j.level)
+        .min()
+        .unwrap_or(Verdict::Feasible);
     let at_level: Vec<&Judged> = judged.iter().filter(|j| j.level == verdict).collect();
     let decider = at_level
         .iter()
@@ -241,12 +245,7 @@ fn bus_most_favourable(rows: &[Row]) -> Outcome {
     }
     let key = |r: &Row| (r.verdict, r.score_mean);
     let mut ranked = main.clone();
-    ranked.sort_by(|a, b| {
-        key(b)
-            .0
-            .cmp(&key(a).0)
-            .then(key(b).1.total_cmp(&key(a).1))
-    });
+    ranked.sort_by(|a, b| key(b).0.cmp(&key(a).0).then(key(b).1.total_cmp(&key(a).1)));
     let ours = ranked
         .iter()
         .map(|r| {
@@ -260,10 +259,17 @@ fn bus_most_favourable(rows: &[Row]) -> Outcome {
         .collect::<Vec<_>>()
         .join(", ");
     let ours = format!("2026, ranked by verdict then mean score: {ours}");
-    let agrees = ranked[0].vehicle == "bus";
+    // "the only highly feasible candidate": first, and no other vehicle feasible beside it
+    let others_feasible: Vec<&Row> = main
+        .iter()
+        .copied()
+        .filter(|r| r.vehicle != "bus" && r.verdict == Verdict::Feasible)
+        .collect();
+    let first = ranked[0].vehicle == "bus";
+    let agrees = first && others_feasible.is_empty();
     let reason = if agrees {
         String::new()
-    } else {
+    } else if !first {
         let top = ranked[0];
         with_notes(
             format!(
@@ -277,6 +283,16 @@ fn bus_most_favourable(rows: &[Row]) -> Outcome {
                 bus.cost_reduction_pct
             ),
             &[top, bus],
+        )
+    } else {
+        let names: Vec<&str> = others_feasible.iter().map(|r| r.vehicle.as_str()).collect();
+        with_notes(
+            format!(
+                "the Bus ranks first, but {} {} feasible too.",
+                names.join(" and "),
+                if names.len() == 1 { "is" } else { "are" }
+            ),
+            &others_feasible,
         )
     };
     (ours, Some(agrees), reason)
@@ -464,7 +480,10 @@ mod tests {
         assert!(d.limiting.is_empty());
         // cost 12 % inside the band: marginal, decided by cost
         let d = judge(12.0, 5.0, 3.0, 9.0);
-        assert_eq!((d.verdict, d.deciding), (Verdict::Marginal, Dimension::Cost));
+        assert_eq!(
+            (d.verdict, d.deciding),
+            (Verdict::Marginal, Dimension::Cost)
+        );
         // cost 8 %: infeasible
         assert_eq!(judge(8.0, 5.0, 3.0, 9.0).verdict, Verdict::Infeasible);
         // exactly at T + b = 20 % is feasible, just below marginal
@@ -474,7 +493,11 @@ mod tests {
         let d = judge(40.0, 5.0, 3.0, 32.7);
         assert_eq!(
             (d.verdict, d.deciding, d.limiting.clone()),
-            (Verdict::Infeasible, Dimension::Placement, vec![Dimension::Placement])
+            (
+                Verdict::Infeasible,
+                Dimension::Placement,
+                vec![Dimension::Placement]
+            )
         );
         assert!(d.reason.contains("32.7"), "{}", d.reason);
     }
@@ -485,10 +508,149 @@ mod tests {
         // placement 25 % (44.4 points: 5.6 below), cost 16 % (4 % of 70: 5.7 points below 20 %)
         let d = judge(16.0, 18.0, 12.0, 25.0);
         assert_eq!(d.verdict, Verdict::Marginal);
-        assert_eq!(d.limiting, vec![Dimension::Cost, Dimension::Mass, Dimension::Placement]);
+        assert_eq!(
+            d.limiting,
+            vec![Dimension::Cost, Dimension::Mass, Dimension::Placement]
+        );
         assert_eq!(d.deciding, Dimension::Mass);
         // the weakest of a feasible verdict: SC cost 19 % is 2.5 points above 50
         let d = judge(40.0, 19.0, 3.0, 9.0);
-        assert_eq!((d.verdict, d.deciding), (Verdict::Feasible, Dimension::ScCost));
+        assert_eq!(
+            (d.verdict, d.deciding),
+            (Verdict::Feasible, Dimension::ScCost)
+        );
+    }
+
+    /// A row with the fields the claims read; the rest zero.
+    fn row(
+        vehicle: &str,
+        cycle: &str,
+        era: &str,
+        verdict: Verdict,
+        cost: f64,
+        lim: &[Dimension],
+    ) -> Row {
+        Row {
+            label: format!("{vehicle} {cycle}"),
+            vehicle: vehicle.into(),
+            cycle: cycle.into(),
+            paper_cycle: String::new(),
+            stand_in: cycle == "chtc_ht",
+            sc: "1s1p".into(),
+            sizes: String::new(),
+            era: era.into(),
+            battery_capacity_factor: 1.0,
+            ems: "dp".into(),
+            ems_note: String::new(),
+            ems_flagged: false,
+            soc_sc0: 0.75,
+            battery_only_cost_per_100km: 100.0,
+            battery_only_capacity_loss_pct: 1.0,
+            ems_cost_per_100km: 100.0 - cost,
+            ems_capacity_loss_pct: 0.5,
+            dp_cost_per_100km: 100.0 - cost,
+            dp_degradation_reduction_pct: 50.0,
+            dp_cost_reduction_pct: cost,
+            degradation_reduction_pct: 50.0,
+            cost_reduction_pct: cost,
+            sc_cost_ratio_pct: 1.0,
+            mass_ratio_pct: 1.0,
+            volume_ratio_pct: 1.0,
+            score_degradation: 50.0,
+            score_cost: cost / 0.7,
+            score_sc_cost: 90.0,
+            score_mass: 90.0,
+            score_placement: 90.0,
+            score_mean: 50.0 + cost,
+            sc_cost_cny: 1.0,
+            battery_asset_cny: 1.0,
+            sc_mass_kg: 1.0,
+            sc_volume_m3: 1.0,
+            installed_mass_kg: 1.0,
+            installed_volume_m3: 1.0,
+            cargo_share_pct: None,
+            cargo_share_best_pct: None,
+            f_c_mhz: 10.0,
+            annual_km: 1.0,
+            saving_cny_per_100km: cost,
+            payback_km: None,
+            payback_years: None,
+            payback_life_fit: super::super::payback::LifeFit::Never,
+            verdict,
+            deciding_dimension: lim.first().copied().unwrap_or(Dimension::Cost),
+            limiting_dimensions: String::new(),
+            decision_reason: "r".into(),
+            limiting: lim.to_vec(),
+        }
+    }
+
+    fn agrees(rows: &[Row], id: &str) -> Option<bool> {
+        check_claims(rows, &feas())
+            .into_iter()
+            .find(|c| c.id == id)
+            .unwrap()
+            .agrees
+    }
+
+    #[test]
+    fn claims_agree_and_differ_on_the_rows() {
+        use Dimension::*;
+        use Verdict::*;
+        let bus = row("bus", "china_city_bus", "2026", Feasible, 40.0, &[]);
+        let car = row("sedan", "cltc_p", "2026", Infeasible, 45.0, &[Placement]);
+        let truck = row("truck", "chtc_ht", "2026", Marginal, 14.0, &[Cost]);
+        assert_eq!(
+            agrees(&[bus.clone(), car.clone()], "bus-most-favourable"),
+            Some(true)
+        );
+        // another feasible vehicle: the Bus is no longer "the only" candidate
+        let good_car = row("sedan", "cltc_p", "2026", Feasible, 45.0, &[]);
+        assert_eq!(
+            agrees(&[bus.clone(), good_car.clone()], "bus-most-favourable"),
+            Some(false)
+        );
+        assert_eq!(
+            agrees(std::slice::from_ref(&car), "bus-most-favourable"),
+            None
+        );
+        assert_eq!(
+            agrees(std::slice::from_ref(&car), "cars-packaging-limited"),
+            Some(true)
+        );
+        // a car held back by cost, not packaging, contradicts it
+        let cost_car = row("suv", "cltc_p", "2030", Marginal, 12.0, &[Cost]);
+        let checks = check_claims(&[car.clone(), cost_car], &feas());
+        let c = checks
+            .iter()
+            .find(|c| c.id == "cars-packaging-limited")
+            .unwrap();
+        assert_eq!(c.agrees, Some(false));
+        assert!(c.reason.contains("suv cltc_p 2030"), "{}", c.reason);
+        // mine cycles: below 15 % agrees, 16 % in 2030 does not
+        let mine = row("truck", "mine_uphill", "2026", Infeasible, 1.5, &[Cost]);
+        assert_eq!(
+            agrees(std::slice::from_ref(&mine), "mine-below-threshold"),
+            Some(true)
+        );
+        let rich = row("truck", "mine_uphill", "2030", Marginal, 16.0, &[Cost]);
+        assert_eq!(agrees(&[mine, rich], "mine-below-threshold"), Some(false));
+        // the Truck (CHTC) crossing 15 % in 2030+, with the marginal band noted
+        let ssb = row("truck", "chtc_ht", "2030+", Marginal, 19.0, &[Cost]);
+        let checks = check_claims(&[truck.clone(), ssb], &feas());
+        let c = checks
+            .iter()
+            .find(|c| c.id == "truck-chtc-crosses-2030plus")
+            .unwrap();
+        assert_eq!(c.agrees, Some(true));
+        assert!(
+            c.reason.contains("marginal band") && c.reason.contains("stand-in"),
+            "{}",
+            c.reason
+        );
+        let flat = row("truck", "chtc_ht", "2030+", Infeasible, 9.0, &[Cost]);
+        assert_eq!(
+            agrees(&[truck, flat], "truck-chtc-crosses-2030plus"),
+            Some(false)
+        );
     }
 }

@@ -127,7 +127,7 @@ pub fn recommendations_markdown(rep: &FeasibilityReport) -> String {
     let mut md = String::from(
         "## Recommendations (generated from the scores and thresholds, MODEL.md §12)\n\n\
          Verdict per scenario and era with the deciding dimension (for *feasible*: the weakest \
-         one); the reason of each is in `feasibility.csv` (`decision_reason`).\n\n| scenario |",
+         one); the reason of each is the `decision_reason` column of the CSV.\n\n| scenario |",
     );
     for e in &eras {
         let _ = write!(md, " {e} |");
@@ -167,7 +167,12 @@ fn claim_markdown(c: &ClaimCheck) -> String {
         c.paper_says, c.ours
     );
     if !c.reason.is_empty() {
-        let _ = writeln!(s, "  Why: {}", c.reason);
+        let why = if c.agrees == Some(true) {
+            "Note"
+        } else {
+            "Why"
+        };
+        let _ = writeln!(s, "  {why}: {}", c.reason);
     }
     s
 }
@@ -203,7 +208,10 @@ pub fn write(rep: &FeasibilityReport, out: &Path) -> Result<Vec<String>> {
     put("feasibility.csv", csv_string(&rep.rows)?)?;
     put("feasibility_scores.md", scores_markdown(rep))?;
     put("feasibility_payback.md", payback_markdown(rep))?;
-    put("feasibility_recommendations.md", recommendations_markdown(rep))?;
+    put(
+        "feasibility_recommendations.md",
+        recommendations_markdown(rep),
+    )?;
     put("feasibility_claims.csv", csv_string(&rep.claims)?)?;
     put("feasibility_paper.md", paper_markdown(rep))?;
     put("feasibility_paper.csv", csv_string(&rep.paper_comparison)?)?;

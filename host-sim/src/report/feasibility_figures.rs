@@ -97,8 +97,8 @@ pub fn fig12(rows: &[Row], path: &Path) -> Result<()> {
     };
     let mut svg = String::new();
     {
-        let root = SVGBackend::with_string(&mut svg, (600 * eras.len() as u32, 660))
-            .into_drawing_area();
+        let root =
+            SVGBackend::with_string(&mut svg, (600 * eras.len() as u32, 660)).into_drawing_area();
         let areas = titled_grid(
             &root,
             "Fig. 12: feasibility scores per era (MODEL.md §12; 100 = most favourable)",
@@ -233,8 +233,8 @@ pub fn fig13(rows: &[Row], threshold_pct: f64, path: &Path) -> Result<()> {
         - 2.0;
     let mut svg = String::new();
     {
-        let root = SVGBackend::with_string(&mut svg, (560 * eras.len() as u32, 560))
-            .into_drawing_area();
+        let root =
+            SVGBackend::with_string(&mut svg, (560 * eras.len() as u32, 560)).into_drawing_area();
         let areas = titled_grid(
             &root,
             &format!("Fig. 13: SC cost against the operation-cost reduction; bubble area ∝ battery asset value; dashed: the {threshold_pct:.0} % threshold"),
@@ -401,7 +401,10 @@ fn net_colour(net: f64, threshold: f64) -> RGBColor {
 pub fn breakeven(m: &BreakEvenMap, path: &Path) -> Result<()> {
     let (nb, ns) = (m.battery_cny_kwh.len(), m.sc_cny_kwh.len());
     if nb < 2 || ns < 2 {
-        return Err(anyhow!("break-even map of {}: fewer than 2×2 points", m.label));
+        return Err(anyhow!(
+            "break-even map of {}: fewer than 2×2 points",
+            m.label
+        ));
     }
     // cell edges halfway (in log) between the grid points
     let edges = |v: &[f64]| -> Vec<f64> {
@@ -483,7 +486,10 @@ pub fn breakeven(m: &BreakEvenMap, path: &Path) -> Result<()> {
             ("net < 0 %".to_string(), net_colour(-1.0, t)),
             (format!("0–{t:.0} %"), net_colour(0.5 * t, t)),
             (format!("{t:.0}–{:.0} %", 2.0 * t), net_colour(1.5 * t, t)),
-            (format!("{:.0}–{:.0} %", 2.0 * t, 4.0 * t), net_colour(3.0 * t, t)),
+            (
+                format!("{:.0}–{:.0} %", 2.0 * t, 4.0 * t),
+                net_colour(3.0 * t, t),
+            ),
             (format!("≥ {:.0} %", 4.0 * t), net_colour(5.0 * t, t)),
         ] {
             chart

@@ -540,7 +540,16 @@ pub fn feasibility_text(rep: &crate::feasibility::FeasibilityReport) -> String {
     let _ = writeln!(
         t,
         "  {:w$} {:>5} {:>7} {:>6} {:>13} {:>13} {:>13} {:>13} {:>13} {:>11}  verdict (deciding)",
-        "scenario", "era", "SC", "EMS", "degradation", "cost", "SC cost", "mass", "placement", "payback a"
+        "scenario",
+        "era",
+        "SC",
+        "EMS",
+        "degradation",
+        "cost",
+        "SC cost",
+        "mass",
+        "placement",
+        "payback a"
     );
     let cell = |s: f64, x: f64| format!("{s:>3.0} ({x:>6.2})");
     for r in &rep.rows {
@@ -584,9 +593,18 @@ pub fn feasibility_text(rep: &crate::feasibility::FeasibilityReport) -> String {
                 Some(false) => "DIFFERS",
                 None => "not evaluated",
             };
-            let _ = writeln!(t, "  [{v}] {}: {}\n    ours: {}", c.id, c.paper_says, c.ours);
+            let _ = writeln!(
+                t,
+                "  [{v}] {}: {}\n    ours: {}",
+                c.id, c.paper_says, c.ours
+            );
             if !c.reason.is_empty() {
-                let _ = writeln!(t, "    why: {}", c.reason);
+                let why = if c.agrees == Some(true) {
+                    "note"
+                } else {
+                    "why"
+                };
+                let _ = writeln!(t, "    {why}: {}", c.reason);
             }
         }
     }
