@@ -478,7 +478,7 @@ fn evaluate_with(t: &Target, era: &Era, ems: &EmsPlan, f_c_mhz: f64) -> Result<R
         limiting_dimensions: decision
             .limiting
             .iter()
-            .map(|d| serde_plain(d))
+            .map(serde_plain)
             .collect::<Vec<_>>()
             .join("+"),
         decision_reason: decision.reason,

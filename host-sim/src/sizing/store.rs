@@ -57,12 +57,17 @@ pub fn scenario_name(vehicle: &str, cycle: &str, era: &str) -> String {
 /// the resolved preset (every key, `dp` included), the cycle's name and data, the era and the
 /// solver setting. Each part is length-prefixed so no two input sets hash the same bytes.
 pub fn fingerprint(preset: &Preset, cycle: &Cycle, era: &str, solver: &str) -> Result<String> {
-    // Every key a DP result depends on: the online-strategy sections ([mpc], [rules]) are left
-    // out so that tuning them does not invalidate stored sweep results.
+    // Every key a DP result depends on: the online-strategy sections ([mpc], [rules]) and the
+    // feasibility analysis' keys ([feasibility], the annual mileage) are left out so that tuning
+    // them does not invalidate stored sweep results.
     let mut preset_value = serde_json::to_value(preset).context("cannot serialise the preset")?;
     if let Some(map) = preset_value.as_object_mut() {
         map.remove("mpc");
         map.remove("rules");
+        map.remove("feasibility");
+        if let Some(v) = map.get_mut("vehicle").and_then(|v| v.as_object_mut()) {
+            v.remove("annual_km");
+        }
     }
     let preset_json = preset_value.to_string();
     let version = MODEL_VERSION.to_string();
@@ -538,6 +543,14 @@ mod tests {
         c2.speed_kmh[10] += 0.1;
         let mut c3 = c.clone();
         c3.name = "other".into();
+        let mut p3 = p.clone();
+        p3.feasibility.veto_score = 10.0;
+        p3.vehicle.annual_km = 1000.0;
+        assert_eq!(
+            base,
+            fingerprint(&p3, &c, "2026", "Pruned").unwrap(),
+            "no DP input"
+        );
         for other in [
             fingerprint(&p2, &c, "2026", "Pruned").unwrap(),
             fingerprint(&p, &c2, "2026", "Pruned").unwrap(),
