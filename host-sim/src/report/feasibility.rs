@@ -127,7 +127,7 @@ pub fn recommendations_markdown(rep: &FeasibilityReport) -> String {
     let mut md = String::from(
         "## Recommendations (generated from the scores and thresholds, MODEL.md §12)\n\n\
          Verdict per scenario and era with the deciding dimension (for *feasible*: the weakest \
-         one); the reason of each is in `feasibility.csv` (`decision_reason`).\n\n| scenario |",
+         one); the reason of each is the `decision_reason` column of the CSV.\n\n| scenario |",
     );
     for e in &eras {
         let _ = write!(md, " {e} |");
@@ -167,7 +167,12 @@ fn claim_markdown(c: &ClaimCheck) -> String {
         c.paper_says, c.ours
     );
     if !c.reason.is_empty() {
-        let _ = writeln!(s, "  Why: {}", c.reason);
+        let why = if c.agrees == Some(true) {
+            "Note"
+        } else {
+            "Why"
+        };
+        let _ = writeln!(s, "  {why}: {}", c.reason);
     }
     s
 }

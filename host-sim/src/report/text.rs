@@ -599,7 +599,12 @@ pub fn feasibility_text(rep: &crate::feasibility::FeasibilityReport) -> String {
                 c.id, c.paper_says, c.ours
             );
             if !c.reason.is_empty() {
-                let _ = writeln!(t, "    why: {}", c.reason);
+                let why = if c.agrees == Some(true) {
+                    "note"
+                } else {
+                    "why"
+                };
+                let _ = writeln!(t, "    {why}: {}", c.reason);
             }
         }
     }
