@@ -1,5 +1,13 @@
-//! Training of the HESS actor network. Today it holds only the placeholder fit ([`placeholder`]:
-//! a deterministic least-squares fit of the network to a documented power-split rule, the blob the
-//! firmware ships until a trained one replaces it); behavioural cloning, TD3 and DRL-BC will live
-//! here too (see README.md).
+//! Training of the HESS actor network on the workstation, with burn 0.22 on the CPU:
+//! behavioural cloning of the DP's feedback policy (BC), TD3, and DRL-BC (TD3 started from the
+//! BC actor with a decaying BC term), all stepping host-sim's plant through the controller's own
+//! state mapping and limiter, and exporting the controller's weights blob. The placeholder fit
+//! ([`placeholder`]) is the firmware's blob until a trained one replaces it.
+pub mod backend;
+pub mod bc;
+pub mod export;
+pub mod nets;
 pub mod placeholder;
+pub mod replay;
+pub mod rng;
+pub mod td3;
