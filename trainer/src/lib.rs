@@ -5,6 +5,7 @@
 //! ([`placeholder`]) is the firmware's blob until a trained one replaces it.
 pub mod backend;
 pub mod bc;
+pub mod checkpoint;
 pub mod export;
 pub mod nets;
 pub mod placeholder;
