@@ -78,15 +78,24 @@ pub fn cosine_lr(lr0: f64, lr1: f64, t: u64, n: u64) -> f64 {
     lr1 + 0.5 * (lr0 - lr1) * (1.0 + (std::f64::consts::PI * x).cos())
 }
 
-/// Fit `actor` to `data` for `updates` minibatch steps (epochs of a fresh seeded shuffle);
-/// `t0`/`total` place these steps on the learning-rate schedule. Returns the actor and the mean
-/// loss of the last epoch's batches.
+/// Where a fit is in its epoch: the current shuffled order and the position in it (kept in
+/// checkpoints, so a resumed fit takes the same minibatches as an uninterrupted one).
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct FitState {
+    pub order: Vec<u32>,
+    pub pos: usize,
+}
+
+/// `updates` minibatch steps of `actor` on `data` (a fresh seeded shuffle at every epoch);
+/// `t0`/`total` place them on the learning-rate schedule. Returns the actor and the mean loss
+/// over the steps (sampled every 64th step).
 #[allow(clippy::too_many_arguments)]
 pub fn fit(
     mut actor: Actor,
     opt: &mut ModuleOptimizer,
     data: &[Sample],
     cfg: &FitConfig,
+    state: &mut FitState,
     updates: u64,
     t0: u64,
     total: u64,
@@ -94,22 +103,26 @@ pub fn fit(
     device: &Device,
 ) -> Result<(Actor, f64)> {
     anyhow::ensure!(!data.is_empty(), "behavioural cloning: empty data set");
-    let mut order: Vec<usize> = (0..data.len()).collect();
     let bs = cfg.batch.min(data.len()).max(1);
-    let mut pos = order.len();
+    if state.order.len() != data.len() {
+        // The data set grew (DAgger): start a new epoch over all of it.
+        state.order = (0..data.len() as u32).collect();
+        state.pos = data.len();
+    }
     let (mut acc, mut n_acc) = (0.0, 0usize);
+    let mut idx = Vec::with_capacity(bs);
     for t in 0..updates {
-        if pos + bs > order.len() {
-            rng.shuffle(&mut order);
-            pos = 0;
-            acc = 0.0;
-            n_acc = 0;
+        if state.pos + bs > state.order.len() {
+            rng.shuffle(&mut state.order);
+            state.pos = 0;
         }
-        let (s, y, w) = batch(data, &order[pos..pos + bs], device);
-        pos += bs;
+        idx.clear();
+        idx.extend(state.order[state.pos..state.pos + bs].iter().map(|&i| i as usize));
+        state.pos += bs;
+        let (s, y, w) = batch(data, &idx, device);
         let l = loss(actor.forward(s), y, w);
         // Reading the loss syncs the device; do it only every 64th step (and the last).
-        if t % 64 == 0 || t + 1 == updates {
+        if (t0 + t) % 64 == 0 || t + 1 == updates {
             acc += f64::from(l.clone().into_scalar::<f32>());
             n_acc += 1;
         }
@@ -173,29 +186,26 @@ mod tests {
         let td = train_device();
         let train = data(2048, 1);
         let test = data(500, 2);
-        let run = || {
-            let actor = Actor::new(42, &td);
+        let run = |chunks: &[u64]| {
+            let mut actor = Actor::new(42, &td);
             let mut opt = AdamConfig::new().init();
             let mut rng = SplitMix64::new(42);
             let before = rms(&actor, &test);
-            let (actor, loss) = fit(
-                actor,
-                &mut opt,
-                &train,
-                &FitConfig::default(),
-                1500,
-                0,
-                1500,
-                &mut rng,
-                &td,
-            )
-            .unwrap();
+            let mut st = FitState::default();
+            let cfg = FitConfig::default();
+            let (mut t, mut loss) = (0, 0.0);
+            for &n in chunks {
+                (actor, loss) =
+                    fit(actor, &mut opt, &train, &cfg, &mut st, n, t, 1500, &mut rng, &td).unwrap();
+                t += n;
+            }
             (before, rms(&actor, &test), loss, crate::nets::param_values(&actor))
         };
-        let (before, after, loss, p1) = run();
+        let (before, after, loss, p1) = run(&[1500]);
         assert!(after < 0.03 && after < before / 5.0, "rms {before} -> {after} (loss {loss})");
-        let (_, _, _, p2) = run();
-        assert_eq!(p1, p2, "same seed must give the same weights");
+        // A fit cut in two (a checkpoint and a resume in between) takes the same steps.
+        let (_, _, _, p2) = run(&[700, 800]);
+        assert!(p1 == p2, "same seed must give the same weights, chunked or not");
     }
 
     #[test]

@@ -5,6 +5,7 @@
 //! the source revision. Blobs are written atomically (`hess::io::weights::write_blob`).
 
 use crate::nets::Actor;
+use crate::scaling::InputScaling;
 use anyhow::{anyhow, ensure, Result};
 use burn::module::Param;
 use burn::tensor::Tensor;
@@ -31,8 +32,10 @@ fn bias(p: &Option<Param<Tensor<1>>>, n: usize) -> Result<Vec<f32>> {
     }
 }
 
-/// The actor's weights in the controller's layout (transposed from burn's `[d_in, d_out]`).
-pub fn to_controller(actor: &Actor) -> Result<Box<CtrlActor>> {
+/// The actor's weights in the controller's layout (transposed from burn's `[d_in, d_out]`),
+/// with the training's input scaling folded into the first layer: for scaled inputs
+/// (x − m)/σ, `w1'[j][i] = w1[j][i]/σ_i` and `b1'_j = b1_j − Σ_i w1[j][i]·m_i/σ_i`.
+pub fn to_controller(actor: &Actor, scaling: &InputScaling) -> Result<Box<CtrlActor>> {
     let mut net = Box::new(CtrlActor::ZERO);
     let w1 = values(&actor.l1.weight)?;
     let w2 = values(&actor.l2.weight)?;
@@ -52,9 +55,14 @@ pub fn to_controller(actor: &Actor) -> Result<Box<CtrlActor>> {
         "actor shapes differ from the controller's {N_IN}-{N_H1}-{N_H2}-1"
     );
     for (j, row) in net.w1.iter_mut().enumerate() {
+        let mut shift = 0.0_f64;
         for (i, w) in row.iter_mut().enumerate() {
-            *w = w1[i * N_H1 + j];
+            let raw = f64::from(w1[i * N_H1 + j]);
+            let (m, sd) = (f64::from(scaling.mean[i]), f64::from(scaling.std[i]));
+            *w = (raw / sd) as f32;
+            shift += raw * m / sd;
         }
+        net.b1[j] = (f64::from(b1[j]) - shift) as f32;
     }
     for (j, row) in net.w2.iter_mut().enumerate() {
         for (i, w) in row.iter_mut().enumerate() {
@@ -62,7 +70,6 @@ pub fn to_controller(actor: &Actor) -> Result<Box<CtrlActor>> {
         }
     }
     net.w3.copy_from_slice(&w3);
-    net.b1.copy_from_slice(&b1);
     net.b2.copy_from_slice(&b2);
     net.b3 = b3[0];
     Ok(net)
@@ -107,12 +114,13 @@ impl Provenance<'_> {
 /// action scale, and the provenance.
 pub fn policy(
     actor: &Actor,
+    scaling: &InputScaling,
     norm: Normalisation,
     rating_w: f64,
     prov: &Provenance<'_>,
 ) -> Result<Box<Policy>> {
     let mut p = Box::new(Policy::ZERO);
-    p.net = *to_controller(actor)?;
+    p.net = *to_controller(actor, scaling)?;
     p.meta.norm = norm;
     p.meta.action_scale_w = rating_w as f32;
     p.meta
@@ -145,7 +153,7 @@ mod tests {
             .map(|_| {
                 [
                     g.range(-4.0, 4.0) as f32,
-                    g.range(0.1, 1.0) as f32,
+                    g.range(0.5, 0.7) as f32,
                     g.range(0.5, 1.0) as f32,
                     g.range(0.0, 1.0) as f32,
                 ]
@@ -158,12 +166,15 @@ mod tests {
     #[test]
     fn controller_forward_matches_trainer_forward() {
         let d = device();
-        // A trained-looking actor: seed-42 init is small; scale weights up so tanh saturates
-        // sometimes and the test covers the whole output range.
         let actor = Actor::new(42, &d);
-        let net = to_controller(&actor).unwrap();
+        // The controller gets raw states, the trainer's actor scaled ones.
+        let scaling = InputScaling {
+            mean: [0.3, 0.6, 0.75, 0.5],
+            std: [1.5, 0.02, 0.144, 0.29],
+        };
+        let net = to_controller(&actor, &scaling).unwrap();
         let xs = states(4000);
-        let flat: Vec<f32> = xs.iter().flatten().copied().collect();
+        let flat: Vec<f32> = xs.iter().flat_map(|x| scaling.apply(x)).collect();
         let ours: Vec<f32> = actor
             .forward(tensor2(flat, xs.len(), N_IN, &d))
             .into_data()
@@ -197,7 +208,7 @@ mod tests {
             seed: 42,
             steps: 1234,
         };
-        let p = policy(&actor, norm, 50_000.0, &prov).unwrap();
+        let p = policy(&actor, &InputScaling::IDENTITY, norm, 50_000.0, &prov).unwrap();
         let dir = tempfile::tempdir().unwrap();
         let f = dir.path().join("x.bin");
         let n = write(&f, &p).unwrap();
@@ -214,7 +225,9 @@ mod tests {
             p_d_std_w: 1.0,
             ..norm
         };
-        let e = policy(&actor, bad, 50_000.0, &prov).unwrap_err().to_string();
+        let e = policy(&actor, &InputScaling::IDENTITY, bad, 50_000.0, &prov)
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("p_d_std"), "{e}");
     }
 

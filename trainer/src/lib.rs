@@ -6,9 +6,15 @@
 pub mod backend;
 pub mod bc;
 pub mod checkpoint;
+pub mod dataset;
+pub mod eval;
 pub mod export;
+pub mod log;
 pub mod nets;
 pub mod placeholder;
 pub mod replay;
 pub mod rng;
+pub mod scaling;
+pub mod shaping;
 pub mod td3;
+pub mod train;

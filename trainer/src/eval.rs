@@ -1,0 +1,114 @@
+//! Closed-loop episodes of a deterministic actor through the training environment — the
+//! controller's own f32 forward pass, limiter and the plant, i.e. the policy's SIL run — and the
+//! score checkpoint selection ranks them by: the episode cost corrected for the SC energy the
+//! episode did not return (MODEL.md §10, [`Env::terminal_correction_cny`]).
+
+use controller::Actor as CtrlActor;
+use hess::sim::env::{Env, State};
+use serde::{Deserialize, Serialize};
+
+/// What one closed-loop episode gave.
+#[derive(Clone, Copy, Debug, Serialize, Deserialize, PartialEq)]
+pub struct Episode {
+    pub soc_sc0: f64,
+    /// Σ J_k \[CNY\].
+    pub cost_cny: f64,
+    pub final_soc_sc: f64,
+    /// `cost_cny` + the value of the SC energy missing at the end relative to the target
+    /// (negative when it ended above) \[CNY\].
+    pub corrected_cost_cny: f64,
+    /// |SoC_sc,T − 0.75| ≤ 0.001.
+    pub success: bool,
+    /// Steps where the controller's limiter changed the actor's command.
+    pub limited_steps: usize,
+}
+
+/// One visited state of an episode: the step, SoC_sc (the DP's state) and the policy state.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Visit {
+    pub k: usize,
+    pub soc_sc: f64,
+    pub s: State,
+}
+
+/// Run `net` (controller f32 path, action scale = the env's rating) from `soc_sc0`; optionally
+/// record every visited state.
+pub fn episode(env: &mut Env<'_>, net: &CtrlActor, soc_sc0: f64, visits: Option<&mut Vec<Visit>>) -> Episode {
+    let scale = env.rating_w() as f32;
+    let mut s = env.reset(soc_sc0);
+    let soc0 = env.soc_sc0();
+    let mut limited = 0;
+    let mut rec = visits;
+    loop {
+        if let Some(v) = rec.as_deref_mut() {
+            v.push(Visit {
+                k: env.k(),
+                soc_sc: env.soc_sc(),
+                s,
+            });
+        }
+        let st = env.step(net.forward(&s, scale));
+        limited += usize::from(st.limited);
+        s = st.next_state;
+        if st.done {
+            break;
+        }
+    }
+    summary(env, soc0, limited)
+}
+
+/// The episode summary once `env` is at its end.
+pub fn summary(env: &Env<'_>, soc_sc0: f64, limited_steps: usize) -> Episode {
+    let cost = env.episode_cost_cny();
+    let fin = env.soc_sc();
+    // Corrected to the episode's own start (= the target for the 0.75 episodes that matter).
+    let corr = env.plant().sc_energy_change_cny(fin, soc_sc0);
+    Episode {
+        soc_sc0,
+        cost_cny: cost,
+        final_soc_sc: fin,
+        corrected_cost_cny: cost + corr,
+        success: env.success(),
+        limited_steps,
+    }
+}
+
+/// Checkpoint selection: is `a` better than `b`? An episode meeting the success criterion beats
+/// one that does not; among equals, the lower corrected cost wins.
+pub fn better(a: &Episode, b: &Episode) -> bool {
+    match (a.success, b.success) {
+        (true, false) => true,
+        (false, true) => false,
+        _ => a.corrected_cost_cny < b.corrected_cost_cny,
+    }
+}
+
+/// (corrected cost − reference) / reference \[%\].
+pub fn gap_pct(corrected_cost_cny: f64, reference_cny: f64) -> f64 {
+    100.0 * (corrected_cost_cny - reference_cny) / reference_cny
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn ep(success: bool, c: f64) -> Episode {
+        Episode {
+            soc_sc0: 0.75,
+            cost_cny: c,
+            final_soc_sc: 0.75,
+            corrected_cost_cny: c,
+            success,
+            limited_steps: 0,
+        }
+    }
+
+    #[test]
+    fn success_first_then_cost() {
+        assert!(better(&ep(true, 2.0), &ep(false, 1.0)));
+        assert!(!better(&ep(false, 1.0), &ep(true, 2.0)));
+        assert!(better(&ep(true, 1.0), &ep(true, 2.0)));
+        assert!(!better(&ep(true, 2.0), &ep(true, 2.0)));
+        assert_eq!(gap_pct(101.0, 100.0), 1.0);
+    }
+}
