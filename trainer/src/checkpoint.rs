@@ -241,7 +241,7 @@ mod tests {
         a3 = step(a3, &mut fresh);
         assert!(param_values(&a3) != param_values(&a));
         // A record of another network is refused with the section's name.
-        let c2 = crate::nets::Critics::new(1, &td);
+        let c2 = crate::nets::Critics::new(1, 16, &td);
         let e = load_module(c2, &ab, "critics").unwrap_err().to_string();
         assert!(e.contains("critics"), "{e}");
     }

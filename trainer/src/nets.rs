@@ -13,7 +13,7 @@ use burn::tensor::activation::{relu, tanh};
 use burn::tensor::{Device, Tensor, TensorData};
 use controller::{N_H1, N_H2, N_IN};
 
-/// Width of the critics' hidden layers (standard TD3).
+/// Default width of the critics' hidden layers (standard TD3).
 pub const CRITIC_HIDDEN: usize = 256;
 
 /// A `Linear` layer `d_in → d_out` with weights and bias drawn from U(−1/√d_in, 1/√d_in).
@@ -66,11 +66,11 @@ pub struct Critic {
 }
 
 impl Critic {
-    fn new(rng: &mut SplitMix64, device: &Device) -> Self {
+    fn new(rng: &mut SplitMix64, hidden: usize, device: &Device) -> Self {
         Self {
-            l1: linear(rng, N_IN + 1, CRITIC_HIDDEN, device),
-            l2: linear(rng, CRITIC_HIDDEN, CRITIC_HIDDEN, device),
-            l3: linear(rng, CRITIC_HIDDEN, 1, device),
+            l1: linear(rng, N_IN + 1, hidden, device),
+            l2: linear(rng, hidden, hidden, device),
+            l3: linear(rng, hidden, 1, device),
         }
     }
 
@@ -90,12 +90,12 @@ pub struct Critics {
 }
 
 impl Critics {
-    /// Deterministic initialisation from `seed`.
-    pub fn new(seed: u64, device: &Device) -> Self {
+    /// Deterministic initialisation from `seed`, hidden layers `hidden` wide.
+    pub fn new(seed: u64, hidden: usize, device: &Device) -> Self {
         let mut rng = SplitMix64::stream(seed, "critics-init");
         Self {
-            q1: Critic::new(&mut rng, device),
-            q2: Critic::new(&mut rng, device),
+            q1: Critic::new(&mut rng, hidden, device),
+            q2: Critic::new(&mut rng, hidden, device),
         }
     }
 
@@ -201,7 +201,7 @@ mod tests {
         assert!(a != param_values(&Actor::new(43, &d)), "other seed, same weights");
         assert_eq!(a.len(), 6);
         assert_eq!(a[0].len(), N_IN * N_H1);
-        let c = param_values(&Critics::new(42, &d));
+        let c = param_values(&Critics::new(42, CRITIC_HIDDEN, &d));
         assert_eq!(c.len(), 12);
         assert_eq!(c[2].len(), CRITIC_HIDDEN * CRITIC_HIDDEN);
     }
@@ -209,7 +209,7 @@ mod tests {
     #[test]
     fn deep_copy_is_independent_of_the_original() {
         let td = train_device();
-        let online = Critics::new(42, &td);
+        let online = Critics::new(42, CRITIC_HIDDEN, &td);
         let target = deep_copy(&online, &device());
         let before = param_values(&target);
         assert_eq!(before, param_values(&online));

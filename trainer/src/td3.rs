@@ -33,6 +33,8 @@ pub struct Td3Config {
     /// Target-policy smoothing: σ and clip of the noise on the target action (unit action).
     pub target_noise: f64,
     pub target_noise_clip: f64,
+    /// Width of the critics' two hidden layers.
+    pub critic_hidden: usize,
 }
 
 impl Default for Td3Config {
@@ -46,6 +48,7 @@ impl Default for Td3Config {
             policy_delay: 2,
             target_noise: 0.2,
             target_noise_clip: 0.5,
+            critic_hidden: crate::nets::CRITIC_HIDDEN,
         }
     }
 }
@@ -85,7 +88,7 @@ impl Td3 {
         train_device: &Device,
         plain_device: &Device,
     ) -> Self {
-        let critics = Critics::new(seed, train_device);
+        let critics = Critics::new(seed, cfg.critic_hidden, train_device);
         Self {
             actor_target: deep_copy(&actor, plain_device),
             critics_target: deep_copy(&critics, plain_device),

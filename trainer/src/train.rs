@@ -88,8 +88,8 @@ impl Default for BcSettings {
             expert_starts: (0..9).map(|i| 0.55 + 0.05 * f64::from(i)).collect(),
             dagger_rounds: 4,
             dagger_starts: vec![0.75, 0.6, 0.9],
-            updates_initial: 12_000,
-            updates_per_round: 6_000,
+            updates_initial: 16_000,
+            updates_per_round: 8_000,
             fit: bc::FitConfig::default(),
             weighting: Weighting::Uniform,
         }
@@ -882,13 +882,13 @@ impl<'a, 'e, 's> Runner<'a, 'e, 's> {
                 self.st.bc_loss_last = loss;
                 self.st.round_t += n;
                 self.st.bc_t += n;
+                // Every chunk's actor is a candidate for the shipped one.
+                self.evaluate(self.st.bc_t)?;
                 self.progress.set_position(self.st.bc_t, &self.msg());
                 if self.st.round_t < n_round && self.maybe_save()? {
                     return Ok(true);
                 }
             }
-            self.evaluate(self.st.bc_t)?;
-            self.progress.set_position(self.st.bc_t, &self.msg());
             if self.st.round < b.dagger_rounds {
                 // DAgger: label the current actor's visits and aggregate.
                 let net = export::to_controller(&self.nets.actor, &self.scaling)?;
