@@ -17,6 +17,7 @@
 //! | [`dp`] | the DP engine and the HESS problem on it |
 //! | [`ems`] | strategies built on the DP: extracted rules, MPC, DP replay, `--strategy` syntax, compare |
 //! | [`sizing`] | the §9 candidate arithmetic and the sizing sweep |
+//! | [`study`] | study files, deterministic shards (Slurm arrays), the byte-identical merge |
 //! | [`report`] | every text/Markdown renderer and figure, `hess reproduce` |
 //!
 //! See `docs/ARCHITECTURE.md` for how the pieces fit, and why the package is `host-sim` while
@@ -31,4 +32,5 @@ pub mod plant;
 pub mod report;
 pub mod sim;
 pub mod sizing;
+pub mod study;
 pub mod vehicle;

@@ -59,6 +59,12 @@ enum Cmd {
     Dp(DpArgs),
     /// SC sizing sweep: DP for every candidate × initial SoC (MODEL.md §9).
     Size(SizeArgs),
+    /// Studies: many sweeps in one file, run as deterministic shards (e.g. a Slurm job array)
+    /// and merged into one report.
+    Study {
+        #[command(subcommand)]
+        cmd: StudyCmd,
+    },
     /// Controller weight blobs: inspect, convert to and from JSON.
     Weights {
         #[command(subcommand)]
@@ -375,6 +381,57 @@ struct SizeArgs {
     json: JsonArg,
 }
 
+#[derive(Subcommand)]
+enum StudyCmd {
+    /// Validate a study file; print its units, the estimated CPU time and memory per shard and
+    /// the shard sizes, and sbatch options for the array.
+    Plan {
+        file: PathBuf,
+        /// How many shards to plan for.
+        #[arg(long, default_value_t = 1)]
+        shards: usize,
+        /// Threads of one shard's run (sbatch --cpus-per-task).
+        #[arg(long, default_value_t = 1)]
+        cpus_per_task: usize,
+        #[command(flatten)]
+        json: JsonArg,
+    },
+    /// Compute one shard's units into DIR (one file per unit; a rerun skips finished ones). The
+    /// whole study (no shard) also writes the merged report to DIR/report.
+    Run {
+        file: PathBuf,
+        /// The study directory (shared by every shard of the study).
+        #[arg(long)]
+        out: PathBuf,
+        /// This run's shard K/N. Default: a Slurm array task's (SLURM_ARRAY_TASK_ID −
+        /// SLURM_ARRAY_TASK_MIN of SLURM_ARRAY_TASK_COUNT), else JOB_COMPLETION_INDEX of
+        /// --shards (a Kubernetes Indexed Job), else the whole study.
+        #[arg(long)]
+        shard: Option<String>,
+        /// The shard count (needed with JOB_COMPLETION_INDEX; checked against the others).
+        #[arg(long)]
+        shards: Option<usize>,
+        /// No progress bar.
+        #[arg(long)]
+        quiet: bool,
+        #[command(flatten)]
+        json: JsonArg,
+    },
+    /// Check that every unit of a study directory is present once with the right fingerprint
+    /// (naming the missing ones), then write the study's tables, CSVs and figures.
+    Merge {
+        dir: PathBuf,
+        /// The report directory (default DIR/report).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Name the shard (of this many) of each missing unit.
+        #[arg(long)]
+        shards: Option<usize>,
+        #[command(flatten)]
+        json: JsonArg,
+    },
+}
+
 #[derive(clap::Args)]
 struct CompareArgs {
     #[command(flatten)]
@@ -617,7 +674,7 @@ fn size(a: SizeArgs) -> Result<()> {
             if a.cycle.cycle.is_some() {
                 bail!("--cycle cannot be used with --paper (each scenario has its own cycle)");
             }
-            hess::sizing::sweep::run_paper(&opts)?
+            hess::study::size_paper(&opts)?
         }
         (false, Some(v)) => vec![hess::sizing::sweep::run_vehicle(
             &v,
@@ -627,6 +684,89 @@ fn size(a: SizeArgs) -> Result<()> {
         (false, None) => bail!("give --vehicle V or --paper"),
     };
     emit_either(&a.json, &r, |r| text::size_text(r))
+}
+
+fn study(cmd: StudyCmd) -> Result<()> {
+    use hess::study::{self, Plan, Study};
+    let load = |file: &Path| -> Result<Plan> { Plan::new(Study::load(file)?) };
+    match cmd {
+        StudyCmd::Plan {
+            file,
+            shards,
+            cpus_per_task,
+            json,
+        } => {
+            if shards == 0 || shards > study::shard::MAX_SHARDS {
+                bail!(
+                    "--shards {shards}: must lie in [1, {}]",
+                    study::shard::MAX_SHARDS
+                );
+            }
+            let s = load(&file)?.summary(shards, cpus_per_task)?;
+            emit_either(&json, &s, hess::report::study::plan_text)
+        }
+        StudyCmd::Run {
+            file,
+            out,
+            shard,
+            shards,
+            quiet,
+            json,
+        } => {
+            let plan = load(&file)?;
+            let flag = shard
+                .map(|s| s.parse::<study::Shard>())
+                .transpose()
+                .context("--shard")?;
+            let (shard, source) = study::shard::resolve(flag, shards, &|k| std::env::var(k).ok())?;
+            let mut r = study::run::run(&plan, &out, shard, &source, !quiet)?;
+            if shard == study::Shard::ALL {
+                let report = out.join(study::run::REPORT_DIR);
+                let files = hess::report::study::write(&study::merge(&out, None)?, &report)?;
+                r.report_files = files
+                    .iter()
+                    .map(|f| report.join(f).display().to_string())
+                    .collect();
+            }
+            emit_either(&json, &r, hess::report::study::run_text)
+        }
+        StudyCmd::Merge {
+            dir,
+            out,
+            shards,
+            json,
+        } => {
+            let merged = study::merge(&dir, shards)?;
+            let report = out.unwrap_or_else(|| dir.join(study::run::REPORT_DIR));
+            let files: Vec<String> = hess::report::study::write(&merged, &report)?
+                .iter()
+                .map(|f| report.join(f).display().to_string())
+                .collect();
+            #[derive(serde::Serialize)]
+            struct Out {
+                study: String,
+                fingerprint: String,
+                units: usize,
+                files: Vec<String>,
+            }
+            let o = Out {
+                study: merged.manifest.study.clone(),
+                fingerprint: merged.manifest.fingerprint.clone(),
+                units: merged.manifest.units,
+                files,
+            };
+            emit_either(&json, &o, |o| {
+                let mut t = format!(
+                    "study {}: all {} units present, fingerprint {}\n",
+                    o.study, o.units, o.fingerprint
+                );
+                for f in &o.files {
+                    t.push_str(&format!("wrote {f}\n"));
+                }
+                t
+            })
+        }
+    }
 }
 
 fn calibrate(target: &[String], paper: bool, json: &JsonArg) -> Result<()> {
@@ -757,6 +897,7 @@ fn run(cli: Cli) -> Result<()> {
         } => calibrate(&target, paper, &json),
         Cmd::Dp(a) => dp(a),
         Cmd::Size(a) => size(a),
+        Cmd::Study { cmd } => study(cmd),
         Cmd::Compare(a) => compare(a),
         Cmd::Rules { cmd } => rules(cmd),
         Cmd::Policies {

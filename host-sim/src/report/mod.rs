@@ -3,6 +3,7 @@
 pub mod figures;
 pub mod policies;
 pub mod readme;
+pub mod study;
 pub mod tables;
 pub mod text;
 
@@ -276,7 +277,7 @@ pub fn reproduce_with(
     let bo = battery_only_table()?;
     // DP and sizing (MODEL.md §9–§10): the resumable sweep lives under out/size.
     let sweep = if sizing {
-        crate::sizing::sweep::run_paper(&crate::sizing::sweep::SizeOptions {
+        crate::study::size_paper(&crate::sizing::sweep::SizeOptions {
             out_dir: out.join("size"),
             rule: crate::sizing::sweep::DEFAULT_RULE.parse()?,
             era: None,

@@ -15,6 +15,15 @@
 //!
 //! Runs with the same fingerprint may share a directory at any time (shards of one sweep): each
 //! skips what is already on disk, and two runs finishing one candidate write identical bytes.
+//! A study (`crate::study`) names its directories itself ([`Store::open_named`]) and stamps its
+//! candidate files with the study's fingerprint and the unit id ([`Store::for_study`]).
+//!
+//! Durability: a candidate file is renamed into place complete (a reader, a kill or a concurrent
+//! run never sees half of one), but it is flushed to disk in batches ([`Store::sync`]: at most
+//! every [`SYNC_INTERVAL`] and at the end of a run) rather than one `fsync` per file, which costs
+//! more than the candidate's compute on a busy or networked file system. A machine crash may so
+//! lose or truncate the files of the last seconds; the next run finds them missing or damaged,
+//! reports them and computes them again.
 //! A run with other inputs is refused, naming the inputs the directory belongs to, and `--fresh`
 //! (which deletes results) is refused while any other run uses the directory.
 
@@ -45,8 +54,11 @@ pub const CANDIDATES_DIR: &str = "candidates";
 
 /// How long a run waits for another one to finish setting a directory up (clearing it for
 /// `--fresh` takes well under a second even for the paper's 700 candidates of one scenario).
-const SETUP_WAIT: Duration = Duration::from_secs(30);
+pub(crate) const SETUP_WAIT: Duration = Duration::from_secs(30);
 const SETUP_POLL: Duration = Duration::from_millis(20);
+
+/// The longest a finished candidate file stays unsynced while a run goes on (see the module doc).
+pub const SYNC_INTERVAL: Duration = Duration::from_secs(5);
 
 /// The directory name of one scenario (`sedan_cltc_p_2026`; `+` of an era name spelt `plus`).
 pub fn scenario_name(vehicle: &str, cycle: &str, era: &str) -> String {
@@ -131,6 +143,9 @@ pub struct Manifest {
     pub vehicle: String,
     pub cycle: String,
     pub era: String,
+    /// The preset overrides of a study's case (`aging.temp_k=288.15`); absent for a plain sweep.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub variant: Option<String>,
     pub fingerprint: String,
     /// Absent in directories written before the store had it.
     #[serde(default)]
@@ -145,6 +160,7 @@ impl Manifest {
             vehicle: vehicle.into(),
             cycle: cycle.into(),
             era: era.into(),
+            variant: None,
             fingerprint,
             model_version: Some(MODEL_VERSION),
             set_up_by: Some(RunInfo::this_process()),
@@ -158,8 +174,12 @@ impl Manifest {
             .map_or("no model version".to_string(), |v| {
                 format!("model version {v}")
             });
+        let variant = self
+            .variant
+            .as_ref()
+            .map_or(String::new(), |v| format!(" with {v}"));
         let mut s = format!(
-            "{} on {}, era {}, {version}, fingerprint {}",
+            "{}{variant} on {}, era {}, {version}, fingerprint {}",
             self.vehicle, self.cycle, self.era, self.fingerprint
         );
         if let Some(r) = &self.set_up_by {
@@ -176,17 +196,32 @@ struct CandidateFileOut<'a> {
     candidate: String,
     fingerprint: &'a str,
     model_version: u32,
+    /// The fingerprint of the study the file was computed for (study runs only).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    study: Option<&'a str>,
+    /// The study's id of this unit, `<scenario>/<candidate>` (study runs only).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    unit: Option<String>,
     result: &'a CandidateResult,
 }
 
 /// One candidate file as read: every field optional so a file of an older layout is told apart
 /// from a damaged one.
-#[derive(Deserialize)]
-struct CandidateFileIn {
-    scenario: Option<String>,
-    candidate: Option<String>,
-    fingerprint: Option<String>,
-    result: Option<CandidateResult>,
+#[derive(Debug, Deserialize)]
+pub struct CandidateFile {
+    pub scenario: Option<String>,
+    pub candidate: Option<String>,
+    pub fingerprint: Option<String>,
+    pub study: Option<String>,
+    pub unit: Option<String>,
+    pub result: Option<CandidateResult>,
+}
+
+impl CandidateFile {
+    /// Parse the text of a candidate file (`Err`: why it is not one).
+    pub fn parse(text: &str) -> Result<CandidateFile, String> {
+        serde_json::from_str(text).map_err(|e| format!("not a candidate file ({e})"))
+    }
 }
 
 /// What a candidate file on disk is worth.
@@ -201,6 +236,8 @@ pub enum Reuse {
     Misplaced(String),
     /// Computed from other inputs (their fingerprint, or "none" for a file without one).
     OtherInputs(String),
+    /// Computed from these inputs, but stamped by another study (its fingerprint).
+    OtherStudy(String),
 }
 
 /// An open scenario directory, locked shared for the life of the value.
@@ -209,6 +246,10 @@ pub struct Store {
     dir: PathBuf,
     scenario: String,
     manifest: Manifest,
+    /// The fingerprint of the study whose unit files this store writes and accepts.
+    study: Option<String>,
+    /// Whether files were written since the last [`Store::sync`].
+    dirty: std::sync::atomic::AtomicBool,
     _lock: File,
 }
 
@@ -218,6 +259,18 @@ impl Store {
     /// first — only when no other run uses it. Returns the store and warnings for the user.
     pub fn open(out: &Path, manifest: Manifest, fresh: bool) -> Result<(Store, Vec<String>)> {
         let scenario = scenario_name(&manifest.vehicle, &manifest.cycle, &manifest.era);
+        Store::open_named(out, &scenario, manifest, fresh)
+    }
+
+    /// [`Store::open`] with the directory `out/<scenario>` named by the caller (a study's case,
+    /// whose preset overrides make it another scenario than the plain vehicle's).
+    pub fn open_named(
+        out: &Path,
+        scenario: &str,
+        manifest: Manifest,
+        fresh: bool,
+    ) -> Result<(Store, Vec<String>)> {
+        let scenario = scenario.to_string();
         let dir = out.join(&scenario);
         std::fs::create_dir_all(&dir)
             .with_context(|| format!("cannot create directory {}", dir.display()))?;
@@ -294,6 +347,8 @@ impl Store {
             dir,
             scenario,
             manifest,
+            study: None,
+            dirty: std::sync::atomic::AtomicBool::new(false),
             _lock: lock,
         };
         std::fs::create_dir_all(store.dir.join(CANDIDATES_DIR)).with_context(|| {
@@ -319,6 +374,19 @@ impl Store {
         &self.manifest.fingerprint
     }
 
+    /// This store as part of the study with fingerprint `study`: its files carry that fingerprint
+    /// and their unit id, and a file stamped by another study is not reused (a file without a
+    /// stamp, written by `hess size` from the same inputs, is).
+    pub fn for_study(mut self, study: &str) -> Store {
+        self.study = Some(study.to_string());
+        self
+    }
+
+    /// The study's id of a candidate of this store: `<scenario>/<candidate>`.
+    pub fn unit_id(&self, sc: ScConfig) -> String {
+        format!("{}/{sc}", self.scenario)
+    }
+
     /// The file of one candidate.
     pub fn candidate_path(&self, sc: ScConfig) -> PathBuf {
         self.dir.join(CANDIDATES_DIR).join(format!("{sc}.json"))
@@ -332,14 +400,24 @@ impl Store {
             Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Reuse::Missing,
             Err(e) => return Reuse::Corrupt(format!("cannot be read ({e})")),
         };
-        let f: CandidateFileIn = match serde_json::from_str(&text) {
+        let f = match CandidateFile::parse(&text) {
             Ok(f) => f,
-            Err(e) => return Reuse::Corrupt(format!("not a candidate file ({e})")),
+            Err(e) => return Reuse::Corrupt(e),
         };
         match &f.fingerprint {
             None => return Reuse::OtherInputs("none".into()),
             Some(fp) if fp != &self.manifest.fingerprint => return Reuse::OtherInputs(fp.clone()),
             Some(_) => {}
+        }
+        if let (Some(ours), Some(theirs)) = (&self.study, &f.study) {
+            if ours != theirs {
+                return Reuse::OtherStudy(theirs.clone());
+            }
+        }
+        if let Some(unit) = &f.unit {
+            if *unit != self.unit_id(sc) {
+                return Reuse::Misplaced(format!("holds unit {unit}, not {}", self.unit_id(sc)));
+            }
         }
         let want = sc.to_string();
         let (scenario, candidate) = (
@@ -387,6 +465,13 @@ impl Store {
                     other.push((format!("{sc}.json"), fp));
                     None
                 }
+                Reuse::OtherStudy(fp) => {
+                    warnings.push(format!(
+                        "{} was written by another study (fingerprint {fp}); recomputing it",
+                        self.candidate_path(sc).display()
+                    ));
+                    None
+                }
             })
             .collect();
         if !other.is_empty() {
@@ -407,30 +492,86 @@ impl Store {
         (results, warnings)
     }
 
-    /// Write the file of one candidate (atomically: a reader sees the old file or the new one).
+    /// Write the file of one candidate (atomically: a reader sees the old file or the new one;
+    /// flushed to disk by the next [`Store::sync`], see the module doc).
     pub fn save(&self, sc: ScConfig, result: &CandidateResult) -> Result<()> {
         let file = CandidateFileOut {
             scenario: &self.scenario,
             candidate: sc.to_string(),
             fingerprint: &self.manifest.fingerprint,
             model_version: MODEL_VERSION,
+            study: self.study.as_deref(),
+            unit: self.study.as_ref().map(|_| self.unit_id(sc)),
             result,
         };
-        write_atomic(
-            &self.candidate_path(sc),
-            serde_json::to_string_pretty(&file)?.as_bytes(),
-        )
+        let path = self.candidate_path(sc);
+        write_renamed(&path, serde_json::to_string_pretty(&file)?.as_bytes())?;
+        self.dirty.store(true, std::sync::atomic::Ordering::Release);
+        Ok(())
+    }
+
+    /// Flush the candidate files written since the last call to disk (one `syncfs` of the file
+    /// system, then the candidates directory).
+    pub fn sync(&self) -> Result<()> {
+        if !self.dirty.swap(false, std::sync::atomic::Ordering::AcqRel) {
+            return Ok(());
+        }
+        let dir = self.dir.join(CANDIDATES_DIR);
+        sync_files_under(&dir).with_context(|| format!("cannot sync {}", dir.display()))
     }
 }
 
+/// Write `bytes` to a temporary file beside `path` and rename it over `path`, without `fsync`
+/// (see the module doc): the file appears complete or not at all. The candidate files are plain
+/// files in the store's own directory, so none of the special targets of
+/// [`crate::io::atomic::write_atomic`] (links, devices, read-only files) can be met here.
+fn write_renamed(path: &Path, bytes: &[u8]) -> Result<()> {
+    use std::io::Write as _;
+    let dir = path.parent().unwrap_or(Path::new("."));
+    let mut tmp = tempfile::Builder::new()
+        .prefix(".hess-")
+        .suffix(".tmp")
+        .tempfile_in(dir)
+        .with_context(|| format!("cannot create a temporary file in {}", dir.display()))?;
+    tmp.write_all(bytes)
+        .with_context(|| format!("cannot write {}", path.display()))?;
+    tmp.persist(path).map_err(|e| {
+        let tempfile::PersistError { error, file } = e;
+        drop(file);
+        anyhow::Error::new(error).context(format!("cannot write {}", path.display()))
+    })?;
+    Ok(())
+}
+
+/// Flush everything written under `dir`'s file system (`syncfs`), then `dir` itself.
+#[cfg(target_os = "linux")]
+fn sync_files_under(dir: &Path) -> std::io::Result<()> {
+    use std::os::fd::AsRawFd;
+    let d = File::open(dir)?;
+    // SAFETY: `d` is an open descriptor for the duration of the call.
+    if unsafe { libc::syncfs(d.as_raw_fd()) } != 0 {
+        return Err(std::io::Error::last_os_error());
+    }
+    d.sync_all()
+}
+
+/// Flush every file of `dir`, then `dir` itself.
+#[cfg(not(target_os = "linux"))]
+fn sync_files_under(dir: &Path) -> std::io::Result<()> {
+    for e in std::fs::read_dir(dir)? {
+        File::open(e?.path())?.sync_all()?;
+    }
+    File::open(dir)?.sync_all()
+}
+
 #[derive(Clone, Copy)]
-enum Lock {
+pub(crate) enum Lock {
     Shared,
     Exclusive,
 }
 
 /// Try to take the lock without waiting: false if another process holds it incompatibly.
-fn try_lock(f: &File, path: &Path, kind: Lock) -> Result<bool> {
+pub(crate) fn try_lock(f: &File, path: &Path, kind: Lock) -> Result<bool> {
     let r = match kind {
         Lock::Shared => fs4::FileExt::try_lock_shared(f),
         Lock::Exclusive => fs4::FileExt::try_lock(f),
@@ -448,7 +589,7 @@ fn try_lock(f: &File, path: &Path, kind: Lock) -> Result<bool> {
 }
 
 /// Take (or convert to) the shared lock, waiting at most [`SETUP_WAIT`] for an exclusive holder.
-fn wait_shared(f: &File, path: &Path) -> Result<bool> {
+pub(crate) fn wait_shared(f: &File, path: &Path) -> Result<bool> {
     let start = Instant::now();
     loop {
         if try_lock(f, path, Lock::Shared)? {

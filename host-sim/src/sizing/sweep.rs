@@ -4,6 +4,11 @@
 //! each finished candidate is written atomically to its own file of the result store
 //! ([`super::store`]), so Ctrl-C or a crash loses nothing finished and a rerun skips it
 //! (`--fresh` starts over); runs of the same inputs may share the store, others are refused.
+//!
+//! This is the engine of every sweep: [`SweepCase`] says what to solve and where, [`open_job`]
+//! opens and scans its store (optionally only a shard's candidates), [`compute`] solves what is
+//! missing in one pool, [`summarise`] selects. `hess size --vehicle` runs one case through it;
+//! `hess size --paper` and every study (`crate::study`: files, shards, merge) run theirs.
 
 use crate::config::Preset;
 use crate::cycle::Cycle;
@@ -16,8 +21,11 @@ use crate::sizing::{candidate_configs, pack_physicals};
 use anyhow::{anyhow, bail, Context, Result};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
+use std::path::Path;
 use std::path::PathBuf;
 use std::str::FromStr;
+use std::sync::atomic::{AtomicU64, Ordering};
+use std::time::Instant;
 
 /// The default selection rule (see [`Rule`]).
 pub const DEFAULT_RULE: &str = "fewest-cells-within=5";
@@ -113,7 +121,7 @@ pub struct CandidateResult {
 }
 
 /// The battery-only vehicle without SC (the reference of every reduction).
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Reference {
     pub capacity_loss_pct: f64,
     pub cost_per_100km: f64,
@@ -150,20 +158,102 @@ pub struct ScenarioResult {
 /// The solver setting of every candidate (part of the store's fingerprint).
 const KERNEL: KernelMode = KernelMode::Pruned;
 
-/// One scenario of a sweep: preset, cycle and its result store.
-struct Job {
-    label: String,
-    preset: Preset,
-    cycle: Cycle,
-    store: Store,
-    paper_sc: Option<String>,
-    all: Vec<ScConfig>,
-    /// Per candidate of `all`: its result once known (reused from the store or computed).
-    found: Vec<Option<CandidateResult>>,
-    /// Indices into `all` still to compute, and whether the file was absent when scanned (then
-    /// another run of the same inputs may still write it: look again before computing).
+/// One scenario of a sweep: what to sweep and where its results go. `hess size` makes one per
+/// vehicle; a study (`crate::study`) one per scenario, era and grid point.
+#[derive(Debug, Clone)]
+pub struct SweepCase {
+    pub label: String,
+    /// The store directory under the output directory ([`store::scenario_name`] for a plain
+    /// sweep).
+    pub dir: String,
+    /// A study's preset overrides, for the manifest (`aging.temp_k=288.15`); `None` for a plain
+    /// sweep.
+    pub variant: Option<String>,
+    pub preset: Preset,
+    pub cycle: Cycle,
+    /// The era (`None`: the preset's default).
+    pub era: Option<String>,
+    pub paper_sc: Option<String>,
+    /// The candidates to solve, in their reporting order.
+    pub candidates: Vec<ScConfig>,
+}
+
+impl SweepCase {
+    /// The plain sweep of every §9 candidate of `preset` on `cycle` (`hess size --vehicle`).
+    pub fn all_candidates(
+        label: &str,
+        preset: Preset,
+        cycle: Cycle,
+        era: Option<&str>,
+        paper_sc: Option<String>,
+    ) -> Result<SweepCase> {
+        let m = manifest(&preset, &cycle, era)?;
+        Ok(SweepCase {
+            label: label.into(),
+            dir: store::scenario_name(&m.vehicle, &m.cycle, &m.era),
+            variant: None,
+            candidates: candidate_configs(&preset),
+            preset,
+            cycle,
+            era: era.map(str::to_string),
+            paper_sc,
+        })
+    }
+
+    /// What its result is labelled with.
+    pub fn info(&self) -> CaseInfo {
+        CaseInfo {
+            label: self.label.clone(),
+            vehicle: self.preset.name.clone(),
+            cycle: self.cycle.name.clone(),
+            era: self.era_name(),
+            paper_sc: self.paper_sc.clone(),
+        }
+    }
+
+    /// The era's name as reported (the preset's default if none was given).
+    pub fn era_name(&self) -> String {
+        self.era
+            .clone()
+            .unwrap_or_else(|| self.preset.default_era().name.clone())
+    }
+
+    /// The store manifest of this case.
+    pub fn manifest(&self) -> Result<Manifest> {
+        let mut m = manifest(&self.preset, &self.cycle, self.era.as_deref())?;
+        m.variant = self.variant.clone();
+        Ok(m)
+    }
+}
+
+/// The labels of a case's result.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct CaseInfo {
+    pub label: String,
+    pub vehicle: String,
+    pub cycle: String,
+    pub era: String,
+    pub paper_sc: Option<String>,
+}
+
+/// One case of a sweep with its open store: what is known, what is still to compute.
+pub struct Job {
+    pub case: SweepCase,
+    pub store: Store,
+    /// Per candidate of `case.candidates`: its result once known (reused or computed).
+    pub found: Vec<Option<CandidateResult>>,
+    /// Indices into `case.candidates` still to compute, and whether the file was absent when
+    /// scanned (then another run of the same inputs may still write it: look again before
+    /// computing).
     pending: Vec<(usize, bool)>,
-    warnings: Vec<String>,
+    pub warnings: Vec<String>,
+}
+
+impl Job {
+    /// How many candidates this run still has to compute (or find written by another run).
+    pub fn pending(&self) -> usize {
+        self.pending.len()
+    }
 }
 
 /// The store manifest of a sweep of `preset` on `cycle` in `era` (default: the preset's).
@@ -181,35 +271,42 @@ pub fn manifest(preset: &Preset, cycle: &Cycle, era: Option<&str>) -> Result<Man
     Ok(Manifest::new(&preset.name, &cycle.name, era, fingerprint))
 }
 
-fn prepare_job(
-    label: &str,
-    preset: Preset,
-    cycle: Cycle,
-    paper_sc: Option<String>,
-    opts: &SizeOptions,
+/// Open the store of `case` under `out` and scan it. `study`: the fingerprint of the study the
+/// store belongs to (its files are stamped); `only`: the indices into `case.candidates` this run
+/// computes (a shard), `None` for all. Warnings are printed at once, before the minutes of work.
+pub fn open_job(
+    case: SweepCase,
+    out: &Path,
+    fresh: bool,
+    study: Option<&str>,
+    only: Option<&[usize]>,
 ) -> Result<Job> {
-    let manifest = manifest(&preset, &cycle, opts.era.as_deref())?;
-    let (store, mut warnings) = Store::open(&opts.out_dir, manifest, opts.fresh)?;
-    let all = candidate_configs(&preset);
-    let (found, scan_warnings) = store.scan(&all);
+    let (store, mut warnings) = Store::open_named(out, &case.dir, case.manifest()?, fresh)?;
+    let store = match study {
+        Some(fp) => store.for_study(fp),
+        None => store,
+    };
+    let mut found: Vec<Option<CandidateResult>> = vec![None; case.candidates.len()];
+    let wanted: Vec<usize> = match only {
+        Some(ks) => ks.to_vec(),
+        None => (0..case.candidates.len()).collect(),
+    };
+    let scs: Vec<ScConfig> = wanted.iter().map(|&k| case.candidates[k]).collect();
+    let (scanned, scan_warnings) = store.scan(&scs);
     warnings.extend(scan_warnings);
-    // Reported now, before the sweep's minutes of work, not at its end.
     for w in &warnings {
         eprintln!("warning: {w}");
     }
-    let pending = found
-        .iter()
-        .enumerate()
-        .filter(|(_, f)| f.is_none())
-        .map(|(k, _)| (k, !store.candidate_path(all[k]).exists()))
-        .collect();
+    let mut pending = Vec::new();
+    for (&k, r) in wanted.iter().zip(scanned) {
+        match r {
+            Some(r) => found[k] = Some(r),
+            None => pending.push((k, !store.candidate_path(case.candidates[k]).exists())),
+        }
+    }
     Ok(Job {
-        label: label.into(),
-        preset,
-        cycle,
+        case,
         store,
-        paper_sc,
-        all,
         found,
         pending,
         warnings,
@@ -341,18 +438,57 @@ pub fn select<'c>(
     }
 }
 
-fn run_jobs(mut jobs: Vec<Job>, opts: &SizeOptions) -> Result<Vec<ScenarioResult>> {
-    let era = opts.era.as_deref();
-    let refs: Vec<Reference> = jobs
-        .iter()
-        .map(|j| battery_only(&j.preset, &j.cycle, era))
-        .collect::<Result<_>>()?;
+/// What [`compute`] did: per job the candidates computed by this run, and where its time went.
+#[derive(Debug, Clone, Default, Serialize)]
+pub struct ComputeStats {
+    pub computed: Vec<usize>,
+    /// Σ over the computed candidates of their solve time, in thread CPU time and in wall time
+    /// [s].
+    pub compute_cpu_s: f64,
+    pub compute_wall_s: f64,
+    /// Σ of the wall time around the solves: the look for a file another run may have written
+    /// meanwhile, serialising and writing the result [s].
+    pub store_wall_s: f64,
+    /// Wall time of the periodic and the final syncs [s].
+    pub sync_wall_s: f64,
+}
+
+/// The time of one candidate in [`compute`].
+#[derive(Default)]
+struct UnitTime {
+    cpu_s: f64,
+    wall_s: f64,
+    store_s: f64,
+    sync_s: f64,
+}
+
+/// The CPU time of the calling thread [s] (wall time where the system has no thread clock).
+pub fn thread_cpu_s() -> f64 {
+    #[cfg(unix)]
+    {
+        let mut t = libc::timespec {
+            tv_sec: 0,
+            tv_nsec: 0,
+        };
+        // SAFETY: `t` is a valid, writable timespec for the duration of the call.
+        if unsafe { libc::clock_gettime(libc::CLOCK_THREAD_CPUTIME_ID, &mut t) } == 0 {
+            return t.tv_sec as f64 + t.tv_nsec as f64 * 1e-9;
+        }
+    }
+    static START: std::sync::OnceLock<Instant> = std::sync::OnceLock::new();
+    START.get_or_init(Instant::now).elapsed().as_secs_f64()
+}
+
+/// Compute every pending candidate of `jobs` in one parallel pool (rayon), each written to its
+/// store as it finishes; `refs[i]` is job i's battery-only reference. Stores are synced at most
+/// every [`store::SYNC_INTERVAL`] and once at the end.
+pub fn compute(jobs: &mut [Job], refs: &[Reference], progress: bool) -> Result<ComputeStats> {
     let work: Vec<(usize, usize, bool)> = jobs
         .iter()
         .enumerate()
         .flat_map(|(i, j)| j.pending.iter().map(move |&(k, recheck)| (i, k, recheck)))
         .collect();
-    let bar = if opts.progress {
+    let bar = if progress {
         let b = indicatif::ProgressBar::new(work.len() as u64);
         b.set_style(
             indicatif::ProgressStyle::with_template(
@@ -365,89 +501,179 @@ fn run_jobs(mut jobs: Vec<Job>, opts: &SizeOptions) -> Result<Vec<ScenarioResult
     } else {
         indicatif::ProgressBar::hidden()
     };
-    // (job, candidate, result, computed here)
-    let done: Vec<(usize, usize, CandidateResult, bool)> = work
+    let started = Instant::now();
+    let last_sync_ms = AtomicU64::new(0);
+    let jobs_ref: &[Job] = jobs;
+    let sync_all = || -> Result<()> {
+        for j in jobs_ref {
+            j.store.sync()?;
+        }
+        Ok(())
+    };
+    // (job, candidate, result, computed here, its times)
+    let done: Vec<(usize, usize, CandidateResult, bool, UnitTime)> = work
         .par_iter()
         .map(|&(i, k, recheck)| -> Result<_> {
-            let j = &jobs[i];
-            let sc = j.all[k];
+            let j = &jobs_ref[i];
+            let sc = j.case.candidates[k];
+            let mut time = UnitTime::default();
+            let t0 = Instant::now();
             // another run of the same inputs may have finished it meanwhile
             if recheck {
                 if let Reuse::Valid(r) = j.store.load(sc) {
                     bar.inc(1);
-                    return Ok((i, k, r, false));
+                    time.store_s = t0.elapsed().as_secs_f64();
+                    return Ok((i, k, r, false, time));
                 }
             }
-            let r = evaluate_candidate(&j.preset, &j.cycle, sc, era, &refs[i])
-                .with_context(|| format!("{} {sc}", j.label))?;
+            let (c0, t1) = (thread_cpu_s(), Instant::now());
+            time.store_s = (t1 - t0).as_secs_f64();
+            let r = evaluate_candidate(
+                &j.case.preset,
+                &j.case.cycle,
+                sc,
+                j.case.era.as_deref(),
+                &refs[i],
+            )
+            .with_context(|| format!("{} {sc}", j.case.label))?;
+            time.cpu_s = thread_cpu_s() - c0;
+            let t2 = Instant::now();
+            time.wall_s = (t2 - t1).as_secs_f64();
             j.store.save(sc, &r)?;
-            bar.set_message(format!("{} {sc}", j.label));
+            let t3 = Instant::now();
+            time.store_s += (t3 - t2).as_secs_f64();
+            let now_ms = started.elapsed().as_millis() as u64;
+            let last = last_sync_ms.load(Ordering::Relaxed);
+            if now_ms.saturating_sub(last) >= store::SYNC_INTERVAL.as_millis() as u64
+                && last_sync_ms
+                    .compare_exchange(last, now_ms, Ordering::Relaxed, Ordering::Relaxed)
+                    .is_ok()
+            {
+                sync_all()?;
+                time.sync_s = t3.elapsed().as_secs_f64();
+            }
+            bar.set_message(format!("{} {sc}", j.case.label));
             bar.inc(1);
-            Ok((i, k, r, true))
+            Ok((i, k, r, true, time))
         })
         .collect::<Result<_>>()?;
+    let t_sync = Instant::now();
+    sync_all()?;
     bar.finish_and_clear();
-    let mut computed = vec![0usize; jobs.len()];
-    for (i, k, r, here) in done {
+    let mut stats = ComputeStats {
+        computed: vec![0; jobs.len()],
+        sync_wall_s: t_sync.elapsed().as_secs_f64(),
+        ..ComputeStats::default()
+    };
+    for (i, k, r, here, t) in done {
         jobs[i].found[k] = Some(r);
-        computed[i] += usize::from(here);
+        stats.computed[i] += usize::from(here);
+        stats.compute_cpu_s += t.cpu_s;
+        stats.compute_wall_s += t.wall_s;
+        stats.store_wall_s += t.store_s;
+        stats.sync_wall_s += t.sync_s;
     }
-    jobs.into_iter()
-        .zip(refs)
-        .zip(computed)
-        .map(|((j, reference), n)| collect(j, reference, n, opts))
+    Ok(stats)
+}
+
+/// The battery-only references of `jobs`, in parallel.
+pub fn references(jobs: &[Job]) -> Result<Vec<Reference>> {
+    jobs.par_iter()
+        .map(|j| battery_only(&j.case.preset, &j.case.cycle, j.case.era.as_deref()))
         .collect()
 }
 
-/// Summarise a finished job (`computed`: candidates this run computed) and write its summary.
-fn collect(
+/// Open, compute and summarise `cases` into `opts.out_dir` (`hess size`).
+pub fn run_cases(cases: Vec<SweepCase>, opts: &SizeOptions) -> Result<Vec<ScenarioResult>> {
+    let mut jobs = cases
+        .into_iter()
+        .map(|c| open_job(c, &opts.out_dir, opts.fresh, None, None))
+        .collect::<Result<Vec<_>>>()?;
+    let refs = references(&jobs)?;
+    let stats = compute(&mut jobs, &refs, opts.progress)?;
+    jobs.into_iter()
+        .zip(refs)
+        .zip(stats.computed)
+        .map(|((j, reference), n)| {
+            let dir = j.store.dir().to_path_buf();
+            let res = summarise(j, reference, n, opts.rule)?;
+            write_summary(&res, &dir)?;
+            Ok(res)
+        })
+        .collect()
+}
+
+/// The result of a finished job (`computed`: candidates this run computed).
+pub fn summarise(
     j: Job,
     reference: Reference,
     computed: usize,
-    opts: &SizeOptions,
+    rule: Rule,
 ) -> Result<ScenarioResult> {
+    let c = &j.case;
     let cands: Vec<CandidateResult> = j
         .found
         .into_iter()
-        .zip(&j.all)
-        .map(|(c, sc)| c.ok_or_else(|| anyhow!("{} {sc}: no result (internal error)", j.label)))
+        .zip(&c.candidates)
+        .map(|(r, sc)| r.ok_or_else(|| anyhow!("{} {sc}: no result (internal error)", c.label)))
         .collect::<Result<_>>()?;
-    let selected = select(&cands, opts.rule, &reference).cloned();
-    let paper_candidate = j
+    Ok(scenario_result(
+        &c.info(),
+        j.store.dir(),
+        cands,
+        reference,
+        computed,
+        rule,
+        j.warnings,
+    ))
+}
+
+/// Assemble the result of a case from its candidates' results (in the case's order).
+pub fn scenario_result(
+    case: &CaseInfo,
+    dir: &Path,
+    cands: Vec<CandidateResult>,
+    reference: Reference,
+    computed: usize,
+    rule: Rule,
+    warnings: Vec<String>,
+) -> ScenarioResult {
+    let selected = select(&cands, rule, &reference).cloned();
+    let paper_candidate = case
         .paper_sc
         .as_ref()
         .and_then(|p| cands.iter().find(|c| &c.sc == p).cloned());
-    let res = ScenarioResult {
-        label: j.label.clone(),
-        vehicle: j.preset.name.clone(),
-        cycle: j.cycle.name.clone(),
-        era: opts
-            .era
-            .clone()
-            .unwrap_or_else(|| j.preset.default_era().name.clone()),
-        dir: j.store.dir().display().to_string(),
-        rule: opts.rule.to_string(),
-        candidates_total: j.all.len(),
+    ScenarioResult {
+        label: case.label.clone(),
+        vehicle: case.vehicle.clone(),
+        cycle: case.cycle.clone(),
+        era: case.era.clone(),
+        dir: dir.display().to_string(),
+        rule: rule.to_string(),
+        candidates_total: cands.len(),
         computed_now: computed,
-        resumed: j.all.len() - computed,
+        resumed: cands.len() - computed,
         battery_only: reference,
         pareto: pareto(&cands),
         selected: selected.as_ref().map(|c| c.sc.clone()),
-        paper_sc: j.paper_sc.clone(),
+        paper_sc: case.paper_sc.clone(),
         paper_candidate,
         selected_candidate: selected,
         candidates: cands,
-        warnings: j.warnings,
-    };
+        warnings,
+    }
+}
+
+/// `summary.json` and `candidates.csv` in the scenario's directory `dir`.
+pub fn write_summary(res: &ScenarioResult, dir: &Path) -> Result<()> {
     write_atomic(
-        &j.store.dir().join("summary.json"),
-        serde_json::to_string_pretty(&res)?.as_bytes(),
+        &dir.join("summary.json"),
+        serde_json::to_string_pretty(res)?.as_bytes(),
     )?;
     write_atomic(
-        &j.store.dir().join("candidates.csv"),
+        &dir.join("candidates.csv"),
         candidates_csv(&res.candidates)?.as_bytes(),
-    )?;
-    Ok(res)
+    )
 }
 
 /// One CSV row per (candidate, initial SoC).
@@ -469,7 +695,7 @@ struct CsvRow<'a> {
     cost_reduction_pct: f64,
 }
 
-fn candidates_csv(cands: &[CandidateResult]) -> Result<String> {
+pub fn candidates_csv(cands: &[CandidateResult]) -> Result<String> {
     let rows: Vec<CsvRow> = cands
         .iter()
         .flat_map(|c| {
@@ -514,23 +740,6 @@ pub fn run_vehicle(
         .find(|s| s.vehicle == preset.name)
         .map(|s| s.paper_sc.to_string());
     let label = format!("{} {}", preset.name, cycle.name);
-    let job = prepare_job(&label, preset, cycle, paper_sc, opts)?;
-    Ok(run_jobs(vec![job], opts)?.remove(0))
-}
-
-/// `hess size --paper`: the paper's six scenarios, all candidates in one parallel pool.
-pub fn run_paper(opts: &SizeOptions) -> Result<Vec<ScenarioResult>> {
-    let jobs = paper::SCENARIOS
-        .iter()
-        .map(|s| {
-            prepare_job(
-                s.label,
-                Preset::load(s.vehicle)?,
-                Cycle::builtin(s.cycle)?,
-                Some(s.paper_sc.to_string()),
-                opts,
-            )
-        })
-        .collect::<Result<Vec<_>>>()?;
-    run_jobs(jobs, opts)
+    let case = SweepCase::all_candidates(&label, preset, cycle, opts.era.as_deref(), paper_sc)?;
+    Ok(run_cases(vec![case], opts)?.remove(0))
 }
