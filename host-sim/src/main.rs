@@ -393,6 +393,9 @@ enum StudyCmd {
         /// Threads of one shard's run (sbatch --cpus-per-task).
         #[arg(long, default_value_t = 1)]
         cpus_per_task: usize,
+        /// Print only the sbatch options of the array (--array, --cpus-per-task, --time, --mem).
+        #[arg(long, conflicts_with = "json")]
+        sbatch: bool,
         #[command(flatten)]
         json: JsonArg,
     },
@@ -694,6 +697,7 @@ fn study(cmd: StudyCmd) -> Result<()> {
             file,
             shards,
             cpus_per_task,
+            sbatch,
             json,
         } => {
             if shards == 0 || shards > study::shard::MAX_SHARDS {
@@ -703,6 +707,13 @@ fn study(cmd: StudyCmd) -> Result<()> {
                 );
             }
             let s = load(&file)?.summary(shards, cpus_per_task)?;
+            if sbatch {
+                let b = &s.sbatch;
+                return emit(&format!(
+                    "--array={} --cpus-per-task={} --time={} --mem={}\n",
+                    b.array, b.cpus_per_task, b.time, b.mem
+                ));
+            }
             emit_either(&json, &s, hess::report::study::plan_text)
         }
         StudyCmd::Run {

@@ -450,10 +450,10 @@ fn scenario(
             p.invalid(key("paper_sc"), e.to_string());
         }
     }
-    // the candidates: "all" or a list of sizes
-    let sc: Option<Vec<ScConfig>> = match t.get("sc") {
-        None => vehicle.as_ref().map(candidate_configs),
-        Some(toml::Value::String(s)) if s == "all" => vehicle.as_ref().map(candidate_configs),
+    // the candidates: "all" (of each case's preset) or a list of sizes
+    let sc: Option<Option<Vec<ScConfig>>> = match t.get("sc") {
+        None => Some(None),
+        Some(toml::Value::String(s)) if s == "all" => Some(None),
         Some(toml::Value::Array(list)) if !list.is_empty() => {
             let mut out = Vec::new();
             for (j, v) in list.iter().enumerate() {
@@ -468,7 +468,7 @@ fn scenario(
                     ),
                 }
             }
-            Some(out)
+            Some(Some(out))
         }
         Some(v) => {
             p.invalid(
@@ -481,17 +481,6 @@ fn scenario(
             None
         }
     };
-    if let (Some(v), Some(list)) = (&vehicle, &sc) {
-        if list.is_empty() {
-            p.invalid(
-                key("sc"),
-                format!(
-                    "`{}` has no SC candidate (MODEL.md §9): its Ns range or Np,max is empty",
-                    v.name
-                ),
-            );
-        }
-    }
     let overrides = match t.get("overrides") {
         None => None,
         Some(toml::Value::Table(o)) => Some(o),
@@ -528,7 +517,7 @@ fn scenario(
             ),
         ),
     }
-    let (Some(preset), Some(cycle), Some(candidates)) = (vehicle, cycle, sc) else {
+    let Some(preset) = vehicle else {
         return Vec::new();
     };
     // the overrides alone, checked once (their problems are not repeated per grid point)
@@ -655,6 +644,29 @@ fn scenario(
             }
         }
     }
+    // the candidates of each grid point (its preset may change the §9 bounds)
+    let lists: Vec<Vec<ScConfig>> = checked
+        .iter()
+        .map(|x| match (x, &sc) {
+            (Some(pr), Some(None)) => candidate_configs(pr),
+            (_, Some(Some(list))) => list.clone(),
+            _ => Vec::new(),
+        })
+        .collect();
+    let empty = checked
+        .iter()
+        .zip(&lists)
+        .find_map(|(x, l)| x.as_ref().filter(|_| l.is_empty()));
+    if let (Some(pr), Some(None)) = (empty, &sc) {
+        let who = &pr.name;
+        p.invalid(
+            key("sc"),
+            format!("`{who}` has no SC candidate (MODEL.md §9): its Ns range or Np,max is empty"),
+        );
+    }
+    let (Some(cycle), Some(_)) = (cycle, &sc) else {
+        return Vec::new();
+    };
     if p.0.len() > before {
         return Vec::new();
     }
@@ -665,7 +677,7 @@ fn scenario(
     let base_label = label.unwrap_or_else(|| format!("{} {}", preset.name, cycle.name));
     let mut out = Vec::new();
     for era in &eras {
-        for (pt, preset) in points.iter().zip(&checked) {
+        for ((pt, preset), candidates) in points.iter().zip(&checked).zip(&lists) {
             let Some(preset) = preset else { continue };
             let mut label = base_label.clone();
             if eras.len() > 1 {
