@@ -199,8 +199,8 @@ mod tests {
         ]);
         assert_eq!(resolve(None, None, &slurm).unwrap().0, Shard { k: 2, n: 4 });
         // the flag wins over the environment
-        let flag = Some(Shard { k: 1, n: 3 });
-        assert_eq!(resolve(flag, None, &slurm).unwrap().0, flag.unwrap());
+        let flag = Shard { k: 1, n: 3 };
+        assert_eq!(resolve(Some(flag), None, &slurm).unwrap().0, flag);
         let k8s = env_of(&[("JOB_COMPLETION_INDEX", "3")]);
         assert_eq!(
             resolve(None, Some(5), &k8s).unwrap().0,
