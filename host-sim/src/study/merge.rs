@@ -155,8 +155,16 @@ fn shard_of_units(m: &StudyManifest, n: usize) -> BTreeMap<(usize, usize), usize
         .enumerate()
         .flat_map(|(ci, c)| (0..c.candidates.len()).map(move |k| (ci, k)))
         .collect();
-    let costs: Vec<f64> = ids.iter().map(|&(ci, _)| m.cases[ci].unit_cpu_s).collect();
-    ids.into_iter().zip(partition(&costs, n)).collect()
+    let names: Vec<String> = ids
+        .iter()
+        .map(|&(ci, k)| format!("{}/{}", m.cases[ci].dir, m.cases[ci].candidates[k]))
+        .collect();
+    let units: Vec<(&str, f64)> = ids
+        .iter()
+        .zip(&names)
+        .map(|(&(ci, _), id)| (id.as_str(), m.cases[ci].unit_cpu_s))
+        .collect();
+    ids.into_iter().zip(partition(&units, n)).collect()
 }
 
 /// The result in the unit file at `path`, if it is the file of `unit` of this study.

@@ -122,8 +122,12 @@ impl Plan {
 
     /// The shard of every unit for `n` shards (see [`partition`]).
     pub fn shard_of(&self, n: usize) -> Vec<usize> {
-        let costs: Vec<f64> = self.units.iter().map(|u| u.cpu_s).collect();
-        partition(&costs, n)
+        let units: Vec<(&str, f64)> = self
+            .units
+            .iter()
+            .map(|u| (u.id.as_str(), u.cpu_s))
+            .collect();
+        partition(&units, n)
     }
 
     /// The units of `shard`, in plan order.

@@ -1,7 +1,9 @@
 //! Shards: which units a run computes. A shard is `K/N` (K in 0..N); the units are dealt to the
 //! N shards by estimated cost (longest first, each to the least loaded shard, ties to the lower
 //! shard), so the partition depends only on the study and N: every machine, every rerun and the
-//! merge agree on it.
+//! merge agree on it. Units of equal estimate are dealt in the order of a hash of their id, not
+//! in file order: neighbouring candidates (Np = 1, 2, 1, 2, …) differ in real cost, and dealing
+//! them round-robin would give some shards all the dear ones.
 //!
 //! Where K and N come from, first match wins:
 //!
@@ -133,11 +135,27 @@ pub fn resolve(
     Ok((Shard::ALL, "the whole study (no shard given)".into()))
 }
 
-/// The shard of each unit: units by estimated cost, longest first (ties: the earlier unit), each
-/// to the shard with the least cost so far (ties: the lower shard).
-pub fn partition(costs: &[f64], n: usize) -> Vec<usize> {
-    let mut order: Vec<usize> = (0..costs.len()).collect();
-    order.sort_by(|&a, &b| costs[b].total_cmp(&costs[a]).then(a.cmp(&b)));
+/// The shard of each unit `(id, estimated cost)`: longest first (ties: by the SHA-256 of the id,
+/// then the id), each to the shard with the least cost so far (ties: the lower shard).
+pub fn partition(units: &[(&str, f64)], n: usize) -> Vec<usize> {
+    use sha2::{Digest, Sha256};
+    let key: Vec<[u8; 8]> = units
+        .iter()
+        .map(|(id, _)| {
+            let d = Sha256::digest(id.as_bytes());
+            let mut k = [0u8; 8];
+            k.copy_from_slice(&d[..8]);
+            k
+        })
+        .collect();
+    let costs: Vec<f64> = units.iter().map(|u| u.1).collect();
+    let mut order: Vec<usize> = (0..units.len()).collect();
+    order.sort_by(|&a, &b| {
+        costs[b]
+            .total_cmp(&costs[a])
+            .then(key[a].cmp(&key[b]))
+            .then(units[a].0.cmp(units[b].0))
+    });
     let mut load = vec![0.0f64; n.max(1)];
     let mut of = vec![0usize; costs.len()];
     for u in order {
@@ -256,9 +274,15 @@ mod tests {
 
     #[test]
     fn partition_is_balanced_and_complete() {
+        let ids: Vec<String> = (0..103).map(|i| format!("case/{i}s1p")).collect();
         let costs: Vec<f64> = (0..103).map(|i| 1.0 + (i % 7) as f64).collect();
+        let units: Vec<(&str, f64)> = ids
+            .iter()
+            .map(|s| s.as_str())
+            .zip(costs.iter().copied())
+            .collect();
         for n in [1, 2, 3, 4, 10, 200] {
-            let of = partition(&costs, n);
+            let of = partition(&units, n);
             assert_eq!(of.len(), costs.len());
             assert!(of.iter().all(|&s| s < n));
             let mut load = vec![0.0; n];
@@ -272,7 +296,24 @@ mod tests {
                 // longest-first greedy: no shard more than one unit above another
                 assert!(max - min <= biggest + 1e-9, "n={n}: {load:?}");
             }
-            assert_eq!(partition(&costs, n), of, "deterministic");
+            assert_eq!(partition(&units, n), of, "deterministic");
+        }
+    }
+
+    #[test]
+    fn equal_estimates_are_not_dealt_round_robin() {
+        // 64 units of equal estimate whose real cost alternates: no shard of 4 gets only the
+        // dear (odd) ones, as dealing in file order would
+        let ids: Vec<String> = (0..64)
+            .map(|i| format!("c/{}s{}p", 80 + i / 2, 1 + i % 2))
+            .collect();
+        let units: Vec<(&str, f64)> = ids.iter().map(|s| (s.as_str(), 1.0)).collect();
+        let of = partition(&units, 4);
+        for k in 0..4 {
+            let mine: Vec<usize> = (0..64).filter(|&u| of[u] == k).collect();
+            assert_eq!(mine.len(), 16);
+            let dear = mine.iter().filter(|&&u| u % 2 == 1).count();
+            assert!((3..=13).contains(&dear), "shard {k}: {dear} of 16 dear");
         }
     }
 }
