@@ -167,7 +167,7 @@ fn plan_prints_units_cpu_memory_and_shard_sizes() {
     let cpu: f64 = v["cpu_s"].as_f64().unwrap();
     assert!(cpu > 0.0);
     for sh in shards {
-        assert!(sh["memory_bytes"].as_u64().unwrap() > 16 << 20);
+        assert!(sh["memory_bytes"].as_u64().unwrap() > 8 << 20);
         assert!(sh["wall_s"].as_f64().unwrap() < sh["cpu_s"].as_f64().unwrap());
     }
     assert_eq!(v["sbatch"]["cpus_per_task"], 2);

@@ -84,7 +84,7 @@ pub fn study_markdown(r: &StudyResult, rows: &[CaseRow], figures: &[String]) -> 
         "# Study `{}`\n\n{}{}Fingerprint `{}` (model version {}), {} units in {} cases; selection rule `{}`. \
          Every unit is one DP solve of one SC candidate with each initial SoC_sc of the preset's `dp.soc0`, \
          re-simulated; reductions are means over the initial SoC against the battery-only vehicle without SC.\n\n\
-         | case | era | variant | candidates | feasible | Pareto | battery-only loss % | battery-only CNY/100 km | **selected** | cells | kg | loss red. % | cost red. % | paper size | loss red. % | cost red. % |\n\
+         | scenario | era | variant | candidates | feasible | Pareto | battery-only loss % | battery-only CNY/100 km | **selected** | cells | kg | loss red. % | cost red. % | paper size | loss red. % | cost red. % |\n\
          |---|---|---|---:|---:|---:|---:|---:|---|---:|---:|---:|---:|---|---:|---:|\n",
         m.study,
         m.description,

@@ -17,18 +17,24 @@ use anyhow::{Context, Result};
 use serde::Serialize;
 use sha2::{Digest, Sha256};
 
-/// CPU per DP transition (step × SoC node × control) of the backward pass [ns], measured: 62
-/// Sedan, SUV, Bus and Truck candidates took 20–23 µs per step of thread CPU time at 101 × 251
-/// with three initial SoC (≈ 0.8 ns per transition with the forward work below taken off).
-pub const NS_PER_TRANSITION: f64 = 0.8;
+/// CPU per DP transition (step × SoC node × control) of the backward pass [ns], measured on
+/// the 2-core machine under the load of other jobs: Sedan, SUV, Bus and Truck candidates took
+/// 20–26 µs per step of thread CPU time at 101 × 251 with three initial SoC (the paper study's
+/// 3,708 units 38.5 ms each as four shards, the smoke study's 43–48 ms), ≈ 0.85 ns per
+/// transition with the forward work below taken off. A quiet machine is up to 20 % faster.
+pub const NS_PER_TRANSITION: f64 = 0.85;
 /// CPU per step of one forward pass plus its re-simulation [ns] (0.6 µs forward, measured by
 /// `cargo bench -p host-sim --bench dp`, and 35 ns per step of the plant loop).
 pub const NS_PER_FORWARD_STEP: f64 = 650.0;
 /// CPU of a run besides its units: start, loading the study, the battery-only references [s].
 pub const RUN_STARTUP_S: f64 = 0.2;
-/// Resident memory of a run besides the DP solves [bytes]: code, presets, cycles (measured: the
-/// `hess` process peaks at 10–14 MB before the first solve).
-pub const BASE_RSS_BYTES: usize = 16 << 20;
+/// Resident memory of a run besides the DP solves [bytes]: code, presets, cycles (measured: a
+/// run that finds every unit finished peaks at 7 MiB).
+pub const BASE_RSS_BYTES: usize = 8 << 20;
+/// Resident memory of one thread's solve over the DP's own estimate of its tables: the
+/// re-simulations, the allocator's arenas (measured: 1 thread 26–28 MiB, 2 threads 45 MiB peak
+/// for 18 MiB DP solves).
+pub const DP_MEMORY_FACTOR: f64 = 1.25;
 /// Memory held per finished unit until the run ends (its result) [bytes].
 pub const RESULT_BYTES: usize = 4 << 10;
 
@@ -213,7 +219,9 @@ impl Plan {
                     units: mine.len(),
                     cpu_s: cpu + RUN_STARTUP_S,
                     wall_s: cpu / threads as f64 + RUN_STARTUP_S,
-                    memory_bytes: BASE_RSS_BYTES + threads * dp_mem + mine.len() * RESULT_BYTES,
+                    memory_bytes: BASE_RSS_BYTES
+                        + (threads as f64 * dp_mem as f64 * DP_MEMORY_FACTOR) as usize
+                        + mine.len() * RESULT_BYTES,
                 }
             })
             .collect();
