@@ -48,10 +48,17 @@ impl Cluster {
     }
 
     fn start(dir: &Path) -> Cluster {
+        let ctld = free_port();
+        let slurmd = loop {
+            let p = free_port();
+            if p != ctld {
+                break p;
+            }
+        };
         let env = vec![
             ("SLURM_LOCAL_DIR".to_string(), dir.display().to_string()),
-            ("SLURM_LOCAL_CTLD_PORT".into(), free_port().to_string()),
-            ("SLURM_LOCAL_SLURMD_PORT".into(), free_port().to_string()),
+            ("SLURM_LOCAL_CTLD_PORT".into(), ctld.to_string()),
+            ("SLURM_LOCAL_SLURMD_PORT".into(), slurmd.to_string()),
             (
                 "SLURM_CONF".into(),
                 dir.join("etc/slurm.conf").display().to_string(),
