@@ -18,6 +18,7 @@
 //! | [`ems`] | strategies built on the DP: extracted rules, MPC, DP replay, `--strategy` syntax, compare |
 //! | [`sizing`] | the §9 candidate arithmetic and the sizing sweep |
 //! | [`feasibility`] | the §12 scores per scenario and era, payback, break-even, verdicts |
+//! | [`study`] | study files, deterministic shards (Slurm arrays), the byte-identical merge |
 //! | [`report`] | every text/Markdown renderer and figure, `hess reproduce` |
 //!
 //! See `docs/ARCHITECTURE.md` for how the pieces fit, and why the package is `host-sim` while
@@ -33,4 +34,5 @@ pub mod plant;
 pub mod report;
 pub mod sim;
 pub mod sizing;
+pub mod study;
 pub mod vehicle;

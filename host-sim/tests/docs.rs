@@ -418,9 +418,16 @@ const LAYERS: [(&str, &[&str]); 12] = [
         ],
     ),
     (
+        "study",
+        &[
+            "io", "config", "cycle", "paper", "vehicle", "plant", "sim", "dp", "ems", "sizing",
+        ],
+    ),
+    (
         "feasibility",
         &[
             "io", "config", "cycle", "paper", "vehicle", "plant", "sim", "dp", "ems", "sizing",
+            "study",
         ],
     ),
     (
@@ -437,6 +444,7 @@ const LAYERS: [(&str, &[&str]); 12] = [
             "ems",
             "sizing",
             "feasibility",
+            "study",
         ],
     ),
 ];

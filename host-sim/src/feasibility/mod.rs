@@ -98,7 +98,7 @@ impl Target {
                 })
                 .collect(),
             Sizes::Selected { store, progress } => {
-                Target::from_sweep(&sweep::run_paper(&selected_options(store, *progress)?)?)
+                Target::from_sweep(&crate::study::size_paper(&selected_options(store, *progress)?)?)
             }
         }
     }
