@@ -97,6 +97,9 @@ enum Cmd {
     /// Feasibility analysis (MODEL.md §12): the five scores per scenario and era (each re-solved),
     /// payback, break-even maps, verdicts and the paper's conclusions checked.
     Feasibility(FeasibilityArgs),
+    /// Sensitivities (MODEL.md §12, Figs. 15–17): one parameter's preset keys overridden per
+    /// value, the battery-only reference, the DP and the online EMS re-solved at every point.
+    Sensitivity(SensitivityArgs),
     /// Reproduce the paper's tables on built-in defaults into a results directory.
     Reproduce {
         #[arg(long, default_value = "results")]
@@ -685,6 +688,95 @@ fn size(a: SizeArgs) -> Result<()> {
     emit_either(&a.json, &r, |r| text::size_text(r))
 }
 
+#[derive(clap::Args)]
+struct SensitivityArgs {
+    /// temp | electricity | degradation | ssb-degradation | sc-density.
+    #[arg(long)]
+    param: String,
+    /// Comma-separated values (default: the preset grid `feasibility.sensitivity_*`): °C for
+    /// temp, CNY/kWh for electricity, a multiplier for degradation and ssb-degradation, an
+    /// energy-density factor for sc-density.
+    #[arg(long)]
+    values: Option<String>,
+    #[command(flatten)]
+    target: FeasibilityTarget,
+    #[command(flatten)]
+    cycle: CycleArg,
+    /// SC pack as NsXpY (default: the paper's size for the vehicle).
+    #[arg(long)]
+    sc: Option<String>,
+    /// An era of the preset (default: its default era); ssb-degradation always uses
+    /// `feasibility.sensitivity_ssb_era`.
+    #[arg(long)]
+    era: Option<String>,
+    /// The online EMS: `dp` or `policy=BLOB[:f32|:int]` (default: the shipped DRL-BC policy of
+    /// each scenario under --policies where it exists, the DP otherwise).
+    #[arg(long, conflicts_with = "policies")]
+    ems: Option<String>,
+    /// Directory of the shipped DRL-BC policies, `<vehicle>-<cycle>-<NsXpY>.bin`.
+    #[arg(long, default_value = hess::feasibility::SHIPPED_POLICIES)]
+    policies: PathBuf,
+    /// Write the table (Markdown, CSV, JSON) and the figure here.
+    #[arg(long)]
+    out: Option<PathBuf>,
+    #[command(flatten)]
+    json: JsonArg,
+}
+
+fn sensitivity(a: SensitivityArgs) -> Result<()> {
+    use hess::feasibility::sensitivity::{self as sens, Param};
+    use hess::feasibility::{EmsChoice, Sizes, Target};
+    use std::io::IsTerminal;
+    let param: Param = a.param.parse()?;
+    let values = a.values.as_deref().map(sens::parse_values).transpose()?;
+    let ems = match &a.ems {
+        Some(s) => EmsChoice::parse(s)?,
+        None => EmsChoice::Shipped(a.policies.clone()),
+    };
+    let targets = match (a.target.paper, &a.target.vehicle) {
+        (true, _) => {
+            if a.cycle.cycle.is_some() || a.sc.is_some() {
+                bail!("--cycle and --sc cannot be used with --paper (each scenario has its own cycle and size)");
+            }
+            Target::paper_all(&Sizes::Paper)?
+        }
+        (false, Some(v)) => vec![Target::single(
+            v,
+            a.cycle.cycle.as_deref(),
+            a.sc.as_deref(),
+            &Sizes::Paper,
+        )?],
+        (false, None) => bail!("give --vehicle V or --paper"),
+    };
+    let rep = sens::run(
+        &targets,
+        &sens::Options {
+            params: vec![(param, values)],
+            era: a.era.clone(),
+            ems,
+            progress: !a.json.json && std::io::stderr().is_terminal(),
+        },
+    )?;
+    let mut text = String::new();
+    if let Some(dir) = &a.out {
+        for f in hess::report::sensitivity::write(&rep, dir)? {
+            text.push_str(&format!("wrote {}\n", dir.join(f).display()));
+        }
+    }
+    emit_either(&a.json, &rep, |r| {
+        let mut s: String = r
+            .studies
+            .iter()
+            .map(hess::report::sensitivity::markdown)
+            .collect();
+        s.push_str(&format!(
+            "\n{} points in {:.1} s\n{text}",
+            r.point_count, r.run_time_s
+        ));
+        s
+    })
+}
+
 fn feasibility(a: FeasibilityArgs) -> Result<()> {
     use hess::feasibility::{self as feas, EmsChoice, Sizes, Target};
     let sizes = match a.sizes {
@@ -860,6 +952,7 @@ fn run(cli: Cli) -> Result<()> {
         Cmd::Size(a) => size(a),
         Cmd::Compare(a) => compare(a),
         Cmd::Feasibility(a) => feasibility(a),
+        Cmd::Sensitivity(a) => sensitivity(a),
         Cmd::Rules { cmd } => rules(cmd),
         Cmd::Policies {
             dir,

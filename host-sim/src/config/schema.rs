@@ -372,6 +372,26 @@ section! {
         /// SC prices of the break-even map (MODEL.md §12): only arithmetic, the SC price does not enter the DP.
         pub breakeven_sc_points: usize ["1"] 2 <= _ <= 1001,
             "a map needs two rows; beyond 1001 an SVG gets large without showing more",
+        /// Default grid of `hess sensitivity --param temp`: battery temperature, overrides
+        /// `aging.temp_k` (MODEL.md §12 sensitivities; the paper's Fig. 15: 5–45 °C).
+        pub sensitivity_temp_c: Vec<f64> ["°C"] (-40.0) <= _ <= 80.0,
+            "a traction battery's operating range; each point re-solves the DP per scenario",
+        /// Default grid of `--param electricity`, overrides `prices.electricity_cny_kwh` (MODEL.md §12: 0.4–1.0).
+        pub sensitivity_electricity_cny_kwh: Vec<f64> ["CNY/kWh"] 0.0 <= _ <= 10.0,
+            "the range of `prices.electricity_cny_kwh`",
+        /// Default grid of `--param degradation`, overrides `aging.rate_multiplier` (MODEL.md §12: 0.8–1.2).
+        pub sensitivity_rate_multiplier: Vec<f64> ["1"] 0.0 < _ <= 10.0,
+            "the range of `aging.rate_multiplier`",
+        /// Default grid of `--param ssb-degradation`: `aging.rate_multiplier` in the solid-state
+        /// era `sensitivity_ssb_era` (MODEL.md §12, the paper's Fig. 16: 0.5–2).
+        pub sensitivity_ssb_rate_multiplier: Vec<f64> ["1"] 0.0 < _ <= 10.0,
+            "the range of `aging.rate_multiplier`",
+        /// The era of the solid-state battery that `--param ssb-degradation` evaluates (MODEL.md §12: "2030+").
+        pub sensitivity_ssb_era: String,
+        /// Default grid of `--param sc-density`: SC energy-density factor, divides `sc_cell.mass_kg`
+        /// and `sc_cell.volume_m3` (MODEL.md §12, the paper's Fig. 17: 0.8–1.2).
+        pub sensitivity_sc_density: Vec<f64> ["1"] 0.1 <= _ <= 10.0,
+            "a tenfold change of the SC cell's energy density either way is beyond any announced cell",
     }
 }
 

@@ -162,6 +162,17 @@ fn eras(p: &Preset, v: &mut Validator) {
             ),
         );
     }
+    let (ssb, skey) = field!(p.feasibility.sensitivity_ssb_era);
+    if !eras.iter().any(|e| e.name == *ssb) {
+        let names: Vec<_> = eras.iter().map(|e| e.name.as_str()).collect();
+        v.fail(
+            skey,
+            format!(
+                "era `{ssb}` is not in {key} (eras: {})",
+                names.join(", ")
+            ),
+        );
+    }
 }
 
 /// MODEL.md §9–§10: the DP's SoC values live in the SC window; u = 0 is a grid control.

@@ -14,6 +14,7 @@
 //! | `scores.rs` | the five dimensions and the linear, clamped score |
 //! | `payback.rs` | payback distance and years, the net cost reduction and its break-even contour |
 //! | `recommend.rs` | feasible / marginal / infeasible with the deciding dimension; the paper's conclusions checked |
+//! | `sensitivity.rs` | `hess sensitivity`: one parameter's preset keys overridden per point, each point re-solved (Figs. 15–17) |
 //!
 //! Hooks for what comes next (sensitivities, the HTML report): [`analyse`] takes any list of
 //! [`Target`]s and eras, [`evaluate`] one scenario in one (possibly modified) era, and
@@ -22,6 +23,7 @@
 pub mod payback;
 pub mod recommend;
 pub mod scores;
+pub mod sensitivity;
 
 use crate::config::{Era, Preset};
 use crate::cycle::Cycle;

@@ -6,6 +6,7 @@ pub mod figures;
 pub mod html;
 pub mod policies;
 pub mod readme;
+pub mod sensitivity;
 pub mod tables;
 pub mod text;
 
@@ -462,6 +463,34 @@ pub fn reproduce_with(
         ("breakeven_", "Break-even map (ours)"),
     ] {
         report.push_str(&fig_md(&figs_matching(&files, prefix), caption));
+    }
+    // the sensitivities (MODEL.md §12, Figs. 15–17): every parameter over its preset grid on the
+    // paper's scenarios at the paper's sizes, each point re-solved
+    let sens = crate::feasibility::sensitivity::run(
+        &crate::feasibility::Target::paper_all(&crate::feasibility::Sizes::Paper)?,
+        &crate::feasibility::sensitivity::Options {
+            params: crate::feasibility::sensitivity::Param::ALL
+                .iter()
+                .map(|&p| (p, None))
+                .collect(),
+            era: None,
+            ems: feasibility_options(false).ems,
+            progress: false,
+        },
+    )?;
+    files.extend(sensitivity::write(&sens, out)?);
+    let _ = write!(
+        report,
+        "\n## Sensitivities (MODEL.md §12)\n\n{} points, each re-solved by the DP, in {:.1} s.\n\n",
+        sens.point_count, sens.run_time_s
+    );
+    for s in &sens.studies {
+        report.push_str(&sensitivity::markdown(s).replacen("## ", "### ", 1));
+        report.push('\n');
+        report.push_str(&fig_md(
+            &[sensitivity::figure_name(s.param)],
+            &format!("Sensitivity to the {}", s.axis),
+        ));
     }
     if sizing {
         report.push_str("Per-candidate sweep results are under `size/`.\n");
