@@ -167,10 +167,7 @@ fn eras(p: &Preset, v: &mut Validator) {
         let names: Vec<_> = eras.iter().map(|e| e.name.as_str()).collect();
         v.fail(
             skey,
-            format!(
-                "era `{ssb}` is not in {key} (eras: {})",
-                names.join(", ")
-            ),
+            format!("era `{ssb}` is not in {key} (eras: {})", names.join(", ")),
         );
     }
 }

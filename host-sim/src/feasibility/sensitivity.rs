@@ -127,7 +127,10 @@ impl FromStr for Param {
             .find(|p| p.name() == s)
             .ok_or_else(|| {
                 let names: Vec<_> = Param::ALL.iter().map(|p| p.name()).collect();
-                anyhow!("--param {s}: unknown parameter (one of: {})", names.join(", "))
+                anyhow!(
+                    "--param {s}: unknown parameter (one of: {})",
+                    names.join(", ")
+                )
             })
     }
 }
@@ -304,7 +307,12 @@ pub fn run(targets: &[Target], opts: &Options) -> Result<SensitivityReport> {
     let grids: Vec<(Param, Vec<f64>)> = opts
         .params
         .iter()
-        .map(|(p, v)| (*p, v.clone().unwrap_or_else(|| p.default_values(&first.preset))))
+        .map(|(p, v)| {
+            (
+                *p,
+                v.clone().unwrap_or_else(|| p.default_values(&first.preset)),
+            )
+        })
         .collect();
     let mut jobs = Vec::new();
     for (s, (param, values)) in grids.iter().enumerate() {
@@ -396,10 +404,7 @@ mod tests {
         let (mut la, mut lb) = (BTreeMap::new(), BTreeMap::new());
         leaves(&toml::Value::try_from(a).unwrap(), "", &mut la);
         leaves(&toml::Value::try_from(b).unwrap(), "", &mut lb);
-        assert_eq!(
-            la.keys().collect::<Vec<_>>(),
-            lb.keys().collect::<Vec<_>>()
-        );
+        assert_eq!(la.keys().collect::<Vec<_>>(), lb.keys().collect::<Vec<_>>());
         la.iter()
             .filter(|(k, v)| lb[*k] != **v)
             .map(|(k, _)| k.clone())
@@ -441,14 +446,20 @@ mod tests {
             e.contains("prices.electricity_cny_kwh") && e.contains("60"),
             "{e}"
         );
-        let e = format!("{:#}", point_preset(&base, Param::Temp, -300.0).unwrap_err());
+        let e = format!(
+            "{:#}",
+            point_preset(&base, Param::Temp, -300.0).unwrap_err()
+        );
         assert!(e.contains("aging.temp_k"), "{e}");
     }
 
     #[test]
     fn bad_param_and_values_are_named() {
         let e = "humidity".parse::<Param>().unwrap_err().to_string();
-        assert!(e.contains("humidity") && e.contains("ssb-degradation"), "{e}");
+        assert!(
+            e.contains("humidity") && e.contains("ssb-degradation"),
+            "{e}"
+        );
         for p in Param::ALL {
             assert_eq!(p.name().parse::<Param>().unwrap(), p);
         }
@@ -488,9 +499,6 @@ mod tests {
                     .capacity_loss_pct
             })
             .collect();
-        assert!(
-            losses.windows(2).all(|w| w[1] > w[0] * 1.01),
-            "{losses:?}"
-        );
+        assert!(losses.windows(2).all(|w| w[1] > w[0] * 1.01), "{losses:?}");
     }
 }

@@ -152,11 +152,11 @@ pub fn figure(s: &Study, path: &Path) -> Result<()> {
             cols,
         )?;
         for (area, panel) in areas.iter().zip(&ps) {
-            let ys = s
-                .points
-                .iter()
-                .map(panel.hess)
-                .chain(s.points.iter().filter_map(|p| panel.reference.map(|r| r(p))));
+            let ys = s.points.iter().map(panel.hess).chain(
+                s.points
+                    .iter()
+                    .filter_map(|p| panel.reference.map(|r| r(p))),
+            );
             let (y0, y1) = range(ys);
             let mut chart = ChartBuilder::on(area)
                 .caption(panel.caption, ("sans-serif", 16))
@@ -174,7 +174,8 @@ pub fn figure(s: &Study, path: &Path) -> Result<()> {
             for (k, l) in labels.iter().enumerate() {
                 let c = PALETTE[k % PALETTE.len()];
                 let mine: Vec<&Point> = s.points.iter().filter(|p| &p.label == l).collect();
-                let line: Vec<(f64, f64)> = mine.iter().map(|p| (p.value, (panel.hess)(p))).collect();
+                let line: Vec<(f64, f64)> =
+                    mine.iter().map(|p| (p.value, (panel.hess)(p))).collect();
                 chart
                     .draw_series(LineSeries::new(line.clone(), c.stroke_width(2)))
                     .map_err(pe)?
