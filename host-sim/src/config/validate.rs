@@ -349,12 +349,16 @@ mod tests {
     #[test]
     fn era_names() {
         let mut p = sedan();
+        // renaming "2030+" also leaves the sensitivity's solid-state era without its era
+        let ssb = "feasibility.sensitivity_ssb_era";
         p.prices.era[2].name = "2026".into();
-        assert_eq!(keys(&p), ["prices.era[2].name"]);
+        assert_eq!(keys(&p), ["prices.era[2].name", ssb]);
         p.prices.era[2].name = "../x".into();
+        assert_eq!(keys(&p), ["prices.era[2].name", ssb]);
+        p.feasibility.sensitivity_ssb_era = "2030".into();
         assert_eq!(keys(&p), ["prices.era[2].name"]);
         p.prices.era.clear();
-        assert_eq!(keys(&p), ["prices.era", "prices.default_era"]);
+        assert_eq!(keys(&p), ["prices.era", "prices.default_era", ssb]);
     }
 
     #[test]
