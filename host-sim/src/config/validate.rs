@@ -162,6 +162,14 @@ fn eras(p: &Preset, v: &mut Validator) {
             ),
         );
     }
+    let (ssb, skey) = field!(p.feasibility.sensitivity_ssb_era);
+    if !eras.iter().any(|e| e.name == *ssb) {
+        let names: Vec<_> = eras.iter().map(|e| e.name.as_str()).collect();
+        v.fail(
+            skey,
+            format!("era `{ssb}` is not in {key} (eras: {})", names.join(", ")),
+        );
+    }
 }
 
 /// MODEL.md §9–§10: the DP's SoC values live in the SC window; u = 0 is a grid control.
@@ -341,12 +349,16 @@ mod tests {
     #[test]
     fn era_names() {
         let mut p = sedan();
+        // renaming "2030+" also leaves the sensitivity's solid-state era without its era
+        let ssb = "feasibility.sensitivity_ssb_era";
         p.prices.era[2].name = "2026".into();
-        assert_eq!(keys(&p), ["prices.era[2].name"]);
+        assert_eq!(keys(&p), ["prices.era[2].name", ssb]);
         p.prices.era[2].name = "../x".into();
+        assert_eq!(keys(&p), ["prices.era[2].name", ssb]);
+        p.feasibility.sensitivity_ssb_era = "2030".into();
         assert_eq!(keys(&p), ["prices.era[2].name"]);
         p.prices.era.clear();
-        assert_eq!(keys(&p), ["prices.era", "prices.default_era"]);
+        assert_eq!(keys(&p), ["prices.era", "prices.default_era", ssb]);
     }
 
     #[test]
