@@ -1,8 +1,39 @@
 //! Give each binary its own `memory.x` (cortex-m-rt's `link.x` includes it from the search path),
 //! and turn the limiter file `config/limiter.toml` (written by `hess limiter-config`; another file
 //! with `HESS_LIMITER_CONFIG=path`) into the `LIMITER` constant of `src/limits.rs`, validated by
-//! the controller's own `Limiter::new`: a bad file fails the build, naming the field.
-use std::path::PathBuf;
+//! the controller's own `Limiter::new`: a bad file fails the build, naming the field. The policy
+//! blob (default: the shipped policy of the vehicle and pack the limiter file names,
+//! `../policies/<POLICY_METHOD>/<vehicle>-<cycle>-<sc>.bin` with the vehicle's paper cycle; another blob
+//! with `HESS_POLICY_BLOB=path`) is decoded and checked against the limits the same way (its
+//! action scale must be the converter rating) and copied to `OUT_DIR/policy.bin` for
+//! `include_bytes!`.
+use std::path::{Path, PathBuf};
+
+/// Which shipped policy the firmware flies by default (a folder of `policies/`): the BC policy
+/// until the DRL-BC one of the limiter file's vehicle and pack is shipped.
+const POLICY_METHOD: &str = "bc";
+
+/// The training cycle of each vehicle's shipped policy (the paper's first scenario per vehicle).
+const POLICY_CYCLE: [(&str, &str); 4] = [
+    ("sedan", "cltc_p"),
+    ("suv", "cltc_p"),
+    ("bus", "china_city_bus"),
+    ("truck", "chtc_ht"),
+];
+
+/// Decode `blob` with the controller's own decoder and check it fits `limiter`.
+fn check_policy(blob: &Path, limiter: &controller::LimiterConfig) -> Result<Vec<u8>, String> {
+    let bytes = std::fs::read(blob).map_err(|e| format!("cannot read: {e}"))?;
+    let mut p = Box::new(controller::Policy::ZERO);
+    controller::weights::decode_into(&bytes, &mut p).map_err(|e| e.to_string())?;
+    let (scale, rating) = (p.meta.action_scale_w, limiter.rating_w);
+    if (scale - rating).abs() > 1e-3 * rating {
+        return Err(format!(
+            "action scale {scale} W is not the converter rating {rating} W of the limiter file"
+        ));
+    }
+    Ok(bytes)
+}
 
 /// The file `hess limiter-config` writes.
 #[derive(serde::Deserialize)]
@@ -58,14 +89,15 @@ fn main() {
         println!("cargo:rustc-link-arg-bin={bin}=-L{}", d.display());
         println!("cargo:rerun-if-changed={}", d.join("memory.x").display());
     }
-    println!("cargo:rerun-if-changed=weights/placeholder.bin");
 
     println!("cargo:rerun-if-env-changed=HESS_LIMITER_CONFIG");
     let file = std::env::var_os("HESS_LIMITER_CONFIG")
         .map(PathBuf::from)
         .unwrap_or_else(|| root.join("config").join("limiter.toml"));
     println!("cargo:rerun-if-changed={}", file.display());
-    let out = PathBuf::from(std::env::var("OUT_DIR").unwrap_or_default()).join("limits.rs");
+    let out_dir = PathBuf::from(std::env::var("OUT_DIR").unwrap_or_default());
+    let out = out_dir.join("limits.rs");
+    policy(&root, &file, &out_dir);
     match limiter_rs(&file) {
         Ok(rs) => {
             if let Err(e) = std::fs::write(&out, rs) {
@@ -81,5 +113,42 @@ fn main() {
             );
             std::process::exit(1);
         }
+    }
+}
+
+/// Check the policy blob against the limiter file and copy it to `OUT_DIR/policy.bin`.
+fn policy(root: &Path, limiter_file: &Path, out_dir: &Path) {
+    let fail = |what: &str, e: String| -> ! {
+        eprintln!("error: {what}: {e}");
+        std::process::exit(1);
+    };
+    let text = std::fs::read_to_string(limiter_file)
+        .unwrap_or_else(|e| fail(&limiter_file.display().to_string(), e.to_string()));
+    let f: LimiterFile = toml::from_str(&text)
+        .unwrap_or_else(|e| fail(&limiter_file.display().to_string(), e.to_string()));
+    println!("cargo:rerun-if-env-changed=HESS_POLICY_BLOB");
+    let blob = match std::env::var_os("HESS_POLICY_BLOB") {
+        Some(p) => PathBuf::from(p),
+        None => {
+            let Some((_, cycle)) = POLICY_CYCLE.iter().find(|(v, _)| *v == f.vehicle) else {
+                fail(
+                    "policy",
+                    format!(
+                        "no shipped policy for vehicle `{}`: set HESS_POLICY_BLOB",
+                        f.vehicle
+                    ),
+                )
+            };
+            root.join("../policies")
+                .join(POLICY_METHOD)
+                .join(format!("{}-{cycle}-{}.bin", f.vehicle, f.sc))
+        }
+    };
+    println!("cargo:rerun-if-changed={}", blob.display());
+    let bytes = check_policy(&blob, &f.limiter)
+        .unwrap_or_else(|e| fail(&format!("policy blob {}", blob.display()), e));
+    let dst = out_dir.join("policy.bin");
+    if let Err(e) = std::fs::write(&dst, bytes) {
+        fail(&dst.display().to_string(), e.to_string());
     }
 }

@@ -1,4 +1,5 @@
-//! The weights blob, embedded with `include_bytes!` (4-byte aligned), validated once at boot.
+//! The weights blob (chosen and checked by build.rs), embedded with `include_bytes!` (4-byte
+//! aligned), validated once at boot.
 //! The f32 weights are used in place from flash ([`controller::weights::view`], no 18 KB RAM
 //! copy); the integer actor is quantised from them into static RAM.
 
@@ -11,9 +12,10 @@ use core::sync::atomic::{AtomicBool, Ordering};
 #[repr(C, align(4))]
 struct Aligned<B: ?Sized>(B);
 
-static ALIGNED: &Aligned<[u8]> = &Aligned(*include_bytes!("../weights/placeholder.bin"));
+static ALIGNED: &Aligned<[u8]> = &Aligned(*include_bytes!(concat!(env!("OUT_DIR"), "/policy.bin")));
 
-/// The policy blob built into this firmware (the placeholder fit until the trainer lands).
+/// The policy blob built into this firmware: the shipped policy (build.rs `POLICY_METHOD`) of the limiter file's
+/// vehicle and pack (`HESS_POLICY_BLOB` selects another; build.rs checks it).
 pub static BLOB: &[u8] = &ALIGNED.0;
 
 static mut QUANT: QuantActor = QuantActor::ZERO;

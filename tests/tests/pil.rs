@@ -26,6 +26,9 @@ use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::time::{Duration, Instant};
 
+/// The blob `firmware-example/build.rs` embeds by default (its `POLICY_METHOD` and the limiter
+/// file's vehicle and pack): the shipped, trained Sedan policy.
+const FIRMWARE_POLICY: &str = "policies/bc/sedan-cltc_p-109s1p.bin";
 fn repo() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("..")
 }
@@ -171,7 +174,7 @@ fn run_qemu(elf: &Path, dir: &Path, input: &[u8]) -> (Vec<Rec>, u32, u32) {
 
 /// The host build's answer for the same sequence (fresh limiter per path, like the firmware).
 fn host_reference(cfg: &LimiterConfig, ms: &[Measurement]) -> Vec<Rec> {
-    let blob = std::fs::read(repo().join("firmware-example/weights/placeholder.bin")).unwrap();
+    let blob = std::fs::read(repo().join(FIRMWARE_POLICY)).unwrap();
     let policy = hess_tests_decode(&blob);
     let mut quant = Box::new(QuantActor::ZERO);
     quant.quantise_from(&policy.net).unwrap();
@@ -204,11 +207,7 @@ fn sil_trace() -> (LimiterConfig, Vec<Measurement>) {
     let cycle = hess::cycle::Cycle::load("cltc_p").unwrap();
     let sc: hess::plant::supercap::ScConfig = sil::paper_sc_for("sedan").unwrap().parse().unwrap();
     let scen = hess::sim::scenario::Scenario::new(&preset, &cycle, Some(sc), None).unwrap();
-    let mut s = Sil::from_file(
-        &repo().join("firmware-example/weights/placeholder.bin"),
-        CtrlPath::F32,
-    )
-    .unwrap();
+    let mut s = Sil::from_file(&repo().join(FIRMWARE_POLICY), CtrlPath::F32).unwrap();
     s.recorded = Some(Vec::new());
     let _ = scen.run(&mut s, 0.75, false);
     let cfg = Sil::limiter_config(&scen.plant).unwrap();

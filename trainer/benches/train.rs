@@ -15,7 +15,12 @@ fn data(n: usize) -> Vec<Sample> {
     let mut g = SplitMix64::new(1);
     (0..n)
         .map(|_| Sample {
-            s: [g.normal() as f32, g.normal() as f32, g.normal() as f32, g.normal() as f32],
+            s: [
+                g.normal() as f32,
+                g.normal() as f32,
+                g.normal() as f32,
+                g.normal() as f32,
+            ],
             u_unit: g.range(-1.0, 1.0) as f32,
             w: 1.0,
         })
@@ -36,8 +41,19 @@ fn bench(c: &mut Criterion) {
         let cfg = FitConfig::default();
         g.bench_function("bc_update_batch256", |b| {
             b.iter(|| {
-                let (a, _) =
-                    bc::fit(actor.clone(), &mut opt, &d, &cfg, &mut st, 1, 0, 1, &mut rng, &td).unwrap();
+                let (a, _) = bc::fit(
+                    actor.clone(),
+                    &mut opt,
+                    &d,
+                    &cfg,
+                    &mut st,
+                    1,
+                    0,
+                    1,
+                    &mut rng,
+                    &td,
+                )
+                .unwrap();
                 actor = a;
             })
         });

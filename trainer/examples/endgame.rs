@@ -2,7 +2,13 @@ use hess::sim::env::Env;
 fn main() -> anyhow::Result<()> {
     let args: Vec<String> = std::env::args().collect();
     let blob = hess::io::weights::read_blob(std::path::Path::new(&args[1]))?;
-    let inputs = hess::sim::scenario::ScenarioSpec { vehicle: "sedan", cycle: Some("cltc_p"), sc: Some("109s1p"), ..Default::default() }.load()?;
+    let inputs = hess::sim::scenario::ScenarioSpec {
+        vehicle: "sedan",
+        cycle: Some("cltc_p"),
+        sc: Some("109s1p"),
+        ..Default::default()
+    }
+    .load()?;
     let setup = hess::dp::DpSetup::from_scenario(inputs.scenario()?);
     let ex = hess::ems::expert::DpExpert::new(&setup)?;
     let mut env = Env::new(&setup.scenario, blob.meta.norm)?;
@@ -25,8 +31,14 @@ fn main() -> anyhow::Result<()> {
         env2.step(u2 as f32);
         let st = env.step(ua);
         s = st.next_state;
-        if st.done { break; }
+        if st.done {
+            break;
+        }
     }
-    println!("final actor {:.5} dp {:.5} rating {r}", env.soc_sc(), env2.soc_sc());
+    println!(
+        "final actor {:.5} dp {:.5} rating {r}",
+        env.soc_sc(),
+        env2.soc_sc()
+    );
     Ok(())
 }

@@ -74,7 +74,11 @@ impl Default for FitConfig {
 
 /// Cosine decay from `lr0` at `t = 0` to `lr1` at `t = n`.
 pub fn cosine_lr(lr0: f64, lr1: f64, t: u64, n: u64) -> f64 {
-    let x = if n == 0 { 1.0 } else { (t as f64 / n as f64).min(1.0) };
+    let x = if n == 0 {
+        1.0
+    } else {
+        (t as f64 / n as f64).min(1.0)
+    };
     lr1 + 0.5 * (lr0 - lr1) * (1.0 + (std::f64::consts::PI * x).cos())
 }
 
@@ -117,7 +121,11 @@ pub fn fit(
             state.pos = 0;
         }
         idx.clear();
-        idx.extend(state.order[state.pos..state.pos + bs].iter().map(|&i| i as usize));
+        idx.extend(
+            state.order[state.pos..state.pos + bs]
+                .iter()
+                .map(|&i| i as usize),
+        );
         state.pos += bs;
         let (s, y, w) = batch(data, &idx, device);
         let l = loss(actor.forward(s), y, w);
@@ -130,7 +138,14 @@ pub fn fit(
         let lr = cosine_lr(cfg.learning_rate, cfg.learning_rate_final, t0 + t, total);
         actor = opt.step(lr, actor, grads);
     }
-    Ok((actor, if n_acc > 0 { acc / n_acc as f64 } else { f64::NAN }))
+    Ok((
+        actor,
+        if n_acc > 0 {
+            acc / n_acc as f64
+        } else {
+            f64::NAN
+        },
+    ))
 }
 
 #[cfg(test)]
@@ -195,17 +210,30 @@ mod tests {
             let cfg = FitConfig::default();
             let (mut t, mut loss) = (0, 0.0);
             for &n in chunks {
-                (actor, loss) =
-                    fit(actor, &mut opt, &train, &cfg, &mut st, n, t, 1500, &mut rng, &td).unwrap();
+                (actor, loss) = fit(
+                    actor, &mut opt, &train, &cfg, &mut st, n, t, 1500, &mut rng, &td,
+                )
+                .unwrap();
                 t += n;
             }
-            (before, rms(&actor, &test), loss, crate::nets::param_values(&actor))
+            (
+                before,
+                rms(&actor, &test),
+                loss,
+                crate::nets::param_values(&actor),
+            )
         };
         let (before, after, loss, p1) = run(&[1500]);
-        assert!(after < 0.03 && after < before / 5.0, "rms {before} -> {after} (loss {loss})");
+        assert!(
+            after < 0.03 && after < before / 5.0,
+            "rms {before} -> {after} (loss {loss})"
+        );
         // A fit cut in two (a checkpoint and a resume in between) takes the same steps.
         let (_, _, _, p2) = run(&[700, 800]);
-        assert!(p1 == p2, "same seed must give the same weights, chunked or not");
+        assert!(
+            p1 == p2,
+            "same seed must give the same weights, chunked or not"
+        );
     }
 
     #[test]
@@ -213,7 +241,9 @@ mod tests {
         let d = device();
         let pred = tensor2(vec![0.0, 1.0], 2, 1, &d);
         let y = tensor2(vec![0.0, 0.0], 2, 1, &d);
-        let l = |w: Vec<f32>| -> f32 { loss(pred.clone(), y.clone(), tensor2(w, 2, 1, &d)).into_scalar() };
+        let l = |w: Vec<f32>| -> f32 {
+            loss(pred.clone(), y.clone(), tensor2(w, 2, 1, &d)).into_scalar()
+        };
         assert_eq!(l(vec![1.0, 1.0]), 0.5);
         assert_eq!(l(vec![1.0, 0.0]), 0.0);
         assert_eq!(l(vec![0.0, 3.0]), 1.0);

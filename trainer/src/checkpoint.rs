@@ -42,7 +42,11 @@ impl Checkpoint {
 pub fn encode(header: &serde_json::Value, sections: &[(&str, &[u8])]) -> Result<Vec<u8>> {
     let h = serde_json::to_vec(header)?;
     let mut out = Vec::with_capacity(
-        32 + h.len() + sections.iter().map(|(n, d)| 12 + n.len() + d.len()).sum::<usize>(),
+        32 + h.len()
+            + sections
+                .iter()
+                .map(|(n, d)| 12 + n.len() + d.len())
+                .sum::<usize>(),
     );
     out.extend_from_slice(MAGIC);
     out.extend_from_slice(&FORMAT_VERSION.to_le_bytes());
@@ -96,7 +100,12 @@ pub fn decode(b: &[u8]) -> Result<Checkpoint> {
         "not a hess-train checkpoint (magic is not \"HESSCKPT\")"
     );
     let body_len = b.len() - 4;
-    let stored = u32::from_le_bytes([b[body_len], b[body_len + 1], b[body_len + 2], b[body_len + 3]]);
+    let stored = u32::from_le_bytes([
+        b[body_len],
+        b[body_len + 1],
+        b[body_len + 2],
+        b[body_len + 3],
+    ]);
     let computed = CRC32.checksum(&b[..body_len]);
     ensure!(
         stored == computed,
@@ -140,7 +149,8 @@ pub fn write(path: &Path, header: &serde_json::Value, sections: &[(&str, &[u8])]
 
 /// Read and verify `path`; errors name the file.
 pub fn read(path: &Path) -> Result<Checkpoint> {
-    let b = std::fs::read(path).with_context(|| format!("reading checkpoint {}", path.display()))?;
+    let b =
+        std::fs::read(path).with_context(|| format!("reading checkpoint {}", path.display()))?;
     decode(&b).with_context(|| format!("checkpoint {}", path.display()))
 }
 
@@ -193,7 +203,11 @@ mod tests {
         assert_eq!(c.header, h);
         assert_eq!(c.section("one").unwrap(), &s1[..]);
         assert_eq!(c.section("two").unwrap(), &s2[..]);
-        assert!(c.section("three").unwrap_err().to_string().contains("three"));
+        assert!(c
+            .section("three")
+            .unwrap_err()
+            .to_string()
+            .contains("three"));
         // Any flipped byte or truncation is refused.
         for i in [0, 9, 20, bytes.len() / 2, bytes.len() - 1] {
             let mut b = bytes.clone();
@@ -201,7 +215,10 @@ mod tests {
             assert!(decode(&b).is_err(), "byte {i}");
         }
         assert!(decode(&bytes[..bytes.len() - 3]).is_err());
-        assert!(decode(b"garbage").unwrap_err().to_string().contains("HESSCKPT"));
+        assert!(decode(b"garbage")
+            .unwrap_err()
+            .to_string()
+            .contains("HESSCKPT"));
     }
 
     /// Networks and optimizer state survive a round trip: the restored pair takes exactly the
@@ -224,11 +241,20 @@ mod tests {
         let (ab, ob) = (module_bytes(&a).unwrap(), optimizer_bytes(&opt).unwrap());
         let dir = tempfile::tempdir().unwrap();
         let f = dir.path().join("c.ckpt");
-        write(&f, &serde_json::json!({"k": 3}), &[("actor", &ab), ("opt", &ob)]).unwrap();
+        write(
+            &f,
+            &serde_json::json!({"k": 3}),
+            &[("actor", &ab), ("opt", &ob)],
+        )
+        .unwrap();
         let c = read(&f).unwrap();
         let mut a2 = load_module(Actor::new(7, &td), c.section("actor").unwrap(), "actor").unwrap();
-        let mut opt2 = load_optimizer(AdamConfig::new().init(), c.section("opt").unwrap(), "opt").unwrap();
-        assert!(param_values(&a2) == param_values(&a), "weights differ after load");
+        let mut opt2 =
+            load_optimizer(AdamConfig::new().init(), c.section("opt").unwrap(), "opt").unwrap();
+        assert!(
+            param_values(&a2) == param_values(&a),
+            "weights differ after load"
+        );
         a = step(a, &mut opt);
         a2 = step(a2, &mut opt2);
         assert!(

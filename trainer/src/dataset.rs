@@ -158,7 +158,12 @@ impl Labeller<'_, '_> {
     }
 
     /// DAgger: roll `net` out from `soc_sc0` and label every state it visits.
-    pub fn actor_rollout(&self, env: &mut Env<'_>, net: &CtrlActor, soc_sc0: f64) -> (Vec<Visit>, eval::Episode) {
+    pub fn actor_rollout(
+        &self,
+        env: &mut Env<'_>,
+        net: &CtrlActor,
+        soc_sc0: f64,
+    ) -> (Vec<Visit>, eval::Episode) {
         let mut visits = Vec::with_capacity(env.n_steps());
         let ep = eval::episode(env, net, soc_sc0, Some(&mut visits));
         (visits, ep)

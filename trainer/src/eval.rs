@@ -33,7 +33,12 @@ pub struct Visit {
 
 /// Run `net` (controller f32 path, action scale = the env's rating) from `soc_sc0`; optionally
 /// record every visited state.
-pub fn episode(env: &mut Env<'_>, net: &CtrlActor, soc_sc0: f64, visits: Option<&mut Vec<Visit>>) -> Episode {
+pub fn episode(
+    env: &mut Env<'_>,
+    net: &CtrlActor,
+    soc_sc0: f64,
+    visits: Option<&mut Vec<Visit>>,
+) -> Episode {
     let scale = env.rating_w() as f32;
     let mut s = env.reset(soc_sc0);
     let soc0 = env.soc_sc0();

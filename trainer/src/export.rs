@@ -130,7 +130,8 @@ pub fn policy(
     // The encoder checks μ, σ and the scale against their physical ranges; fail here, naming
     // them, rather than at write time.
     let mut buf = vec![0_u8; controller::weights::encoded_len(&*p)];
-    controller::weights::encode(&*p, &mut buf).map_err(|e| anyhow!("cannot encode the policy: {e}"))?;
+    controller::weights::encode(&*p, &mut buf)
+        .map_err(|e| anyhow!("cannot encode the policy: {e}"))?;
     Ok(p)
 }
 
@@ -216,7 +217,13 @@ mod tests {
         assert_eq!(std::fs::metadata(&f).unwrap().len() as usize, n);
         assert_eq!(*back, *p);
         let text = back.meta.provenance.as_str();
-        for part in ["drl-bc", "sedan/cltc_p/109s1p", "seed 42", "steps 1234", "rev "] {
+        for part in [
+            "drl-bc",
+            "sedan/cltc_p/109s1p",
+            "seed 42",
+            "steps 1234",
+            "rev ",
+        ] {
             assert!(text.contains(part), "{text}");
         }
         assert!(!text.contains("PLACEHOLDER"));

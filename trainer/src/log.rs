@@ -73,9 +73,7 @@ pub fn svg(title: &str, rows: &[LogRow]) -> Result<String> {
     {
         let root = SVGBackend::with_string(&mut out, (1000, 900)).into_drawing_area();
         root.fill(&WHITE).map_err(pe)?;
-        let root = root
-            .titled(title, ("sans-serif", 20))
-            .map_err(pe)?;
+        let root = root.titled(title, ("sans-serif", 20)).map_err(pe)?;
         let panels = root.split_evenly((3, 1));
         let x1 = rows.iter().map(|r| r.step as f64).fold(1.0, f64::max);
         let series: [(&str, &str, Vec<Vec<(f64, f64)>>, Vec<&str>); 3] = [
@@ -83,8 +81,12 @@ pub fn svg(title: &str, rows: &[LogRow]) -> Result<String> {
                 "episode cost from SoC_sc 0.75",
                 "cost [CNY]",
                 vec![
-                    rows.iter().map(|r| (r.step as f64, r.corrected_cost_cny)).collect(),
-                    rows.iter().map(|r| (r.step as f64, r.episode_cost_cny)).collect(),
+                    rows.iter()
+                        .map(|r| (r.step as f64, r.corrected_cost_cny))
+                        .collect(),
+                    rows.iter()
+                        .map(|r| (r.step as f64, r.episode_cost_cny))
+                        .collect(),
                 ],
                 vec!["corrected", "raw"],
             ),
@@ -92,7 +94,9 @@ pub fn svg(title: &str, rows: &[LogRow]) -> Result<String> {
                 "final SoC_sc (target 0.75 ± 0.001)",
                 "SoC_sc",
                 vec![
-                    rows.iter().map(|r| (r.step as f64, r.final_soc_sc)).collect(),
+                    rows.iter()
+                        .map(|r| (r.step as f64, r.final_soc_sc))
+                        .collect(),
                     rows.iter().map(|r| (r.step as f64, 0.751)).collect(),
                     rows.iter().map(|r| (r.step as f64, 0.749)).collect(),
                 ],

@@ -19,9 +19,7 @@ pub const CRITIC_HIDDEN: usize = 256;
 /// A `Linear` layer `d_in → d_out` with weights and bias drawn from U(−1/√d_in, 1/√d_in).
 fn linear(rng: &mut SplitMix64, d_in: usize, d_out: usize, device: &Device) -> Linear {
     let a = 1.0 / (d_in as f64).sqrt();
-    let w: Vec<f32> = (0..d_in * d_out)
-        .map(|_| rng.range(-a, a) as f32)
-        .collect();
+    let w: Vec<f32> = (0..d_in * d_out).map(|_| rng.range(-a, a) as f32).collect();
     let b: Vec<f32> = (0..d_out).map(|_| rng.range(-a, a) as f32).collect();
     Linear {
         // burn's Linear computes y = x·W + b with W of shape [d_in, d_out].
@@ -197,8 +195,14 @@ mod tests {
     fn same_seed_same_weights_other_seed_other_weights() {
         let d = device();
         let a = param_values(&Actor::new(42, &d));
-        assert!(a == param_values(&Actor::new(42, &d)), "same seed, other weights");
-        assert!(a != param_values(&Actor::new(43, &d)), "other seed, same weights");
+        assert!(
+            a == param_values(&Actor::new(42, &d)),
+            "same seed, other weights"
+        );
+        assert!(
+            a != param_values(&Actor::new(43, &d)),
+            "other seed, same weights"
+        );
         assert_eq!(a.len(), 6);
         assert_eq!(a[0].len(), N_IN * N_H1);
         let c = param_values(&Critics::new(42, CRITIC_HIDDEN, &d));
@@ -222,8 +226,14 @@ mod tests {
         let loss = (q1 - 1.0).powi_scalar(2).mean() + (q2 + 1.0).powi_scalar(2).mean();
         let grads = GradientsParams::from_grads(loss.backward(), &online);
         let online = opt.step(1e-2, online, grads);
-        assert!(param_values(&online) != before, "online critics did not move");
-        assert!(param_values(&target) == before, "target moved with the online critics");
+        assert!(
+            param_values(&online) != before,
+            "online critics did not move"
+        );
+        assert!(
+            param_values(&target) == before,
+            "target moved with the online critics"
+        );
         // And the ids differ, so no optimizer could update both.
         let ids = |m: &Critics| burn::module::list_param_ids(m);
         assert!(ids(&online).iter().all(|i| !ids(&target).contains(i)));
@@ -241,7 +251,10 @@ mod tests {
         for ((o, a), b) in o.iter().zip(&t0).zip(&t1) {
             for ((o, a), b) in o.iter().zip(a).zip(b) {
                 let want = tau as f32 * o + (1.0 - tau as f32) * a;
-                assert!((b - want).abs() <= 1e-6 * (1.0 + want.abs()), "{b} vs {want}");
+                assert!(
+                    (b - want).abs() <= 1e-6 * (1.0 + want.abs()),
+                    "{b} vs {want}"
+                );
             }
         }
         // τ = 1 copies.

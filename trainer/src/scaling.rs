@@ -45,10 +45,18 @@ impl InputScaling {
         let mut std = [1.0_f32; 4];
         for i in 0..4 {
             let m = rows.iter().map(|r| f64::from(r[i])).sum::<f64>() / n;
-            let v = rows.iter().map(|r| (f64::from(r[i]) - m).powi(2)).sum::<f64>() / n;
+            let v = rows
+                .iter()
+                .map(|r| (f64::from(r[i]) - m).powi(2))
+                .sum::<f64>()
+                / n;
             mean[i] = m as f32;
             // A component that does not move at all keeps unit scale.
-            std[i] = if v.sqrt() > 1e-6 { v.sqrt() as f32 } else { 1.0 };
+            std[i] = if v.sqrt() > 1e-6 {
+                v.sqrt() as f32
+            } else {
+                1.0
+            };
         }
         let (lo, hi) = env.soc_window();
         mean[2] = (0.5 * (lo + hi)) as f32;
@@ -76,7 +84,13 @@ mod tests {
             mean: [1.0, 0.5, 0.75, 0.5],
             std: [2.0, 0.01, 0.1, 0.25],
         };
-        assert_eq!(sc.apply(&[3.0, 0.51, 0.85, 0.0]), [1.0, 1.0000035, 1.0000002, -2.0]);
-        assert_eq!(InputScaling::IDENTITY.apply(&[3.0, 0.5, 0.7, 0.1]), [3.0, 0.5, 0.7, 0.1]);
+        assert_eq!(
+            sc.apply(&[3.0, 0.51, 0.85, 0.0]),
+            [1.0, 1.0000035, 1.0000002, -2.0]
+        );
+        assert_eq!(
+            InputScaling::IDENTITY.apply(&[3.0, 0.5, 0.7, 0.1]),
+            [3.0, 0.5, 0.7, 0.1]
+        );
     }
 }

@@ -243,7 +243,11 @@ mod tests {
         let a = deep_copy(actor, &d);
         let xs: Vec<f32> = (0..21).map(|i| -1.0 + 0.1 * i as f32).collect();
         let flat: Vec<f32> = xs.iter().flat_map(|x| [*x, 0.5, 0.75, 0.0]).collect();
-        let y: Vec<f32> = a.forward(tensor2(flat, xs.len(), N_IN, &d)).into_data().try_into_vec().unwrap();
+        let y: Vec<f32> = a
+            .forward(tensor2(flat, xs.len(), N_IN, &d))
+            .into_data()
+            .try_into_vec()
+            .unwrap();
         xs.iter()
             .zip(&y)
             .map(|(x, y)| f64::from((y - 0.5 * x).abs()))
@@ -273,7 +277,10 @@ mod tests {
             last = agent.update(&b, None, true);
         }
         let after = actor_error(&agent.actor);
-        assert!(after < 0.1 && after < before / 3.0, "max |π − a*| {before} -> {after}, {last:?}");
+        assert!(
+            after < 0.1 && after < before / 3.0,
+            "max |π − a*| {before} -> {after}, {last:?}"
+        );
         assert!(last.critic_loss < 1e-2, "{last:?}");
     }
 
@@ -289,8 +296,14 @@ mod tests {
             let b = replay.sample(64, &mut rng);
             agent.update(&b, Some(1.0), false);
         }
-        assert!(param_values(&agent.actor) == a0, "actor moved during critic warm-up");
-        assert!(param_values(&agent.actor_target) == a0, "actor target moved");
+        assert!(
+            param_values(&agent.actor) == a0,
+            "actor moved during critic warm-up"
+        );
+        assert!(
+            param_values(&agent.actor_target) == a0,
+            "actor target moved"
+        );
         let ct = param_values(&agent.critics_target);
         assert!(ct != ct0, "targets must follow the critics");
         // ... but only by a τ-sized step: still far closer to their start than the critics are.

@@ -193,7 +193,14 @@ impl TrainConfig {
     /// The defaults of `method` on a scenario; `steps` overrides the number of updates (BC: all
     /// BC updates, spread 2:1 over the first fit and the DAgger rounds; TD3, DRL-BC: the main
     /// TD3 phase).
-    pub fn new(method: Method, vehicle: &str, cycle: &str, sc: &str, seed: u64, steps: Option<u64>) -> Self {
+    pub fn new(
+        method: Method,
+        vehicle: &str,
+        cycle: &str,
+        sc: &str,
+        seed: u64,
+        steps: Option<u64>,
+    ) -> Self {
         let mut bc = (method != Method::Td3).then(BcSettings::default);
         let mut rl = (method != Method::Bc).then(|| RlSettings::defaults(method));
         if let Some(n) = steps {
@@ -241,12 +248,21 @@ impl TrainConfig {
 
     fn check(&self) -> Result<()> {
         if let Some(b) = &self.bc {
-            ensure!(!b.expert_starts.is_empty(), "BC needs at least one expert start");
+            ensure!(
+                !b.expert_starts.is_empty(),
+                "BC needs at least one expert start"
+            );
             ensure!(b.fit.batch > 0, "BC batch must be > 0");
         }
         if let Some(r) = &self.rl {
-            ensure!(!r.episode_starts.is_empty(), "RL needs at least one episode start");
-            ensure!(r.td3.batch > 0 && r.eval_every > 0, "batch and eval_every must be > 0");
+            ensure!(
+                !r.episode_starts.is_empty(),
+                "RL needs at least one episode start"
+            );
+            ensure!(
+                r.td3.batch > 0 && r.eval_every > 0,
+                "batch and eval_every must be > 0"
+            );
             ensure!(
                 r.critic_pretrain_updates == 0 || r.shaping,
                 "critic pre-training on DP action values needs the DP-potential shaping"
@@ -424,9 +440,7 @@ fn world(cfg: &TrainConfig) -> Result<World> {
     let setup = hess::dp::DpSetup::from_scenario(inputs.scenario()?);
     let soc0 = setup.scenario.preset.dp.soc_final;
     let (_, trajs) = hess::dp::solve(&setup, &[soc0], hess::dp::KernelMode::Pruned, false)?;
-    let t = trajs
-        .first()
-        .context("the DP returned no trajectory")?;
+    let t = trajs.first().context("the DP returned no trajectory")?;
     if !t.feasible {
         bail!(
             "the DP of {} {} {} has no feasible trajectory from SoC_sc {soc0}: nothing to train against",
@@ -457,7 +471,12 @@ fn adam() -> ModuleOptimizer {
 
 /// Train `cfg`, writing into `out`; resumes from `out.checkpoint` when it holds this
 /// configuration.
-pub fn run(cfg: &TrainConfig, out: &Outputs, opts: &RunOptions, progress: &dyn Progress) -> Result<Outcome> {
+pub fn run(
+    cfg: &TrainConfig,
+    out: &Outputs,
+    opts: &RunOptions,
+    progress: &dyn Progress,
+) -> Result<Outcome> {
     cfg.check()?;
     let fingerprint = serde_json::to_value(cfg)?;
     if out.blob.is_file() && out.summary.is_file() {
@@ -483,7 +502,11 @@ pub fn run(cfg: &TrainConfig, out: &Outputs, opts: &RunOptions, progress: &dyn P
 
     // Fresh state, or the checkpoint's.
     let mut st = State {
-        stage: if cfg.bc.is_some() { Stage::Bc } else { Stage::Prefill },
+        stage: if cfg.bc.is_some() {
+            Stage::Bc
+        } else {
+            Stage::Prefill
+        },
         round: 0,
         round_t: 0,
         bc_t: 0,
@@ -532,13 +555,24 @@ pub fn run(cfg: &TrainConfig, out: &Outputs, opts: &RunOptions, progress: &dyn P
         nets.actor = checkpoint::load_module(nets.actor, c.section("actor")?, "actor")?;
         nets.opt_actor = checkpoint::load_optimizer(adam(), c.section("opt_actor")?, "opt_actor")?;
         if let Ok(b) = c.section("critics") {
-            let rl = cfg.rl.as_ref().context("checkpoint has critics but the run has no RL stage")?;
+            let rl = cfg
+                .rl
+                .as_ref()
+                .context("checkpoint has critics but the run has no RL stage")?;
             let mut t = Td3::new(rl.td3.clone(), nets.actor.clone(), cfg.seed, &td, &pd);
             t.critics = checkpoint::load_module(t.critics, b, "critics")?;
-            t.actor_target = checkpoint::load_module(t.actor_target, c.section("actor_target")?, "actor_target")?;
-            t.critics_target =
-                checkpoint::load_module(t.critics_target, c.section("critics_target")?, "critics_target")?;
-            t.opt_critics = checkpoint::load_optimizer(adam(), c.section("opt_critics")?, "opt_critics")?;
+            t.actor_target = checkpoint::load_module(
+                t.actor_target,
+                c.section("actor_target")?,
+                "actor_target",
+            )?;
+            t.critics_target = checkpoint::load_module(
+                t.critics_target,
+                c.section("critics_target")?,
+                "critics_target",
+            )?;
+            t.opt_critics =
+                checkpoint::load_optimizer(adam(), c.section("opt_critics")?, "opt_critics")?;
             t.opt_actor = checkpoint::load_optimizer(adam(), c.section("opt_actor")?, "opt_actor")?;
             t.updates = st.td3_updates;
             t.rng = st.rng_td3.clone();
@@ -602,10 +636,15 @@ fn samples_to_bytes(d: &[Sample]) -> Vec<u8> {
 }
 
 fn samples_from_bytes(b: &[u8]) -> Result<Vec<Sample>> {
-    ensure!(b.len() % 24 == 0, "checkpoint section `data`: {} bytes is no whole number of samples", b.len());
+    ensure!(
+        b.len() % 24 == 0,
+        "checkpoint section `data`: {} bytes is no whole number of samples",
+        b.len()
+    );
     Ok(b.chunks_exact(24)
         .map(|c| {
-            let f = |i: usize| f32::from_le_bytes([c[4 * i], c[4 * i + 1], c[4 * i + 2], c[4 * i + 3]]);
+            let f =
+                |i: usize| f32::from_le_bytes([c[4 * i], c[4 * i + 1], c[4 * i + 2], c[4 * i + 3]]);
             Sample {
                 s: [f(0), f(1), f(2), f(3)],
                 u_unit: f(4),
@@ -628,13 +667,19 @@ fn visits_to_bytes(v: &[(u32, f64, [f32; N_IN])]) -> Vec<u8> {
 }
 
 fn visits_from_bytes(b: &[u8]) -> Result<Vec<(u32, f64, [f32; N_IN])>> {
-    ensure!(b.len() % 28 == 0, "checkpoint section `visits`: {} bytes is no whole number of visits", b.len());
+    ensure!(
+        b.len() % 28 == 0,
+        "checkpoint section `visits`: {} bytes is no whole number of visits",
+        b.len()
+    );
     Ok(b.chunks_exact(28)
         .map(|c| {
             let k = u32::from_le_bytes([c[0], c[1], c[2], c[3]]);
             let mut xb = [0u8; 8];
             xb.copy_from_slice(&c[4..12]);
-            let f = |i: usize| f32::from_le_bytes([c[12 + 4 * i], c[13 + 4 * i], c[14 + 4 * i], c[15 + 4 * i]]);
+            let f = |i: usize| {
+                f32::from_le_bytes([c[12 + 4 * i], c[13 + 4 * i], c[14 + 4 * i], c[15 + 4 * i]])
+            };
             (k, f64::from_le_bytes(xb), [f(0), f(1), f(2), f(3)])
         })
         .collect())
@@ -680,7 +725,11 @@ impl<'a, 'e, 's> Runner<'a, 'e, 's> {
             scaling: self.scaling,
             rating_w: self.rating,
             soc_target: self.soc_target,
-            weighting: self.cfg.bc.as_ref().map_or(Weighting::Uniform, |b| b.weighting),
+            weighting: self
+                .cfg
+                .bc
+                .as_ref()
+                .map_or(Weighting::Uniform, |b| b.weighting),
         }
     }
 
@@ -756,13 +805,19 @@ impl<'a, 'e, 's> Runner<'a, 'e, 's> {
         });
         let mut owned: Vec<(&str, Vec<u8>)> = vec![
             ("actor", checkpoint::module_bytes(&self.nets.actor)?),
-            ("opt_actor", checkpoint::optimizer_bytes(&self.nets.opt_actor)?),
+            (
+                "opt_actor",
+                checkpoint::optimizer_bytes(&self.nets.opt_actor)?,
+            ),
             ("data", samples_to_bytes(&self.data)),
         ];
         if let Some(t) = &self.nets.td3 {
             owned.push(("critics", checkpoint::module_bytes(&t.critics)?));
             owned.push(("actor_target", checkpoint::module_bytes(&t.actor_target)?));
-            owned.push(("critics_target", checkpoint::module_bytes(&t.critics_target)?));
+            owned.push((
+                "critics_target",
+                checkpoint::module_bytes(&t.critics_target)?,
+            ));
             owned.push(("opt_critics", checkpoint::optimizer_bytes(&t.opt_critics)?));
             // In the RL stages the TD3 learner owns the actor and its optimizer.
             owned[0].1 = checkpoint::module_bytes(&t.actor)?;
@@ -788,7 +843,10 @@ impl<'a, 'e, 's> Runner<'a, 'e, 's> {
 
     /// The current actor (the TD3 learner's in the RL stages).
     fn actor(&self) -> &Actor {
-        self.nets.td3.as_ref().map_or(&self.nets.actor, |t| &t.actor)
+        self.nets
+            .td3
+            .as_ref()
+            .map_or(&self.nets.actor, |t| &t.actor)
     }
 
     /// Evaluate the current actor from the target SoC, log it and keep it if it is the best.
@@ -821,7 +879,11 @@ impl<'a, 'e, 's> Runner<'a, 'e, 's> {
             lambda_bc: lambda,
             wall_s: self.wall(),
         });
-        let improved = self.st.best.as_ref().is_none_or(|b| eval::better(&ep, &b.episode));
+        let improved = self
+            .st
+            .best
+            .as_ref()
+            .is_none_or(|b| eval::better(&ep, &b.episode));
         if improved {
             self.st.best = Some(Best {
                 episode: ep,
@@ -837,7 +899,10 @@ impl<'a, 'e, 's> Runner<'a, 'e, 's> {
         match &self.st.best {
             Some(b) => format!(
                 "best gap {:+.3}% final SoC {:.4}{}",
-                eval::gap_pct(b.episode.corrected_cost_cny, self.world.dp.corrected_cost_cny),
+                eval::gap_pct(
+                    b.episode.corrected_cost_cny,
+                    self.world.dp.corrected_cost_cny
+                ),
                 b.episode.final_soc_sc,
                 if b.episode.success { " ok" } else { "" }
             ),
@@ -847,7 +912,11 @@ impl<'a, 'e, 's> Runner<'a, 'e, 's> {
 
     /// The BC stage (also DRL-BC's first stage). Returns true to stop the session.
     fn bc_stage(&mut self) -> Result<bool> {
-        let b = self.cfg.bc.clone().context("BC stage without BC settings")?;
+        let b = self
+            .cfg
+            .bc
+            .clone()
+            .context("BC stage without BC settings")?;
         let total = b.total_updates();
         self.progress.set_stage("bc", total);
         if self.data.is_empty() {
@@ -862,7 +931,11 @@ impl<'a, 'e, 's> Runner<'a, 'e, 's> {
         }
         let chunk = 2_000;
         while self.st.round <= b.dagger_rounds {
-            let n_round = if self.st.round == 0 { b.updates_initial } else { b.updates_per_round };
+            let n_round = if self.st.round == 0 {
+                b.updates_initial
+            } else {
+                b.updates_per_round
+            };
             while self.st.round_t < n_round {
                 let n = chunk.min(n_round - self.st.round_t);
                 let actor = self.nets.actor.clone();
@@ -909,9 +982,14 @@ impl<'a, 'e, 's> Runner<'a, 'e, 's> {
         }
         // The best BC actor goes on (DRL-BC) or is shipped (BC).
         if let Some(bytes) = &self.best_actor {
-            self.nets.actor = checkpoint::load_module(self.nets.actor.clone(), bytes, "best_actor")?;
+            self.nets.actor =
+                checkpoint::load_module(self.nets.actor.clone(), bytes, "best_actor")?;
         }
-        self.st.stage = if self.cfg.rl.is_some() { Stage::Prefill } else { Stage::Done };
+        self.st.stage = if self.cfg.rl.is_some() {
+            Stage::Prefill
+        } else {
+            Stage::Done
+        };
         Ok(false)
     }
 
@@ -935,7 +1013,11 @@ impl<'a, 'e, 's> Runner<'a, 'e, 's> {
 
     /// The RL stages: environment episodes with updates. Returns true to stop the session.
     fn rl_stage(&mut self) -> Result<bool> {
-        let rl = self.cfg.rl.clone().context("RL stage without RL settings")?;
+        let rl = self
+            .cfg
+            .rl
+            .clone()
+            .context("RL stage without RL settings")?;
         let rcfg = rl.reward();
         if self.nets.td3.is_none() {
             let actor = self.nets.actor.clone();
@@ -1057,7 +1139,10 @@ impl<'a, 'e, 's> Runner<'a, 'e, 's> {
             .as_ref()
             .context("critic pre-training needs the shaping potential")?
             .scale_cny();
-        ensure!(!self.visits.is_empty(), "critic pre-training: no visited states (prefill_steps = 0?)");
+        ensure!(
+            !self.visits.is_empty(),
+            "critic pre-training: no visited states (prefill_steps = 0?)"
+        );
         let n = rl.td3.batch;
         while self.st.stage_t < total {
             let mut b = Batch::default();
@@ -1078,10 +1163,16 @@ impl<'a, 'e, 's> Runner<'a, 'e, 's> {
                 };
                 b.s.extend_from_slice(&s);
                 b.a.push(a as f32);
-                let v = self.potential.as_ref().map_or(q, |p| p.value_cny(k as usize, x));
+                let v = self
+                    .potential
+                    .as_ref()
+                    .map_or(q, |p| p.value_cny(k as usize, x));
                 y.push((-(q - v) / scale) as f32);
             }
-            ensure!(!y.is_empty(), "critic pre-training: the DP finds no sampled command feasible");
+            ensure!(
+                !y.is_empty(),
+                "critic pre-training: the DP finds no sampled command feasible"
+            );
             let m = y.len();
             let t = self.nets.td3.as_mut().context("TD3 learner missing")?;
             let yt = tensor2(y, m, 1, &self.pd);
@@ -1090,7 +1181,8 @@ impl<'a, 'e, 's> Runner<'a, 'e, 's> {
             self.st.critic_loss_n += 1;
             self.st.stage_t += 1;
             if self.st.stage_t % 100 == 0 {
-                self.progress.set_position(self.st.stage_t, &format!("critic loss {loss:.3e}"));
+                self.progress
+                    .set_position(self.st.stage_t, &format!("critic loss {loss:.3e}"));
             }
             if self.st.stage_t % 2_000 == 0 && self.maybe_save()? {
                 return Ok(true);
@@ -1100,7 +1192,11 @@ impl<'a, 'e, 's> Runner<'a, 'e, 's> {
             t.reset_targets();
         }
         self.st.stage_t = 0;
-        self.st.stage = if rl.critic_warmup_updates > 0 { Stage::Warmup } else { Stage::Td3 };
+        self.st.stage = if rl.critic_warmup_updates > 0 {
+            Stage::Warmup
+        } else {
+            Stage::Td3
+        };
         Ok(false)
     }
 
@@ -1116,7 +1212,13 @@ impl<'a, 'e, 's> Runner<'a, 'e, 's> {
             seed: self.cfg.seed,
             steps: best.step,
         };
-        let policy = export::policy(&actor, &self.scaling, self.env.normalisation(), self.rating, &prov)?;
+        let policy = export::policy(
+            &actor,
+            &self.scaling,
+            self.env.normalisation(),
+            self.rating,
+            &prov,
+        )?;
         let f32_ep = eval::episode(self.eval_env, &policy.net, self.soc_target, None);
         let mut q = Box::new(QuantActor::ZERO);
         q.quantise_from(&policy.net)
@@ -1189,4 +1291,3 @@ fn int_episode(env: &mut Env<'_>, q: &QuantActor, soc_sc0: f64) -> Episode {
 pub fn states_tensor(b: &Batch, device: &burn::tensor::Device) -> burn::tensor::Tensor<2> {
     tensor2(b.s.clone(), b.len(), N_IN, device)
 }
-

@@ -99,9 +99,9 @@ impl Target {
                     })
                 })
                 .collect(),
-            Sizes::Selected { store, progress } => {
-                Target::from_sweep(&crate::study::size_paper(&selected_options(store, *progress)?)?)
-            }
+            Sizes::Selected { store, progress } => Target::from_sweep(&crate::study::size_paper(
+                &selected_options(store, *progress)?,
+            )?),
         }
     }
 

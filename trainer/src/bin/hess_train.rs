@@ -86,14 +86,22 @@ struct Job {
     out: Outputs,
 }
 
-fn job(a: &Args, method: Method, vehicle: &str, cycle: Option<&str>, sc: Option<&str>) -> Result<Job> {
+fn job(
+    a: &Args,
+    method: Method,
+    vehicle: &str,
+    cycle: Option<&str>,
+    sc: Option<&str>,
+) -> Result<Job> {
     let sc = match sc {
         Some(s) => s.to_owned(),
         None => hess::paper::TABLE4
             .iter()
             .find(|t| t.0 == vehicle)
             .map(|t| t.1.to_owned())
-            .with_context(|| format!("--sc: vehicle `{vehicle}` has no paper size; give --sc NsXpY"))?,
+            .with_context(|| {
+                format!("--sc: vehicle `{vehicle}` has no paper size; give --sc NsXpY")
+            })?,
     };
     let inputs = ScenarioSpec {
         vehicle,
@@ -104,14 +112,33 @@ fn job(a: &Args, method: Method, vehicle: &str, cycle: Option<&str>, sc: Option<
     .load()?;
     let sc_cfg = inputs.require_sc("training")?;
     let cycle_spec = cycle.map_or_else(|| inputs.cycle.name.clone(), str::to_owned);
-    let mut cfg = TrainConfig::new(method, vehicle, &cycle_spec, &sc_cfg.to_string(), a.seed, a.steps);
+    let mut cfg = TrainConfig::new(
+        method,
+        vehicle,
+        &cycle_spec,
+        &sc_cfg.to_string(),
+        a.seed,
+        a.steps,
+    );
     if let Some(patch) = &a.set {
         let v: serde_json::Value = serde_json::from_str(patch).context("--set: not JSON")?;
         cfg = cfg.merged(&v)?;
     }
-    let out = Outputs::new(&a.out, method, &inputs.preset.name, &inputs.cycle.name, &sc_cfg.to_string());
+    let out = Outputs::new(
+        &a.out,
+        method,
+        &inputs.preset.name,
+        &inputs.cycle.name,
+        &sc_cfg.to_string(),
+    );
     Ok(Job {
-        label: format!("{} {} {} {}", method.name(), inputs.preset.name, inputs.cycle.name, sc_cfg),
+        label: format!(
+            "{} {} {} {}",
+            method.name(),
+            inputs.preset.name,
+            inputs.cycle.name,
+            sc_cfg
+        ),
         cfg,
         out,
     })
@@ -137,7 +164,13 @@ fn main() -> Result<()> {
         let (Some(vehicle), Some(method)) = (a.vehicle.as_deref(), a.method) else {
             bail!("--vehicle and --method are required (or --paper)");
         };
-        vec![job(&a, method, vehicle, a.cycle.as_deref(), a.sc.as_deref())?]
+        vec![job(
+            &a,
+            method,
+            vehicle,
+            a.cycle.as_deref(),
+            a.sc.as_deref(),
+        )?]
     };
     let opts = RunOptions {
         checkpoint_every_s: a.checkpoint_every,
@@ -189,7 +222,11 @@ fn main() -> Result<()> {
                 return Ok(());
             }
             Outcome::AlreadyDone(p) => {
-                println!("{}: {} is up to date (same configuration), skipped", j.label, p.display());
+                println!(
+                    "{}: {} is up to date (same configuration), skipped",
+                    j.label,
+                    p.display()
+                );
             }
         }
     }
