@@ -291,15 +291,15 @@ pub fn run_text(r: &RunReport) -> String {
     );
     let _ = writeln!(
         t,
-        "  solves: {:.2} s CPU (plan estimate {:.2} s), {:.2} s wall; around them {:.3} s writing + {:.3} s syncing = {:.2} % of the solves; run {:.2} s wall ({:.2} s setup) on {} thread(s), peak memory {:.0} MiB",
+        "  solves: {:.2} s CPU (plan estimate {:.2} s), {:.2} s wall; around them {:.3} s writing the unit files = {:.2} % of the solves; run {:.2} s wall ({:.2} s setup, {:.2} s final flush) on {} thread(s), peak memory {:.0} MiB",
         r.compute_cpu_s,
         r.estimated_cpu_s,
         r.compute_wall_s,
         r.store_wall_s,
-        r.sync_wall_s,
         r.unit_overhead_pct,
         r.wall_s,
         r.setup_s,
+        r.flush_wait_s,
         r.threads,
         r.peak_rss_mib
     );

@@ -19,13 +19,12 @@
 //! candidate files with the study's fingerprint and the unit id ([`Store::for_study`]).
 //!
 //! Durability: a candidate file is renamed into place complete (a reader, a kill or a concurrent
-//! run never sees half of one), but it is flushed to disk in batches ([`Store::sync`]: at most
-//! every [`SYNC_INTERVAL`] and at the end of a run) rather than one `fsync` per file, which costs
-//! more than the candidate's compute on a busy or networked file system. A machine crash may so
-//! lose or truncate the files of the last seconds; the next run finds them missing or damaged,
-//! reports them and computes them again.
-//! A run with other inputs is refused, naming the inputs the directory belongs to, and `--fresh`
-//! (which deletes results) is refused while any other run uses the directory.
+//! run never sees half of one), and flushed to disk ([`flush_file`]) by the sweep's background
+//! flusher thread rather than by the thread that computed it: an `fsync` costs milliseconds on
+//! a busy or networked file system, as much as a small candidate's compute, and the solver
+//! threads need not wait for it. A run ends only once every file it wrote is flushed; a machine
+//! crash may lose or truncate the files not yet flushed, which the next run finds missing or
+//! damaged, reports and computes again.
 
 use crate::config::Preset;
 use crate::cycle::Cycle;
@@ -56,9 +55,6 @@ pub const CANDIDATES_DIR: &str = "candidates";
 /// `--fresh` takes well under a second even for the paper's 700 candidates of one scenario).
 pub(crate) const SETUP_WAIT: Duration = Duration::from_secs(30);
 const SETUP_POLL: Duration = Duration::from_millis(20);
-
-/// The longest a finished candidate file stays unsynced while a run goes on (see the module doc).
-pub const SYNC_INTERVAL: Duration = Duration::from_secs(5);
 
 /// The directory name of one scenario (`sedan_cltc_p_2026`; `+` of an era name spelt `plus`).
 pub fn scenario_name(vehicle: &str, cycle: &str, era: &str) -> String {
@@ -248,8 +244,6 @@ pub struct Store {
     manifest: Manifest,
     /// The fingerprint of the study whose unit files this store writes and accepts.
     study: Option<String>,
-    /// Whether files were written since the last [`Store::sync`].
-    dirty: std::sync::atomic::AtomicBool,
     _lock: File,
 }
 
@@ -348,7 +342,6 @@ impl Store {
             scenario,
             manifest,
             study: None,
-            dirty: std::sync::atomic::AtomicBool::new(false),
             _lock: lock,
         };
         std::fs::create_dir_all(store.dir.join(CANDIDATES_DIR)).with_context(|| {
@@ -492,9 +485,10 @@ impl Store {
         (results, warnings)
     }
 
-    /// Write the file of one candidate (atomically: a reader sees the old file or the new one;
-    /// flushed to disk by the next [`Store::sync`], see the module doc).
-    pub fn save(&self, sc: ScConfig, result: &CandidateResult) -> Result<()> {
+    /// Write the file of one candidate (atomically: a reader sees the old file or the new one)
+    /// and return its path; it is on disk once [`flush_file`] has been called on it (see the
+    /// module doc).
+    pub fn save(&self, sc: ScConfig, result: &CandidateResult) -> Result<PathBuf> {
         let file = CandidateFileOut {
             scenario: &self.scenario,
             candidate: sc.to_string(),
@@ -506,19 +500,18 @@ impl Store {
         };
         let path = self.candidate_path(sc);
         write_renamed(&path, serde_json::to_string_pretty(&file)?.as_bytes())?;
-        self.dirty.store(true, std::sync::atomic::Ordering::Release);
-        Ok(())
+        Ok(path)
     }
+}
 
-    /// Flush the candidate files written since the last call to disk (one `syncfs` of the file
-    /// system, then the candidates directory).
-    pub fn sync(&self) -> Result<()> {
-        if !self.dirty.swap(false, std::sync::atomic::Ordering::AcqRel) {
-            return Ok(());
-        }
-        let dir = self.dir.join(CANDIDATES_DIR);
-        sync_files_under(&dir).with_context(|| format!("cannot sync {}", dir.display()))
+/// Flush a file written by [`Store::save`] to disk, and its directory (the rename).
+pub fn flush_file(path: &Path) -> Result<()> {
+    let sync = |p: &Path| File::open(p).and_then(|f| f.sync_all());
+    sync(path).with_context(|| format!("cannot flush {} to disk", path.display()))?;
+    if let Some(dir) = path.parent() {
+        sync(dir).with_context(|| format!("cannot flush the directory {}", dir.display()))?;
     }
+    Ok(())
 }
 
 /// Write `bytes` to a temporary file beside `path` and rename it over `path`, without `fsync`
@@ -541,27 +534,6 @@ fn write_renamed(path: &Path, bytes: &[u8]) -> Result<()> {
         anyhow::Error::new(error).context(format!("cannot write {}", path.display()))
     })?;
     Ok(())
-}
-
-/// Flush everything written under `dir`'s file system (`syncfs`), then `dir` itself.
-#[cfg(target_os = "linux")]
-fn sync_files_under(dir: &Path) -> std::io::Result<()> {
-    use std::os::fd::AsRawFd;
-    let d = File::open(dir)?;
-    // SAFETY: `d` is an open descriptor for the duration of the call.
-    if unsafe { libc::syncfs(d.as_raw_fd()) } != 0 {
-        return Err(std::io::Error::last_os_error());
-    }
-    d.sync_all()
-}
-
-/// Flush every file of `dir`, then `dir` itself.
-#[cfg(not(target_os = "linux"))]
-fn sync_files_under(dir: &Path) -> std::io::Result<()> {
-    for e in std::fs::read_dir(dir)? {
-        File::open(e?.path())?.sync_all()?;
-    }
-    File::open(dir)?.sync_all()
 }
 
 #[derive(Clone, Copy)]

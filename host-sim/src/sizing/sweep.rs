@@ -24,7 +24,6 @@ use serde::{Deserialize, Serialize};
 use std::path::Path;
 use std::path::PathBuf;
 use std::str::FromStr;
-use std::sync::atomic::{AtomicU64, Ordering};
 use std::time::Instant;
 
 /// The default selection rule (see [`Rule`]).
@@ -446,11 +445,11 @@ pub struct ComputeStats {
     /// [s].
     pub compute_cpu_s: f64,
     pub compute_wall_s: f64,
-    /// Σ of the wall time around the solves: the look for a file another run may have written
-    /// meanwhile, serialising and writing the result [s].
+    /// Σ of the wall time the solver threads spend around the solves: the look for a file
+    /// another run may have written meanwhile, serialising and writing the result [s].
     pub store_wall_s: f64,
-    /// Wall time of the periodic and the final syncs [s].
-    pub sync_wall_s: f64,
+    /// How long the run waited at its end for the flusher to get the last files to disk [s].
+    pub flush_wait_s: f64,
 }
 
 /// The time of one candidate in [`compute`].
@@ -459,7 +458,6 @@ struct UnitTime {
     cpu_s: f64,
     wall_s: f64,
     store_s: f64,
-    sync_s: f64,
 }
 
 /// The CPU time of the calling thread [s] (wall time where the system has no thread clock).
@@ -480,8 +478,9 @@ pub fn thread_cpu_s() -> f64 {
 }
 
 /// Compute every pending candidate of `jobs` in one parallel pool (rayon), each written to its
-/// store as it finishes; `refs[i]` is job i's battery-only reference. Stores are synced at most
-/// every [`store::SYNC_INTERVAL`] and once at the end.
+/// store as it finishes; `refs[i]` is job i's battery-only reference. A flusher thread gets each
+/// written file to disk ([`store::flush_file`]) while the pool goes on; the call returns once it
+/// has flushed them all.
 pub fn compute(jobs: &mut [Job], refs: &[Reference], progress: bool) -> Result<ComputeStats> {
     let work: Vec<(usize, usize, bool)> = jobs
         .iter()
@@ -501,68 +500,74 @@ pub fn compute(jobs: &mut [Job], refs: &[Reference], progress: bool) -> Result<C
     } else {
         indicatif::ProgressBar::hidden()
     };
-    let started = Instant::now();
-    let last_sync_ms = AtomicU64::new(0);
     let jobs_ref: &[Job] = jobs;
-    let sync_all = || -> Result<()> {
-        for j in jobs_ref {
-            j.store.sync()?;
-        }
-        Ok(())
-    };
-    // (job, candidate, result, computed here, its times)
-    let done: Vec<(usize, usize, CandidateResult, bool, UnitTime)> = work
-        .par_iter()
-        .map(|&(i, k, recheck)| -> Result<_> {
-            let j = &jobs_ref[i];
-            let sc = j.case.candidates[k];
-            let mut time = UnitTime::default();
-            let t0 = Instant::now();
-            // another run of the same inputs may have finished it meanwhile
-            if recheck {
-                if let Reuse::Valid(r) = j.store.load(sc) {
-                    bar.inc(1);
-                    time.store_s = t0.elapsed().as_secs_f64();
-                    return Ok((i, k, r, false, time));
+    let (to_flush, flush_queue) = std::sync::mpsc::channel::<PathBuf>();
+    let (done, flush_wait_s) = std::thread::scope(|scope| -> Result<_> {
+        let flusher = scope.spawn(move || -> Result<()> {
+            // keep flushing after a failure (the others still deserve it); report the first
+            let mut first = Ok(());
+            for path in flush_queue {
+                if let Err(e) = store::flush_file(&path) {
+                    if first.is_ok() {
+                        first = Err(e);
+                    }
                 }
             }
-            let (c0, t1) = (thread_cpu_s(), Instant::now());
-            time.store_s = (t1 - t0).as_secs_f64();
-            let r = evaluate_candidate(
-                &j.case.preset,
-                &j.case.cycle,
-                sc,
-                j.case.era.as_deref(),
-                &refs[i],
-            )
-            .with_context(|| format!("{} {sc}", j.case.label))?;
-            time.cpu_s = thread_cpu_s() - c0;
-            let t2 = Instant::now();
-            time.wall_s = (t2 - t1).as_secs_f64();
-            j.store.save(sc, &r)?;
-            let t3 = Instant::now();
-            time.store_s += (t3 - t2).as_secs_f64();
-            let now_ms = started.elapsed().as_millis() as u64;
-            let last = last_sync_ms.load(Ordering::Relaxed);
-            if now_ms.saturating_sub(last) >= store::SYNC_INTERVAL.as_millis() as u64
-                && last_sync_ms
-                    .compare_exchange(last, now_ms, Ordering::Relaxed, Ordering::Relaxed)
-                    .is_ok()
-            {
-                sync_all()?;
-                time.sync_s = t3.elapsed().as_secs_f64();
-            }
-            bar.set_message(format!("{} {sc}", j.case.label));
-            bar.inc(1);
-            Ok((i, k, r, true, time))
-        })
-        .collect::<Result<_>>()?;
-    let t_sync = Instant::now();
-    sync_all()?;
+            first
+        });
+        // (job, candidate, result, computed here, its times)
+        let done: Result<Vec<(usize, usize, CandidateResult, bool, UnitTime)>> = work
+            .par_iter()
+            .map(|&(i, k, recheck)| -> Result<_> {
+                let j = &jobs_ref[i];
+                let sc = j.case.candidates[k];
+                let mut time = UnitTime::default();
+                let t0 = Instant::now();
+                // another run of the same inputs may have finished it meanwhile
+                if recheck {
+                    if let Reuse::Valid(r) = j.store.load(sc) {
+                        bar.inc(1);
+                        time.store_s = t0.elapsed().as_secs_f64();
+                        return Ok((i, k, r, false, time));
+                    }
+                }
+                let (c0, t1) = (thread_cpu_s(), Instant::now());
+                time.store_s = (t1 - t0).as_secs_f64();
+                let r = evaluate_candidate(
+                    &j.case.preset,
+                    &j.case.cycle,
+                    sc,
+                    j.case.era.as_deref(),
+                    &refs[i],
+                )
+                .with_context(|| format!("{} {sc}", j.case.label))?;
+                time.cpu_s = thread_cpu_s() - c0;
+                let t2 = Instant::now();
+                time.wall_s = (t2 - t1).as_secs_f64();
+                let path = j.store.save(sc, &r)?;
+                // the flusher only ends after the pool, so the queue is open
+                let _ = to_flush.send(path);
+                time.store_s += t2.elapsed().as_secs_f64();
+                bar.set_message(format!("{} {sc}", j.case.label));
+                bar.inc(1);
+                Ok((i, k, r, true, time))
+            })
+            .collect();
+        drop(to_flush);
+        let t = Instant::now();
+        let flushed = flusher
+            .join()
+            .map_err(|_| anyhow!("the flusher thread panicked"))?;
+        let wait = t.elapsed().as_secs_f64();
+        // a failed solve first, then a failed flush
+        let done = done?;
+        flushed?;
+        Ok((done, wait))
+    })?;
     bar.finish_and_clear();
     let mut stats = ComputeStats {
         computed: vec![0; jobs.len()],
-        sync_wall_s: t_sync.elapsed().as_secs_f64(),
+        flush_wait_s,
         ..ComputeStats::default()
     };
     for (i, k, r, here, t) in done {
@@ -571,7 +576,6 @@ pub fn compute(jobs: &mut [Job], refs: &[Reference], progress: bool) -> Result<C
         stats.compute_cpu_s += t.cpu_s;
         stats.compute_wall_s += t.wall_s;
         stats.store_wall_s += t.store_s;
-        stats.sync_wall_s += t.sync_s;
     }
     Ok(stats)
 }

@@ -29,6 +29,21 @@ pub use shard::Shard;
 
 use crate::sizing::sweep::{self, ScenarioResult, SizeOptions};
 use anyhow::Result;
+use std::path::Path;
+
+/// The whole study into `out` (every unit not yet there), then its merge: what an unsharded
+/// `hess study run` does before writing the report, for callers that want the results (a
+/// sensitivity, a feasibility table).
+pub fn run_whole(plan: &Plan, out: &Path, progress: bool) -> Result<(RunReport, StudyResult)> {
+    let report = run::run(
+        plan,
+        out,
+        Shard::ALL,
+        "the whole study (library call)",
+        progress,
+    )?;
+    Ok((report, merge(out, None)?))
+}
 
 /// The paper's six-scenario sizing sweep (`studies/paper-sizing.toml`, embedded): what
 /// `hess size --paper` and `hess reproduce` run.

@@ -212,14 +212,15 @@ pub struct RunReport {
     /// Their measured solve time: thread CPU time, and wall time [s].
     pub compute_cpu_s: f64,
     pub compute_wall_s: f64,
-    /// Wall time spent around the solves [s]: writing the unit files (and looking for one
-    /// another shard may have written meanwhile), and syncing them to disk.
+    /// Wall time the solver threads spent around the solves [s]: writing the unit files (and
+    /// looking for one another shard may have written meanwhile).
     pub store_wall_s: f64,
-    pub sync_wall_s: f64,
-    /// (store + sync) / solve wall time [%]: what the engine adds to each unit.
+    /// `store_wall_s` / solve wall time [%]: what the engine adds to each unit.
     pub unit_overhead_pct: f64,
+    /// The wait at the end for the last files to reach the disk [s] (once per run).
+    pub flush_wait_s: f64,
     /// From the start of the run (study loaded) to its end [s]; `setup_s` of it before the first
-    /// solve (study directory, stores, scans, references).
+    /// solve (study directory, stores, scans, references) and `flush_wait_s` after the last.
     pub wall_s: f64,
     pub setup_s: f64,
     pub threads: usize,
@@ -300,12 +301,12 @@ pub fn run(
         compute_cpu_s: stats.compute_cpu_s,
         compute_wall_s: stats.compute_wall_s,
         store_wall_s: stats.store_wall_s,
-        sync_wall_s: stats.sync_wall_s,
         unit_overhead_pct: if stats.compute_wall_s > 0.0 {
-            100.0 * (stats.store_wall_s + stats.sync_wall_s) / stats.compute_wall_s
+            100.0 * stats.store_wall_s / stats.compute_wall_s
         } else {
             0.0
         },
+        flush_wait_s: stats.flush_wait_s,
         wall_s: start.elapsed().as_secs_f64(),
         setup_s,
         threads: rayon::current_num_threads(),
