@@ -452,6 +452,9 @@ pub struct ComputeStats {
     pub flush_wait_s: f64,
 }
 
+/// One candidate done in [`compute`]: (job, candidate, result, computed by this run, times).
+type Done = (usize, usize, CandidateResult, bool, UnitTime);
+
 /// The time of one candidate in [`compute`].
 #[derive(Default)]
 struct UnitTime {
@@ -515,8 +518,7 @@ pub fn compute(jobs: &mut [Job], refs: &[Reference], progress: bool) -> Result<C
             }
             first
         });
-        // (job, candidate, result, computed here, its times)
-        let done: Result<Vec<(usize, usize, CandidateResult, bool, UnitTime)>> = work
+        let done: Result<Vec<Done>> = work
             .par_iter()
             .map(|&(i, k, recheck)| -> Result<_> {
                 let j = &jobs_ref[i];
