@@ -198,7 +198,8 @@ fn strategies(out: &Path, policies_dir: &Path) -> Result<StrategyFiles> {
             policies::markdown(&unseen),
         ));
     }
-    // comparison rows: battery-only, DP, Rule, MPC (tables::strategy_runs)
+    // comparison rows: battery-only, DP, Rule, MPC (tables::strategy_runs), then the shipped
+    // policies' rows (in the tables, not in Figs. 10 and 11)
     const LABELS: [&str; 4] = ["battery-only", "DP", "Rule", "MPC"];
     let label = |i: usize| LABELS[i];
     fn labelled(c: &crate::ems::compare::Comparison, i: usize) -> figures::Labelled<'_> {
@@ -226,6 +227,7 @@ fn strategies(out: &Path, policies_dir: &Path) -> Result<StrategyFiles> {
             title,
             c.rows
                 .iter()
+                .take(LABELS.len())
                 .enumerate()
                 .map(|(i, row)| figures::CostBar {
                     label: label(i).into(),
