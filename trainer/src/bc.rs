@@ -130,7 +130,7 @@ pub fn fit(
         let (s, y, w) = batch(data, &idx, device);
         let l = loss(actor.forward(s), y, w);
         // Reading the loss syncs the device; do it only every 64th step (and the last).
-        if (t0 + t) % 64 == 0 || t + 1 == updates {
+        if (t0 + t).is_multiple_of(64) || t + 1 == updates {
             acc += f64::from(l.clone().into_scalar::<f32>());
             n_acc += 1;
         }

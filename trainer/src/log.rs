@@ -67,6 +67,9 @@ fn range(v: impl Iterator<Item = f64>) -> (f64, f64) {
     (lo - pad, hi + pad)
 }
 
+/// One panel of the log plot: title, y label, the curves and their legends.
+type Panel<'a> = (&'a str, &'a str, Vec<Vec<(f64, f64)>>, Vec<&'a str>);
+
 /// Three panels over the updates: corrected episode cost (and raw), final SoC_sc, critic loss.
 pub fn svg(title: &str, rows: &[LogRow]) -> Result<String> {
     let mut out = String::new();
@@ -76,7 +79,7 @@ pub fn svg(title: &str, rows: &[LogRow]) -> Result<String> {
         let root = root.titled(title, ("sans-serif", 20)).map_err(pe)?;
         let panels = root.split_evenly((3, 1));
         let x1 = rows.iter().map(|r| r.step as f64).fold(1.0, f64::max);
-        let series: [(&str, &str, Vec<Vec<(f64, f64)>>, Vec<&str>); 3] = [
+        let series: [Panel; 3] = [
             (
                 "episode cost from SoC_sc 0.75",
                 "cost [CNY]",

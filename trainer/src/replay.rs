@@ -206,9 +206,9 @@ mod tests {
             a: 0.01 * x,
             r: -x,
             s2: [x + 1.0, 0.5, 0.75, 0.2],
-            done: i % 7 == 0,
-            label: if i % 3 == 0 { f32::NAN } else { 0.2 },
-            label_w: if i % 3 == 0 { 0.0 } else { 1.5 },
+            done: i.is_multiple_of(7),
+            label: if i.is_multiple_of(3) { f32::NAN } else { 0.2 },
+            label_w: if i.is_multiple_of(3) { 0.0 } else { 1.5 },
         }
     }
 
@@ -240,8 +240,8 @@ mod tests {
         for i in 0..64 {
             let id = b1.s[i * N_IN] as usize;
             assert_eq!(b1.r[i], -(id as f32));
-            assert_eq!(b1.not_done[i], if id % 7 == 0 { 0.0 } else { 1.0 });
-            if id % 3 == 0 {
+            assert_eq!(b1.not_done[i], if id.is_multiple_of(7) { 0.0 } else { 1.0 });
+            if id.is_multiple_of(3) {
                 assert_eq!((b1.label[i], b1.label_w[i]), (0.0, 0.0));
             } else {
                 assert_eq!((b1.label[i], b1.label_w[i]), (0.2, 1.5));

@@ -197,7 +197,7 @@ impl Td3 {
             actor_q: f64::NAN,
             actor_bc: f64::NAN,
         };
-        if self.updates % self.cfg.policy_delay == 0 {
+        if self.updates.is_multiple_of(self.cfg.policy_delay) {
             if train_actor {
                 let (q, bc) = self.actor_step(b, lambda_bc);
                 st.actor_q = q;

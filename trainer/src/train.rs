@@ -637,7 +637,7 @@ fn samples_to_bytes(d: &[Sample]) -> Vec<u8> {
 
 fn samples_from_bytes(b: &[u8]) -> Result<Vec<Sample>> {
     ensure!(
-        b.len() % 24 == 0,
+        b.len().is_multiple_of(24),
         "checkpoint section `data`: {} bytes is no whole number of samples",
         b.len()
     );
@@ -668,7 +668,7 @@ fn visits_to_bytes(v: &[(u32, f64, [f32; N_IN])]) -> Vec<u8> {
 
 fn visits_from_bytes(b: &[u8]) -> Result<Vec<(u32, f64, [f32; N_IN])>> {
     ensure!(
-        b.len() % 28 == 0,
+        b.len().is_multiple_of(28),
         "checkpoint section `visits`: {} bytes is no whole number of visits",
         b.len()
     );
@@ -1080,11 +1080,12 @@ impl<'a, 'e, 's> Runner<'a, 'e, 's> {
                     self.update(&rl)?;
                 }
                 self.st.stage_t += 1;
-                if self.st.stage != Stage::Prefill && self.st.stage_t % rl.eval_every == 0 {
+                if self.st.stage != Stage::Prefill && self.st.stage_t.is_multiple_of(rl.eval_every)
+                {
                     let step_no = self.st.td3_updates;
                     self.evaluate(step_no)?;
                 }
-                if self.st.stage_t % 100 == 0 {
+                if self.st.stage_t.is_multiple_of(100) {
                     self.progress.set_position(self.st.stage_t, &self.msg());
                 }
                 if step.done || self.st.stage_t >= total {
@@ -1180,11 +1181,11 @@ impl<'a, 'e, 's> Runner<'a, 'e, 's> {
             self.st.critic_loss_acc += loss;
             self.st.critic_loss_n += 1;
             self.st.stage_t += 1;
-            if self.st.stage_t % 100 == 0 {
+            if self.st.stage_t.is_multiple_of(100) {
                 self.progress
                     .set_position(self.st.stage_t, &format!("critic loss {loss:.3e}"));
             }
-            if self.st.stage_t % 2_000 == 0 && self.maybe_save()? {
+            if self.st.stage_t.is_multiple_of(2_000) && self.maybe_save()? {
                 return Ok(true);
             }
         }
