@@ -80,13 +80,14 @@ mod tests {
 
     #[test]
     fn scales_each_component() {
+        // Dyadic values, so that f32 arithmetic is exact and the expected values are too.
         let sc = InputScaling {
             mean: [1.0, 0.5, 0.75, 0.5],
-            std: [2.0, 0.01, 0.1, 0.25],
+            std: [2.0, 0.0078125, 0.125, 0.25],
         };
         assert_eq!(
-            sc.apply(&[3.0, 0.51, 0.85, 0.0]),
-            [1.0, 1.0000035, 1.0000002, -2.0]
+            sc.apply(&[3.0, 0.5078125, 0.875, 0.0]),
+            [1.0, 1.0, 1.0, -2.0]
         );
         assert_eq!(
             InputScaling::IDENTITY.apply(&[3.0, 0.5, 0.7, 0.1]),
