@@ -20,9 +20,11 @@
 //! | [`feasibility`] | the §12 scores per scenario and era, payback, break-even, verdicts |
 //! | [`study`] | study files, deterministic shards (Slurm arrays), the byte-identical merge |
 //! | [`report`] | every text/Markdown renderer and figure, `hess reproduce` |
+//! | [`api`] | the commands as library calls (checks + the `--json` value), for the CLI and Python |
 //!
 //! See `docs/ARCHITECTURE.md` for how the pieces fit, and why the package is `host-sim` while
 //! this library and the binary are `hess`.
+pub mod api;
 pub mod config;
 pub mod cycle;
 pub mod dp;

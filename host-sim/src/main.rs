@@ -608,15 +608,7 @@ fn weights(cmd: WeightsCmd) -> Result<()> {
 
 fn simulate(a: SimulateArgs) -> Result<()> {
     let inputs = a.scenario.spec(None).load()?;
-    inputs.check_soc_sc0(a.soc.soc_sc0).context("--soc-sc0")?;
-    let spec: hess::ems::StrategySpec = a
-        .strategy
-        .parse()
-        .map_err(|e: String| anyhow!("--strategy {}: {e}", a.strategy))?;
-    let scen = inputs.scenario()?;
-    // also refuses an SC strategy without --sc
-    let mut strategy = spec.build(&scen, a.soc.soc_sc0)?;
-    let r = scen.run(strategy.as_mut(), a.soc.soc_sc0, a.output.out.is_some());
+    let r = hess::api::simulate(&inputs, &a.strategy, a.soc.soc_sc0, a.output.out.is_some())?;
     write_trace(a.output.out.as_deref(), &r)?;
     emit_either(&a.output.json, &r.summary, text::run_text)
 }
@@ -645,23 +637,15 @@ fn sil(a: SilArgs) -> Result<()> {
 
 fn dp(a: DpArgs) -> Result<()> {
     let inputs: ScenarioInputs = a.scenario.spec(None).load()?;
-    inputs.check_soc_sc0(a.soc0).context("--soc0")?;
-    let (r, run) = hess::dp::run_dp(
-        &inputs.preset,
-        &inputs.cycle,
-        inputs.require_sc("hess dp")?,
-        a.soc0,
-        Some(&inputs.era.name),
-        a.output.out.is_some(),
-    )?;
+    let (r, run) = hess::api::dp(&inputs, a.soc0, a.output.out.is_some())?;
     write_trace(a.output.out.as_deref(), &run)?;
     emit_either(&a.output.json, &r, text::dp_text)
 }
 
 fn compare(a: CompareArgs) -> Result<()> {
-    let specs = hess::ems::parse_list(&a.strategies).map_err(|e| anyhow!("--strategies: {e}"))?;
+    let specs = hess::api::parse_strategies(&a.strategies)?;
     let inputs = a.scenario.spec(Some(a.soc0)).load()?;
-    let c = hess::ems::compare::compare(&inputs, &specs, a.soc0, a.out.is_some())?;
+    let c = hess::api::compare(&inputs, &specs, a.soc0, a.out.is_some())?;
     if let Some(dir) = &a.out {
         write_atomic(
             &dir.join("compare.json"),
@@ -738,11 +722,21 @@ fn size(a: SizeArgs) -> Result<()> {
             }
             hess::study::size_paper(&opts)?
         }
-        (false, Some(v)) => vec![hess::sizing::sweep::run_vehicle(
-            &v,
-            a.cycle.cycle.as_deref(),
-            &opts,
-        )?],
+        (false, Some(v)) => {
+            // the one entry point validates the vehicle, the cycle and the era
+            let inputs = ScenarioSpec {
+                vehicle: &v,
+                cycle: a.cycle.cycle.as_deref(),
+                era: opts.era.as_deref(),
+                ..Default::default()
+            }
+            .load()?;
+            vec![hess::api::size(
+                inputs,
+                &opts,
+                &hess::sizing::sweep::Hook::default(),
+            )?]
+        }
         (false, None) => bail!("give --vehicle V or --paper"),
     };
     emit_either(&a.json, &r, |r| text::size_text(r))
@@ -838,7 +832,7 @@ fn sensitivity(a: SensitivityArgs) -> Result<()> {
 }
 
 fn feasibility(a: FeasibilityArgs) -> Result<()> {
-    use hess::feasibility::{self as feas, EmsChoice, Sizes, Target};
+    use hess::feasibility::{self as feas, Sizes, Target};
     let sizes = match a.sizes {
         SizesArg::Paper => Sizes::Paper,
         SizesArg::Selected => Sizes::Selected {
@@ -846,31 +840,31 @@ fn feasibility(a: FeasibilityArgs) -> Result<()> {
             progress: !a.json.json,
         },
     };
-    let ems = match &a.ems {
-        Some(s) => EmsChoice::parse(s)?,
-        None => EmsChoice::Shipped(a.policies.clone()),
-    };
-    let targets = match (a.target.paper, &a.target.vehicle) {
-        (true, _) => {
-            if a.cycle.cycle.is_some() || a.sc.is_some() {
-                bail!("--cycle and --sc cannot be used with --paper (each scenario has its own cycle and size)");
-            }
-            Target::paper_all(&sizes)?
-        }
-        (false, Some(v)) => vec![Target::single(
-            v,
-            a.cycle.cycle.as_deref(),
-            a.sc.as_deref(),
-            &sizes,
-        )?],
-        (false, None) => bail!("give --vehicle V or --paper"),
-    };
+    let ems = hess::api::ems_choice(a.ems.as_deref(), &a.policies)?;
     let opts = feas::Options {
         era: Some(a.era.clone()),
         ems,
         breakeven: true,
     };
-    let rep = feas::analyse(&targets, &opts)?;
+    let rep = match (a.target.paper, &a.target.vehicle) {
+        (true, _) => {
+            if a.cycle.cycle.is_some() || a.sc.is_some() {
+                bail!("--cycle and --sc cannot be used with --paper (each scenario has its own cycle and size)");
+            }
+            feas::analyse(&Target::paper_all(&sizes)?, &opts)?
+        }
+        (false, Some(v)) => {
+            let inputs = ScenarioSpec {
+                vehicle: v,
+                cycle: a.cycle.cycle.as_deref(),
+                sc: a.sc.as_deref(),
+                ..Default::default()
+            }
+            .load()?;
+            hess::api::feasibility(inputs, &sizes, &opts, &hess::sizing::sweep::Hook::default())?
+        }
+        (false, None) => bail!("give --vehicle V or --paper"),
+    };
     let mut text = String::new();
     if let Some(dir) = &a.out {
         for f in hess::report::feasibility::write(&rep, dir)? {
@@ -917,21 +911,15 @@ fn study(cmd: StudyCmd) -> Result<()> {
             quiet,
             json,
         } => {
-            let plan = load(&file)?;
-            let flag = shard
-                .map(|s| s.parse::<study::Shard>())
-                .transpose()
-                .context("--shard")?;
-            let (shard, source) = study::shard::resolve(flag, shards, &|k| std::env::var(k).ok())?;
-            let mut r = study::run::run(&plan, &out, shard, &source, !quiet)?;
-            if shard == study::Shard::ALL {
-                let report = out.join(study::run::REPORT_DIR);
-                let files = hess::report::study::write(&study::merge(&out, None)?, &report)?;
-                r.report_files = files
-                    .iter()
-                    .map(|f| report.join(f).display().to_string())
-                    .collect();
-            }
+            let r = hess::api::study_run(
+                &file,
+                &out,
+                shard.as_deref(),
+                shards,
+                &|k| std::env::var(k).ok(),
+                !quiet,
+                &hess::sizing::sweep::Hook::default(),
+            )?;
             emit_either(&json, &r, hess::report::study::run_text)
         }
         StudyCmd::Merge {
@@ -940,25 +928,7 @@ fn study(cmd: StudyCmd) -> Result<()> {
             shards,
             json,
         } => {
-            let merged = study::merge(&dir, shards)?;
-            let report = out.unwrap_or_else(|| dir.join(study::run::REPORT_DIR));
-            let files: Vec<String> = hess::report::study::write(&merged, &report)?
-                .iter()
-                .map(|f| report.join(f).display().to_string())
-                .collect();
-            #[derive(serde::Serialize)]
-            struct Out {
-                study: String,
-                fingerprint: String,
-                units: usize,
-                files: Vec<String>,
-            }
-            let o = Out {
-                study: merged.manifest.study.clone(),
-                fingerprint: merged.manifest.fingerprint.clone(),
-                units: merged.manifest.units,
-                files,
-            };
+            let o = hess::api::study_merge(&dir, out.as_deref(), shards)?;
             emit_either(&json, &o, |o| {
                 let mut t = format!(
                     "study {}: all {} units present, fingerprint {}\n",

@@ -390,7 +390,7 @@ fn preset_keys_and_defaults_in_model_md_exist() {
 
 /// The layer table of docs/ARCHITECTURE.md: each top-level module of the library and the
 /// modules it may use (`io` is usable everywhere).
-const LAYERS: [(&str, &[&str]); 13] = [
+const LAYERS: [(&str, &[&str]); 14] = [
     ("io", &[]),
     ("config", &["io"]),
     ("cycle", &["io"]),
@@ -445,6 +445,24 @@ const LAYERS: [(&str, &[&str]); 13] = [
             "sizing",
             "feasibility",
             "study",
+        ],
+    ),
+    (
+        "api",
+        &[
+            "io",
+            "config",
+            "cycle",
+            "paper",
+            "vehicle",
+            "plant",
+            "sim",
+            "dp",
+            "ems",
+            "sizing",
+            "feasibility",
+            "study",
+            "report",
         ],
     ),
 ];

@@ -139,6 +139,53 @@ impl Preset {
         Preset::from_toml_str(name_or_path, &text)
     }
 
+    /// [`Preset::load`] with `overrides` (tables of preset keys, as in a file) deep-merged over
+    /// the named preset's own keys before validation, so an override is checked and reported
+    /// exactly as the same key in a file would be. A built-in name becomes `base = "<name>"`
+    /// (named `<name>-custom` unless the overrides give a `name`); the Python API's
+    /// `Vehicle.preset(name, vehicle={...})` is this call.
+    pub fn load_with_overrides(
+        name_or_path: &str,
+        overrides: &toml::Table,
+    ) -> Result<Preset, PresetError> {
+        if overrides.is_empty() {
+            return Preset::load(name_or_path);
+        }
+        let (label, mut user) = if builtin_text(name_or_path).is_some() {
+            let mut t = toml::Table::new();
+            t.insert("base".into(), name_or_path.into());
+            if !overrides.contains_key("name") {
+                t.insert("name".into(), format!("{name_or_path}-custom").into());
+            }
+            (
+                format!("built-in preset `{name_or_path}` with overrides"),
+                t,
+            )
+        } else {
+            // the same checks as `load` for what is not a built-in name
+            let looks_like_path = name_or_path.ends_with(".toml") || name_or_path.contains('/');
+            if !looks_like_path && !Path::new(name_or_path).exists() {
+                return Err(PresetError::UnknownName(name_or_path.to_string()));
+            }
+            let text = crate::io::read_capped_text(
+                Path::new(name_or_path),
+                MAX_FILE_BYTES,
+                "preset file",
+            )?;
+            let t: toml::Table = toml::from_str(&text).map_err(|e| PresetError::Syntax {
+                file: name_or_path.to_string(),
+                message: e.to_string().trim_end().to_string(),
+            })?;
+            (name_or_path.to_string(), t)
+        };
+        merge::merge_tables(&mut user, overrides.clone());
+        let text = toml::to_string(&user).map_err(|e| PresetError::Syntax {
+            file: label.clone(),
+            message: e.to_string(),
+        })?;
+        Preset::from_toml_str(&label, &text)
+    }
+
     /// Parse a vehicle file's text (named `label` in errors), merge it (common → base → file),
     /// validate; every problem is reported in one error.
     pub fn from_toml_str(label: &str, text: &str) -> Result<Preset, PresetError> {

@@ -439,6 +439,58 @@ impl Cycle {
         Ok(c)
     }
 
+    /// A cycle from 1 Hz arrays (row k at t = k s), validated exactly as a CSV file is: the
+    /// arrays are written as the CSV text [`Cycle::from_csv_str`] reads (shortest round-trip
+    /// numbers, so the values are the same bits), hence the same checks and messages, with
+    /// `label:line` where line = row + 2. `grade_pct` None: flat; `payload_kg` None, or a NaN
+    /// element: the vehicle's default load for that step (an empty CSV cell).
+    pub fn from_arrays(
+        name: &str,
+        speed_kmh: &[f64],
+        grade_pct: Option<&[f64]>,
+        payload_kg: Option<&[f64]>,
+    ) -> Result<Cycle, CycleError> {
+        use std::fmt::Write;
+        let n = speed_kmh.len();
+        for (column, len) in [
+            ("grade_pct", grade_pct.map(<[f64]>::len)),
+            ("payload_kg", payload_kg.map(<[f64]>::len)),
+        ] {
+            if let Some(len) = len.filter(|&l| l != n) {
+                return Err(CycleError::Syntax {
+                    label: name.to_string(),
+                    line: 1,
+                    message: format!("{column} has {len} values, speed_kmh has {n}"),
+                });
+            }
+        }
+        let mut text = String::with_capacity(24 * n + 40);
+        text.push_str("time_s,speed_kmh");
+        if grade_pct.is_some() {
+            text.push_str(",grade_pct");
+        }
+        if payload_kg.is_some() {
+            text.push_str(",payload_kg");
+        }
+        text.push('\n');
+        for (k, v) in speed_kmh.iter().enumerate() {
+            let _ = write!(text, "{k},{v}");
+            if let Some(g) = grade_pct {
+                let _ = write!(text, ",{}", g[k]);
+            }
+            if let Some(p) = payload_kg {
+                text.push(',');
+                if !p[k].is_nan() {
+                    let _ = write!(text, "{}", p[k]);
+                }
+            }
+            text.push('\n');
+        }
+        let mut c = Cycle::from_csv_str(name, &text, CycleSource::Generated)?;
+        c.name = name.to_string();
+        Ok(c)
+    }
+
     /// Parses and validates cycle CSV text (MODEL.md §1). `label` names the text in errors
     /// (normally the file path). Header columns may come in any order; `time_s` and `speed_kmh`
     /// are required, `grade_pct` and `payload_kg` optional, anything else is an error. An empty

@@ -237,6 +237,12 @@ pub struct DpReport {
     pub kernel: String,
 }
 
+/// The DP found no trajectory into the terminal set (a typed error, so callers such as the
+/// Python API can tell an infeasible scenario from bad input; the message is the CLI's).
+#[derive(Debug, thiserror::Error)]
+#[error("{0}")]
+pub struct NoFeasibleTrajectory(pub String);
+
 /// `hess dp`: solve, re-simulate, compare with the battery-only vehicle. An error if the DP's
 /// model has no feasible trajectory; a report with `dp_feasible = false` (and the summary
 /// flagged) if SoC_bat leaves its window.
@@ -257,7 +263,7 @@ pub fn run_dp(
         } else {
             String::new()
         };
-        bail!("no feasible DP trajectory for {sc} on {} from SoC_sc {soc0}: the terminal set |SoC_sc,N − {}| ≤ {} cannot be reached without breaking a limit{why}", cycle.name, preset.dp.soc_final, preset.dp.soc_final_tol);
+        return Err(NoFeasibleTrajectory(format!("no feasible DP trajectory for {sc} on {} from SoC_sc {soc0}: the terminal set |SoC_sc,N − {}| ≤ {} cannot be reached without breaking a limit{why}", cycle.name, preset.dp.soc_final, preset.dp.soc_final_tol)).into());
     }
     let base = battery_only_reference(preset, cycle, era)?;
     let mut s = t.run.summary.clone();

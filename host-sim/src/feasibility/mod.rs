@@ -33,7 +33,7 @@ use crate::paper;
 use crate::plant::cost::sc_initial_cost_cny;
 use crate::plant::supercap::{ScConfig, ScPack};
 use crate::sim::cycle_report::cycle_report;
-use crate::sim::scenario::{resolve_era, Scenario, ScenarioSpec};
+use crate::sim::scenario::{resolve_era, Scenario, ScenarioInputs, ScenarioSpec};
 use crate::sim::simulate::RunSummary;
 use crate::sim::strategy::BatteryOnly;
 use crate::sizing::pack_physicals;
@@ -113,7 +113,6 @@ impl Target {
         sc: Option<&str>,
         sizes: &Sizes,
     ) -> Result<Target> {
-        let cycle_arg = cycle;
         let inputs = ScenarioSpec {
             vehicle,
             cycle,
@@ -121,7 +120,17 @@ impl Target {
             ..Default::default()
         }
         .load()?;
-        let (preset, cycle) = (inputs.preset, inputs.cycle);
+        Target::from_inputs(inputs, sizes, &sweep::Hook::default())
+    }
+
+    /// [`Target::single`] on loaded inputs (the Python API's objects); `hook` hears the sweep
+    /// of [`Sizes::Selected`].
+    pub fn from_inputs(
+        inputs: ScenarioInputs,
+        sizes: &Sizes,
+        hook: &sweep::Hook,
+    ) -> Result<Target> {
+        let (preset, cycle) = (inputs.preset.clone(), inputs.cycle.clone());
         let paper = paper_index(&preset.name, &cycle.name);
         let (sc, source) = match (inputs.sc, sizes) {
             (Some(_), Sizes::Selected { .. }) => {
@@ -142,8 +151,7 @@ impl Target {
             }
             (None, Sizes::Selected { store, progress }) => {
                 // the loaded preset and cycle, not their names: a user file has no built-in name
-                let r =
-                    sweep::run_vehicle(vehicle, cycle_arg, &selected_options(store, *progress)?)?;
+                let r = sweep::run_inputs(inputs, &selected_options(store, *progress)?, hook)?;
                 let sc = r.selected.as_ref().ok_or_else(|| {
                     anyhow!(
                         "{}: the sweep found no feasible SC size to evaluate",

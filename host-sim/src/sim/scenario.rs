@@ -51,18 +51,31 @@ impl ScenarioSpec<'_> {
     pub fn load(&self) -> Result<ScenarioInputs> {
         let preset = Preset::load(self.vehicle)?;
         let cycle = Cycle::load(self.cycle.unwrap_or(&preset.default_cycle))?;
-        let sc = self
-            .sc
+        ScenarioInputs::new(preset, cycle, self.sc, self.era, self.soc_sc0)
+    }
+}
+
+impl ScenarioInputs {
+    /// The checks of [`ScenarioSpec::load`] on a preset and cycle already loaded (the Python
+    /// API's `Vehicle` and `Cycle` objects): SC size parsed, era resolved, `soc_sc0` checked.
+    pub fn new(
+        preset: Preset,
+        cycle: Cycle,
+        sc: Option<&str>,
+        era: Option<&str>,
+        soc_sc0: Option<f64>,
+    ) -> Result<ScenarioInputs> {
+        let sc = sc
             .map(|s| s.parse::<ScConfig>().with_context(|| format!("--sc {s}")))
             .transpose()?;
-        let era = resolve_era(&preset, self.era)?;
+        let era = resolve_era(&preset, era)?;
         let inputs = ScenarioInputs {
             preset,
             cycle,
             sc,
             era,
         };
-        if let Some(soc) = self.soc_sc0 {
+        if let Some(soc) = soc_sc0 {
             inputs.check_soc_sc0(soc)?;
         }
         Ok(inputs)

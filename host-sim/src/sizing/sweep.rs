@@ -485,6 +485,45 @@ pub fn thread_cpu_s() -> f64 {
 /// written file to disk ([`store::flush_file`]) while the pool goes on; the call returns once it
 /// has flushed them all.
 pub fn compute(jobs: &mut [Job], refs: &[Reference], progress: bool) -> Result<ComputeStats> {
+    compute_with(jobs, refs, progress, &Hook::default())
+}
+
+/// Told of every finished candidate as (done, total) from the pool's threads; returning false
+/// stops the run with [`Interrupted`] before the next candidate starts (finished candidates are
+/// in the store, so a rerun resumes). The Python API's progress callback and Ctrl-C go through
+/// it; the CLI's progress bar does not need it.
+#[derive(Clone, Default)]
+pub struct Hook(pub Option<std::sync::Arc<dyn Fn(usize, usize) -> bool + Send + Sync>>);
+
+impl std::fmt::Debug for Hook {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(if self.0.is_some() {
+            "Hook(set)"
+        } else {
+            "Hook(none)"
+        })
+    }
+}
+
+impl Hook {
+    /// Whether to go on after `done` of `total` candidates.
+    fn tell(&self, done: usize, total: usize) -> bool {
+        self.0.as_ref().is_none_or(|f| f(done, total))
+    }
+}
+
+/// A run stopped by its [`Hook`].
+#[derive(Debug, thiserror::Error)]
+#[error("interrupted (the finished candidates are stored; a rerun resumes)")]
+pub struct Interrupted;
+
+/// [`compute`] reporting to `hook`.
+pub fn compute_with(
+    jobs: &mut [Job],
+    refs: &[Reference],
+    progress: bool,
+    hook: &Hook,
+) -> Result<ComputeStats> {
     let work: Vec<(usize, usize, bool)> = jobs
         .iter()
         .enumerate()
@@ -504,6 +543,15 @@ pub fn compute(jobs: &mut [Job], refs: &[Reference], progress: bool) -> Result<C
         indicatif::ProgressBar::hidden()
     };
     let jobs_ref: &[Job] = jobs;
+    let total = work.len();
+    let finished = std::sync::atomic::AtomicUsize::new(0);
+    let stopped = std::sync::atomic::AtomicBool::new(false);
+    let tick = || {
+        let n = finished.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1;
+        if !hook.tell(n, total) {
+            stopped.store(true, std::sync::atomic::Ordering::Relaxed);
+        }
+    };
     let (to_flush, flush_queue) = std::sync::mpsc::channel::<PathBuf>();
     let (done, flush_wait_s) = std::thread::scope(|scope| -> Result<_> {
         let flusher = scope.spawn(move || -> Result<()> {
@@ -521,6 +569,9 @@ pub fn compute(jobs: &mut [Job], refs: &[Reference], progress: bool) -> Result<C
         let done: Result<Vec<Done>> = work
             .par_iter()
             .map(|&(i, k, recheck)| -> Result<_> {
+                if stopped.load(std::sync::atomic::Ordering::Relaxed) {
+                    return Err(Interrupted.into());
+                }
                 let j = &jobs_ref[i];
                 let sc = j.case.candidates[k];
                 let mut time = UnitTime::default();
@@ -529,6 +580,7 @@ pub fn compute(jobs: &mut [Job], refs: &[Reference], progress: bool) -> Result<C
                 if recheck {
                     if let Reuse::Valid(r) = j.store.load(sc) {
                         bar.inc(1);
+                        tick();
                         time.store_s = t0.elapsed().as_secs_f64();
                         return Ok((i, k, r, false, time));
                     }
@@ -552,6 +604,7 @@ pub fn compute(jobs: &mut [Job], refs: &[Reference], progress: bool) -> Result<C
                 time.store_s += t2.elapsed().as_secs_f64();
                 bar.set_message(format!("{} {sc}", j.case.label));
                 bar.inc(1);
+                tick();
                 Ok((i, k, r, true, time))
             })
             .collect();
@@ -591,12 +644,21 @@ pub fn references(jobs: &[Job]) -> Result<Vec<Reference>> {
 
 /// Open, compute and summarise `cases` into `opts.out_dir` (`hess size`).
 pub fn run_cases(cases: Vec<SweepCase>, opts: &SizeOptions) -> Result<Vec<ScenarioResult>> {
+    run_cases_with(cases, opts, &Hook::default())
+}
+
+/// [`run_cases`] reporting to `hook`.
+pub fn run_cases_with(
+    cases: Vec<SweepCase>,
+    opts: &SizeOptions,
+    hook: &Hook,
+) -> Result<Vec<ScenarioResult>> {
     let mut jobs = cases
         .into_iter()
         .map(|c| open_job(c, &opts.out_dir, opts.fresh, None, None))
         .collect::<Result<Vec<_>>>()?;
     let refs = references(&jobs)?;
-    let stats = compute(&mut jobs, &refs, opts.progress)?;
+    let stats = compute_with(&mut jobs, &refs, opts.progress, hook)?;
     jobs.into_iter()
         .zip(refs)
         .zip(stats.computed)
@@ -740,6 +802,16 @@ pub fn run_vehicle(
         ..Default::default()
     }
     .load()?;
+    run_inputs(inputs, opts, &Hook::default())
+}
+
+/// [`run_vehicle`] on inputs already loaded (their SC size and era are not used: the sweep
+/// covers every candidate at `opts.era`), reporting to `hook`.
+pub fn run_inputs(
+    inputs: crate::sim::scenario::ScenarioInputs,
+    opts: &SizeOptions,
+    hook: &Hook,
+) -> Result<ScenarioResult> {
     let (preset, cycle) = (inputs.preset, inputs.cycle);
     let paper_sc = paper::SCENARIOS
         .iter()
@@ -747,5 +819,5 @@ pub fn run_vehicle(
         .map(|s| s.paper_sc.to_string());
     let label = format!("{} {}", preset.name, cycle.name);
     let case = SweepCase::all_candidates(&label, preset, cycle, opts.era.as_deref(), paper_sc)?;
-    Ok(run_cases(vec![case], opts)?.remove(0))
+    Ok(run_cases_with(vec![case], opts, hook)?.remove(0))
 }

@@ -255,6 +255,25 @@ pub fn run(
     shard_source: &str,
     progress: bool,
 ) -> Result<RunReport> {
+    run_with(
+        plan,
+        out,
+        shard,
+        shard_source,
+        progress,
+        &sweep::Hook::default(),
+    )
+}
+
+/// [`run`] reporting each finished unit to `hook` (the Python API).
+pub fn run_with(
+    plan: &Plan,
+    out: &Path,
+    shard: Shard,
+    shard_source: &str,
+    progress: bool,
+    hook: &sweep::Hook,
+) -> Result<RunReport> {
     let start = Instant::now();
     let manifest = StudyManifest::of(plan)?;
     let _dir = StudyDir::open(out, &manifest)?;
@@ -278,7 +297,7 @@ pub fn run(
         jobs.push(job);
     }
     let setup_s = start.elapsed().as_secs_f64();
-    let stats = sweep::compute(&mut jobs, &refs, progress)?;
+    let stats = sweep::compute_with(&mut jobs, &refs, progress, hook)?;
     let computed: usize = stats.computed.iter().sum();
     let estimated: f64 = stats
         .computed

@@ -9,7 +9,7 @@
 use crate::config::Preset;
 use crate::plant::supercap::{ScConfig, ScPack};
 use crate::plant::Plant;
-use crate::sim::scenario::ScenarioSpec;
+use crate::sim::scenario::{ScenarioInputs, ScenarioSpec};
 use crate::sim::simulate::RunResult;
 use crate::sim::strategy::{Observation, Strategy, StrategyStats};
 use anyhow::{anyhow, Result};
@@ -225,7 +225,8 @@ pub fn limiter_config_file(vehicle: &str, sc: Option<&str>, out: Option<&Path>) 
 }
 
 /// `sc`, or the paper's SC size for a built-in vehicle.
-fn sc_or_paper<'a>(vehicle: &str, sc: Option<&'a str>) -> Result<&'a str> {
+/// `sc`, or the paper's size for `vehicle` (the name as given) when None.
+pub fn sc_or_paper<'a>(vehicle: &str, sc: Option<&'a str>) -> Result<&'a str> {
     match sc {
         Some(s) => Ok(s),
         None => paper_sc_for(vehicle)
@@ -267,12 +268,31 @@ pub fn run(r: &SilRun<'_>) -> Result<(RunResult, SilStats)> {
         soc_sc0: Some(r.soc_sc0),
     }
     .load()?;
-    let mut sil = Sil::from_file(r.weights, r.path)?;
+    run_inputs(
+        &inputs,
+        r.vehicle,
+        r.weights,
+        r.path,
+        r.soc_sc0,
+        r.record_trace,
+    )
+}
+
+/// [`run`] on loaded inputs (which must have an SC pack); `vehicle` names the vehicle in errors.
+pub fn run_inputs(
+    inputs: &ScenarioInputs,
+    vehicle: &str,
+    weights: &Path,
+    path: CtrlPath,
+    soc_sc0: f64,
+    record_trace: bool,
+) -> Result<(RunResult, SilStats)> {
+    let mut sil = Sil::from_file(weights, path)?;
     let scen = inputs.scenario()?;
     // The strategy cannot report errors from `reset`; refuse a bad converter/pack here instead.
     let cfg = Sil::limiter_config(&scen.plant).ok_or_else(|| anyhow!("SIL needs an SC pack"))?;
-    Limiter::new(cfg).map_err(|e| anyhow!("{}: invalid controller limits: {e}", r.vehicle))?;
-    let result = scen.run(&mut sil, r.soc_sc0, r.record_trace);
+    Limiter::new(cfg).map_err(|e| anyhow!("{vehicle}: invalid controller limits: {e}"))?;
+    let result = scen.run(&mut sil, soc_sc0, record_trace);
     Ok((result, sil.stats))
 }
 

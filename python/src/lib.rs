@@ -1,0 +1,755 @@
+//! `hess._hess`: the Python binding of the hess library. Every function calls the same
+//! `hess::api` function as the CLI command of the same name and hands back the value the CLI
+//! prints with `--json` (as Python dicts and lists) and the per-step trace as numpy arrays built
+//! from `Vec<f64>` (one copy, no per-element Python objects). No number is computed here.
+//!
+//! The public, typed API is the pure-Python package `hess` (python/hess/__init__.py), which wraps
+//! these functions in result objects.
+
+use hess::api::{self, ErrorKind};
+use hess::sim::simulate::{RunResult, TraceRow};
+use hess::sizing::sweep::Hook;
+use numpy::IntoPyArray;
+use pyo3::create_exception;
+use pyo3::exceptions::{PyException, PyKeyboardInterrupt};
+use pyo3::prelude::*;
+use pyo3::types::{PyBool, PyDict, PyFloat, PyInt, PyList, PyString, PyTuple};
+use std::path::PathBuf;
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::sync::{mpsc, Arc};
+use std::time::{Duration, Instant};
+
+create_exception!(
+    _hess,
+    HessError,
+    PyException,
+    "Base of every hess error; the message is the CLI's."
+);
+create_exception!(
+    _hess,
+    InputError,
+    HessError,
+    "Bad input: a name, file, key or value (the message names it)."
+);
+create_exception!(
+    _hess,
+    InfeasibleError,
+    HessError,
+    "The scenario cannot be driven or solved within its limits."
+);
+
+/// A library error as the Python exception of its kind, with the CLI's message (`error: ` off).
+fn py_err(e: anyhow::Error) -> PyErr {
+    let msg = format!("{e:#}");
+    match api::error_kind(&e) {
+        ErrorKind::Input => InputError::new_err(msg),
+        ErrorKind::Infeasible => InfeasibleError::new_err(msg),
+        ErrorKind::Interrupted => PyKeyboardInterrupt::new_err(msg),
+        ErrorKind::Other => HessError::new_err(msg),
+    }
+}
+
+fn input_err(msg: String) -> PyErr {
+    InputError::new_err(msg)
+}
+
+// ---- JSON values and traces to Python ----
+
+/// A serde value as Python objects, numbers as they would be printed and parsed back
+/// (`json.loads` of the CLI's output gives equal objects).
+fn json_to_py<'py>(py: Python<'py>, v: &serde_json::Value) -> PyResult<Bound<'py, PyAny>> {
+    use serde_json::Value;
+    Ok(match v {
+        Value::Null => py.None().into_bound(py),
+        Value::Bool(b) => PyBool::new(py, *b).to_owned().into_any(),
+        Value::Number(n) => {
+            if let Some(i) = n.as_u64() {
+                i.into_pyobject(py)?.into_any()
+            } else if let Some(i) = n.as_i64() {
+                i.into_pyobject(py)?.into_any()
+            } else {
+                PyFloat::new(py, n.as_f64().unwrap_or(f64::NAN)).into_any()
+            }
+        }
+        Value::String(s) => PyString::new(py, s).into_any(),
+        Value::Array(a) => {
+            let items = a
+                .iter()
+                .map(|x| json_to_py(py, x))
+                .collect::<PyResult<Vec<_>>>()?;
+            PyList::new(py, items)?.into_any()
+        }
+        Value::Object(o) => {
+            let d = PyDict::new(py);
+            for (k, x) in o {
+                d.set_item(k, json_to_py(py, x)?)?;
+            }
+            d.into_any()
+        }
+    })
+}
+
+fn to_py<'py, T: serde::Serialize>(py: Python<'py>, v: &T) -> PyResult<Bound<'py, PyAny>> {
+    let value = serde_json::to_value(v).map_err(|e| HessError::new_err(e.to_string()))?;
+    json_to_py(py, &value)
+}
+
+/// The trace as one numpy array per quantity (the CSV trace's columns; the two text flags as
+/// booleans: limited or not, and empty/full battery).
+fn trace_to_py<'py>(py: Python<'py>, rows: &[TraceRow]) -> PyResult<Bound<'py, PyDict>> {
+    let d = PyDict::new(py);
+    macro_rules! f64_columns {
+        ($($f:ident),* $(,)?) => {$(
+            let col: Vec<f64> = rows.iter().map(|r| r.$f as f64).collect();
+            d.set_item(stringify!($f), col.into_pyarray(py))?;
+        )*};
+    }
+    f64_columns!(
+        k,
+        time_s,
+        v_mean_kmh,
+        gear,
+        motor_torque_nm,
+        motor_rpm,
+        p_d_w,
+        u_w,
+        p_sc_w,
+        i_sc_a,
+        p_bat_w,
+        i_bat_a,
+        p_bat_int_w,
+        voc_v,
+        v_cell_terminal_v,
+        soc_bat,
+        soc_sc,
+        dq_loss,
+        cost_deg_cny,
+        cost_ele_cny,
+        loss_bat_w,
+        loss_sc_w,
+        loss_dcdc_w,
+        shortfall_w,
+        battery_window_w,
+        trace_miss_w,
+        friction_w,
+    );
+    let bools: [(&str, fn(&TraceRow) -> bool); 5] = [
+        ("flag_over_limit", |r| r.flag_over_limit),
+        ("flag_trace_miss", |r| r.flag_trace_miss),
+        ("flag_sc_limited", |r| !r.flag_sc_limited.is_empty()),
+        ("flag_battery_empty", |r| r.flag_battery_window == "Empty"),
+        ("flag_battery_full", |r| r.flag_battery_window == "Full"),
+    ];
+    for (name, f) in bools {
+        let col: Vec<bool> = rows.iter().map(f).collect();
+        d.set_item(name, col.into_pyarray(py))?;
+    }
+    Ok(d)
+}
+
+/// `(summary, trace or None)`.
+fn run_to_py<'py, T: serde::Serialize>(
+    py: Python<'py>,
+    summary: &T,
+    run: &RunResult,
+    with_trace: bool,
+) -> PyResult<Bound<'py, PyTuple>> {
+    let trace = if with_trace {
+        trace_to_py(py, &run.trace)?.into_any()
+    } else {
+        py.None().into_bound(py)
+    };
+    PyTuple::new(py, [to_py(py, summary)?, trace])
+}
+
+// ---- Long calls: GIL released, Ctrl-C and the progress callback on the calling thread ----
+
+/// Run `f` on a worker thread while this thread, with the GIL released between polls, checks
+/// for Ctrl-C every 50 ms and calls `progress(done, total)` when the count moves. Ctrl-C (or an
+/// exception from `progress`) stops a sweep through its hook before the next candidate (the
+/// finished ones are stored, so a rerun resumes) and is raised once the worker has stopped; a
+/// second Ctrl-C while waiting returns at once and leaves the worker to finish on its own.
+fn run_long<T: Send + 'static>(
+    py: Python<'_>,
+    progress: Option<PyObject>,
+    f: impl FnOnce(Hook) -> anyhow::Result<T> + Send + 'static,
+) -> PyResult<T> {
+    let done = Arc::new(AtomicUsize::new(0));
+    let total = Arc::new(AtomicUsize::new(0));
+    let stop = Arc::new(AtomicBool::new(false));
+    let hook = {
+        let (done, total, stop) = (done.clone(), total.clone(), stop.clone());
+        Hook(Some(Arc::new(move |d, t| {
+            total.store(t, Ordering::Relaxed);
+            done.store(d, Ordering::Relaxed);
+            !stop.load(Ordering::Relaxed)
+        })))
+    };
+    let (tx, rx) = mpsc::channel();
+    // a Receiver is Send but not Sync; the closure below borrows it from another thread
+    let rx = std::sync::Mutex::new(rx);
+    std::thread::Builder::new()
+        .name("hess-worker".into())
+        .spawn(move || {
+            let _ = tx.send(f(hook));
+        })
+        .map_err(|e| HessError::new_err(format!("cannot start a worker thread: {e}")))?;
+    let mut told = None;
+    let mut pending: Option<PyErr> = None;
+    loop {
+        let got = py.allow_threads(|| match rx.lock() {
+            Ok(rx) => rx.recv_timeout(Duration::from_millis(50)),
+            Err(_) => Err(mpsc::RecvTimeoutError::Disconnected),
+        });
+        match got {
+            Ok(r) => {
+                if let Some(e) = pending {
+                    return Err(e);
+                }
+                let value = r.map_err(py_err)?;
+                if let Some(cb) = &progress {
+                    let t = total.load(Ordering::Relaxed).max(1);
+                    cb.call1(py, (t, t))?;
+                }
+                return Ok(value);
+            }
+            Err(mpsc::RecvTimeoutError::Disconnected) => {
+                return Err(HessError::new_err("the worker thread panicked"));
+            }
+            Err(mpsc::RecvTimeoutError::Timeout) => {}
+        }
+        if let Err(e) = py.check_signals() {
+            if pending.is_some() {
+                return Err(e);
+            }
+            stop.store(true, Ordering::Relaxed);
+            pending = Some(e);
+            continue;
+        }
+        if let (Some(cb), None) = (&progress, &pending) {
+            let now = (done.load(Ordering::Relaxed), total.load(Ordering::Relaxed));
+            if told != Some(now) && now.1 > 0 {
+                told = Some(now);
+                if let Err(e) = cb.call1(py, now) {
+                    stop.store(true, Ordering::Relaxed);
+                    pending = Some(e);
+                }
+            }
+        }
+    }
+}
+
+// ---- Inputs ----
+
+/// A Python override value as TOML (`key` names it in errors).
+fn to_toml(key: &str, v: &Bound<'_, PyAny>) -> PyResult<toml::Value> {
+    if v.is_instance_of::<PyBool>() {
+        return Ok(toml::Value::Boolean(v.extract()?));
+    }
+    if v.is_instance_of::<PyInt>() {
+        return Ok(toml::Value::Integer(v.extract().map_err(|_| {
+            input_err(format!("override `{key}`: integer out of range"))
+        })?));
+    }
+    if let Ok(s) = v.downcast::<PyString>() {
+        return Ok(toml::Value::String(s.extract()?));
+    }
+    if let Ok(d) = v.downcast::<PyDict>() {
+        return Ok(toml::Value::Table(to_table(key, d)?));
+    }
+    if let Ok(x) = v.extract::<f64>() {
+        return Ok(toml::Value::Float(x));
+    }
+    if let Ok(items) = v.extract::<Vec<Bound<'_, PyAny>>>() {
+        return items
+            .iter()
+            .enumerate()
+            .map(|(i, x)| to_toml(&format!("{key}[{i}]"), x))
+            .collect::<PyResult<Vec<_>>>()
+            .map(toml::Value::Array);
+    }
+    Err(input_err(format!(
+        "override `{key}`: cannot use a {} as a preset value (give a number, string, bool, list or dict)",
+        v.get_type().name()?
+    )))
+}
+
+fn to_table(path: &str, d: &Bound<'_, PyDict>) -> PyResult<toml::Table> {
+    let mut t = toml::Table::new();
+    for (k, v) in d.iter() {
+        let k: String = k
+            .extract()
+            .map_err(|_| input_err(format!("override keys must be strings (in `{path}`)")))?;
+        let key = if path.is_empty() {
+            k.clone()
+        } else {
+            format!("{path}.{k}")
+        };
+        t.insert(k, to_toml(&key, &v)?);
+    }
+    Ok(t)
+}
+
+/// A vehicle preset: the resolved, validated preset and the name or path it was loaded from.
+#[pyclass(module = "hess._hess", frozen)]
+struct Vehicle {
+    preset: hess::config::Preset,
+    source: String,
+}
+
+#[pymethods]
+impl Vehicle {
+    /// A built-in preset or a TOML file, with `overrides` (a dict of tables) deep-merged over
+    /// its keys before validation.
+    #[staticmethod]
+    #[pyo3(signature = (name_or_path, overrides=None))]
+    fn load(name_or_path: &str, overrides: Option<&Bound<'_, PyDict>>) -> PyResult<Vehicle> {
+        let table = match overrides {
+            Some(d) => to_table("", d)?,
+            None => toml::Table::new(),
+        };
+        let preset = hess::config::Preset::load_with_overrides(name_or_path, &table)
+            .map_err(|e| py_err(e.into()))?;
+        Ok(Vehicle {
+            preset,
+            source: name_or_path.to_string(),
+        })
+    }
+
+    /// Names of the built-in presets.
+    #[staticmethod]
+    fn builtin_names() -> Vec<&'static str> {
+        hess::config::builtin_names().collect()
+    }
+
+    #[getter]
+    fn name(&self) -> &str {
+        &self.preset.name
+    }
+
+    /// The name or path this vehicle was loaded from.
+    #[getter]
+    fn source(&self) -> &str {
+        &self.source
+    }
+
+    #[getter]
+    fn description(&self) -> &str {
+        &self.preset.description
+    }
+
+    #[getter]
+    fn default_cycle(&self) -> &str {
+        &self.preset.default_cycle
+    }
+
+    /// The resolved preset as a dict (`hess presets show --json`).
+    fn to_dict<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        to_py(py, &self.preset)
+    }
+
+    /// The resolved preset as TOML (`hess presets show`).
+    fn to_toml(&self) -> String {
+        self.preset.to_toml_string()
+    }
+
+    fn __repr__(&self) -> String {
+        format!("Vehicle({:?})", self.preset.name)
+    }
+}
+
+/// A validated 1 Hz driving cycle.
+#[pyclass(module = "hess._hess", frozen)]
+struct Cycle {
+    cycle: hess::cycle::Cycle,
+}
+
+#[pymethods]
+impl Cycle {
+    /// A built-in name, else a CSV path (as `--cycle`).
+    #[staticmethod]
+    fn load(name_or_path: &str) -> PyResult<Cycle> {
+        let cycle = hess::cycle::Cycle::load(name_or_path).map_err(|e| py_err(e.into()))?;
+        Ok(Cycle { cycle })
+    }
+
+    #[staticmethod]
+    fn builtin(name: &str) -> PyResult<Cycle> {
+        let cycle = hess::cycle::Cycle::builtin(name).map_err(|e| py_err(e.into()))?;
+        Ok(Cycle { cycle })
+    }
+
+    #[staticmethod]
+    fn from_csv(path: PathBuf) -> PyResult<Cycle> {
+        let cycle = hess::cycle::Cycle::from_file(&path).map_err(|e| py_err(e.into()))?;
+        Ok(Cycle { cycle })
+    }
+
+    /// From contiguous float64 arrays (the Python wrapper converts).
+    #[staticmethod]
+    #[pyo3(signature = (speed_kmh, grade_pct=None, payload_kg=None, name="arrays"))]
+    fn from_arrays(
+        speed_kmh: numpy::PyReadonlyArray1<'_, f64>,
+        grade_pct: Option<numpy::PyReadonlyArray1<'_, f64>>,
+        payload_kg: Option<numpy::PyReadonlyArray1<'_, f64>>,
+        name: &str,
+    ) -> PyResult<Cycle> {
+        let speed = speed_kmh.as_slice()?;
+        let grade = grade_pct.as_ref().map(|a| a.as_slice()).transpose()?;
+        let payload = payload_kg.as_ref().map(|a| a.as_slice()).transpose()?;
+        let cycle = hess::cycle::Cycle::from_arrays(name, speed, grade, payload)
+            .map_err(|e| py_err(e.into()))?;
+        Ok(Cycle { cycle })
+    }
+
+    #[staticmethod]
+    fn builtin_names() -> Vec<&'static str> {
+        hess::cycle::Cycle::builtin_names().to_vec()
+    }
+
+    #[getter]
+    fn name(&self) -> &str {
+        &self.cycle.name
+    }
+
+    /// Number of steps (rows − 1): the length of every trace array.
+    #[getter]
+    fn steps(&self) -> usize {
+        self.cycle.steps()
+    }
+
+    fn __len__(&self) -> usize {
+        self.cycle.time_s.len()
+    }
+
+    #[getter]
+    fn time_s<'py>(&self, py: Python<'py>) -> Bound<'py, numpy::PyArray1<f64>> {
+        self.cycle.time_s.clone().into_pyarray(py)
+    }
+
+    #[getter]
+    fn speed_kmh<'py>(&self, py: Python<'py>) -> Bound<'py, numpy::PyArray1<f64>> {
+        self.cycle.speed_kmh.clone().into_pyarray(py)
+    }
+
+    #[getter]
+    fn grade_pct<'py>(&self, py: Python<'py>) -> Bound<'py, numpy::PyArray1<f64>> {
+        self.cycle.grade_pct.clone().into_pyarray(py)
+    }
+
+    /// Payload per row, NaN where the vehicle's default load applies.
+    #[getter]
+    fn payload_kg<'py>(&self, py: Python<'py>) -> Bound<'py, numpy::PyArray1<f64>> {
+        let v: Vec<f64> = self
+            .cycle
+            .payload_kg
+            .iter()
+            .map(|p| p.unwrap_or(f64::NAN))
+            .collect();
+        v.into_pyarray(py)
+    }
+
+    /// Duration, distance, speeds, stops.
+    fn stats<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        to_py(py, &self.cycle.stats())
+    }
+
+    fn __repr__(&self) -> String {
+        format!("Cycle({:?}, steps={})", self.cycle.name, self.cycle.steps())
+    }
+}
+
+/// The cycle given, else the vehicle's default cycle (as the CLI without `--cycle`).
+fn cycle_or_default(v: &Vehicle, c: Option<&Cycle>) -> PyResult<hess::cycle::Cycle> {
+    match c {
+        Some(c) => Ok(c.cycle.clone()),
+        None => hess::cycle::Cycle::load(&v.preset.default_cycle).map_err(|e| py_err(e.into())),
+    }
+}
+
+fn inputs(
+    v: &Vehicle,
+    c: Option<&Cycle>,
+    sc: Option<&str>,
+    era: Option<&str>,
+) -> PyResult<hess::sim::scenario::ScenarioInputs> {
+    api::inputs(v.preset.clone(), cycle_or_default(v, c)?, sc, era).map_err(py_err)
+}
+
+// ---- The commands ----
+
+/// `hess simulate`: (summary, trace or None).
+#[pyfunction]
+#[pyo3(signature = (vehicle, cycle=None, sc=None, strategy="battery-only", era=None, soc_sc0=0.75, trace=true))]
+#[allow(clippy::too_many_arguments)]
+fn simulate<'py>(
+    py: Python<'py>,
+    vehicle: &Vehicle,
+    cycle: Option<&Cycle>,
+    sc: Option<&str>,
+    strategy: &str,
+    era: Option<&str>,
+    soc_sc0: f64,
+    trace: bool,
+) -> PyResult<Bound<'py, PyTuple>> {
+    let inputs = inputs(vehicle, cycle, sc, era)?;
+    let r = py
+        .allow_threads(|| api::simulate(&inputs, strategy, soc_sc0, trace))
+        .map_err(py_err)?;
+    run_to_py(py, &r.summary, &r, trace)
+}
+
+/// `hess dp`: (report, trace or None).
+#[pyfunction]
+#[pyo3(signature = (vehicle, cycle=None, sc=None, era=None, soc0=0.75, trace=true, progress=None))]
+#[allow(clippy::too_many_arguments)]
+fn dp<'py>(
+    py: Python<'py>,
+    vehicle: &Vehicle,
+    cycle: Option<&Cycle>,
+    sc: Option<&str>,
+    era: Option<&str>,
+    soc0: f64,
+    trace: bool,
+    progress: Option<PyObject>,
+) -> PyResult<Bound<'py, PyTuple>> {
+    let inputs = inputs(vehicle, cycle, sc, era)?;
+    let (report, run) = run_long(py, progress, move |_| api::dp(&inputs, soc0, trace))?;
+    run_to_py(py, &report, &run, trace)
+}
+
+/// `hess compare`: (comparison, [trace per row] or None).
+#[pyfunction]
+#[pyo3(signature = (vehicle, cycle=None, sc=None, strategies=hess::ems::compare::DEFAULT_STRATEGIES, era=None, soc0=0.75, trace=true, progress=None))]
+#[allow(clippy::too_many_arguments)]
+fn compare<'py>(
+    py: Python<'py>,
+    vehicle: &Vehicle,
+    cycle: Option<&Cycle>,
+    sc: Option<&str>,
+    strategies: &str,
+    era: Option<&str>,
+    soc0: f64,
+    trace: bool,
+    progress: Option<PyObject>,
+) -> PyResult<Bound<'py, PyTuple>> {
+    let specs = api::parse_strategies(strategies).map_err(py_err)?;
+    let inputs = inputs(vehicle, cycle, sc, era)?;
+    let c = run_long(py, progress, move |_| {
+        api::compare(&inputs, &specs, soc0, trace)
+    })?;
+    let traces = if trace {
+        let items = c
+            .runs
+            .iter()
+            .map(|r| trace_to_py(py, &r.trace))
+            .collect::<PyResult<Vec<_>>>()?;
+        PyList::new(py, items)?.into_any()
+    } else {
+        py.None().into_bound(py)
+    };
+    PyTuple::new(py, [to_py(py, &c)?, traces])
+}
+
+/// `hess sil`: (summary, trace or None, controller stats).
+#[pyfunction]
+#[pyo3(signature = (vehicle, weights, cycle=None, sc=None, era=None, path="f32", soc_sc0=0.75, trace=true))]
+#[allow(clippy::too_many_arguments)]
+fn sil<'py>(
+    py: Python<'py>,
+    vehicle: &Vehicle,
+    weights: PathBuf,
+    cycle: Option<&Cycle>,
+    sc: Option<&str>,
+    era: Option<&str>,
+    path: &str,
+    soc_sc0: f64,
+    trace: bool,
+) -> PyResult<Bound<'py, PyTuple>> {
+    let path = match path {
+        "f32" => controller::Path::F32,
+        "int" => controller::Path::Int,
+        other => return Err(input_err(format!("--path {other}: must be `f32` or `int`"))),
+    };
+    let cycle = cycle_or_default(vehicle, cycle)?;
+    let preset = vehicle.preset.clone();
+    let (r, stats) = py
+        .allow_threads(|| {
+            api::sil(
+                preset,
+                cycle,
+                &vehicle.source,
+                sc,
+                era,
+                &weights,
+                path,
+                soc_sc0,
+                trace,
+            )
+        })
+        .map_err(py_err)?;
+    let t = run_to_py(py, &r.summary, &r, trace)?;
+    PyTuple::new(py, [t.get_item(0)?, t.get_item(1)?, to_py(py, &stats)?])
+}
+
+/// `hess size --vehicle`: the scenario result (the CLI prints a one-element list of it).
+#[pyfunction]
+#[pyo3(signature = (vehicle, cycle=None, out="results/size".into(), rule=hess::sizing::sweep::DEFAULT_RULE, era=None, fresh=false, progress=None))]
+#[allow(clippy::too_many_arguments)]
+fn size<'py>(
+    py: Python<'py>,
+    vehicle: &Vehicle,
+    cycle: Option<&Cycle>,
+    out: PathBuf,
+    rule: &str,
+    era: Option<&str>,
+    fresh: bool,
+    progress: Option<PyObject>,
+) -> PyResult<Bound<'py, PyAny>> {
+    let opts = hess::sizing::sweep::SizeOptions {
+        out_dir: out,
+        rule: api::parse_rule(rule).map_err(py_err)?,
+        era: era.map(str::to_string),
+        fresh,
+        progress: false,
+    };
+    let inputs = inputs(vehicle, cycle, None, era)?;
+    let r = run_long(py, progress, move |hook| api::size(inputs, &opts, &hook))?;
+    to_py(py, &r)
+}
+
+/// `hess feasibility --vehicle`: the report.
+#[pyfunction]
+#[pyo3(signature = (vehicle, cycle=None, sc=None, era="all", ems=None, policies=hess::feasibility::SHIPPED_POLICIES.into(), sizes="paper", size_dir="results/size".into(), progress=None))]
+#[allow(clippy::too_many_arguments)]
+fn feasibility<'py>(
+    py: Python<'py>,
+    vehicle: &Vehicle,
+    cycle: Option<&Cycle>,
+    sc: Option<&str>,
+    era: &str,
+    ems: Option<&str>,
+    policies: PathBuf,
+    sizes: &str,
+    size_dir: PathBuf,
+    progress: Option<PyObject>,
+) -> PyResult<Bound<'py, PyAny>> {
+    use hess::feasibility::{Options, Sizes};
+    let sizes = match sizes {
+        "paper" => Sizes::Paper,
+        "selected" => Sizes::Selected {
+            store: size_dir,
+            progress: false,
+        },
+        other => {
+            return Err(input_err(format!(
+                "--sizes {other}: must be `paper` or `selected`"
+            )))
+        }
+    };
+    let opts = Options {
+        era: Some(era.to_string()),
+        ems: api::ems_choice(ems, &policies).map_err(py_err)?,
+        breakeven: true,
+    };
+    let inputs = inputs(vehicle, cycle, sc, None)?;
+    let r = run_long(py, progress, move |hook| {
+        api::feasibility(inputs, &sizes, &opts, &hook)
+    })?;
+    to_py(py, &r)
+}
+
+/// `hess study run FILE --out DIR [--shard K/N]`: the run report. Without a shard, the Slurm
+/// and Kubernetes variables of the environment decide, as on the command line.
+#[pyfunction]
+#[pyo3(signature = (file, out, shard=None, shards=None, progress=None))]
+fn study_run<'py>(
+    py: Python<'py>,
+    file: PathBuf,
+    out: PathBuf,
+    shard: Option<String>,
+    shards: Option<usize>,
+    progress: Option<PyObject>,
+) -> PyResult<Bound<'py, PyAny>> {
+    let r = run_long(py, progress, move |hook| {
+        api::study_run(
+            &file,
+            &out,
+            shard.as_deref(),
+            shards,
+            &|k| std::env::var(k).ok(),
+            false,
+            &hook,
+        )
+    })?;
+    to_py(py, &r)
+}
+
+/// `hess study merge DIR [--out REPORT]`.
+#[pyfunction]
+#[pyo3(signature = (dir, out=None, shards=None))]
+fn study_merge<'py>(
+    py: Python<'py>,
+    dir: PathBuf,
+    out: Option<PathBuf>,
+    shards: Option<usize>,
+) -> PyResult<Bound<'py, PyAny>> {
+    let r = py
+        .allow_threads(|| api::study_merge(&dir, out.as_deref(), shards))
+        .map_err(py_err)?;
+    to_py(py, &r)
+}
+
+/// Time `n` calls of the Rust `api::simulate` (inputs built from the objects each time, as the
+/// Python call does) in this process: the reference of the binding's overhead benchmark.
+/// Returns seconds per call.
+#[pyfunction]
+#[pyo3(signature = (vehicle, cycle, n, trace=true))]
+fn _bench_simulate_rust(
+    py: Python<'_>,
+    vehicle: &Vehicle,
+    cycle: &Cycle,
+    n: usize,
+    trace: bool,
+) -> PyResult<f64> {
+    let (preset, c) = (vehicle.preset.clone(), cycle.cycle.clone());
+    py.allow_threads(|| {
+        let t0 = Instant::now();
+        for _ in 0..n {
+            let i = api::inputs(preset.clone(), c.clone(), None, None)?;
+            let r = api::simulate(&i, "battery-only", 0.75, trace)?;
+            std::hint::black_box(&r);
+        }
+        Ok(t0.elapsed().as_secs_f64() / n.max(1) as f64)
+    })
+    .map_err(py_err)
+}
+
+/// The library's version (the CLI's `hess --version`).
+fn version() -> &'static str {
+    env!("CARGO_PKG_VERSION")
+}
+
+#[pymodule]
+fn _hess(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    let py = m.py();
+    m.add("HessError", py.get_type::<HessError>())?;
+    m.add("InputError", py.get_type::<InputError>())?;
+    m.add("InfeasibleError", py.get_type::<InfeasibleError>())?;
+    m.add("__version__", version())?;
+    m.add("DEFAULT_RULE", hess::sizing::sweep::DEFAULT_RULE)?;
+    m.add("DEFAULT_STRATEGIES", hess::ems::compare::DEFAULT_STRATEGIES)?;
+    m.add("SHIPPED_POLICIES", hess::feasibility::SHIPPED_POLICIES)?;
+    m.add_class::<Vehicle>()?;
+    m.add_class::<Cycle>()?;
+    m.add_function(wrap_pyfunction!(simulate, m)?)?;
+    m.add_function(wrap_pyfunction!(dp, m)?)?;
+    m.add_function(wrap_pyfunction!(compare, m)?)?;
+    m.add_function(wrap_pyfunction!(sil, m)?)?;
+    m.add_function(wrap_pyfunction!(size, m)?)?;
+    m.add_function(wrap_pyfunction!(feasibility, m)?)?;
+    m.add_function(wrap_pyfunction!(study_run, m)?)?;
+    m.add_function(wrap_pyfunction!(study_merge, m)?)?;
+    m.add_function(wrap_pyfunction!(_bench_simulate_rust, m)?)?;
+    Ok(())
+}
