@@ -9,7 +9,7 @@
 use hess::api::{self, ErrorKind};
 use hess::sim::simulate::{RunResult, TraceRow};
 use hess::sizing::sweep::Hook;
-use numpy::IntoPyArray;
+use numpy::{IntoPyArray, PyArrayMethods};
 use pyo3::create_exception;
 use pyo3::exceptions::{PyException, PyKeyboardInterrupt};
 use pyo3::prelude::*;
@@ -95,16 +95,27 @@ fn to_py<'py, T: serde::Serialize>(py: Python<'py>, v: &T) -> PyResult<Bound<'py
 }
 
 /// The trace as one numpy array per quantity (the CSV trace's columns; the two text flags as
-/// booleans: limited or not, and empty/full battery).
+/// booleans: limited or not, and empty/full battery). The numbers are written in one pass over
+/// the rows into one (quantities × steps) buffer that numpy takes over without a copy, the flags
+/// into another, and each dict entry is a contiguous row view of them: two allocations per call
+/// instead of one per quantity.
 fn trace_to_py<'py>(py: Python<'py>, rows: &[TraceRow]) -> PyResult<Bound<'py, PyDict>> {
-    let d = PyDict::new(py);
-    macro_rules! f64_columns {
-        ($($f:ident),* $(,)?) => {$(
-            let col: Vec<f64> = rows.iter().map(|r| r.$f as f64).collect();
-            d.set_item(stringify!($f), col.into_pyarray(py))?;
-        )*};
+    macro_rules! columns {
+        ($($f:ident),* $(,)?) => {{
+            const NAMES: &[&str] = &[$(stringify!($f)),*];
+            let n = rows.len();
+            let mut data = vec![0.0_f64; NAMES.len() * n];
+            for (k, r) in rows.iter().enumerate() {
+                let mut _i = 0;
+                $(
+                    data[_i * n + k] = r.$f as f64;
+                    _i += 1;
+                )*
+            }
+            (NAMES, data)
+        }};
     }
-    f64_columns!(
+    let (names, data) = columns!(
         k,
         time_s,
         v_mean_kmh,
@@ -133,16 +144,30 @@ fn trace_to_py<'py>(py: Python<'py>, rows: &[TraceRow]) -> PyResult<Bound<'py, P
         trace_miss_w,
         friction_w,
     );
-    let bools: [(&str, fn(&TraceRow) -> bool); 5] = [
+    let flags: [(&str, fn(&TraceRow) -> bool); 5] = [
         ("flag_over_limit", |r| r.flag_over_limit),
         ("flag_trace_miss", |r| r.flag_trace_miss),
         ("flag_sc_limited", |r| !r.flag_sc_limited.is_empty()),
         ("flag_battery_empty", |r| r.flag_battery_window == "Empty"),
         ("flag_battery_full", |r| r.flag_battery_window == "Full"),
     ];
-    for (name, f) in bools {
-        let col: Vec<bool> = rows.iter().map(f).collect();
-        d.set_item(name, col.into_pyarray(py))?;
+    let n = rows.len();
+    let mut bits = Vec::with_capacity(flags.len() * n);
+    for (_, f) in &flags {
+        bits.extend(rows.iter().map(f));
+    }
+    let numbers = numpy::PyArray1::from_vec(py, data)
+        .reshape([names.len(), n])
+        .map_err(|e| HessError::new_err(e.to_string()))?;
+    let booleans = numpy::PyArray1::from_vec(py, bits)
+        .reshape([flags.len(), n])
+        .map_err(|e| HessError::new_err(e.to_string()))?;
+    let d = PyDict::new(py);
+    for (i, name) in names.iter().enumerate() {
+        d.set_item(name, numbers.get_item(i)?)?;
+    }
+    for (i, (name, _)) in flags.iter().enumerate() {
+        d.set_item(name, booleans.get_item(i)?)?;
     }
     Ok(d)
 }
@@ -715,12 +740,18 @@ fn _bench_simulate_rust(
     let (preset, c) = (vehicle.preset.clone(), cycle.cycle.clone());
     py.allow_threads(|| {
         let t0 = Instant::now();
+        // Each result lives until the next one is made, as `r = hess.simulate(...)` in a Python
+        // loop: dropping it first would let malloc hand the trace's pages back to the system on
+        // every call and time page faults instead of the simulator.
+        let mut last = None;
         for _ in 0..n {
             let i = api::inputs(preset.clone(), c.clone(), None, None)?;
             let r = api::simulate(&i, "battery-only", 0.75, trace)?;
-            std::hint::black_box(&r);
+            last = Some(std::hint::black_box(r));
         }
-        Ok(t0.elapsed().as_secs_f64() / n.max(1) as f64)
+        let per_call = t0.elapsed().as_secs_f64() / n.max(1) as f64;
+        drop(last);
+        Ok(per_call)
     })
     .map_err(py_err)
 }

@@ -172,8 +172,14 @@ pub fn run_observed(
     let (mut min_sc, mut max_sc) = (state.soc_sc, state.soc_sc);
     let (mut min_bat, mut max_bat) = (state.soc_bat, state.soc_bat);
     let (mut empty, mut full) = (0.0, 0.0);
-    let mut trace = Vec::new();
-    let mut outcomes = Vec::new();
+    // sized once: growing by doubling would copy the rows ~11 times on a long cycle
+    let rows = if opts.record_trace {
+        demand.steps.len()
+    } else {
+        0
+    };
+    let mut trace = Vec::with_capacity(rows);
+    let mut outcomes = Vec::with_capacity(rows);
     let (mut e_dem, mut e_tr, mut e_rg, mut e_int, mut e_sc) = (0.0, 0.0, 0.0, 0.0, 0.0);
     let (mut l_b, mut l_s, mut l_d, mut short, mut miss, mut fric) = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0);
     let (mut c_deg, mut c_ele, mut c_trac) = (0.0, 0.0, 0.0);
