@@ -144,7 +144,7 @@ fn trace_to_py<'py>(py: Python<'py>, rows: &[TraceRow]) -> PyResult<Bound<'py, P
         trace_miss_w,
         friction_w,
     );
-    let flags: [(&str, fn(&TraceRow) -> bool); 5] = [
+    let flags: [(&str, Flag); 5] = [
         ("flag_over_limit", |r| r.flag_over_limit),
         ("flag_trace_miss", |r| r.flag_trace_miss),
         ("flag_sc_limited", |r| !r.flag_sc_limited.is_empty()),
@@ -171,6 +171,9 @@ fn trace_to_py<'py>(py: Python<'py>, rows: &[TraceRow]) -> PyResult<Bound<'py, P
     }
     Ok(d)
 }
+
+/// A boolean column of the trace.
+type Flag = fn(&TraceRow) -> bool;
 
 /// `(summary, trace or None)`.
 fn run_to_py<'py, T: serde::Serialize>(
