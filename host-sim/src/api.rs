@@ -244,3 +244,41 @@ pub fn study_merge(dir: &Path, out: Option<&Path>, shards: Option<usize>) -> Res
         files,
     })
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn error_kinds_follow_the_types_in_the_chain() {
+        let preset = anyhow::Error::from(Preset::load("no-such-vehicle").unwrap_err());
+        assert_eq!(error_kind(&preset), ErrorKind::Input);
+        let marked = bad_input(anyhow!("--strategy warp: unknown"));
+        assert_eq!(error_kind(&marked), ErrorKind::Input);
+        // the mark does not change the message the CLI prints
+        assert_eq!(format!("{marked:#}"), "--strategy warp: unknown");
+        let dp = anyhow::Error::from(crate::dp::NoFeasibleTrajectory("none".into())).context("x");
+        assert_eq!(error_kind(&dp), ErrorKind::Infeasible);
+        assert_eq!(
+            error_kind(&anyhow::Error::from(sweep::Interrupted)),
+            ErrorKind::Interrupted
+        );
+        assert_eq!(error_kind(&anyhow!("disk full")), ErrorKind::Other);
+    }
+
+    #[test]
+    fn simulate_checks_its_inputs_as_the_cli_does() {
+        let p = Preset::load("sedan").unwrap();
+        let c = Cycle::builtin(&p.default_cycle).unwrap();
+        let i = inputs(p.clone(), c.clone(), Some("109s1p"), None).unwrap();
+        let e = simulate(&i, "warp", 0.75, false).unwrap_err();
+        assert_eq!(error_kind(&e), ErrorKind::Input);
+        let e = simulate(&i, "battery-only", 0.1, false).unwrap_err();
+        assert!(
+            format!("{e:#}").starts_with("--soc-sc0: initial SoC_sc 0.1"),
+            "{e:#}"
+        );
+        let e = inputs(p, c, None, Some("1999")).unwrap_err();
+        assert_eq!(error_kind(&e), ErrorKind::Input);
+    }
+}

@@ -247,6 +247,34 @@ impl Preset {
 
 #[cfg(test)]
 mod tests {
+
+    #[test]
+    fn overrides_are_checked_as_the_same_keys_in_a_file() {
+        let t: toml::Table = toml::from_str("[vehicle]\nm_veh_kg = 1890").unwrap();
+        let p = Preset::load_with_overrides("sedan", &t).unwrap();
+        let f = Preset::from_toml_str(
+            "f.toml",
+            "base = \"sedan\"\nname = \"sedan-custom\"\n[vehicle]\nm_veh_kg = 1890",
+        )
+        .unwrap();
+        assert_eq!(p.name, "sedan-custom");
+        assert_eq!(
+            p.to_toml_string().lines().skip(2).collect::<Vec<_>>(),
+            f.to_toml_string().lines().skip(2).collect::<Vec<_>>()
+        );
+        let bad: toml::Table = toml::from_str("[vehicle]\nm_veh_kg = -1").unwrap();
+        let e = Preset::load_with_overrides("sedan", &bad)
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.starts_with("built-in preset `sedan` with overrides: key `vehicle.m_veh_kg`"),
+            "{e}"
+        );
+        assert!(matches!(
+            Preset::load_with_overrides("sedna", &t),
+            Err(PresetError::UnknownName(_))
+        ));
+    }
     use super::*;
 
     #[test]

@@ -815,6 +815,21 @@ impl Cycle {
 
 #[cfg(test)]
 mod tests {
+
+    #[test]
+    fn from_arrays_is_the_csv_of_the_same_values() {
+        let c = Cycle::builtin("mine_uphill").unwrap();
+        let p: Vec<f64> = c.payload_kg.iter().map(|x| x.unwrap_or(f64::NAN)).collect();
+        let a = Cycle::from_arrays("m", &c.speed_kmh, Some(&c.grade_pct), Some(&p)).unwrap();
+        assert_eq!(
+            (&a.time_s, &a.speed_kmh, &a.grade_pct, &a.payload_kg),
+            (&c.time_s, &c.speed_kmh, &c.grade_pct, &c.payload_kg)
+        );
+        let e = Cycle::from_arrays("m", &[0.0, -1.0], None, None).unwrap_err();
+        assert!(e.to_string().starts_with("m:3: "), "{e}");
+        let e = Cycle::from_arrays("m", &[0.0, 1.0], Some(&[0.0]), None).unwrap_err();
+        assert!(e.to_string().contains("grade_pct has 1 values"), "{e}");
+    }
     use super::*;
 
     /// (name, duration s, distance km, max km/h, mean km/h) from the summary table of
