@@ -6,6 +6,7 @@ import math
 import os
 import signal
 import threading
+import time
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
@@ -258,16 +259,24 @@ def test_progress_exception_stops_the_sweep(sedan, tmp_path):
 
 
 def test_ctrl_c_stops_a_sweep_and_a_rerun_resumes(sedan, tmp_path):
+    # SIGINT from another thread once the first candidate is done: Python's handler runs when
+    # the waiting call polls for signals (not inside the callback), as for a real Ctrl-C
     seen = []
-    timer = threading.Timer(0.4, lambda: os.kill(os.getpid(), signal.SIGINT))
-    timer.start()
-    try:
-        with pytest.raises(KeyboardInterrupt):
-            hess.size("suv", out=tmp_path, fresh=True, progress=lambda d, t: seen.append(d))
-    finally:
-        timer.cancel()
+
+    def interrupt():
+        time.sleep(0.05)  # let the callback return first
+        os.kill(os.getpid(), signal.SIGINT)
+
+    def progress(done, total):
+        seen.append(done)
+        if len(seen) == 1:
+            threading.Thread(target=interrupt).start()
+
+    with pytest.raises(KeyboardInterrupt):
+        hess.size("suv", out=tmp_path, fresh=True, progress=progress)
     r = hess.size("suv", out=tmp_path)
     total = r.summary["candidates_total"]
+    assert seen and seen[-1] < total, seen
     assert r.summary["resumed"] > 0 and r.summary["computed_now"] > 0, r.summary
     assert r.summary["resumed"] + r.summary["computed_now"] == total
 
