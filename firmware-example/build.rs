@@ -9,9 +9,9 @@
 //! `include_bytes!`.
 use std::path::{Path, PathBuf};
 
-/// Which shipped policy the firmware flies by default (a folder of `policies/`): the BC policy
-/// until the DRL-BC one of the limiter file's vehicle and pack is shipped.
-const POLICY_METHOD: &str = "bc";
+/// Which shipped policy the firmware flies by default (a folder of `policies/`): the paper's
+/// online strategy, DRL-BC.
+const POLICY_METHOD: &str = "drl-bc";
 
 /// The training cycle of each vehicle's shipped policy (the paper's first scenario per vehicle).
 const POLICY_CYCLE: [(&str, &str); 4] = [

@@ -27,8 +27,8 @@ use std::process::Command;
 use std::time::{Duration, Instant};
 
 /// The blob `firmware-example/build.rs` embeds by default (its `POLICY_METHOD` and the limiter
-/// file's vehicle and pack): the shipped, trained Sedan policy.
-const FIRMWARE_POLICY: &str = "policies/bc/sedan-cltc_p-109s1p.bin";
+/// file's vehicle and pack): the shipped, trained DRL-BC Sedan policy.
+const FIRMWARE_POLICY: &str = "policies/drl-bc/sedan-cltc_p-109s1p.bin";
 fn repo() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("..")
 }
