@@ -2,7 +2,7 @@
 //! behavioural cloning of the DP's feedback policy (BC), TD3, and DRL-BC (TD3 started from the
 //! BC actor with a decaying BC term), all stepping host-sim's plant through the controller's own
 //! state mapping and limiter, and exporting the controller's weights blob. The placeholder fit
-//! ([`placeholder`]) is the firmware's blob until a trained one replaces it.
+//! ([`placeholder`]) is the controller's test fixture; the firmware flies a trained DRL-BC blob.
 pub mod backend;
 pub mod bc;
 pub mod checkpoint;
@@ -15,6 +15,7 @@ pub mod placeholder;
 pub mod replay;
 pub mod rng;
 pub mod scaling;
+pub mod serde_nan;
 pub mod shaping;
 pub mod td3;
 pub mod train;

@@ -17,16 +17,23 @@ pub struct LogRow {
     pub step: u64,
     /// Environment steps so far (TD3 / DRL-BC; 0 for BC).
     pub env_steps: u64,
+    #[serde(with = "crate::serde_nan")]
     pub episode_cost_cny: f64,
+    #[serde(with = "crate::serde_nan")]
     pub corrected_cost_cny: f64,
     /// (corrected cost − DP corrected cost) / DP \[%\].
+    #[serde(with = "crate::serde_nan")]
     pub gap_pct: f64,
+    #[serde(with = "crate::serde_nan")]
     pub final_soc_sc: f64,
     pub success: bool,
     /// Mean critic loss since the previous row (NaN: no critic).
+    #[serde(with = "crate::serde_nan")]
     pub critic_loss: f64,
     /// BC loss (NaN: none) and its weight λ_BC at this point.
+    #[serde(with = "crate::serde_nan")]
     pub bc_loss: f64,
+    #[serde(with = "crate::serde_nan")]
     pub lambda_bc: f64,
     /// Wall time since the run started \[s\] (summed over resumed sessions).
     pub wall_s: f64,

@@ -376,8 +376,10 @@ struct State {
     /// Median curvature of the expert data (fixes the BC weights of later labels).
     curvature_median: Option<f64>,
     /// Running critic loss since the last log row.
+    #[serde(with = "crate::serde_nan")]
     critic_loss_acc: f64,
     critic_loss_n: u64,
+    #[serde(with = "crate::serde_nan")]
     bc_loss_last: f64,
 }
 
