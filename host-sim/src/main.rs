@@ -1125,6 +1125,31 @@ fn run(cli: Cli) -> Result<()> {
                 .iter()
                 .map(|f| format!("wrote {}/{f}\n", r.out_dir))
                 .collect();
+            // the stage times on stderr (stdout lists the files); also in OUT/timings.json
+            let t = &r.timings;
+            let mut times = format!("{:<34} {:>8} {:>8}\n", "stage", "wall s", "CPU s");
+            for s in &t.stages {
+                times.push_str(&format!(
+                    "{:<34} {:>8.1} {:>8.1}\n",
+                    s.stage, s.wall_s, s.cpu_s
+                ));
+            }
+            let load = |l: &[f64]| {
+                l.iter()
+                    .map(|x| format!("{x:.2}"))
+                    .collect::<Vec<_>>()
+                    .join(" ")
+            };
+            times.push_str(&format!(
+                "{:<34} {:>8.1} {:>8.1}\n{} threads; load average {} at the start, {} at the end\n",
+                "total",
+                t.total_wall_s,
+                t.total_cpu_s,
+                t.threads,
+                load(&t.load_avg_start),
+                load(&t.load_avg_end)
+            ));
+            let _ = std::io::stderr().write_all(times.as_bytes());
             if let Some(path) = readme {
                 let text = std::fs::read_to_string(&path)
                     .with_context(|| format!("reading {}", path.display()))?;

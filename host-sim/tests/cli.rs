@@ -3,6 +3,8 @@
 
 mod common;
 use common::{hess, ok_stdout};
+#[path = "common/browser.rs"]
+mod browser;
 
 use std::path::Path;
 use std::process::Command;
@@ -382,8 +384,11 @@ fn reproduce_writes_tables() {
 #[test]
 #[ignore = "slow (the whole sizing sweep, ~1 min on 2 cores); CI runs it with --include-ignored"]
 fn reproduce_main_job() {
-    let dir = tempfile::tempdir().unwrap();
-    let out = dir.path().join("results");
+    // kept after the run (under target/tmp): the browser check's screenshots are artifacts
+    let out = Path::new(env!("CARGO_TARGET_TMPDIR")).join("reproduce_main_job");
+    if out.exists() {
+        std::fs::remove_dir_all(&out).unwrap();
+    }
     ok_stdout(&["reproduce", "--out", out.to_str().unwrap()]);
     let report = std::fs::read_to_string(out.join("report.md")).unwrap();
     assert!(report.contains("paper"));
@@ -409,6 +414,11 @@ fn reproduce_main_job() {
             );
         }
     }
+    let timings: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("timings.json")).unwrap()).unwrap();
+    assert!(timings["total_wall_s"].as_f64().unwrap() > 0.0);
+    // report.html in a real browser (issue 13, item 7): artifacts under OUT/browser/
+    browser::check_report(&out);
 }
 
 #[test]

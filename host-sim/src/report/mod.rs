@@ -22,6 +22,7 @@ use anyhow::Result;
 use serde::Serialize;
 use std::fmt::Write as _;
 use std::path::Path;
+use std::time::Instant;
 
 /// One row of the Table 4 comparison.
 #[derive(Debug, Clone, Serialize)]
@@ -267,6 +268,101 @@ fn feasibility_options(breakeven: bool) -> crate::feasibility::Options {
 pub struct ReproduceReport {
     pub out_dir: String,
     pub files: Vec<String>,
+    /// Wall and CPU time per stage (also written to `timings.json`).
+    pub timings: Timings,
+}
+
+/// One stage of [`reproduce`]: wall time and the CPU time of the whole process (every thread)
+/// over the stage [s].
+#[derive(Debug, Clone, Serialize)]
+pub struct StageTime {
+    pub stage: String,
+    pub wall_s: f64,
+    pub cpu_s: f64,
+}
+
+/// The stage times of one [`reproduce`] run, with the machine's load average around it (the
+/// figures mean little without it on a shared machine). Written to `timings.json`; the only
+/// output that differs between two runs on the same inputs besides the run times quoted in
+/// `report.md`.
+#[derive(Debug, Clone, Serialize)]
+pub struct Timings {
+    pub stages: Vec<StageTime>,
+    pub total_wall_s: f64,
+    pub total_cpu_s: f64,
+    /// `/proc/loadavg` (1, 5 and 15 min) at the start and at the end; empty where unavailable.
+    pub load_avg_start: Vec<f64>,
+    pub load_avg_end: Vec<f64>,
+    pub threads: usize,
+}
+
+/// CPU time of this process, every thread [s] (0 where the system has no process clock).
+fn process_cpu_s() -> f64 {
+    #[cfg(unix)]
+    {
+        let mut t = libc::timespec {
+            tv_sec: 0,
+            tv_nsec: 0,
+        };
+        // SAFETY: `t` is a valid, writable timespec for the duration of the call.
+        if unsafe { libc::clock_gettime(libc::CLOCK_PROCESS_CPUTIME_ID, &mut t) } == 0 {
+            return t.tv_sec as f64 + t.tv_nsec as f64 * 1e-9;
+        }
+    }
+    0.0
+}
+
+/// The 1, 5 and 15 min load averages (empty where `/proc/loadavg` is unavailable).
+fn load_avg() -> Vec<f64> {
+    std::fs::read_to_string("/proc/loadavg")
+        .map(|s| {
+            s.split_whitespace()
+                .take(3)
+                .filter_map(|x| x.parse().ok())
+                .collect()
+        })
+        .unwrap_or_default()
+}
+
+/// The stopwatch of [`reproduce`]: one lap per stage.
+struct Stopwatch {
+    start: (Instant, f64),
+    lap: (Instant, f64),
+    stages: Vec<StageTime>,
+    load_avg_start: Vec<f64>,
+}
+
+impl Stopwatch {
+    fn new() -> Stopwatch {
+        let now = (Instant::now(), process_cpu_s());
+        Stopwatch {
+            start: now,
+            lap: now,
+            stages: Vec::new(),
+            load_avg_start: load_avg(),
+        }
+    }
+
+    fn lap(&mut self, stage: &str) {
+        let now = (Instant::now(), process_cpu_s());
+        self.stages.push(StageTime {
+            stage: stage.into(),
+            wall_s: (now.0 - self.lap.0).as_secs_f64(),
+            cpu_s: now.1 - self.lap.1,
+        });
+        self.lap = now;
+    }
+
+    fn finish(self) -> Timings {
+        Timings {
+            stages: self.stages,
+            total_wall_s: self.start.0.elapsed().as_secs_f64(),
+            total_cpu_s: process_cpu_s() - self.start.1,
+            load_avg_start: self.load_avg_start,
+            load_avg_end: load_avg(),
+            threads: rayon::current_num_threads(),
+        }
+    }
 }
 
 /// Where `hess reproduce` looks for the shipped policies (relative to the working directory:
@@ -289,8 +385,10 @@ pub fn reproduce_with(
     fresh: bool,
     policies: &Path,
 ) -> Result<ReproduceReport> {
+    let mut clock = Stopwatch::new();
     let t4 = table4()?;
     let bo = battery_only_table()?;
+    clock.lap("table 4, battery-only");
     // DP and sizing (MODEL.md §9–§10): the resumable sweep lives under out/size.
     let sweep = if sizing {
         crate::study::size_paper(&crate::sizing::sweep::SizeOptions {
@@ -303,6 +401,7 @@ pub fn reproduce_with(
     } else {
         Vec::new()
     };
+    clock.lap("sizing sweep");
     let selection = tables::selection_rows(&sweep);
     let dp = tables::dp_table()?;
     let dp_rows: Vec<_> = dp.iter().map(|(r, _)| r.clone()).collect();
@@ -353,6 +452,7 @@ pub fn reproduce_with(
         "size_selection.md",
         tables::selection_markdown(&selection),
     )?;
+    clock.lap("DP table, Figs. 5, 6, 8");
     // the strategy table and Figs. 9–11
     let (texts, written) = strategies(out, policies)?;
     for (name, text) in &texts {
@@ -419,6 +519,7 @@ pub fn reproduce_with(
     ] {
         report.push_str(&fig_md(&figs_matching(&files, prefix), caption));
     }
+    clock.lap("strategies: tab_comp, Figs. 9-11");
     // the feasibility analysis (MODEL.md §12): at the paper's sizes with Figs. 12–14 and the
     // break-even maps, and at the sizes the sweep selected
     let feas_paper = crate::feasibility::analyse(
@@ -467,6 +568,7 @@ pub fn reproduce_with(
     ] {
         report.push_str(&fig_md(&figs_matching(&files, prefix), caption));
     }
+    clock.lap("feasibility");
     // the sensitivities (MODEL.md §12, Figs. 15–17): every parameter over its preset grid on the
     // paper's scenarios at the paper's sizes, each point re-solved
     let sens = crate::feasibility::sensitivity::run(
@@ -482,6 +584,7 @@ pub fn reproduce_with(
         },
     )?;
     files.extend(sensitivity::write(&sens, out)?);
+    clock.lap("sensitivity");
     let _ = write!(
         report,
         "\n## Sensitivities (MODEL.md §12)\n\n{} points, each re-solved by the DP, in {:.1} s.\n\n",
@@ -501,8 +604,17 @@ pub fn reproduce_with(
     let html = html::render("hess reproduction report", &report, out)?;
     put(out, &mut files, "report.md", report)?;
     put(out, &mut files, "report.html", html)?;
+    clock.lap("report.md, report.html");
+    let timings = clock.finish();
+    put(
+        out,
+        &mut files,
+        "timings.json",
+        serde_json::to_string_pretty(&timings)? + "\n",
+    )?;
     Ok(ReproduceReport {
         out_dir: out.display().to_string(),
         files,
+        timings,
     })
 }
