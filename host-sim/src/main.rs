@@ -1141,11 +1141,12 @@ fn run(cli: Cli) -> Result<()> {
                     .join(" ")
             };
             times.push_str(&format!(
-                "{:<34} {:>8.1} {:>8.1}\n{} threads; load average {} at the start, {} at the end\n",
+                "{:<34} {:>8.1} {:>8.1}\n{} threads; {} DP forward passes reused; load average {} at the start, {} at the end\n",
                 "total",
                 t.total_wall_s,
                 t.total_cpu_s,
                 t.threads,
+                t.dp_forward_passes_reused,
                 load(&t.load_avg_start),
                 load(&t.load_avg_end)
             ));

@@ -382,7 +382,7 @@ fn reproduce_writes_tables() {
 /// The README's main job end to end (runs the whole sizing sweep: minutes, so ignored by default;
 /// CI runs it with --include-ignored).
 #[test]
-#[ignore = "slow (the whole sizing sweep, ~1 min on 2 cores); CI runs it with --include-ignored"]
+#[ignore = "slow (the whole sizing sweep and the browser check: 2-4 min on 2 cores); CI runs it with --include-ignored"]
 fn reproduce_main_job() {
     // kept after the run (under target/tmp): the browser check's screenshots are artifacts
     let out = Path::new(env!("CARGO_TARGET_TMPDIR")).join("reproduce_main_job");

@@ -138,32 +138,137 @@ pub fn solve(
         .iter()
         .zip(forwards)
         .map(|(&x0, f)| {
-            let u_w: Vec<f64> = f
-                .controls
-                .iter()
-                .map(|&j| p.controls_w()[j as usize])
-                .collect();
-            let mut replay = Replay {
-                label: "dp".into(),
-                u_w: u_w.clone(),
+            let forward = Forward {
+                u_w: f
+                    .controls
+                    .iter()
+                    .map(|&j| p.controls_w()[j as usize])
+                    .collect(),
+                cost: f.cost,
+                value0: f.value0,
+                feasible: f.feasible,
             };
-            let run = setup.scenario.run(&mut replay, x0, record_trace);
-            let s = &run.summary;
-            let window_ok = setup.reference_window_steps == 0
-                && s.battery_empty_steps == 0
-                && s.battery_full_steps == 0;
-            DpTrajectory {
-                soc_sc0: x0,
-                u_w,
-                model_cost_cny: f.cost,
-                value0_cny: f.value0,
-                model_feasible: f.feasible,
-                feasible: f.feasible && window_ok,
-                run,
-            }
+            trajectory(setup, x0, forward, record_trace)
         })
         .collect();
     Ok((tables, trajs))
+}
+
+/// One forward pass of the DP's model: the controls and what the model says of them.
+#[derive(Debug, Clone)]
+struct Forward {
+    u_w: Vec<f64>,
+    cost: f64,
+    value0: f64,
+    feasible: bool,
+}
+
+/// A forward pass re-simulated through the scalar plant from `x0`.
+fn trajectory(setup: &DpSetup, x0: f64, f: Forward, record_trace: bool) -> DpTrajectory {
+    let mut replay = Replay {
+        label: "dp".into(),
+        u_w: f.u_w,
+    };
+    let run = setup.scenario.run(&mut replay, x0, record_trace);
+    let s = &run.summary;
+    let window_ok = setup.reference_window_steps == 0
+        && s.battery_empty_steps == 0
+        && s.battery_full_steps == 0;
+    DpTrajectory {
+        soc_sc0: x0,
+        u_w: replay.u_w,
+        model_cost_cny: f.cost,
+        value0_cny: f.value0,
+        model_feasible: f.feasible,
+        feasible: f.feasible && window_ok,
+        run,
+    }
+}
+
+/// Forward passes kept by [`solve_shared`] (bounded: a few hundred problems of the longest
+/// built-in cycle are a few tens of MB).
+const SHARED_CAPACITY: usize = 1024;
+
+type SharedKey = ([u8; 32], u64);
+
+/// Forward passes [`solve_shared`] reused (for tests and benchmarks).
+static SHARED_HITS: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
+
+/// How many forward passes [`solve_shared`] has reused in this process.
+pub fn shared_hits() -> u64 {
+    SHARED_HITS.load(std::sync::atomic::Ordering::Relaxed)
+}
+
+fn shared() -> &'static std::sync::Mutex<std::collections::HashMap<SharedKey, Forward>> {
+    static SHARED: std::sync::OnceLock<
+        std::sync::Mutex<std::collections::HashMap<SharedKey, Forward>>,
+    > = std::sync::OnceLock::new();
+    SHARED.get_or_init(Default::default)
+}
+
+/// SHA-256 of everything the backward and forward passes read ([`DpSetup::problem`]): the
+/// plant (battery, SC pack, converter, aging, prices, era), the DP grid settings, the kernel
+/// mode, P_d(k) and V_oc(k). `Debug` prints every f64 in its shortest round-trip form, so equal
+/// digests mean bit-equal inputs (the vehicle's name and the cycle's name are not read).
+fn problem_digest(setup: &DpSetup, mode: KernelMode) -> [u8; 32] {
+    use sha2::{Digest, Sha256};
+    let mut h = Sha256::new();
+    h.update(format!("{:?}", setup.scenario.plant).as_bytes());
+    h.update(format!("{:?}", setup.scenario.preset.dp).as_bytes());
+    h.update(format!("{mode:?}").as_bytes());
+    for series in [&setup.p_d_w, &setup.voc_v] {
+        h.update((series.len() as u64).to_le_bytes());
+        for x in series.iter() {
+            h.update(x.to_bits().to_le_bytes());
+        }
+    }
+    h.finalize().into()
+}
+
+/// [`solve`] without the tables, sharing work between the calls of one process: a problem
+/// solved before (same inputs bit for bit, see `problem_digest`) from the same initial SoC
+/// reuses that forward pass, and only the re-simulation (cheap; its figures are what is
+/// reported) runs again. `hess reproduce` solves the same problems in several tables (the DP
+/// row, the strategy comparison, the 2026 feasibility row, the sensitivities' default points);
+/// the results are identical to [`solve`]'s, bit for bit.
+pub fn solve_shared(
+    setup: &DpSetup,
+    soc0: &[f64],
+    mode: KernelMode,
+    record_trace: bool,
+) -> Result<Vec<DpTrajectory>> {
+    let digest = problem_digest(setup, mode);
+    let cached: Option<Vec<Forward>> = {
+        let map = shared().lock().unwrap_or_else(|e| e.into_inner());
+        soc0.iter()
+            .map(|x| map.get(&(digest, x.to_bits())).cloned())
+            .collect()
+    };
+    if let Some(forwards) = cached {
+        SHARED_HITS.fetch_add(soc0.len() as u64, std::sync::atomic::Ordering::Relaxed);
+        return Ok(soc0
+            .iter()
+            .zip(forwards)
+            .map(|(&x0, f)| trajectory(setup, x0, f, record_trace))
+            .collect());
+    }
+    let (_, trajs) = solve(setup, soc0, mode, record_trace)?;
+    let mut map = shared().lock().unwrap_or_else(|e| e.into_inner());
+    if map.len() + trajs.len() > SHARED_CAPACITY {
+        map.clear();
+    }
+    for t in &trajs {
+        map.insert(
+            (digest, t.soc_sc0.to_bits()),
+            Forward {
+                u_w: t.u_w.clone(),
+                cost: t.model_cost_cny,
+                value0: t.value0_cny,
+                feasible: t.model_feasible,
+            },
+        );
+    }
+    Ok(trajs)
 }
 
 /// What [`solve`] holds at its peak \[bytes\], an estimate: the problem's tables
@@ -249,7 +354,7 @@ pub fn run_dp(
     record_trace: bool,
 ) -> Result<(DpReport, RunResult)> {
     let setup = DpSetup::new(preset, cycle, sc, era)?;
-    let (_, mut trajs) = solve(&setup, &[soc0], KernelMode::Pruned, record_trace)?;
+    let mut trajs = solve_shared(&setup, &[soc0], KernelMode::Pruned, record_trace)?;
     let t = trajs.remove(0);
     if !t.model_feasible {
         let why = if setup.reference_window_steps > 0 {
@@ -276,4 +381,52 @@ pub fn run_dp(
         summary: s,
     };
     Ok((report, t.run))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn json<T: Serialize>(v: &T) -> String {
+        serde_json::to_string(v).unwrap()
+    }
+
+    #[test]
+    fn solve_shared_equals_solve_bit_for_bit_and_reuses_only_equal_problems() {
+        let p = Preset::load("sedan").unwrap();
+        let c = Cycle::builtin("cltc_p").unwrap();
+        let setup = DpSetup::new(&p, &c, "109s1p".parse().unwrap(), None).unwrap();
+        let (_, direct) = solve(&setup, &[0.5, 0.75], KernelMode::Pruned, true).unwrap();
+        let first = solve_shared(&setup, &[0.75, 0.5], KernelMode::Pruned, true).unwrap();
+        let hits = shared_hits();
+        // the same problem built again from scratch, asked in another order, without traces
+        let again_setup = DpSetup::new(&p, &c, "109s1p".parse().unwrap(), None).unwrap();
+        let again = solve_shared(&again_setup, &[0.5, 0.75], KernelMode::Pruned, true).unwrap();
+        assert!(shared_hits() >= hits + 2, "the second call reused nothing");
+        for (d, (f, a)) in direct
+            .iter()
+            .zip([(&first[1], &again[0]), (&first[0], &again[1])])
+        {
+            for t in [f, a] {
+                assert_eq!(d.soc_sc0.to_bits(), t.soc_sc0.to_bits());
+                assert_eq!(d.u_w, t.u_w);
+                assert_eq!(d.model_cost_cny.to_bits(), t.model_cost_cny.to_bits());
+                assert_eq!(d.value0_cny.to_bits(), t.value0_cny.to_bits());
+                assert_eq!(
+                    (d.model_feasible, d.feasible),
+                    (t.model_feasible, t.feasible)
+                );
+                assert_eq!(json(&d.run.summary), json(&t.run.summary));
+                assert_eq!(json(&d.run.trace), json(&t.run.trace));
+            }
+        }
+        // another era, another SC size or another kernel mode is another problem
+        let digest = problem_digest(&setup, KernelMode::Pruned);
+        assert_eq!(digest, problem_digest(&again_setup, KernelMode::Pruned));
+        assert_ne!(digest, problem_digest(&setup, KernelMode::Exhaustive));
+        let era = DpSetup::new(&p, &c, "109s1p".parse().unwrap(), Some("2030")).unwrap();
+        assert_ne!(digest, problem_digest(&era, KernelMode::Pruned));
+        let size = DpSetup::new(&p, &c, "110s1p".parse().unwrap(), None).unwrap();
+        assert_ne!(digest, problem_digest(&size, KernelMode::Pruned));
+    }
 }

@@ -177,7 +177,7 @@ impl StrategySpec {
             )?)),
             StrategySpec::Dp => {
                 let setup = DpSetup::from_scenario(scen.clone());
-                let (_, mut t) = dp::solve(&setup, &[soc_sc0], KernelMode::Pruned, false)?;
+                let mut t = dp::solve_shared(&setup, &[soc_sc0], KernelMode::Pruned, false)?;
                 let t = t.remove(0);
                 if !t.feasible {
                     bail!(

@@ -209,7 +209,7 @@ pub fn extract(inputs: &ScenarioInputs) -> Result<RulesFile> {
     let sc = inputs.require_sc("hess rules extract")?;
     let setup = DpSetup::from_scenario(inputs.scenario()?);
     let soc0 = inputs.preset.dp.soc0.clone();
-    let (_, trajs) = dp::solve(&setup, &soc0, KernelMode::Pruned, true)?;
+    let trajs = dp::solve_shared(&setup, &soc0, KernelMode::Pruned, true)?;
     let mut samples = Vec::new();
     let mut used = Vec::new();
     for t in trajs.iter().filter(|t| t.feasible) {

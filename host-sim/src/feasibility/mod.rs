@@ -361,7 +361,7 @@ pub struct Row {
 /// no feasible trajectory. The one DP solve of the analysis.
 pub fn solve_dp(scen: &Scenario, soc_sc0: f64) -> Result<DpTrajectory> {
     let setup = DpSetup::from_scenario(scen.clone());
-    let (_, mut t) = dp::solve(&setup, &[soc_sc0], KernelMode::Pruned, false)?;
+    let mut t = dp::solve_shared(&setup, &[soc_sc0], KernelMode::Pruned, false)?;
     let t = t.remove(0);
     if !t.feasible {
         bail!(

@@ -294,6 +294,8 @@ pub struct Timings {
     pub load_avg_start: Vec<f64>,
     pub load_avg_end: Vec<f64>,
     pub threads: usize,
+    /// DP forward passes reused instead of solved again ([`crate::dp::solve_shared`]).
+    pub dp_forward_passes_reused: u64,
 }
 
 /// CPU time of this process, every thread [s] (0 where the system has no process clock).
@@ -330,6 +332,7 @@ struct Stopwatch {
     lap: (Instant, f64),
     stages: Vec<StageTime>,
     load_avg_start: Vec<f64>,
+    hits_start: u64,
 }
 
 impl Stopwatch {
@@ -340,6 +343,7 @@ impl Stopwatch {
             lap: now,
             stages: Vec::new(),
             load_avg_start: load_avg(),
+            hits_start: crate::dp::shared_hits(),
         }
     }
 
@@ -361,6 +365,7 @@ impl Stopwatch {
             load_avg_start: self.load_avg_start,
             load_avg_end: load_avg(),
             threads: rayon::current_num_threads(),
+            dp_forward_passes_reused: crate::dp::shared_hits() - self.hits_start,
         }
     }
 }

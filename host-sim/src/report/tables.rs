@@ -11,6 +11,7 @@ use crate::paper;
 use crate::sim::scenario::ScenarioSpec;
 use crate::sizing::sweep::{CandidateResult, ScenarioResult, SocResult};
 use anyhow::{Context, Result};
+use rayon::prelude::*;
 use serde::Serialize;
 use std::fmt::Write as _;
 use std::path::Path;
@@ -38,7 +39,7 @@ pub struct DpRow {
 /// The DP row of tab_comp for the paper's six scenarios, with each run's trace (for Fig. 8).
 pub fn dp_table() -> Result<Vec<(DpRow, Vec<crate::sim::simulate::TraceRow>)>> {
     paper::SCENARIOS
-        .iter()
+        .par_iter()
         .map(|s| {
             let p = Preset::load(s.vehicle)?;
             let c = Cycle::builtin(s.cycle)?;
@@ -277,12 +278,17 @@ pub fn rules_scenario(s: &paper::PaperScenario) -> &'static paper::PaperScenario
 /// Extract the rules of every vehicle into `rules_dir` (`rules_<vehicle>_<cycle>.toml`) and run
 /// battery-only, DP, Rule and MPC on the six paper scenarios (traces recorded for the figures).
 pub fn strategy_runs(rules_dir: &Path, policies_dir: &Path) -> Result<Vec<StrategyRuns>> {
-    let mut out = Vec::new();
-    for s in &paper::SCENARIOS {
+    let rules_file = |s: &paper::PaperScenario| {
         let src = rules_scenario(s);
-        let name = format!("rules_{}_{}.toml", src.vehicle, src.cycle);
-        let file = rules_dir.join(&name);
-        if std::ptr::eq(src, s) {
+        format!("rules_{}_{}.toml", src.vehicle, src.cycle)
+    };
+    // the rules of every vehicle first (in parallel), then the six comparisons (in parallel:
+    // each runs one scenario's strategies one after the other), results in scenario order
+    let scenarios: &'static [paper::PaperScenario] = &paper::SCENARIOS;
+    scenarios
+        .par_iter()
+        .filter(|s| rules_scenario(s).label == s.label)
+        .map(|src| -> Result<()> {
             let inputs = ScenarioSpec {
                 vehicle: src.vehicle,
                 cycle: Some(src.cycle),
@@ -292,8 +298,27 @@ pub fn strategy_runs(rules_dir: &Path, policies_dir: &Path) -> Result<Vec<Strate
             .load()?;
             rule::extract(&inputs)
                 .with_context(|| format!("rules of {}", src.label))?
-                .write(&file)?;
-        }
+                .write(&rules_dir.join(rules_file(src)))?;
+            Ok(())
+        })
+        .collect::<Result<()>>()?;
+    scenarios
+        .par_iter()
+        .map(|s| strategy_run(s, rules_dir, &rules_file(s), policies_dir))
+        .collect()
+}
+
+/// The strategies of one paper scenario (its vehicle's rules file `name` written under
+/// `rules_dir`).
+fn strategy_run(
+    s: &'static paper::PaperScenario,
+    rules_dir: &Path,
+    name: &str,
+    policies_dir: &Path,
+) -> Result<StrategyRuns> {
+    let src = rules_scenario(s);
+    let file = rules_dir.join(name);
+    {
         let inputs = ScenarioSpec {
             vehicle: s.vehicle,
             cycle: Some(s.cycle),
@@ -330,15 +355,14 @@ pub fn strategy_runs(rules_dir: &Path, policies_dir: &Path) -> Result<Vec<Strate
         }
         let comparison = compare::compare(&inputs, &specs, soc0, true)
             .with_context(|| format!("strategies on {}", s.label))?;
-        out.push(StrategyRuns {
+        Ok(StrategyRuns {
             scenario: s,
             rules_from: src.label.into(),
-            rules_file: name,
+            rules_file: name.into(),
             policies,
             comparison,
-        });
+        })
     }
-    Ok(out)
 }
 
 /// One cell of tab_comp: a method on a scenario, ours (when we have the strategy) beside the
