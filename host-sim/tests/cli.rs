@@ -389,7 +389,15 @@ fn reproduce_main_job() {
     if out.exists() {
         std::fs::remove_dir_all(&out).unwrap();
     }
-    ok_stdout(&["reproduce", "--out", out.to_str().unwrap()]);
+    // from the repository root, as the README says: the shipped policies are read from
+    // policies/ (relative to the working directory, which cargo sets to host-sim/ for tests)
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
+    let o = Command::new(env!("CARGO_BIN_EXE_hess"))
+        .args(["reproduce", "--out", out.to_str().unwrap()])
+        .current_dir(&root)
+        .output()
+        .expect("run hess");
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let report = std::fs::read_to_string(out.join("report.md")).unwrap();
     assert!(report.contains("paper"));
     // The README's result tables are generated from these files and must match them.

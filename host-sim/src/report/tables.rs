@@ -318,51 +318,48 @@ fn strategy_run(
 ) -> Result<StrategyRuns> {
     let src = rules_scenario(s);
     let file = rules_dir.join(name);
-    {
-        let inputs = ScenarioSpec {
-            vehicle: s.vehicle,
-            cycle: Some(s.cycle),
-            sc: Some(s.paper_sc),
-            ..Default::default()
-        }
-        .load()?;
-        let soc0 = inputs.preset.dp.soc_final;
-        let mut specs = vec![
-            StrategySpec::BatteryOnly,
-            StrategySpec::Dp,
-            StrategySpec::Rules { file },
-            StrategySpec::Mpc { horizon_s: None },
-        ];
-        let mut policies = Vec::new();
-        for (method, folder) in crate::ems::POLICY_METHODS {
-            let blob =
-                crate::ems::policy_file(policies_dir, folder, s.vehicle, s.cycle, s.paper_sc);
-            if !blob.is_file() {
-                continue;
-            }
-            policies.push(PolicyRows {
-                method,
-                blob: blob.display().to_string(),
-                f32_row: specs.len(),
-                int_row: specs.len() + 1,
-            });
-            for int in [false, true] {
-                specs.push(StrategySpec::Policy {
-                    blob: blob.clone(),
-                    int,
-                });
-            }
-        }
-        let comparison = compare::compare(&inputs, &specs, soc0, true)
-            .with_context(|| format!("strategies on {}", s.label))?;
-        Ok(StrategyRuns {
-            scenario: s,
-            rules_from: src.label.into(),
-            rules_file: name.into(),
-            policies,
-            comparison,
-        })
+    let inputs = ScenarioSpec {
+        vehicle: s.vehicle,
+        cycle: Some(s.cycle),
+        sc: Some(s.paper_sc),
+        ..Default::default()
     }
+    .load()?;
+    let soc0 = inputs.preset.dp.soc_final;
+    let mut specs = vec![
+        StrategySpec::BatteryOnly,
+        StrategySpec::Dp,
+        StrategySpec::Rules { file },
+        StrategySpec::Mpc { horizon_s: None },
+    ];
+    let mut policies = Vec::new();
+    for (method, folder) in crate::ems::POLICY_METHODS {
+        let blob = crate::ems::policy_file(policies_dir, folder, s.vehicle, s.cycle, s.paper_sc);
+        if !blob.is_file() {
+            continue;
+        }
+        policies.push(PolicyRows {
+            method,
+            blob: blob.display().to_string(),
+            f32_row: specs.len(),
+            int_row: specs.len() + 1,
+        });
+        for int in [false, true] {
+            specs.push(StrategySpec::Policy {
+                blob: blob.clone(),
+                int,
+            });
+        }
+    }
+    let comparison = compare::compare(&inputs, &specs, soc0, true)
+        .with_context(|| format!("strategies on {}", s.label))?;
+    Ok(StrategyRuns {
+        scenario: s,
+        rules_from: src.label.into(),
+        rules_file: name.into(),
+        policies,
+        comparison,
+    })
 }
 
 /// One cell of tab_comp: a method on a scenario, ours (when we have the strategy) beside the
