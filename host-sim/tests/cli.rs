@@ -372,9 +372,28 @@ fn reproduce_writes_tables() {
         "battery_only.md",
         "battery_only.csv",
         "report.md",
+        "report.html",
+        "timings.json",
     ] {
         assert!(out.join(f).exists(), "{f}");
     }
+    // every stage timed, the stages within the total
+    let t: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("timings.json")).unwrap()).unwrap();
+    let stages = t["stages"].as_array().unwrap();
+    let names: Vec<&str> = stages
+        .iter()
+        .map(|s| s["stage"].as_str().unwrap())
+        .collect();
+    for n in ["sizing sweep", "feasibility", "sensitivity"] {
+        assert!(names.contains(&n), "{n} missing from {names:?}");
+    }
+    let sum: f64 = stages.iter().map(|s| s["wall_s"].as_f64().unwrap()).sum();
+    let total = t["total_wall_s"].as_f64().unwrap();
+    assert!(
+        sum > 0.0 && sum <= total + 1e-6,
+        "stages {sum} s, total {total} s"
+    );
     let md = std::fs::read_to_string(out.join("battery_only.md")).unwrap();
     assert!(md.contains("paper") && md.contains("stand-in"));
 }
