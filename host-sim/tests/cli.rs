@@ -3,6 +3,8 @@
 
 mod common;
 use common::{hess, ok_stdout};
+#[path = "common/browser.rs"]
+mod browser;
 
 use std::path::Path;
 use std::process::Command;
@@ -370,9 +372,28 @@ fn reproduce_writes_tables() {
         "battery_only.md",
         "battery_only.csv",
         "report.md",
+        "report.html",
+        "timings.json",
     ] {
         assert!(out.join(f).exists(), "{f}");
     }
+    // every stage timed, the stages within the total
+    let t: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("timings.json")).unwrap()).unwrap();
+    let stages = t["stages"].as_array().unwrap();
+    let names: Vec<&str> = stages
+        .iter()
+        .map(|s| s["stage"].as_str().unwrap())
+        .collect();
+    for n in ["sizing sweep", "feasibility", "sensitivity"] {
+        assert!(names.contains(&n), "{n} missing from {names:?}");
+    }
+    let sum: f64 = stages.iter().map(|s| s["wall_s"].as_f64().unwrap()).sum();
+    let total = t["total_wall_s"].as_f64().unwrap();
+    assert!(
+        sum > 0.0 && sum <= total + 1e-6,
+        "stages {sum} s, total {total} s"
+    );
     let md = std::fs::read_to_string(out.join("battery_only.md")).unwrap();
     assert!(md.contains("paper") && md.contains("stand-in"));
 }
@@ -380,11 +401,22 @@ fn reproduce_writes_tables() {
 /// The README's main job end to end (runs the whole sizing sweep: minutes, so ignored by default;
 /// CI runs it with --include-ignored).
 #[test]
-#[ignore = "slow (the whole sizing sweep, ~1 min on 2 cores); CI runs it with --include-ignored"]
+#[ignore = "slow (the whole sizing sweep and the browser check: 2-4 min on 2 cores); CI runs it with --include-ignored"]
 fn reproduce_main_job() {
-    let dir = tempfile::tempdir().unwrap();
-    let out = dir.path().join("results");
-    ok_stdout(&["reproduce", "--out", out.to_str().unwrap()]);
+    // kept after the run (under target/tmp): the browser check's screenshots are artifacts
+    let out = Path::new(env!("CARGO_TARGET_TMPDIR")).join("reproduce_main_job");
+    if out.exists() {
+        std::fs::remove_dir_all(&out).unwrap();
+    }
+    // from the repository root, as the README says: the shipped policies are read from
+    // policies/ (relative to the working directory, which cargo sets to host-sim/ for tests)
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
+    let o = Command::new(env!("CARGO_BIN_EXE_hess"))
+        .args(["reproduce", "--out", out.to_str().unwrap()])
+        .current_dir(&root)
+        .output()
+        .expect("run hess");
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let report = std::fs::read_to_string(out.join("report.md")).unwrap();
     assert!(report.contains("paper"));
     // The README's result tables are generated from these files and must match them.
@@ -409,6 +441,11 @@ fn reproduce_main_job() {
             );
         }
     }
+    let timings: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("timings.json")).unwrap()).unwrap();
+    assert!(timings["total_wall_s"].as_f64().unwrap() > 0.0);
+    // report.html in a real browser (issue 13, item 7): artifacts under OUT/browser/
+    browser::check_report(&out);
 }
 
 #[test]
