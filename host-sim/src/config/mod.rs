@@ -247,6 +247,7 @@ impl Preset {
 
 #[cfg(test)]
 mod tests {
+    use super::*;
 
     #[test]
     fn overrides_are_checked_as_the_same_keys_in_a_file() {
@@ -275,7 +276,6 @@ mod tests {
             Err(PresetError::UnknownName(_))
         ));
     }
-    use super::*;
 
     #[test]
     fn all_builtins_load() {

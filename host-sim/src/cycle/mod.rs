@@ -815,6 +815,7 @@ impl Cycle {
 
 #[cfg(test)]
 mod tests {
+    use super::*;
 
     #[test]
     fn from_arrays_is_the_csv_of_the_same_values() {
@@ -830,7 +831,6 @@ mod tests {
         let e = Cycle::from_arrays("m", &[0.0, 1.0], Some(&[0.0]), None).unwrap_err();
         assert!(e.to_string().contains("grade_pct has 1 values"), "{e}");
     }
-    use super::*;
 
     /// (name, duration s, distance km, max km/h, mean km/h) from the summary table of
     /// `cycles/SOURCES.md`, with the number of decimals the table gives.

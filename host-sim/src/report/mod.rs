@@ -18,6 +18,7 @@ use crate::paper;
 use crate::sim::scenario::Scenario;
 use crate::sim::strategy::BatteryOnly;
 use crate::sizing::pack_physicals;
+use crate::sizing::sweep::process_cpu_s;
 use anyhow::Result;
 use serde::Serialize;
 use std::fmt::Write as _;
@@ -296,22 +297,6 @@ pub struct Timings {
     pub threads: usize,
     /// DP forward passes reused instead of solved again ([`crate::dp::solve_shared`]).
     pub dp_forward_passes_reused: u64,
-}
-
-/// CPU time of this process, every thread [s] (0 where the system has no process clock).
-fn process_cpu_s() -> f64 {
-    #[cfg(unix)]
-    {
-        let mut t = libc::timespec {
-            tv_sec: 0,
-            tv_nsec: 0,
-        };
-        // SAFETY: `t` is a valid, writable timespec for the duration of the call.
-        if unsafe { libc::clock_gettime(libc::CLOCK_PROCESS_CPUTIME_ID, &mut t) } == 0 {
-            return t.tv_sec as f64 + t.tv_nsec as f64 * 1e-9;
-        }
-    }
-    0.0
 }
 
 /// The 1, 5 and 15 min load averages (empty where `/proc/loadavg` is unavailable).

@@ -6,7 +6,6 @@
 use crate::ems::compare::{self, CompareRow};
 use crate::ems::{policy_file, StrategySpec, POLICY_METHODS};
 use crate::paper::{self, PaperScenario};
-use crate::sim::scenario::ScenarioSpec;
 use anyhow::{Context, Result};
 use serde::Serialize;
 use std::fmt::Write as _;
@@ -93,13 +92,7 @@ fn scenario_rows(
     cycle: &str,
     blobs: &[(&str, std::path::PathBuf)],
 ) -> Result<Vec<PolicyRow>> {
-    let inputs = ScenarioSpec {
-        vehicle: s.vehicle,
-        cycle: Some(cycle),
-        sc: Some(s.paper_sc),
-        ..Default::default()
-    }
-    .load()?;
+    let inputs = super::tables::paper_inputs(s, cycle)?;
     let soc0 = inputs.preset.dp.soc_final;
     let tol = inputs.preset.dp.soc_final_tol;
     let specs: Vec<StrategySpec> = blobs

@@ -8,7 +8,7 @@ use crate::dp;
 use crate::ems::compare::{self, Comparison};
 use crate::ems::{rule, StrategySpec};
 use crate::paper;
-use crate::sim::scenario::ScenarioSpec;
+use crate::sim::scenario::{ScenarioInputs, ScenarioSpec};
 use crate::sizing::sweep::{CandidateResult, ScenarioResult, SocResult};
 use anyhow::{Context, Result};
 use rayon::prelude::*;
@@ -275,6 +275,17 @@ pub fn rules_scenario(s: &paper::PaperScenario) -> &'static paper::PaperScenario
         .unwrap_or(&paper::SCENARIOS[0])
 }
 
+/// The inputs of paper scenario `s` (its vehicle at its Table 4 pack) on `cycle`.
+pub(crate) fn paper_inputs(s: &paper::PaperScenario, cycle: &str) -> Result<ScenarioInputs> {
+    ScenarioSpec {
+        vehicle: s.vehicle,
+        cycle: Some(cycle),
+        sc: Some(s.paper_sc),
+        ..Default::default()
+    }
+    .load()
+}
+
 /// Extract the rules of every vehicle into `rules_dir` (`rules_<vehicle>_<cycle>.toml`) and run
 /// battery-only, DP, Rule and MPC on the six paper scenarios (traces recorded for the figures).
 pub fn strategy_runs(rules_dir: &Path, policies_dir: &Path) -> Result<Vec<StrategyRuns>> {
@@ -289,14 +300,7 @@ pub fn strategy_runs(rules_dir: &Path, policies_dir: &Path) -> Result<Vec<Strate
         .par_iter()
         .filter(|s| rules_scenario(s).label == s.label)
         .map(|src| -> Result<()> {
-            let inputs = ScenarioSpec {
-                vehicle: src.vehicle,
-                cycle: Some(src.cycle),
-                sc: Some(src.paper_sc),
-                ..Default::default()
-            }
-            .load()?;
-            rule::extract(&inputs)
+            rule::extract(&paper_inputs(src, src.cycle)?)
                 .with_context(|| format!("rules of {}", src.label))?
                 .write(&rules_dir.join(rules_file(src)))?;
             Ok(())
@@ -318,13 +322,7 @@ fn strategy_run(
 ) -> Result<StrategyRuns> {
     let src = rules_scenario(s);
     let file = rules_dir.join(name);
-    let inputs = ScenarioSpec {
-        vehicle: s.vehicle,
-        cycle: Some(s.cycle),
-        sc: Some(s.paper_sc),
-        ..Default::default()
-    }
-    .load()?;
+    let inputs = paper_inputs(s, s.cycle)?;
     let soc0 = inputs.preset.dp.soc_final;
     let mut specs = vec![
         StrategySpec::BatteryOnly,

@@ -463,21 +463,45 @@ struct UnitTime {
     store_s: f64,
 }
 
-/// The CPU time of the calling thread [s] (wall time where the system has no thread clock).
-pub fn thread_cpu_s() -> f64 {
+/// `clock_gettime(clock)` [s]; None where the system has no such clock.
+#[cfg_attr(not(unix), allow(unused_variables))]
+fn cpu_clock_s(clock: CpuClock) -> Option<f64> {
     #[cfg(unix)]
     {
+        let id = match clock {
+            CpuClock::Thread => libc::CLOCK_THREAD_CPUTIME_ID,
+            CpuClock::Process => libc::CLOCK_PROCESS_CPUTIME_ID,
+        };
         let mut t = libc::timespec {
             tv_sec: 0,
             tv_nsec: 0,
         };
         // SAFETY: `t` is a valid, writable timespec for the duration of the call.
-        if unsafe { libc::clock_gettime(libc::CLOCK_THREAD_CPUTIME_ID, &mut t) } == 0 {
-            return t.tv_sec as f64 + t.tv_nsec as f64 * 1e-9;
+        if unsafe { libc::clock_gettime(id, &mut t) } == 0 {
+            return Some(t.tv_sec as f64 + t.tv_nsec as f64 * 1e-9);
         }
     }
-    static START: std::sync::OnceLock<Instant> = std::sync::OnceLock::new();
-    START.get_or_init(Instant::now).elapsed().as_secs_f64()
+    None
+}
+
+/// Whose CPU time [`cpu_clock_s`] reads.
+#[derive(Clone, Copy)]
+enum CpuClock {
+    Thread,
+    Process,
+}
+
+/// The CPU time of the calling thread [s] (wall time where the system has no thread clock).
+pub fn thread_cpu_s() -> f64 {
+    cpu_clock_s(CpuClock::Thread).unwrap_or_else(|| {
+        static START: std::sync::OnceLock<Instant> = std::sync::OnceLock::new();
+        START.get_or_init(Instant::now).elapsed().as_secs_f64()
+    })
+}
+
+/// CPU time of this process, every thread [s] (0 where the system has no process clock).
+pub fn process_cpu_s() -> f64 {
+    cpu_clock_s(CpuClock::Process).unwrap_or(0.0)
 }
 
 /// Compute every pending candidate of `jobs` in one parallel pool (rayon), each written to its
