@@ -9,12 +9,19 @@
 use crate::rng::SplitMix64;
 use burn::module::{Module, ModuleMapper, ModuleVisitor, Param};
 use burn::nn::Linear;
-use burn::tensor::activation::{relu, tanh};
+use burn::tensor::activation::{relu, sigmoid};
 use burn::tensor::{Device, Tensor, TensorData};
 use controller::{N_H1, N_H2, N_IN};
 
 /// Default width of the critics' hidden layers (standard TD3).
 pub const CRITIC_HIDDEN: usize = 256;
+
+/// DRL-BC's critic width. The critics there only refine an actor that BC already put near the
+/// DP, and 64 units did that as well as 256 (SUV CLTC-P, the one scenario where the TD3 phase
+/// produced the shipped actor: 0.222 % against 0.242 % above the DP, both successful) at a
+/// fifth of the cost per update (`cargo bench -p trainer --bench train`), which is what
+/// brings a DRL-BC run under the 10-minute goal.
+pub const DRL_BC_CRITIC_HIDDEN: usize = 64;
 
 /// A `Linear` layer `d_in → d_out` with weights and bias drawn from U(−1/√d_in, 1/√d_in).
 fn linear(rng: &mut SplitMix64, d_in: usize, d_out: usize, device: &Device) -> Linear {
@@ -53,6 +60,14 @@ impl Actor {
         let h = tanh(self.l2.forward(h));
         tanh(self.l3.forward(h))
     }
+}
+
+/// tanh(x) as 2·σ(2x) − 1. The backends evaluate `tanh` element by element through the C
+/// library's `tanhf` (an `expm1f` inside), which a profile of a BC run found taking ~70 % of
+/// the whole run; `σ` goes through the much cheaper `expf`. Same function (the difference is
+/// rounding, ≤ 1e-7 absolute), same gradient (autodiff's σ' = σ(1 − σ)).
+pub fn tanh<const D: usize>(x: Tensor<D>) -> Tensor<D> {
+    sigmoid(x.mul_scalar(2.0)).mul_scalar(2.0).sub_scalar(1.0)
 }
 
 /// One critic: (s, a/rating) → Q.
@@ -269,5 +284,26 @@ mod tests {
         let s = tensor2(vec![100.0, -3.0, 0.7, 0.5, -100.0, 1.0, 0.5, 1.0], 2, 4, &d);
         let y: Vec<f32> = a.forward(s).into_data().try_into_vec().unwrap();
         assert!(y.iter().all(|v| v.abs() <= 1.0));
+    }
+
+    #[test]
+    fn tanh_via_sigmoid_is_tanh_and_saturates() {
+        let d = device();
+        let xs: Vec<f32> = (-400..=400)
+            .map(|i| i as f32 * 0.025)
+            .chain([-1e30, -88.0, 88.0, 1e30])
+            .collect();
+        let n = xs.len();
+        let y: Vec<f32> = tanh(tensor2(xs.clone(), 1, n, &d))
+            .into_data()
+            .try_into_vec()
+            .unwrap();
+        for (x, y) in xs.iter().zip(&y) {
+            assert!(
+                (y - x.tanh()).abs() <= 5e-7,
+                "tanh({x}) = {y}, expected {}",
+                x.tanh()
+            );
+        }
     }
 }

@@ -140,7 +140,14 @@ impl RlSettings {
         let r = RewardConfig::default();
         let drl = method == Method::DrlBc;
         Self {
-            td3: Td3Config::default(),
+            td3: Td3Config {
+                critic_hidden: if drl {
+                    crate::nets::DRL_BC_CRITIC_HIDDEN
+                } else {
+                    crate::nets::CRITIC_HIDDEN
+                },
+                ..Td3Config::default()
+            },
             updates: if drl { 60_000 } else { 150_000 },
             random_steps: if drl { 0 } else { 10_000 },
             prefill_steps: if drl { 5_000 } else { 0 },
