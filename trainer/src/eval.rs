@@ -78,13 +78,35 @@ pub fn summary(env: &Env<'_>, soc_sc0: f64, limited_steps: usize) -> Episode {
     }
 }
 
-/// Checkpoint selection: is `a` better than `b`? An episode meeting the success criterion beats
-/// one that does not; among equals, the lower corrected cost wins.
-pub fn better(a: &Episode, b: &Episode) -> bool {
-    match (a.success, b.success) {
-        (true, false) => true,
-        (false, true) => false,
-        _ => a.corrected_cost_cny < b.corrected_cost_cny,
+/// What checkpoint selection ranks: the same actor's episodes on both arithmetic paths the
+/// MCU can fly (the controller's f32 forward and its integer forward). Ranking on the f32 path
+/// alone once shipped a Bus actor 0.45 % above the DP in f32 but 0.57 % in integer arithmetic;
+/// the firmware runs either, so the shipped actor has to be good on both.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Selection {
+    pub f32: Episode,
+    pub int: Episode,
+}
+
+impl Selection {
+    /// Paths meeting the success criterion (0, 1 or 2).
+    pub fn successes(&self) -> u8 {
+        u8::from(self.f32.success) + u8::from(self.int.success)
+    }
+
+    /// The worse of the two corrected costs \[CNY\].
+    pub fn worst_corrected_cny(&self) -> f64 {
+        self.f32.corrected_cost_cny.max(self.int.corrected_cost_cny)
+    }
+}
+
+/// Checkpoint selection: is `a` better than `b`? More paths meeting the success criterion
+/// first; among equals, the lower worst corrected cost of the two paths.
+pub fn better(a: &Selection, b: &Selection) -> bool {
+    match a.successes().cmp(&b.successes()) {
+        std::cmp::Ordering::Greater => true,
+        std::cmp::Ordering::Less => false,
+        std::cmp::Ordering::Equal => a.worst_corrected_cny() < b.worst_corrected_cny(),
     }
 }
 
@@ -108,12 +130,26 @@ mod tests {
         }
     }
 
+    fn sel(f: Episode, i: Episode) -> Selection {
+        Selection { f32: f, int: i }
+    }
+
     #[test]
-    fn success_first_then_cost() {
-        assert!(better(&ep(true, 2.0), &ep(false, 1.0)));
-        assert!(!better(&ep(false, 1.0), &ep(true, 2.0)));
-        assert!(better(&ep(true, 1.0), &ep(true, 2.0)));
-        assert!(!better(&ep(true, 2.0), &ep(true, 2.0)));
+    fn success_on_more_paths_first_then_the_worse_cost() {
+        let both = |c| sel(ep(true, c), ep(true, c));
+        let one = |c| sel(ep(true, c), ep(false, c));
+        let none = |c| sel(ep(false, c), ep(false, c));
+        assert!(better(&both(2.0), &one(1.0)));
+        assert!(better(&one(2.0), &none(1.0)));
+        assert!(!better(&none(1.0), &one(2.0)));
+        assert!(!better(&one(1.0), &both(2.0)));
+        assert!(better(&both(1.0), &both(2.0)));
+        assert!(!better(&both(2.0), &both(2.0)));
+        // Among equals the worse path decides: 1.0/3.0 loses to 2.0/2.0.
+        assert!(better(
+            &sel(ep(true, 2.0), ep(true, 2.0)),
+            &sel(ep(true, 1.0), ep(true, 3.0))
+        ));
         assert_eq!(gap_pct(101.0, 100.0), 1.0);
     }
 }

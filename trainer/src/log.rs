@@ -24,9 +24,14 @@ pub struct LogRow {
     /// (corrected cost − DP corrected cost) / DP \[%\].
     #[serde(with = "crate::serde_nan")]
     pub gap_pct: f64,
+    /// The same for the integer path.
+    #[serde(with = "crate::serde_nan")]
+    pub gap_int_pct: f64,
     #[serde(with = "crate::serde_nan")]
     pub final_soc_sc: f64,
+    /// The success criterion on the f32 and on the integer path.
     pub success: bool,
+    pub success_int: bool,
     /// Mean critic loss since the previous row (NaN: no critic).
     #[serde(with = "crate::serde_nan")]
     pub critic_loss: f64,
@@ -185,8 +190,10 @@ mod tests {
                 episode_cost_cny: 2.5 - 0.01 * i as f64,
                 corrected_cost_cny: 2.51 - 0.01 * i as f64,
                 gap_pct: 1.0 / (1.0 + i as f64),
+                gap_int_pct: 1.1 / (1.0 + i as f64),
                 final_soc_sc: 0.75 + 0.001 * i as f64,
                 success: i < 2,
+                success_int: i < 1,
                 critic_loss: if i > 2 { 0.1 } else { f64::NAN },
                 bc_loss: 1e-3,
                 lambda_bc: 1.0,

@@ -13,9 +13,10 @@
 //!   λ₀ with a half-life to a floor: λ(t) = max(λ_min, λ₀·2^(−t/t½)).
 //!
 //! **Checkpoint selection** (all methods): every evaluation runs the deterministic actor
-//! closed loop from SoC_sc 0.75 on the training cycle (never another cycle) through the
-//! controller's f32 path; episodes meeting the success criterion |SoC_sc,T − 0.75| ≤ 0.001 rank
-//! first, then the lower cost corrected for the SC energy not returned ([`eval::better`]). The
+//! closed loop from SoC_sc 0.75 on the training cycle (never another cycle) through both of the
+//! controller's arithmetic paths (f32 and integer); actors meeting the success criterion
+//! |SoC_sc,T − 0.75| ≤ 0.001 on more paths rank first, then the lower of the two paths' worse
+//! cost corrected for the SC energy not returned ([`eval::better`]). The
 //! best actor is shipped. Every episode of training and selection starts from the listed initial
 //! SoC_sc (configuration), cycling through them.
 
@@ -39,6 +40,12 @@ use hess::sim::env::{Env, RewardConfig};
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 use std::time::Instant;
+
+/// Updates between evaluations (selection candidates). The final SoC_sc of successive actors
+/// scatters by ±0.01–0.03 around the target (measured: SUV CLTC-P, `*.log.csv`) against a
+/// success band of ±0.001, so whether some actor lands in the band is largely a matter of how
+/// many are looked at; an evaluation costs two closed-loop episodes (~10 ms), an update ~1 ms.
+pub const EVAL_EVERY: u64 = 500;
 
 /// The training method.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
@@ -80,6 +87,8 @@ pub struct BcSettings {
     pub updates_per_round: u64,
     pub fit: bc::FitConfig,
     pub weighting: Weighting,
+    /// Evaluate (a selection candidate, and a log row) every this many updates.
+    pub eval_every: u64,
 }
 
 impl Default for BcSettings {
@@ -92,6 +101,7 @@ impl Default for BcSettings {
             updates_per_round: 8_000,
             fit: bc::FitConfig::default(),
             weighting: Weighting::Uniform,
+            eval_every: EVAL_EVERY,
         }
     }
 }
@@ -159,7 +169,7 @@ impl RlSettings {
             lambda_half_life: 10_000.0,
             shaping: drl,
             episode_starts: vec![0.75, 0.65, 0.85],
-            eval_every: 2_000,
+            eval_every: EVAL_EVERY,
             buffer: 1_000_000,
             terminal_weight: r.terminal_weight,
             terminal_cap: r.terminal_cap,
@@ -259,7 +269,10 @@ impl TrainConfig {
                 !b.expert_starts.is_empty(),
                 "BC needs at least one expert start"
             );
-            ensure!(b.fit.batch > 0, "BC batch must be > 0");
+            ensure!(
+                b.fit.batch > 0 && b.eval_every > 0,
+                "BC batch and eval_every must be > 0"
+            );
         }
         if let Some(r) = &self.rl {
             ensure!(
@@ -351,7 +364,10 @@ enum Stage {
 /// The best actor so far.
 #[derive(Clone, Debug, Serialize, Deserialize)]
 struct Best {
+    /// The f32 episode (what the log and the progress bar show).
     episode: Episode,
+    /// Both paths' episodes (what selection ranks).
+    selection: eval::Selection,
     phase: String,
     step: u64,
 }
@@ -862,6 +878,13 @@ impl<'a, 'e, 's> Runner<'a, 'e, 's> {
     fn evaluate(&mut self, step: u64) -> Result<Episode> {
         let net = export::to_controller(self.actor(), &self.scaling)?;
         let ep = eval::episode(self.eval_env, &net, self.soc_target, None);
+        let mut q = Box::new(QuantActor::ZERO);
+        q.quantise_from(&net)
+            .map_err(|e| anyhow::anyhow!("cannot quantise the actor: {e}"))?;
+        let selection = eval::Selection {
+            f32: ep,
+            int: int_episode(self.eval_env, &q, self.soc_target),
+        };
         let phase = self.stage_name().to_owned();
         let critic = if self.st.critic_loss_n > 0 {
             self.st.critic_loss_acc / self.st.critic_loss_n as f64
@@ -881,8 +904,13 @@ impl<'a, 'e, 's> Runner<'a, 'e, 's> {
             episode_cost_cny: ep.cost_cny,
             corrected_cost_cny: ep.corrected_cost_cny,
             gap_pct: eval::gap_pct(ep.corrected_cost_cny, self.world.dp.corrected_cost_cny),
+            gap_int_pct: eval::gap_pct(
+                selection.int.corrected_cost_cny,
+                self.world.dp.corrected_cost_cny,
+            ),
             final_soc_sc: ep.final_soc_sc,
             success: ep.success,
+            success_int: selection.int.success,
             critic_loss: critic,
             bc_loss: self.st.bc_loss_last,
             lambda_bc: lambda,
@@ -892,10 +920,11 @@ impl<'a, 'e, 's> Runner<'a, 'e, 's> {
             .st
             .best
             .as_ref()
-            .is_none_or(|b| eval::better(&ep, &b.episode));
+            .is_none_or(|b| eval::better(&selection, &b.selection));
         if improved {
             self.st.best = Some(Best {
                 episode: ep,
+                selection,
                 phase,
                 step,
             });
@@ -938,7 +967,7 @@ impl<'a, 'e, 's> Runner<'a, 'e, 's> {
             let data = lab.label(&visits);
             self.data = data;
         }
-        let chunk = 2_000;
+        let chunk = b.eval_every;
         while self.st.round <= b.dagger_rounds {
             let n_round = if self.st.round == 0 {
                 b.updates_initial
