@@ -79,9 +79,7 @@ pub fn summary(env: &Env<'_>, soc_sc0: f64, limited_steps: usize) -> Episode {
 }
 
 /// What checkpoint selection ranks: the same actor's episodes on both arithmetic paths the
-/// MCU can fly (the controller's f32 forward and its integer forward). Ranking on the f32 path
-/// alone once shipped a Bus actor 0.45 % above the DP in f32 but 0.57 % in integer arithmetic;
-/// the firmware runs either, so the shipped actor has to be good on both.
+/// MCU can fly (the controller's f32 forward and its integer forward).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Selection {
     pub f32: Episode,
@@ -89,24 +87,24 @@ pub struct Selection {
 }
 
 impl Selection {
-    /// Paths meeting the success criterion (0, 1 or 2).
-    pub fn successes(&self) -> u8 {
-        u8::from(self.f32.success) + u8::from(self.int.success)
-    }
-
     /// The worse of the two corrected costs \[CNY\].
     pub fn worst_corrected_cny(&self) -> f64 {
         self.f32.corrected_cost_cny.max(self.int.corrected_cost_cny)
     }
 }
 
-/// Checkpoint selection: is `a` better than `b`? More paths meeting the success criterion
-/// first; among equals, the lower worst corrected cost of the two paths.
+/// Checkpoint selection: is `a` better than `b`? An actor meeting the success criterion on the
+/// f32 path (the paper's criterion, on the float policy) beats one that does not; among equals,
+/// the lower of the two paths' worse corrected cost wins, so an actor that is good in f32 but
+/// poor in integer arithmetic is passed over. Requiring success on the integer path as well
+/// was tried and dropped: on the Bus it left only actors 0.70 % (f32) / 0.81 % (int) above the
+/// DP, against 0.45 % / 0.56 % for the best f32-successful one (`*.log.csv`, columns
+/// `success_int`, `gap_int_pct`).
 pub fn better(a: &Selection, b: &Selection) -> bool {
-    match a.successes().cmp(&b.successes()) {
-        std::cmp::Ordering::Greater => true,
-        std::cmp::Ordering::Less => false,
-        std::cmp::Ordering::Equal => a.worst_corrected_cny() < b.worst_corrected_cny(),
+    match (a.f32.success, b.f32.success) {
+        (true, false) => true,
+        (false, true) => false,
+        _ => a.worst_corrected_cny() < b.worst_corrected_cny(),
     }
 }
 
@@ -135,21 +133,17 @@ mod tests {
     }
 
     #[test]
-    fn success_on_more_paths_first_then_the_worse_cost() {
-        let both = |c| sel(ep(true, c), ep(true, c));
-        let one = |c| sel(ep(true, c), ep(false, c));
-        let none = |c| sel(ep(false, c), ep(false, c));
-        assert!(better(&both(2.0), &one(1.0)));
-        assert!(better(&one(2.0), &none(1.0)));
-        assert!(!better(&none(1.0), &one(2.0)));
-        assert!(!better(&one(1.0), &both(2.0)));
-        assert!(better(&both(1.0), &both(2.0)));
-        assert!(!better(&both(2.0), &both(2.0)));
-        // Among equals the worse path decides: 1.0/3.0 loses to 2.0/2.0.
-        assert!(better(
-            &sel(ep(true, 2.0), ep(true, 2.0)),
-            &sel(ep(true, 1.0), ep(true, 3.0))
-        ));
+    fn f32_success_first_then_the_worse_path_cost() {
+        let ok = |c, ci| sel(ep(true, c), ep(false, ci));
+        let miss = |c, ci| sel(ep(false, c), ep(true, ci));
+        assert!(better(&ok(2.0, 2.0), &miss(1.0, 1.0)));
+        assert!(!better(&miss(1.0, 1.0), &ok(2.0, 2.0)));
+        assert!(better(&ok(1.0, 1.0), &ok(2.0, 2.0)));
+        assert!(!better(&ok(2.0, 2.0), &ok(2.0, 2.0)));
+        // Among equals the worse path decides: 1.0 / 3.0 loses to 2.0 / 2.0 ...
+        assert!(better(&ok(2.0, 2.0), &ok(1.0, 3.0)));
+        // ... and success on the integer path is not a criterion of its own.
+        assert!(better(&ok(1.0, 1.0), &sel(ep(true, 1.5), ep(true, 1.5))));
         assert_eq!(gap_pct(101.0, 100.0), 1.0);
     }
 }

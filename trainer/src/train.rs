@@ -15,7 +15,7 @@
 //! **Checkpoint selection** (all methods): every evaluation runs the deterministic actor
 //! closed loop from SoC_sc 0.75 on the training cycle (never another cycle) through both of the
 //! controller's arithmetic paths (f32 and integer); actors meeting the success criterion
-//! |SoC_sc,T − 0.75| ≤ 0.001 on more paths rank first, then the lower of the two paths' worse
+//! |SoC_sc,T − 0.75| ≤ 0.001 on the f32 path rank first, then the lower of the two paths' worse
 //! cost corrected for the SC energy not returned ([`eval::better`]). The
 //! best actor is shipped. Every episode of training and selection starts from the listed initial
 //! SoC_sc (configuration), cycling through them.
