@@ -19,6 +19,14 @@ use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::sync::{mpsc, Arc};
 use std::time::{Duration, Instant};
 
+/// The extension's Rust allocator. With the C library's malloc, a `simulate` called from Python
+/// cost 2.3× the in-process Rust call on some runs and 1.25× on others: the trace buffers
+/// (~300 KB a call) sit at the top of the heap, which glibc trims back to the OS when Python
+/// frees them, so the next call page-faults them in again; the in-process loop reuses them
+/// (`MALLOC_TOP_PAD_=64M` alone brought the ratio to 1.23). mimalloc keeps freed pages for reuse.
+#[global_allocator]
+static GLOBAL: mimalloc::MiMalloc = mimalloc::MiMalloc;
+
 create_exception!(
     _hess,
     HessError,
