@@ -3,7 +3,7 @@
 //! score checkpoint selection ranks them by: the episode cost corrected for the SC energy the
 //! episode did not return (MODEL.md §10, [`Env::terminal_correction_cny`]).
 
-use controller::Actor as CtrlActor;
+use controller::{Actor as CtrlActor, QuantActor};
 use hess::sim::env::{Env, State};
 use serde::{Deserialize, Serialize};
 
@@ -39,6 +39,34 @@ pub fn episode(
     soc_sc0: f64,
     visits: Option<&mut Vec<Visit>>,
 ) -> Episode {
+    closed_loop(env, soc_sc0, visits, |s, scale| net.forward(s, scale))
+}
+
+/// Run the integer actor `q` from `soc_sc0`.
+pub fn int_episode(env: &mut Env<'_>, q: &QuantActor, soc_sc0: f64) -> Episode {
+    closed_loop(env, soc_sc0, None, |s, scale| q.forward(s, scale))
+}
+
+/// `net` on both arithmetic paths from `soc_sc0`: its f32 episode, then the episode of its
+/// quantised (integer) form.
+pub fn both_paths(env: &mut Env<'_>, net: &CtrlActor, soc_sc0: f64) -> anyhow::Result<Selection> {
+    let f32 = episode(env, net, soc_sc0, None);
+    let mut q = Box::new(QuantActor::ZERO);
+    q.quantise_from(net)
+        .map_err(|e| anyhow::anyhow!("cannot quantise the actor: {e}"))?;
+    Ok(Selection {
+        f32,
+        int: int_episode(env, &q, soc_sc0),
+    })
+}
+
+/// One closed-loop episode of the command `forward(state, scale)` from `soc_sc0`.
+fn closed_loop(
+    env: &mut Env<'_>,
+    soc_sc0: f64,
+    visits: Option<&mut Vec<Visit>>,
+    forward: impl Fn(&State, f32) -> f32,
+) -> Episode {
     let scale = env.rating_w() as f32;
     let mut s = env.reset(soc_sc0);
     let soc0 = env.soc_sc0();
@@ -52,7 +80,7 @@ pub fn episode(
                 s,
             });
         }
-        let st = env.step(net.forward(&s, scale));
+        let st = env.step(forward(&s, scale));
         limited += usize::from(st.limited);
         s = st.next_state;
         if st.done {

@@ -34,7 +34,7 @@ use crate::shaping::Potential;
 use crate::td3::{Td3, Td3Config, UpdateStats};
 use anyhow::{bail, ensure, Context, Result};
 use burn::optim::{AdamConfig, ModuleOptimizer};
-use controller::{QuantActor, N_IN};
+use controller::N_IN;
 use hess::ems::expert::DpExpert;
 use hess::sim::env::{Env, RewardConfig};
 use serde::{Deserialize, Serialize};
@@ -364,9 +364,7 @@ enum Stage {
 /// The best actor so far.
 #[derive(Clone, Debug, Serialize, Deserialize)]
 struct Best {
-    /// The f32 episode (what the log and the progress bar show).
-    episode: Episode,
-    /// Both paths' episodes (what selection ranks).
+    /// Both paths' episodes (what selection ranks; the f32 one is what the progress bar shows).
     selection: eval::Selection,
     phase: String,
     step: u64,
@@ -877,14 +875,8 @@ impl<'a, 'e, 's> Runner<'a, 'e, 's> {
     /// Evaluate the current actor from the target SoC, log it and keep it if it is the best.
     fn evaluate(&mut self, step: u64) -> Result<Episode> {
         let net = export::to_controller(self.actor(), &self.scaling)?;
-        let ep = eval::episode(self.eval_env, &net, self.soc_target, None);
-        let mut q = Box::new(QuantActor::ZERO);
-        q.quantise_from(&net)
-            .map_err(|e| anyhow::anyhow!("cannot quantise the actor: {e}"))?;
-        let selection = eval::Selection {
-            f32: ep,
-            int: int_episode(self.eval_env, &q, self.soc_target),
-        };
+        let selection = eval::both_paths(self.eval_env, &net, self.soc_target)?;
+        let ep = selection.f32;
         let phase = self.stage_name().to_owned();
         let critic = if self.st.critic_loss_n > 0 {
             self.st.critic_loss_acc / self.st.critic_loss_n as f64
@@ -923,7 +915,6 @@ impl<'a, 'e, 's> Runner<'a, 'e, 's> {
             .is_none_or(|b| eval::better(&selection, &b.selection));
         if improved {
             self.st.best = Some(Best {
-                episode: ep,
                 selection,
                 phase,
                 step,
@@ -938,11 +929,11 @@ impl<'a, 'e, 's> Runner<'a, 'e, 's> {
             Some(b) => format!(
                 "best gap {:+.3}% final SoC {:.4}{}",
                 eval::gap_pct(
-                    b.episode.corrected_cost_cny,
+                    b.selection.f32.corrected_cost_cny,
                     self.world.dp.corrected_cost_cny
                 ),
-                b.episode.final_soc_sc,
-                if b.episode.success { " ok" } else { "" }
+                b.selection.f32.final_soc_sc,
+                if b.selection.f32.success { " ok" } else { "" }
             ),
             None => String::new(),
         }
@@ -1258,11 +1249,8 @@ impl<'a, 'e, 's> Runner<'a, 'e, 's> {
             self.rating,
             &prov,
         )?;
-        let f32_ep = eval::episode(self.eval_env, &policy.net, self.soc_target, None);
-        let mut q = Box::new(QuantActor::ZERO);
-        q.quantise_from(&policy.net)
-            .map_err(|e| anyhow::anyhow!("cannot quantise the actor: {e}"))?;
-        let int_ep = int_episode(self.eval_env, &q, self.soc_target);
+        let shipped = eval::both_paths(self.eval_env, &policy.net, self.soc_target)?;
+        let (f32_ep, int_ep) = (shipped.f32, shipped.int);
         if let Some(dir) = self.out.blob.parent() {
             std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
         }
@@ -1307,23 +1295,6 @@ impl<'a, 'e, 's> Runner<'a, 'e, 's> {
         }
         Ok(summary)
     }
-}
-
-/// A closed-loop episode of the integer actor.
-fn int_episode(env: &mut Env<'_>, q: &QuantActor, soc_sc0: f64) -> Episode {
-    let scale = env.rating_w() as f32;
-    let mut s = env.reset(soc_sc0);
-    let soc0 = env.soc_sc0();
-    let mut limited = 0;
-    loop {
-        let st = env.step(q.forward(&s, scale));
-        limited += usize::from(st.limited);
-        s = st.next_state;
-        if st.done {
-            break;
-        }
-    }
-    eval::summary(env, soc0, limited)
 }
 
 /// A batch of states as a tensor (for tests and benches).
