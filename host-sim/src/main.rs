@@ -92,6 +92,10 @@ enum Cmd {
         /// Only the training cycles (skip the unseen ones).
         #[arg(long)]
         training_only: bool,
+        /// The general policies (`<DIR>/general/<vehicle>[-<era>].bin`) on every training,
+        /// validation and test cycle of their class (docs/TRAINING.md), with robustness runs.
+        #[arg(long, conflicts_with = "training_only")]
+        general: bool,
         #[command(flatten)]
         json: JsonArg,
     },
@@ -687,6 +691,25 @@ fn policies(dir: &Path, unseen: bool, json: &JsonArg) -> Result<()> {
     })
 }
 
+fn general_policies(dir: &Path, json: &JsonArg) -> Result<()> {
+    use hess::ems::general;
+    if !dir.is_dir() {
+        bail!("policies directory {} does not exist", dir.display());
+    }
+    let rows = general::rows(dir, &general::GeneralOptions::default())?;
+    if rows.is_empty() {
+        bail!(
+            "no general policy under {} (expected general/<vehicle>[-<era>].bin with its .json)",
+            dir.join(general::GENERAL_DIR).display()
+        );
+    }
+    #[derive(serde::Serialize)]
+    struct Out<'a> {
+        rows: &'a [general::GeneralRow],
+    }
+    emit_either(json, &Out { rows: &rows }, |o| general::markdown(o.rows))
+}
+
 fn rules(cmd: RulesCmd) -> Result<()> {
     use hess::ems::{rule, rules_file::RulesFile};
     match cmd {
@@ -1079,8 +1102,15 @@ fn run(cli: Cli) -> Result<()> {
         Cmd::Policies {
             dir,
             training_only,
+            general,
             json,
-        } => policies(&dir, !training_only, &json),
+        } => {
+            if general {
+                general_policies(&dir, &json)
+            } else {
+                policies(&dir, !training_only, &json)
+            }
+        }
         Cmd::Reproduce {
             out,
             skip_sizing,

@@ -235,7 +235,7 @@ fn docs_links_resolve_to_existing_files_items_and_headings() {
     let root = repo();
     let mut bad = Vec::new();
     let mut checked_items = 0;
-    for name in ["MODEL.md", "ARCHITECTURE.md"] {
+    for name in ["MODEL.md", "ARCHITECTURE.md", "TRAINING.md"] {
         let path = root.join("docs").join(name);
         let md = read(&path);
         let anchors: BTreeSet<String> = headings(&md).iter().map(|(_, h)| slug(h)).collect();

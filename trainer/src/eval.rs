@@ -67,27 +67,17 @@ fn closed_loop(
     visits: Option<&mut Vec<Visit>>,
     forward: impl Fn(&State, f32) -> f32,
 ) -> Episode {
-    let scale = env.rating_w() as f32;
-    let mut s = env.reset(soc_sc0);
-    let soc0 = env.soc_sc0();
-    let mut limited = 0;
     let mut rec = visits;
-    loop {
-        if let Some(v) = rec.as_deref_mut() {
-            v.push(Visit {
-                k: env.k(),
-                soc_sc: env.soc_sc(),
-                s,
-            });
-        }
-        let st = env.step(forward(&s, scale));
-        limited += usize::from(st.limited);
-        s = st.next_state;
-        if st.done {
-            break;
-        }
-    }
-    summary(env, soc0, limited)
+    let limited = env.fly(
+        soc_sc0,
+        |k, soc_sc, s| {
+            if let Some(v) = rec.as_deref_mut() {
+                v.push(Visit { k, soc_sc, s: *s });
+            }
+        },
+        forward,
+    );
+    summary(env, env.soc_sc0(), limited)
 }
 
 /// The episode summary once `env` is at its end.

@@ -9,6 +9,7 @@ pub mod checkpoint;
 pub mod dataset;
 pub mod eval;
 pub mod export;
+pub mod general;
 pub mod log;
 pub mod nets;
 pub mod placeholder;

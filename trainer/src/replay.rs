@@ -11,7 +11,9 @@ use controller::N_IN;
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Transition {
     pub s: [f32; N_IN],
-    /// Command after the limiter / rating (what the plant applied), in [−1, 1].
+    /// The unit command in [−1, 1]: by default the actor's command plus exploration noise before
+    /// the limiter; with `rl.replay_command = "applied"` the one the limiter let through
+    /// ([`crate::train::ReplayCommand`]).
     pub a: f32,
     pub r: f32,
     pub s2: [f32; N_IN],

@@ -28,18 +28,26 @@ impl InputScaling {
 
     /// The constants of `env` (see the module doc).
     pub fn from_env(env: &mut Env<'_>) -> Self {
-        let (target, _) = env.soc_target();
-        let mut s = env.reset(target);
-        let mut rows = Vec::with_capacity(env.n_steps());
-        loop {
-            rows.push(s);
-            let st = env.step(0.0);
-            s = st.next_state;
-            if st.done {
-                break;
+        Self::from_envs(&mut [env])
+    }
+
+    /// The constants pooled over `envs` (a general policy's training drives): the moments of
+    /// every idle-run state of all of them; SoC_sc over the first one's SC window (one pack).
+    pub fn from_envs(envs: &mut [&mut Env<'_>]) -> Self {
+        let mut rows = Vec::new();
+        for env in envs.iter_mut() {
+            let (target, _) = env.soc_target();
+            let mut s = env.reset(target);
+            loop {
+                rows.push(s);
+                let st = env.step(0.0);
+                s = st.next_state;
+                if st.done {
+                    break;
+                }
             }
+            env.reset(target);
         }
-        env.reset(target);
         let n = rows.len().max(1) as f64;
         let mut mean = [0.0_f32; 4];
         let mut std = [1.0_f32; 4];
@@ -58,7 +66,7 @@ impl InputScaling {
                 1.0
             };
         }
-        let (lo, hi) = env.soc_window();
+        let (lo, hi) = envs.first().map_or((0.0, 1.0), |e| e.soc_window());
         mean[2] = (0.5 * (lo + hi)) as f32;
         std[2] = ((hi - lo) / 12f64.sqrt()).max(1e-6) as f32;
         Self { mean, std }

@@ -143,6 +143,32 @@ pub struct RlSettings {
     /// The environment's terminal-term weight and cap ([`RewardConfig`]).
     pub terminal_weight: f64,
     pub terminal_cap: f64,
+    /// Credit surplus SC energy in the terminal reward ([`RewardConfig::surplus_credit`];
+    /// default true, as the shipped policies were trained).
+    #[serde(default = "yes")]
+    pub terminal_surplus_credit: bool,
+    /// Which command the replay stores ([`ReplayCommand`]; default the raw actor command, as
+    /// the shipped policies were trained).
+    #[serde(default)]
+    pub replay_command: ReplayCommand,
+}
+
+fn yes() -> bool {
+    true
+}
+
+/// The command a transition of the replay buffer records.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum ReplayCommand {
+    /// The actor's command plus exploration noise, before the limiter. Where the limiter clips
+    /// (at the SoC bounds), every command maps to the same applied one, so Q(s, ·) is flat there
+    /// and the actor gets no gradient back into the window (issue 20 (a)).
+    #[default]
+    Raw,
+    /// The command the limiter let through (what the plant applied), as a unit command: the
+    /// critic learns the value of what happened, so clipped commands look like the applied one.
+    Applied,
 }
 
 impl RlSettings {
@@ -173,6 +199,8 @@ impl RlSettings {
             buffer: 1_000_000,
             terminal_weight: r.terminal_weight,
             terminal_cap: r.terminal_cap,
+            terminal_surplus_credit: r.surplus_credit,
+            replay_command: ReplayCommand::Raw,
         }
     }
 
@@ -181,6 +209,7 @@ impl RlSettings {
             cost_scale_cny: None,
             terminal_weight: self.terminal_weight,
             terminal_cap: self.terminal_cap,
+            surplus_credit: self.terminal_surplus_credit,
         }
     }
 
@@ -246,18 +275,8 @@ impl TrainConfig {
     /// Override settings from a JSON object merged into this configuration (`--set`), e.g.
     /// `{"bc": {"dagger_rounds": 6}}`; unknown keys are errors.
     pub fn merged(&self, patch: &serde_json::Value) -> Result<Self> {
-        fn merge(a: &mut serde_json::Value, b: &serde_json::Value) {
-            match (a, b) {
-                (serde_json::Value::Object(a), serde_json::Value::Object(b)) => {
-                    for (k, v) in b {
-                        merge(a.entry(k.clone()).or_insert(serde_json::Value::Null), v);
-                    }
-                }
-                (a, b) => *a = b.clone(),
-            }
-        }
         let mut v = serde_json::to_value(self)?;
-        merge(&mut v, patch);
+        merge_json(&mut v, patch);
         let c: Self = serde_json::from_value(v).context("--set")?;
         c.check()?;
         Ok(c)
@@ -289,6 +308,19 @@ impl TrainConfig {
             );
         }
         Ok(())
+    }
+}
+
+/// Deep-merge the JSON object `b` into `a` (objects key by key, anything else replaced): the
+/// `--set` overrides of [`TrainConfig::merged`] and [`crate::general::GeneralConfig::merged`].
+pub fn merge_json(a: &mut serde_json::Value, b: &serde_json::Value) {
+    match (a, b) {
+        (serde_json::Value::Object(a), serde_json::Value::Object(b)) => {
+            for (k, v) in b {
+                merge_json(a.entry(k.clone()).or_insert(serde_json::Value::Null), v);
+            }
+        }
+        (a, b) => *a = b.clone(),
     }
 }
 
@@ -453,6 +485,8 @@ struct World {
 }
 
 fn world(cfg: &TrainConfig) -> Result<World> {
+    // The held-out protocol: a test cycle of the vehicle's class is never trained on.
+    hess::cycle::split::Split::builtin()?.check_trainable(&cfg.vehicle, &cfg.cycle, "training")?;
     let inputs = hess::sim::scenario::ScenarioSpec {
         vehicle: &cfg.vehicle,
         cycle: Some(&cfg.cycle),
@@ -1094,9 +1128,13 @@ impl<'a, 'e, 's> Runner<'a, 'e, 's> {
                 if self.st.stage == Stage::Prefill && rl.critic_pretrain_updates > 0 {
                     self.visits.push((k as u32, x, self.scaling.apply(&s)));
                 }
+                let a_stored = match rl.replay_command {
+                    ReplayCommand::Raw => a,
+                    ReplayCommand::Applied => (step.u_w / self.rating as f32).clamp(-1.0, 1.0),
+                };
                 self.replay.push(&Transition {
                     s: self.scaling.apply(&s),
-                    a,
+                    a: a_stored,
                     r: r as f32,
                     s2: self.scaling.apply(&step.next_state),
                     done: step.done,

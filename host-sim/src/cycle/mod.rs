@@ -4,6 +4,7 @@
 
 pub mod mine;
 pub mod spectrum;
+pub mod split;
 
 use std::path::{Path, PathBuf};
 

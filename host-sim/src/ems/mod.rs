@@ -7,6 +7,7 @@
 
 pub mod compare;
 pub mod expert;
+pub mod general;
 pub mod mpc;
 pub mod rule;
 pub mod rules_file;

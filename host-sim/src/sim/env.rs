@@ -9,6 +9,7 @@
 //! The reward is minus the stage cost J_k (MODEL.md §8) in units of a cost scale, plus, at the
 //! last step, terminal regulation of SoC_sc towards `dp.soc_final` (0.75) ([`RewardConfig`]).
 
+use crate::io::rng::SplitMix64;
 use crate::plant::{Plant, PlantState};
 use crate::sim::scenario::Scenario;
 use crate::sim::strategy::sil::Sil;
@@ -34,6 +35,12 @@ pub struct RewardConfig {
     /// Cap of the quadratic term (in tolerances²) so a far-off start cannot swamp the critic.
     /// Default 400 (20 tolerances).
     pub terminal_cap: f64,
+    /// Credit SC energy left above the target at the electricity price (default, the paper's
+    /// corrected cost). With the cap, the credit outgrows the quadratic far above the target,
+    /// so the terminal reward peaks at SoC_sc = 1 rather than at the target (issue 20: +6 to +50
+    /// scale units at 1.0 against 0.75); without it only a deficit is charged and the terminal
+    /// reward peaks at the target.
+    pub surplus_credit: bool,
 }
 
 impl Default for RewardConfig {
@@ -42,6 +49,7 @@ impl Default for RewardConfig {
             cost_scale_cny: None,
             terminal_weight: 0.05,
             terminal_cap: 400.0,
+            surplus_credit: true,
         }
     }
 }
@@ -81,6 +89,33 @@ pub struct Env<'s> {
     /// Σ C_deg and Σ C_ele of the episode, summed apart as the simulator does (same bits).
     episode_deg_cny: f64,
     episode_ele_cny: f64,
+    /// What the controller is told of the trip and how its sensors err ([`Sensing`]).
+    expected_trip_m: f64,
+    noise: Option<(f64, SplitMix64)>,
+    /// The current relative errors of the measured P_d, SoC_bat and V_sc.
+    noise_now: [f64; 3],
+}
+
+/// What the controller is told and how its sensors err (robustness runs of issue 20): the
+/// expected trip distance it is given, as a factor of the true one (`None`: unknown, so τ̂ reads
+/// 0), and a relative Gaussian error of standard deviation `noise_frac` on each measured P_d,
+/// SoC_bat and V_sc, drawn afresh every step from `seed`. The default is the exact controller
+/// of the paper (factor 1, no noise).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Sensing {
+    pub trip_factor: Option<f64>,
+    pub noise_frac: f64,
+    pub seed: u64,
+}
+
+impl Default for Sensing {
+    fn default() -> Self {
+        Self {
+            trip_factor: Some(1.0),
+            noise_frac: 0.0,
+            seed: 0,
+        }
+    }
 }
 
 impl<'s> Env<'s> {
@@ -112,7 +147,11 @@ impl<'s> Env<'s> {
             soc_sc0: scen.preset.dp.soc_final,
             episode_deg_cny: 0.0,
             episode_ele_cny: 0.0,
+            expected_trip_m: 0.0,
+            noise: None,
+            noise_now: [0.0; 3],
         };
+        env.expected_trip_m = env.trip_m;
         env.cost_scale_cny = env.idle_stage_cost_cny().max(f64::MIN_POSITIVE);
         env.reset(env.soc_target);
         Ok(env)
@@ -196,7 +235,36 @@ impl<'s> Env<'s> {
         self.episode_deg_cny = 0.0;
         self.episode_ele_cny = 0.0;
         self.limiter.reset();
+        self.draw_noise();
         self.state()
+    }
+
+    /// Set what the controller is told and how its sensors err (from the next step on; the
+    /// noise stream restarts at `sensing.seed`).
+    pub fn set_sensing(&mut self, sensing: Sensing) -> Result<()> {
+        let Sensing {
+            trip_factor,
+            noise_frac,
+            seed,
+        } = sensing;
+        if trip_factor.is_some_and(|f| !(f.is_finite() && f > 0.0)) {
+            bail!("sensing: the trip factor must be a finite number > 0 (or unknown)");
+        }
+        if !(noise_frac.is_finite() && (0.0..=0.5).contains(&noise_frac)) {
+            bail!("sensing: the noise fraction must lie in [0, 0.5]");
+        }
+        self.expected_trip_m = trip_factor.map_or(0.0, |f| self.trip_m * f);
+        self.noise = (noise_frac > 0.0).then(|| (noise_frac, SplitMix64::new(seed)));
+        self.draw_noise();
+        Ok(())
+    }
+
+    fn draw_noise(&mut self) {
+        if let Some((frac, rng)) = self.noise.as_mut() {
+            for e in &mut self.noise_now {
+                *e = *frac * rng.normal();
+            }
+        }
     }
 
     /// The step about to be taken (= `n_steps()` after the last one).
@@ -233,15 +301,23 @@ impl<'s> Env<'s> {
         let steps = &self.scen.demand.steps;
         let d = steps.get(self.k).or(steps.last());
         let ts = self.scen.plant.ts_s;
+        // Sensor errors (none by default: the factors are then never applied).
+        let err = |x: f64, i: usize| {
+            if self.noise.is_some() {
+                x * (1.0 + self.noise_now[i])
+            } else {
+                x
+            }
+        };
         Sil::measurement(&Observation {
             k: self.k,
             time_s: self.k as f64 * ts,
-            p_d_w: d.map_or(0.0, |d| d.p_d_w),
-            soc_bat: self.plant_state.soc_bat,
+            p_d_w: err(d.map_or(0.0, |d| d.p_d_w), 0),
+            soc_bat: err(self.plant_state.soc_bat, 1),
             soc_sc: self.plant_state.soc_sc,
-            v_sc_v: self.plant_state.soc_sc * self.v_sc_max_v,
+            v_sc_v: err(self.plant_state.soc_sc * self.v_sc_max_v, 2),
             distance_m: self.distance_m,
-            trip_distance_m: self.trip_m,
+            trip_distance_m: self.expected_trip_m,
         })
     }
 
@@ -283,6 +359,7 @@ impl<'s> Env<'s> {
         self.episode_deg_cny += o.cost_deg_cny;
         self.episode_ele_cny += o.cost_ele_cny;
         self.k += 1;
+        self.draw_noise();
         EnvStep {
             u_w,
             limited: false,
@@ -304,6 +381,30 @@ impl<'s> Env<'s> {
         }
     }
 
+    /// Fly the command `forward(state, action scale)` closed loop from `soc_sc0` to the end of
+    /// the cycle — a policy's SIL run — calling `visit(k, SoC_sc, state)` before each step;
+    /// returns the number of steps the limiter changed the command. The one episode loop of
+    /// the trainer's evaluations and of `hess policies --general`.
+    pub fn fly(
+        &mut self,
+        soc_sc0: f64,
+        mut visit: impl FnMut(usize, f64, &State),
+        forward: impl Fn(&State, f32) -> f32,
+    ) -> usize {
+        let scale = self.rating_w() as f32;
+        let mut s = self.reset(soc_sc0);
+        let mut limited = 0;
+        loop {
+            visit(self.k, self.soc_sc(), &s);
+            let st = self.step(forward(&s, scale));
+            limited += usize::from(st.limited);
+            s = st.next_state;
+            if st.done {
+                return limited;
+            }
+        }
+    }
+
     /// The reward of step `s` (MODEL.md §11): −J_k / scale, and at the last step minus the
     /// terminal term (the SC energy deficit valued at the electricity price, [`Self::terminal_correction_cny`],
     /// in cost-scale units, plus the capped quadratic regulation term of [`RewardConfig`]).
@@ -312,8 +413,13 @@ impl<'s> Env<'s> {
         let mut r = -s.cost_cny / scale;
         if s.done {
             let e = (s.soc_sc_next - self.soc_target) / self.soc_tol;
-            r -= self.terminal_correction_cny(s.soc_sc_next) / scale
-                + cfg.terminal_weight * (e * e).min(cfg.terminal_cap);
+            let corr = self.terminal_correction_cny(s.soc_sc_next);
+            let corr = if cfg.surplus_credit {
+                corr
+            } else {
+                corr.max(0.0)
+            };
+            r -= corr / scale + cfg.terminal_weight * (e * e).min(cfg.terminal_cap);
         }
         r
     }
@@ -394,6 +500,67 @@ mod tests {
         let sil_u: Vec<f32> = run.trace.iter().map(|r| r.u_w as f32).collect();
         assert_eq!(us, sil_u);
         assert!(us.iter().any(|&u| u != 0.0));
+    }
+
+    /// The default sensing is the exact controller; an unknown trip reads τ̂ = 0; the trip
+    /// factor scales τ̂; noise is seeded (same seed, same episode) and perturbs the state.
+    #[test]
+    fn sensing_variants_change_only_what_the_controller_sees() {
+        let scen = sedan();
+        let norm = Env::training_normalisation(&scen);
+        let mut env = Env::new(&scen, norm).unwrap();
+        let fly = |env: &mut Env<'_>| {
+            let mut states = Vec::new();
+            env.fly(
+                0.75,
+                |_, _, s| states.push(*s),
+                |s, a| 0.2 * a * s[0].tanh(),
+            );
+            (states, env.episode_cost_cny())
+        };
+        let (exact, c0) = fly(&mut env);
+        env.set_sensing(Sensing::default()).unwrap();
+        assert_eq!(fly(&mut env), (exact.clone(), c0));
+        env.set_sensing(Sensing {
+            trip_factor: None,
+            ..Sensing::default()
+        })
+        .unwrap();
+        let (unknown, _) = fly(&mut env);
+        assert!(unknown.iter().all(|s| s[3] == 0.0));
+        assert!(exact.last().unwrap()[3] > 0.99);
+        env.set_sensing(Sensing {
+            trip_factor: Some(2.0),
+            ..Sensing::default()
+        })
+        .unwrap();
+        let (long, _) = fly(&mut env);
+        let k = exact.len() - 1;
+        assert!((f64::from(long[k][3]) - 0.5 * f64::from(exact[k][3])).abs() < 1e-3);
+        let noisy = Sensing {
+            noise_frac: 0.01,
+            seed: 7,
+            ..Sensing::default()
+        };
+        env.set_sensing(noisy).unwrap();
+        let a = fly(&mut env);
+        env.set_sensing(noisy).unwrap();
+        assert_eq!(fly(&mut env), a);
+        assert_ne!(a.0, exact);
+        for bad in [Some(0.0), Some(f64::NAN), Some(-1.0)] {
+            assert!(env
+                .set_sensing(Sensing {
+                    trip_factor: bad,
+                    ..Sensing::default()
+                })
+                .is_err());
+        }
+        assert!(env
+            .set_sensing(Sensing {
+                noise_frac: f64::INFINITY,
+                ..Sensing::default()
+            })
+            .is_err());
     }
 
     #[test]

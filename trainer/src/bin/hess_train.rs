@@ -33,8 +33,15 @@ struct Args {
     #[arg(long)]
     sc: Option<String>,
     /// Training method.
-    #[arg(long, value_enum, required_unless_present = "paper")]
+    #[arg(long, value_enum, required_unless_present_any = ["paper", "general"])]
     method: Option<Method>,
+    /// A general policy of the vehicle (BC + DAgger on its class's training cycles, selected on
+    /// its validation runs; docs/TRAINING.md), written to DIR/general/<vehicle>[-<era>].bin.
+    #[arg(long, conflicts_with_all = ["paper", "cycle", "method", "steps"], requires = "vehicle")]
+    general: bool,
+    /// Era of prices and cells (general policies; default: the preset's).
+    #[arg(long, requires = "general")]
+    era: Option<String>,
     /// The three methods on the paper's six scenarios at the Table 4 sizes.
     #[arg(long, conflicts_with_all = ["vehicle", "cycle", "sc", "method"])]
     paper: bool,
@@ -93,16 +100,7 @@ fn job(
     cycle: Option<&str>,
     sc: Option<&str>,
 ) -> Result<Job> {
-    let sc = match sc {
-        Some(s) => s.to_owned(),
-        None => hess::paper::TABLE4
-            .iter()
-            .find(|t| t.0 == vehicle)
-            .map(|t| t.1.to_owned())
-            .with_context(|| {
-                format!("--sc: vehicle `{vehicle}` has no paper size; give --sc NsXpY")
-            })?,
-    };
+    let sc = paper_sc(vehicle, sc)?;
     let inputs = ScenarioSpec {
         vehicle,
         cycle,
@@ -144,6 +142,71 @@ fn job(
     })
 }
 
+/// The paper's Table 4 size of `vehicle`, or `--sc`.
+fn paper_sc(vehicle: &str, sc: Option<&str>) -> Result<String> {
+    match sc {
+        Some(s) => Ok(s.to_owned()),
+        None => hess::paper::TABLE4
+            .iter()
+            .find(|t| t.0 == vehicle)
+            .map(|t| t.1.to_owned())
+            .with_context(|| {
+                format!("--sc: vehicle `{vehicle}` has no paper size; give --sc NsXpY")
+            }),
+    }
+}
+
+/// `--general`: one general policy.
+fn general(a: &Args) -> Result<()> {
+    let vehicle = a.vehicle.as_deref().context("--general needs --vehicle")?;
+    let sc = paper_sc(vehicle, a.sc.as_deref())?;
+    let mut cfg = trainer::general::GeneralConfig::new(vehicle, &sc, a.era.as_deref(), a.seed);
+    if let Some(patch) = &a.set {
+        let v: serde_json::Value = serde_json::from_str(patch).context("--set: not JSON")?;
+        cfg = cfg.merged(&v)?;
+    }
+    let bar = if a.quiet {
+        ProgressBar::hidden()
+    } else {
+        let b = ProgressBar::new(0);
+        b.set_style(
+            ProgressStyle::with_template(&format!(
+                "general {} {sc} {{prefix:>12}} {{bar:30}} {{pos}}/{{len}} {{elapsed_precise}} eta {{eta}} {{msg}}",
+                cfg.stem()
+            ))
+            .context("progress bar template")?,
+        );
+        b
+    };
+    let s = trainer::general::run(&cfg, &a.out, &Bar(bar.clone()))?;
+    bar.finish_and_clear();
+    if a.json {
+        println!("{}", serde_json::to_string_pretty(&s)?);
+    } else {
+        println!(
+            "general {}: wrote {} ({} bytes), {:.0} s",
+            cfg.stem(),
+            s.blob,
+            s.blob_bytes,
+            s.wall_s
+        );
+        for r in &s.runs {
+            println!(
+                "  {:<16} {:<10} from {:.2}: gap {:+7.3}% (int {:+7.3}%), final SoC_sc {:.4} (int {:.4}){}",
+                r.cycle,
+                format!("{:?}", r.role).to_lowercase(),
+                r.soc_sc0,
+                r.gap_pct,
+                r.gap_int_pct,
+                r.f32.final_soc_sc,
+                r.int.final_soc_sc,
+                if r.in_band && r.in_band_int { "" } else { "  (outside the band)" }
+            );
+        }
+    }
+    Ok(())
+}
+
 fn main() -> Result<()> {
     let a = Args::parse();
     if !(a.checkpoint_every.is_finite() && a.checkpoint_every >= 0.0) {
@@ -151,6 +214,9 @@ fn main() -> Result<()> {
     }
     if a.stop_after.is_some_and(|s| !(s.is_finite() && s >= 0.0)) {
         bail!("--stop-after must be a number of seconds ≥ 0");
+    }
+    if a.general {
+        return general(&a);
     }
     let jobs: Vec<Job> = if a.paper {
         let mut v = Vec::new();

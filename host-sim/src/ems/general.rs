@@ -1,0 +1,307 @@
+//! General policies flown on every drive of their class (issue 20, docs/TRAINING.md): each
+//! `policies/general/<vehicle>[-<era>].bin` through the controller crate (f32 and integer
+//! paths) on its class's training, validation and **test** cycles of the held-out split
+//! ([`crate::cycle::split`]), from several initial SoC_sc, and on the test cycles with what a
+//! real controller sees — the expected trip distance off by ±20 % or unknown, 1 % sensor noise
+//! ([`Sensing`]). Every run has the DP of the same vehicle, pack, cycle and start as its
+//! reference, and the battery-only vehicle without m_sc beside it. This is where test figures
+//! are made: the trainer never reads a test cycle.
+
+use crate::config::Preset;
+use crate::cycle::split::{Role, Split};
+use crate::cycle::Cycle;
+use crate::dp::{self, DpSetup, KernelMode};
+use crate::io::weights::read_blob;
+use crate::sim::env::{Env, Sensing};
+use crate::sim::scenario::ScenarioInputs;
+use anyhow::{bail, Context, Result};
+use controller::QuantActor;
+use serde::Serialize;
+use std::path::{Path, PathBuf};
+
+/// The folder of the general policies under a policies directory.
+pub const GENERAL_DIR: &str = "general";
+
+/// The sensing variants of the robustness runs (label, sensing).
+pub fn sensing_variants() -> [(&'static str, Sensing); 5] {
+    let s = Sensing::default();
+    [
+        ("exact", s),
+        (
+            "trip +20 %",
+            Sensing {
+                trip_factor: Some(1.2),
+                ..s
+            },
+        ),
+        (
+            "trip −20 %",
+            Sensing {
+                trip_factor: Some(0.8),
+                ..s
+            },
+        ),
+        (
+            "trip unknown",
+            Sensing {
+                trip_factor: None,
+                ..s
+            },
+        ),
+        (
+            "noise 1 %",
+            Sensing {
+                noise_frac: 0.01,
+                seed: 42,
+                ..s
+            },
+        ),
+    ]
+}
+
+/// One general policy on one drive, from one start, with one sensing variant, on one path.
+#[derive(Debug, Clone, Serialize)]
+pub struct GeneralRow {
+    /// `<vehicle>` or `<vehicle>-<era>`.
+    pub policy: String,
+    pub policy_blob: String,
+    pub vehicle: String,
+    pub era: Option<String>,
+    pub sc: String,
+    pub seed: Option<u64>,
+    pub cycle: String,
+    pub role: Role,
+    pub soc_sc0: f64,
+    pub sensing: String,
+    /// `f32` or `int`.
+    pub path: String,
+    pub cost_cny: f64,
+    pub corrected_cost_cny: f64,
+    pub final_soc_sc: f64,
+    /// |SoC_sc,T − target| ≤ the policy's band (its JSON's `config.band`, else 0.02).
+    pub in_band: bool,
+    pub dp_corrected_cost_cny: f64,
+    /// (corrected − DP corrected) / DP corrected \[%\].
+    pub gap_to_dp_corrected_pct: f64,
+    /// Raw cost against the DP's raw cost \[%\].
+    pub gap_to_dp_pct: f64,
+    /// The battery-only vehicle without m_sc on the same cycle \[CNY\].
+    pub battery_only_cost_cny: f64,
+    /// The corrected cost exceeds the battery-only cost.
+    pub costlier_than_battery_only: bool,
+    pub limited_steps: usize,
+}
+
+/// What to fly.
+#[derive(Debug, Clone)]
+pub struct GeneralOptions {
+    /// Initial SoC_sc of every drive (the target first).
+    pub starts: Vec<f64>,
+    /// Also the robustness variants on the test cycles (from the target).
+    pub robustness: bool,
+}
+
+impl Default for GeneralOptions {
+    fn default() -> Self {
+        Self {
+            starts: vec![0.75, 0.65, 0.85],
+            robustness: true,
+        }
+    }
+}
+
+/// The general policies under `dir/general/` (each `.bin` with its `.json`), sorted.
+pub fn blobs(dir: &Path) -> Result<Vec<PathBuf>> {
+    let d = dir.join(GENERAL_DIR);
+    if !d.is_dir() {
+        return Ok(Vec::new());
+    }
+    let mut v: Vec<PathBuf> = std::fs::read_dir(&d)
+        .with_context(|| format!("reading {}", d.display()))?
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| p.extension().is_some_and(|e| e == "bin"))
+        .collect();
+    v.sort();
+    Ok(v)
+}
+
+/// What a general policy's JSON says of it (the trainer's summary; only what is needed here).
+struct Meta {
+    vehicle: String,
+    sc: String,
+    era: Option<String>,
+    seed: Option<u64>,
+    band: f64,
+}
+
+fn meta(blob: &Path) -> Result<Meta> {
+    let path = blob.with_extension("json");
+    let text = crate::io::read_capped_text(&path, 16 << 20, "policy summary")
+        .with_context(|| format!("{}: the policy's summary", path.display()))?;
+    let v: serde_json::Value =
+        serde_json::from_str(&text).with_context(|| format!("{}: not JSON", path.display()))?;
+    let c = &v["config"];
+    let field = |k: &str| {
+        c[k].as_str()
+            .map(str::to_owned)
+            .with_context(|| format!("{}: config.{k} missing", path.display()))
+    };
+    Ok(Meta {
+        vehicle: field("vehicle")?,
+        sc: field("sc")?,
+        era: c["era"].as_str().map(str::to_owned),
+        seed: c["seed"].as_u64(),
+        band: c["band"].as_f64().unwrap_or(0.02),
+    })
+}
+
+/// Every general policy under `dir` on every drive of its class.
+pub fn rows(dir: &Path, opts: &GeneralOptions) -> Result<Vec<GeneralRow>> {
+    let split = Split::builtin()?;
+    let mut out = Vec::new();
+    for blob in blobs(dir)? {
+        out.extend(policy_rows(&blob, &split, opts)?);
+    }
+    Ok(out)
+}
+
+/// One policy's rows.
+pub fn policy_rows(blob: &Path, split: &Split, opts: &GeneralOptions) -> Result<Vec<GeneralRow>> {
+    let m = meta(blob)?;
+    let policy = read_blob(blob)?;
+    let Some(class) = split.class_of(&m.vehicle) else {
+        bail!(
+            "{}: vehicle `{}` has no class in cycles/split.toml",
+            blob.display(),
+            m.vehicle
+        );
+    };
+    let mut q = Box::new(QuantActor::ZERO);
+    q.quantise_from(&policy.net)
+        .map_err(|e| anyhow::anyhow!("{}: cannot quantise the actor: {e}", blob.display()))?;
+    let preset = Preset::load(&m.vehicle)?;
+    let stem = blob
+        .file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    let mut rows = Vec::new();
+    let drives = class
+        .train
+        .iter()
+        .map(|c| (c, Role::Train))
+        .chain(class.validation.iter().map(|c| (c, Role::Validation)))
+        .chain(class.test.iter().map(|c| (c, Role::Test)));
+    for (name, role) in drives {
+        let cycle = Cycle::builtin(name)?;
+        let inputs = ScenarioInputs::new(
+            preset.clone(),
+            cycle.clone(),
+            Some(&m.sc),
+            m.era.as_deref(),
+            None,
+        )?;
+        let setup = DpSetup::from_scenario(inputs.scenario()?);
+        let (_, trajs) = dp::solve(&setup, &opts.starts, KernelMode::Pruned, false)
+            .with_context(|| format!("the DP of {} {name}", m.vehicle))?;
+        let bo = dp::battery_only_reference(&preset, &cycle, m.era.as_deref())?.cost_cny;
+        let scen = &setup.scenario;
+        let mut env = Env::new(scen, policy.meta.norm)?;
+        let (target, _) = env.soc_target();
+        for (&x, t) in opts.starts.iter().zip(&trajs) {
+            let variants: Vec<(&str, Sensing)> =
+                if role == Role::Test && x == target && opts.robustness {
+                    sensing_variants().to_vec()
+                } else {
+                    vec![sensing_variants()[0]]
+                };
+            let dp_raw = t.run.summary.cost_cny;
+            let dp_corr = if t.feasible {
+                dp_raw - t.run.summary.sc_energy_change_cny
+            } else {
+                f64::NAN
+            };
+            for (label, sensing) in variants {
+                for int in [false, true] {
+                    env.set_sensing(sensing)?;
+                    let limited = if int {
+                        env.fly(x, |_, _, _| {}, |s, a| q.forward(s, a))
+                    } else {
+                        env.fly(x, |_, _, _| {}, |s, a| policy.net.forward(s, a))
+                    };
+                    let cost = env.episode_cost_cny();
+                    let fin = env.soc_sc();
+                    let corr = cost + env.plant().sc_energy_change_cny(fin, env.soc_sc0());
+                    rows.push(GeneralRow {
+                        policy: stem.clone(),
+                        policy_blob: blob.display().to_string(),
+                        vehicle: m.vehicle.clone(),
+                        era: m.era.clone(),
+                        sc: m.sc.clone(),
+                        seed: m.seed,
+                        cycle: name.clone(),
+                        role,
+                        soc_sc0: x,
+                        sensing: label.into(),
+                        path: if int { "int" } else { "f32" }.into(),
+                        cost_cny: cost,
+                        corrected_cost_cny: corr,
+                        final_soc_sc: fin,
+                        in_band: (fin - target).abs() <= m.band,
+                        dp_corrected_cost_cny: dp_corr,
+                        gap_to_dp_corrected_pct: 100.0 * (corr - dp_corr) / dp_corr,
+                        gap_to_dp_pct: 100.0 * (cost - dp_raw) / dp_raw,
+                        battery_only_cost_cny: bo,
+                        costlier_than_battery_only: corr > bo,
+                        limited_steps: limited,
+                    });
+                }
+            }
+        }
+        env.set_sensing(Sensing::default())?;
+    }
+    Ok(rows)
+}
+
+/// The rows as Markdown: one table per policy, the exact-sensing runs by role, then the
+/// robustness runs.
+pub fn markdown(rows: &[GeneralRow]) -> String {
+    use std::fmt::Write as _;
+    let mut md = String::from(
+        "## General policies: training, validation and test cycles (held-out split)\n\n\
+         Each `policies/general/<vehicle>.bin` flies unchanged on every cycle of its class \
+         (`cycles/split.toml`); test cycles were never read in training or selection. Gap: \
+         corrected cost against the DP of the same cycle and start (both corrected to end at the \
+         start's SoC_sc). Band: final SoC_sc within ±0.02 of 0.75.\n",
+    );
+    let mut policies: Vec<&str> = rows.iter().map(|r| r.policy.as_str()).collect();
+    policies.dedup();
+    for p in policies {
+        let _ = write!(
+            md,
+            "\n### {p}\n\n| cycle | role | start | sensing | gap f32 % | gap int % | final SoC f32 / int | band | vs battery-only |\n|---|---|---:|---|---:|---:|---|---|---|\n"
+        );
+        let sel: Vec<&GeneralRow> = rows.iter().filter(|r| r.policy == p).collect();
+        for pair in sel.chunks(2) {
+            let [f, i] = pair else { continue };
+            let _ = writeln!(
+                md,
+                "| {} | {} | {:.2} | {} | {:+.2} | {:+.2} | {:.4} / {:.4} | {} | {} |",
+                f.cycle,
+                format!("{:?}", f.role).to_lowercase(),
+                f.soc_sc0,
+                f.sensing,
+                f.gap_to_dp_corrected_pct,
+                i.gap_to_dp_corrected_pct,
+                f.final_soc_sc,
+                i.final_soc_sc,
+                if f.in_band && i.in_band { "yes" } else { "no" },
+                if f.costlier_than_battery_only || i.costlier_than_battery_only {
+                    "costlier"
+                } else {
+                    "cheaper"
+                }
+            );
+        }
+    }
+    md
+}
