@@ -4,6 +4,7 @@
 
 pub mod mine;
 pub mod spectrum;
+pub mod synth;
 
 use std::path::{Path, PathBuf};
 
@@ -125,6 +126,10 @@ pub enum CycleError {
     UnknownBuiltin { name: String, known: String },
     #[error("'{name}' is neither a built-in cycle ({known}) nor an existing file")]
     NotFound { name: String, known: String },
+    /// A `hess cycle synth` input that cannot give a cycle; `flag` is the command-line flag
+    /// (`--like`, `--duration`) the problem belongs to.
+    #[error("{flag}: {message}")]
+    Synth { flag: &'static str, message: String },
     #[error("mine generator: {field} = {}: {reason}", short_number(*.value))]
     MineParam {
         field: &'static str,
