@@ -255,6 +255,26 @@ enum CycleCmd {
     },
     /// List the built-in cycles.
     List,
+    /// Synthesize a cycle statistically like others: a Markov chain on speed × acceleration
+    /// fitted to them (MODEL.md §14). Same sources and seed: same cycle, byte for byte.
+    Synth {
+        /// Source cycles: a comma list of built-in names or CSV paths.
+        #[arg(long)]
+        like: String,
+        /// Seed of the random stream.
+        #[arg(long)]
+        seed: u64,
+        /// Length of the cycle in seconds (1 to 999999; rows at t = 0..duration).
+        #[arg(long)]
+        duration: u64,
+        /// Output CSV, written atomically (default: standard output); with it, the cycle's
+        /// statistics beside the sources' are printed (--json: one object with the path, name,
+        /// seed, duration, sources and both statistics).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        #[command(flatten)]
+        json: JsonArg,
+    },
     /// Generate a synthetic mine cycle (MODEL.md §14).
     Mine {
         #[arg(long, value_enum)]
@@ -990,6 +1010,13 @@ fn cycle(cmd: CycleCmd) -> Result<()> {
             let r = hess::sim::cycle_report::cycle_report(&c, &Preset::load(&v)?)?;
             emit_either(&json, &r, text::cycle_stats_text)
         }
+        CycleCmd::Synth {
+            like,
+            seed,
+            duration,
+            out,
+            json,
+        } => cycle_synth(&like, seed, duration, out.as_deref(), &json),
         CycleCmd::Mine {
             kind,
             grade_pct,
@@ -1021,6 +1048,59 @@ fn cycle(cmd: CycleCmd) -> Result<()> {
             }
         }
     }
+}
+
+/// `hess cycle synth`: load the `--like` list, synthesize, write or print.
+fn cycle_synth(
+    like: &str,
+    seed: u64,
+    duration: u64,
+    out: Option<&Path>,
+    json: &JsonArg,
+) -> Result<()> {
+    use hess::cycle::synth::{self, SynthOptions, SynthReport, MAX_DURATION_S};
+    if json.json && out.is_none() {
+        bail!("--json prints the statistics on standard output, so the cycle needs --out FILE.csv");
+    }
+    let names: Vec<&str> = like.split(',').map(str::trim).collect();
+    if names.iter().all(|n| n.is_empty()) {
+        bail!(
+            "--like: no source cycle given; expected a comma list of built-in names or CSV files"
+        );
+    }
+    if names.iter().any(|n| n.is_empty()) {
+        bail!("--like {like}: the list has an empty name");
+    }
+    let duration_s = u32::try_from(duration)
+        .ok()
+        .filter(|d| (1..=MAX_DURATION_S).contains(d))
+        .ok_or_else(|| {
+            anyhow!(
+                "--duration: {duration} s is not in 1 to {MAX_DURATION_S} s (the cycle row limit)"
+            )
+        })?;
+    let sources = names
+        .iter()
+        .map(|n| Cycle::load(n).with_context(|| format!("--like {n}")))
+        .collect::<Result<Vec<_>>>()?;
+    let refs: Vec<&Cycle> = sources.iter().collect();
+    let opts = SynthOptions { seed, duration_s };
+    let c = synth::synthesize(&refs, &opts)?;
+    let csv = c.to_csv_string();
+    let Some(path) = out else {
+        return emit(&csv);
+    };
+    write_atomic(path, csv.as_bytes())?;
+    let report = SynthReport {
+        out: Some(path.display().to_string()),
+        name: c.name.clone(),
+        seed,
+        duration_s,
+        sources: names.iter().map(|n| n.to_string()).collect(),
+        stats: synth::pooled_stats(&[&c]),
+        source_stats: synth::pooled_stats(&refs),
+    };
+    emit_either(json, &report, text::synth_text)
 }
 
 fn run(cli: Cli) -> Result<()> {

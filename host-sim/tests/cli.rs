@@ -98,6 +98,137 @@ fn mine_generator_reproduces_the_shipped_files() {
     }
 }
 
+/// `hess cycle synth` end to end: stdout and `--out` give the same bytes, the same seed the
+/// same cycle and another seed another; the JSON reports the result's statistics beside the
+/// sources'; the file is a valid cycle that `hess cycle stats` reads; a CSV source works too.
+#[test]
+fn cycle_synth_end_to_end() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("sub/synth.csv");
+    let o = out.to_str().unwrap();
+    let args = [
+        "cycle",
+        "synth",
+        "--like",
+        "udds,nedc",
+        "--seed",
+        "5",
+        "--duration",
+        "1800",
+    ];
+    let stdout_csv = ok_stdout(&args);
+    assert_eq!(stdout_csv, ok_stdout(&args), "same seed, same bytes");
+    let mut other = args;
+    other[5] = "6";
+    assert_ne!(stdout_csv, ok_stdout(&other), "another seed, another cycle");
+    assert!(stdout_csv.starts_with("time_s,speed_kmh\n0,0\n"));
+    assert!(stdout_csv.ends_with("\n1800,0\n"));
+    assert_eq!(stdout_csv.lines().count(), 1 + 1801);
+
+    let mut with_out = args.to_vec();
+    with_out.extend(["--out", o, "--json"]);
+    let v: serde_json::Value = serde_json::from_str(&ok_stdout(&with_out)).unwrap();
+    assert_eq!(std::fs::read_to_string(&out).unwrap(), stdout_csv);
+    assert_eq!(v["out"], o);
+    assert_eq!(v["name"], "synth-udds+nedc-s5-d1800");
+    assert_eq!(
+        (v["seed"].as_u64(), v["duration_s"].as_u64()),
+        (Some(5), Some(1800))
+    );
+    assert_eq!(v["sources"], serde_json::json!(["udds", "nedc"]));
+    for k in [
+        "mean_speed_kmh",
+        "stop_fraction",
+        "max_speed_kmh",
+        "rms_accel_ms2",
+    ] {
+        let (got, src) = (
+            v["stats"][k].as_f64().unwrap(),
+            v["source_stats"][k].as_f64().unwrap(),
+        );
+        assert!(got > 0.0 && src > 0.0, "{k}: {got} {src}");
+    }
+    assert_eq!(v["stats"]["duration_s"].as_f64(), Some(1800.0));
+    assert_eq!(
+        v["source_stats"]["duration_s"].as_f64(),
+        Some(1369.0 + 1179.0)
+    );
+    assert!(v["stats"]["max_speed_kmh"].as_f64() <= v["source_stats"]["max_speed_kmh"].as_f64());
+    let stats: serde_json::Value =
+        serde_json::from_str(&ok_stdout(&["cycle", "stats", o, "--json"])).unwrap();
+    assert_eq!(stats["duration_s"].as_f64(), Some(1800.0));
+    assert_eq!(stats["stop_time_s"], v["stats"]["stop_time_s"]);
+
+    // the text summary, and a CSV file as a source (named after its stem)
+    let text = ok_stdout(&[
+        "cycle",
+        "synth",
+        "--like",
+        o,
+        "--seed",
+        "1",
+        "--duration",
+        "600",
+        "--out",
+        o,
+    ]);
+    assert!(
+        text.contains("synth-synth-s1-d600") && text.contains("mean speed km/h"),
+        "{text}"
+    );
+}
+
+#[test]
+fn cycle_synth_bad_input() {
+    let base = |like: &str, duration: &str| {
+        vec![
+            "cycle",
+            "synth",
+            "--like",
+            like,
+            "--seed",
+            "1",
+            "--duration",
+            duration,
+        ]
+        .into_iter()
+        .map(String::from)
+        .collect::<Vec<_>>()
+    };
+    let dir = tempfile::tempdir().unwrap();
+    let parked = dir.path().join("parked.csv");
+    std::fs::write(&parked, "time_s,speed_kmh\n0,0\n1,0\n2,0\n").unwrap();
+    let parked = parked.to_str().unwrap().to_string();
+    let cases: Vec<(Vec<String>, Vec<&str>)> = vec![
+        (
+            base("nope", "100"),
+            vec!["--like nope", "neither a built-in"],
+        ),
+        (base("", "100"), vec!["--like", "no source cycle"]),
+        (base(",", "100"), vec!["--like", "no source cycle"]),
+        (
+            base("cltc_p,,udds", "100"),
+            vec!["--like cltc_p,,udds", "empty name"],
+        ),
+        (base(&parked, "100"), vec!["--like", "'parked' never moves"]),
+        (
+            base("cltc_p", "0"),
+            vec!["--duration", "0 s is not in 1 to 999999"],
+        ),
+        (base("cltc_p", "1000000"), vec!["--duration", "1000000 s"]),
+        (base("cltc_p", "99999999999999"), vec!["--duration"]),
+        (base("cltc_p", "-5"), vec!["--duration"]),
+        (
+            [base("cltc_p", "100"), vec!["--json".into()]].concat(),
+            vec!["--json", "--out"],
+        ),
+    ];
+    for (args, needles) in cases {
+        let a: Vec<&str> = args.iter().map(String::as_str).collect();
+        assert_clean_error(&a, &needles);
+    }
+}
+
 #[test]
 fn sizing_json_keys() {
     let v: serde_json::Value = serde_json::from_str(&ok_stdout(&[

@@ -2,6 +2,7 @@
 //! library (not the CLI) so `reproduce`, tests and bindings print the same text.
 
 use crate::config::Preset;
+use crate::cycle::synth::SynthReport;
 use crate::dp;
 use crate::ems::compare::Comparison;
 use crate::ems::rules_file::RulesFile;
@@ -163,6 +164,44 @@ pub fn cycle_stats_text(r: &CycleReport) -> String {
         "{}: {} s, {:.3} km, max {:.2} km/h, mean {:.2} km/h, stopped {} s, f_c {:.2} mHz ({} battery-only P_d)\n",
         r.cycle, s.duration_s, s.distance_km, s.max_speed_kmh, s.mean_speed_kmh, s.stop_time_s, r.f_c_mhz, r.f_c_vehicle
     )
+}
+
+/// `hess cycle synth --out FILE`: where the cycle went and its statistics beside the sources'.
+pub fn synth_text(r: &SynthReport) -> String {
+    let mut t = String::new();
+    let _ = writeln!(
+        t,
+        "wrote {} ({}, like {})",
+        r.out.as_deref().unwrap_or("standard output"),
+        r.name,
+        r.sources.join(",")
+    );
+    let _ = writeln!(t, "{:<24} {:>12} {:>12}", "", "synthesized", "sources");
+    let (a, b) = (&r.stats, &r.source_stats);
+    let rows: [(&str, f64, f64, usize); 8] = [
+        ("duration s", a.duration_s, b.duration_s, 0),
+        ("distance km", a.distance_km, b.distance_km, 3),
+        ("mean speed km/h", a.mean_speed_kmh, b.mean_speed_kmh, 2),
+        ("max speed km/h", a.max_speed_kmh, b.max_speed_kmh, 2),
+        (
+            "stop time %",
+            100.0 * a.stop_fraction,
+            100.0 * b.stop_fraction,
+            2,
+        ),
+        ("longest stop s", a.longest_stop_s, b.longest_stop_s, 0),
+        ("RMS accel m/s²", a.rms_accel_ms2, b.rms_accel_ms2, 3),
+        ("max accel/decel m/s²", a.max_accel_ms2, b.max_accel_ms2, 3),
+    ];
+    for (label, x, y, p) in rows {
+        let _ = writeln!(t, "{label:<24} {x:>12.p$} {y:>12.p$}");
+    }
+    let _ = writeln!(
+        t,
+        "{:<24} {:>12.3} {:>12.3}",
+        "", -a.max_decel_ms2, -b.max_decel_ms2
+    );
+    t
 }
 
 /// `hess sizing candidates`.
