@@ -663,14 +663,16 @@ mod tests {
         }
     }
 
-    /// Relative tolerances of the statistics check, per seed and on the mean of the seeds'
-    /// figures, for 20 000 s cycles: (mean speed, stop-time fraction, max speed, RMS
-    /// acceleration). Measured over seeds 0..16 for the four sets below, the worst seed was off
-    /// by 25 %, 36 %, 4 % and 5 % and the mean over seeds by 5 %, 10 %, 0.1 % and 2 %: a
-    /// first-order chain fitted to 20–40 minutes of driving mixes slowly (a run of high-speed
-    /// states can last minutes), so a single seed varies a lot while the average is close.
-    const TOL_SEED: [f64; 4] = [0.30, 0.40, 0.05, 0.08];
-    const TOL_MEAN: [f64; 4] = [0.10, 0.12, 0.02, 0.03];
+    /// Relative tolerances of the statistics check for 20 000 s cycles, seeds 0..8, on each
+    /// seed and on the mean of the seeds' relative errors: (mean speed, stop-time fraction, max
+    /// speed, RMS acceleration) against the sources' pooled figures. Measured for the four sets
+    /// below: worst seed off by 24.8 %, 33.1 %, 0.3 % and 4.9 % (cltc_p mean speed and stop
+    /// fraction, chtc_ht RMS), mean over the seeds by at most 7.5 %, 8.9 %, 0.04 % and 1.3 %
+    /// (cltc_p); the tolerances leave about a fifth of headroom. A single seed varies this much
+    /// because a first-order chain fitted to 20–40 minutes of driving mixes slowly (a run of
+    /// high-speed states can last minutes); the average is close.
+    const TOL_SEED: [f64; 4] = [0.30, 0.40, 0.02, 0.06];
+    const TOL_MEAN: [f64; 4] = [0.10, 0.12, 0.01, 0.03];
 
     fn figures(s: &SynthStats) -> [f64; 4] {
         [
