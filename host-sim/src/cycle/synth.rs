@@ -12,6 +12,15 @@
 //! the RMS acceleration and the per-sign maxima of the sources. Sampling integrates
 //! v_{k+1} = v_k + a_k·Ts from rest with a seeded SplitMix64 stream.
 //!
+//! Two refinements, both found necessary by measurement (without them the synthesized stop
+//! fraction came out 20–40 % low on every built-in set): a step on which a source came to rest
+//! brings the vehicle to rest too, because the synthesized speed sits elsewhere in the same
+//! bin and a plain speed change would leave it creeping at a few hundredths of a km/h, a speed
+//! the sources never hold; and standstills are drawn whole from the sources' standstill lengths
+//! and left with one of their launches, because a first-order chain can only make geometric
+//! stop lengths. The fallback for unseen states (below) stays among moving or among standing
+//! states for the same reason as the first.
+//!
 //! Speeds are whole thousandths of a km/h throughout (the built-in CSVs' 3 decimals), so the
 //! arithmetic is integer, the bounds below hold exactly, and the output is the same bytes on
 //! every machine for the same (sources, seed, duration).
@@ -21,7 +30,7 @@
 //! shortens a step); no idle period (as [`Cycle::stats`] counts them) longer than the sources'
 //! longest; the cycle starts at 0 and ends at 0 km/h after exactly `duration_s` steps. A state
 //! the sources never left (off the fitted chain because speed and bins drift apart) falls back
-//! to the nearest fitted state. Near the end the chain only takes a step after which the
+//! to the nearest fitted state of the same kind (moving or standing). Near the end the chain only takes a step after which the
 //! vehicle can still stop in the remaining time at the sources' mean deceleration; the first
 //! step that would not is replaced by a linear deceleration to 0 and, if time is left, idle.
 
