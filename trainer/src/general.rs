@@ -62,6 +62,12 @@ pub struct GeneralConfig {
     pub fit: FitConfig,
     /// Evaluate (a selection candidate) every this many updates.
     pub eval_every: u64,
+    /// Synthetic drives (`hess cycle synth`, fitted to the class's `synth_like` training
+    /// cycles) added to the training pool and to the validation runs, and their length \[s\].
+    /// Seeds are drawn from the run's seed, so the pool is part of the configuration.
+    pub synth_train: u32,
+    pub synth_validation: u32,
+    pub synth_duration_s: u32,
     /// SoC_sc,0 of the validation runs on the training cycles (not the target: the target-start
     /// runs on training cycles are training figures, not selection ones).
     pub validation_starts: Vec<f64>,
@@ -90,6 +96,9 @@ impl GeneralConfig {
             updates_per_round: 8_000,
             fit: FitConfig::default(),
             eval_every: crate::train::EVAL_EVERY,
+            synth_train: 6,
+            synth_validation: 2,
+            synth_duration_s: 1800,
             validation_starts: vec![0.65, 0.85],
             band: 0.02,
             backend: crate::backend::BACKEND.into(),
@@ -165,6 +174,9 @@ pub fn outputs(dir: &Path, cfg: &GeneralConfig) -> (PathBuf, PathBuf, PathBuf) {
 pub struct DriveInfo {
     pub cycle: String,
     pub role: Role,
+    /// For a synthetic drive: the cycles it was fitted to and its seed.
+    pub synth_like: Option<Vec<String>>,
+    pub synth_seed: Option<u64>,
     pub steps: usize,
     pub distance_km: f64,
 }
@@ -311,6 +323,43 @@ pub fn run(cfg: &GeneralConfig, dir: &Path, progress: &dyn Progress) -> Result<G
             cycles.push((Cycle::builtin(name)?, role));
         }
     }
+    // Synthetic drives, fitted to training cycles only.
+    let mut synth_meta: Vec<Option<u64>> = vec![None; cycles.len()];
+    if cfg.synth_train + cfg.synth_validation > 0 {
+        if class.synth_like.is_empty() {
+            bail!(
+                "class `{}` lists no synth_like cycles (cycles/split.toml); set synth_train and \
+                 synth_validation to 0",
+                class.name
+            );
+        }
+        let like: Vec<Cycle> = class
+            .synth_like
+            .iter()
+            .map(|n| {
+                split.check_trainable(&cfg.vehicle, n, "synthesis")?;
+                Ok(Cycle::builtin(n)?)
+            })
+            .collect::<Result<_>>()?;
+        let refs: Vec<&Cycle> = like.iter().collect();
+        for (n, role, stream) in [
+            (cfg.synth_train, Role::Train, "synth-train"),
+            (cfg.synth_validation, Role::Validation, "synth-validation"),
+        ] {
+            let mut rng = SplitMix64::stream(cfg.seed, stream);
+            for _ in 0..n {
+                let seed = rng.next_u64() % 1_000_000;
+                let opts = hess::cycle::synth::SynthOptions {
+                    seed,
+                    duration_s: cfg.synth_duration_s,
+                };
+                let c = hess::cycle::synth::synthesize(&refs, &opts)
+                    .with_context(|| format!("synthetic drive (seed {seed})"))?;
+                cycles.push((c, role));
+                synth_meta.push(Some(seed));
+            }
+        }
+    }
     let setups: Vec<DpSetup> = cycles
         .iter()
         .map(|(c, _)| {
@@ -325,7 +374,7 @@ pub fn run(cfg: &GeneralConfig, dir: &Path, progress: &dyn Progress) -> Result<G
         })
         .collect::<Result<_>>()?;
     let mut drives: Vec<Drive> = Vec::new();
-    for ((c, role), setup) in cycles.iter().zip(&setups) {
+    for (((c, role), setup), synth_seed) in cycles.iter().zip(&setups).zip(&synth_meta) {
         let expert = if *role == Role::Train {
             Some(DpExpert::new(setup).with_context(|| format!("DP expert of {}", c.name))?)
         } else {
@@ -335,6 +384,8 @@ pub fn run(cfg: &GeneralConfig, dir: &Path, progress: &dyn Progress) -> Result<G
             info: DriveInfo {
                 cycle: c.name.clone(),
                 role: *role,
+                synth_like: synth_seed.map(|_| class.synth_like.clone()),
+                synth_seed: *synth_seed,
                 steps: c.steps(),
                 distance_km: setup.scenario.demand.distance_km(),
             },

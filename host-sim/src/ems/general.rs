@@ -71,6 +71,8 @@ pub struct GeneralRow {
     pub seed: Option<u64>,
     pub cycle: String,
     pub role: Role,
+    /// A synthetic drive of the policy's pool (regenerated from its JSON's seed).
+    pub synthetic: bool,
     pub soc_sc0: f64,
     pub sensing: String,
     /// `f32` or `int`.
@@ -132,6 +134,8 @@ struct Meta {
     era: Option<String>,
     seed: Option<u64>,
     band: f64,
+    /// The synthetic drives of its pool: (role, the cycles it was fitted to, seed, length s).
+    synth: Vec<(Role, Vec<String>, u64, u32)>,
 }
 
 fn meta(blob: &Path) -> Result<Meta> {
@@ -152,7 +156,27 @@ fn meta(blob: &Path) -> Result<Meta> {
         era: c["era"].as_str().map(str::to_owned),
         seed: c["seed"].as_u64(),
         band: c["band"].as_f64().unwrap_or(0.02),
+        synth: synth_drives(&v, &path)?,
     })
+}
+
+/// The synthetic drives a general policy's JSON lists (`drives[]` with a `synth_seed`).
+fn synth_drives(v: &serde_json::Value, path: &Path) -> Result<Vec<(Role, Vec<String>, u64, u32)>> {
+    let duration = v["config"]["synth_duration_s"].as_u64().unwrap_or(0);
+    let mut out = Vec::new();
+    for d in v["drives"].as_array().map_or(&[][..], Vec::as_slice) {
+        let Some(seed) = d["synth_seed"].as_u64() else {
+            continue;
+        };
+        let role: Role = serde_json::from_value(d["role"].clone())
+            .with_context(|| format!("{}: drives[].role", path.display()))?;
+        let like: Vec<String> = serde_json::from_value(d["synth_like"].clone())
+            .with_context(|| format!("{}: drives[].synth_like", path.display()))?;
+        let duration = u32::try_from(duration)
+            .with_context(|| format!("{}: config.synth_duration_s", path.display()))?;
+        out.push((role, like, seed, duration));
+    }
+    Ok(out)
 }
 
 /// Every general policy under `dir` on every drive of its class.
@@ -185,14 +209,34 @@ pub fn policy_rows(blob: &Path, split: &Split, opts: &GeneralOptions) -> Result<
         .map(|s| s.to_string_lossy().into_owned())
         .unwrap_or_default();
     let mut rows = Vec::new();
-    let drives = class
-        .train
-        .iter()
-        .map(|c| (c, Role::Train))
-        .chain(class.validation.iter().map(|c| (c, Role::Validation)))
-        .chain(class.test.iter().map(|c| (c, Role::Test)));
-    for (name, role) in drives {
-        let cycle = Cycle::builtin(name)?;
+    let mut drives: Vec<(Cycle, Role)> = Vec::new();
+    for (names, role) in [
+        (&class.train, Role::Train),
+        (&class.validation, Role::Validation),
+        (&class.test, Role::Test),
+    ] {
+        for n in names {
+            drives.push((Cycle::builtin(n)?, role));
+        }
+    }
+    // The pool's synthetic drives, regenerated from their seeds (from the target only).
+    let n_builtin = drives.len();
+    for (role, like, seed, duration_s) in &m.synth {
+        let src: Vec<Cycle> = like.iter().map(|n| Cycle::builtin(n)).collect::<Result<_, _>>()?;
+        let refs: Vec<&Cycle> = src.iter().collect();
+        let opts = crate::cycle::synth::SynthOptions {
+            seed: *seed,
+            duration_s: *duration_s,
+        };
+        drives.push((crate::cycle::synth::synthesize(&refs, &opts)?, *role));
+    }
+    for (i, (cycle, role)) in drives.into_iter().enumerate() {
+        let name = &cycle.name.clone();
+        let starts: &[f64] = if i < n_builtin {
+            &opts.starts
+        } else {
+            &opts.starts[..1]
+        };
         let inputs = ScenarioInputs::new(
             preset.clone(),
             cycle.clone(),
@@ -201,13 +245,13 @@ pub fn policy_rows(blob: &Path, split: &Split, opts: &GeneralOptions) -> Result<
             None,
         )?;
         let setup = DpSetup::from_scenario(inputs.scenario()?);
-        let (_, trajs) = dp::solve(&setup, &opts.starts, KernelMode::Pruned, false)
+        let (_, trajs) = dp::solve(&setup, starts, KernelMode::Pruned, false)
             .with_context(|| format!("the DP of {} {name}", m.vehicle))?;
         let bo = dp::battery_only_reference(&preset, &cycle, m.era.as_deref())?.cost_cny;
         let scen = &setup.scenario;
         let mut env = Env::new(scen, policy.meta.norm)?;
         let (target, _) = env.soc_target();
-        for (&x, t) in opts.starts.iter().zip(&trajs) {
+        for (&x, t) in starts.iter().zip(&trajs) {
             let variants: Vec<(&str, Sensing)> =
                 if role == Role::Test && x == target && opts.robustness {
                     sensing_variants().to_vec()
@@ -239,6 +283,7 @@ pub fn policy_rows(blob: &Path, split: &Split, opts: &GeneralOptions) -> Result<
                         sc: m.sc.clone(),
                         seed: m.seed,
                         cycle: name.clone(),
+                        synthetic: i >= n_builtin,
                         role,
                         soc_sc0: x,
                         sensing: label.into(),
