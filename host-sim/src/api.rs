@@ -103,19 +103,31 @@ pub fn simulate(
     Ok(scen.run(s.as_mut(), soc_sc0, record_trace))
 }
 
-/// `hess dp`: the report (the JSON) and the re-simulated run (the trace).
+/// `hess dp`: the report (the JSON) and the re-simulated run (the trace); [`dp_with`] with
+/// [`crate::dp::Shortfall::Auto`].
 pub fn dp(inputs: &ScenarioInputs, soc0: f64, record_trace: bool) -> Result<(DpReport, RunResult)> {
+    dp_with(inputs, soc0, crate::dp::Shortfall::Auto, record_trace)
+}
+
+/// `hess dp --shortfall`: when to solve the DP's shortfall mode (MODEL.md §10).
+pub fn dp_with(
+    inputs: &ScenarioInputs,
+    soc0: f64,
+    shortfall: crate::dp::Shortfall,
+    record_trace: bool,
+) -> Result<(DpReport, RunResult)> {
     inputs
         .check_soc_sc0(soc0)
         .context("--soc0")
         .map_err(bad_input)?;
     let sc = inputs.require_sc("hess dp").map_err(bad_input)?;
-    crate::dp::run_dp(
+    crate::dp::run_dp_with(
         &inputs.preset,
         &inputs.cycle,
         sc,
         soc0,
         Some(&inputs.era.name),
+        shortfall,
         record_trace,
     )
 }

@@ -345,6 +345,11 @@ struct DpArgs {
     /// Initial SC state of charge.
     #[arg(long, default_value_t = 0.75)]
     soc0: f64,
+    /// Where the power limits cannot be met on some steps, minimise the unserved energy
+    /// (priced at dp.unserved_penalty_cny_per_kwh) and report it instead of refusing (MODEL.md
+    /// §10): auto = only when the ordinary DP is infeasible, off = refuse, on = always.
+    #[arg(long, default_value = "auto")]
+    shortfall: hess::dp::Shortfall,
     #[command(flatten)]
     output: OutputArgs,
 }
@@ -637,7 +642,7 @@ fn sil(a: SilArgs) -> Result<()> {
 
 fn dp(a: DpArgs) -> Result<()> {
     let inputs: ScenarioInputs = a.scenario.spec(None).load()?;
-    let (r, run) = hess::api::dp(&inputs, a.soc0, a.output.out.is_some())?;
+    let (r, run) = hess::api::dp_with(&inputs, a.soc0, a.shortfall, a.output.out.is_some())?;
     write_trace(a.output.out.as_deref(), &run)?;
     emit_either(&a.output.json, &r, text::dp_text)
 }

@@ -162,6 +162,7 @@ fn tiny_dp() -> DpConfig {
         soc_final: 0.75,
         soc_final_tol: 0.001,
         soc0: vec![0.75],
+        unserved_penalty_cny_per_kwh: 60.0,
     }
 }
 

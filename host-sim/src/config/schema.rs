@@ -300,6 +300,9 @@ section! {
         /// Initial SoC_sc of the sizing runs (MODEL.md §9: 0.50, 0.75, 0.95); non-empty, distinct, inside the SC window (checked).
         pub soc0: Vec<f64> ["1"] 0.0 < _ <= 1.0,
             "states of charge; the §9 averages run over them, so the list must not be empty or repeat a value",
+        /// Price of unserved energy in the DP's shortfall mode (MODEL.md §10, ours: 60 = 100 × the 0.6 CNY/kWh electricity price): where the power limits cannot be met, the DP minimises Σ J_k + price·(energy the limits leave unserved), so a trajectory that serves more wins unless serving the extra kWh costs more than this.
+        pub unserved_penalty_cny_per_kwh: f64 ["CNY/kWh"] 10.0 <= _ <= 1e6,
+            "at least the highest electricity price the schema accepts (10 CNY/kWh), so leaving energy unserved never costs less than buying it; a price in CNY/Wh (0.06) is refused; 1e6 keeps a cycle's penalty (≲ 1e9 CNY) far from the DP's infeasibility threshold 1e280 with its rounding below 1e-6 CNY",
     }
 }
 

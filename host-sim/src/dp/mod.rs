@@ -64,6 +64,14 @@ impl DpSetup {
             mode,
         )
     }
+
+    /// The problem in the shortfall mode (MODEL.md §10, ours): unserved energy priced at
+    /// `dp.unserved_penalty_cny_per_kwh` ([`HessProblem::set_shortfall`]).
+    pub fn shortfall_problem(&self) -> Result<HessProblem<'_>> {
+        let mut p = self.problem(KernelMode::Scalar)?;
+        p.set_shortfall(self.scenario.preset.dp.unserved_penalty_cny_per_kwh);
+        Ok(p)
+    }
 }
 
 /// V_oc(k) of the battery-only run of `scenario`'s vehicle (SC mass included): the battery OCV
@@ -104,6 +112,32 @@ pub struct DpTrajectory {
     pub feasible: bool,
     /// The re-simulation through the scalar plant (SoC_bat integrated).
     pub run: RunResult,
+    /// Solved in the shortfall mode (MODEL.md §10, ours: power beyond the limits allowed and
+    /// priced, [`solve_shortfall`]).
+    pub shortfall_mode: bool,
+    /// Per step, the power the DP's model leaves unserved (the battery at its pack limit, MODEL.md
+    /// §6) \[W\]; empty outside the shortfall mode, where no step leaves any.
+    pub unserved_w: Vec<f64>,
+    /// The model's penalty on that power, Σ price·unserved·Ts \[CNY\] (in `value0_cny`, not in
+    /// `model_cost_cny`); 0 outside the shortfall mode.
+    pub unserved_penalty_cny: f64,
+    /// The energy the DP's model leaves unserved, Σ unserved·Ts \[kWh\] (0 outside the mode).
+    pub unserved_energy_kwh: f64,
+    /// Steps k where the re-simulation found the battery beyond its pack limit (its
+    /// `over_limit_steps`, listed).
+    pub resim_unserved_steps: Vec<usize>,
+}
+
+impl DpTrajectory {
+    /// Steps k where the DP's model leaves power unserved.
+    pub fn unserved_steps(&self) -> Vec<usize> {
+        self.unserved_w
+            .iter()
+            .enumerate()
+            .filter(|(_, &w)| w > 0.0)
+            .map(|(k, _)| k)
+            .collect()
+    }
 }
 
 /// Backward pass once, then one forward pass + re-simulation per initial SoC.
@@ -114,6 +148,32 @@ pub fn solve(
     record_trace: bool,
 ) -> Result<(Tables, Vec<DpTrajectory>)> {
     let p = setup.problem(mode)?;
+    solve_problem(setup, &p, soc0, record_trace)
+}
+
+/// [`solve`] in the shortfall mode (MODEL.md §10, ours): where the power limits cannot be met,
+/// the battery gives its maximum and the DP minimises Σ J_k + `dp.unserved_penalty_cny_per_kwh` ·
+/// (unserved energy), so a reference exists for every cycle whose terminal set is reachable. Runs
+/// the scalar reference minimisation ([`HessProblem::set_shortfall`]). Each trajectory's
+/// `model_cost_cny` is Σ J_k without the penalty, its `unserved_w` the power left unserved per
+/// step; `feasible` only if none is.
+pub fn solve_shortfall(
+    setup: &DpSetup,
+    soc0: &[f64],
+    record_trace: bool,
+) -> Result<(Tables, Vec<DpTrajectory>)> {
+    let p = setup.shortfall_problem()?;
+    solve_problem(setup, &p, soc0, record_trace)
+}
+
+/// The backward pass, the forward passes from `soc0` and their re-simulations, on a problem built
+/// from `setup`.
+fn solve_problem(
+    setup: &DpSetup,
+    p: &HessProblem,
+    soc0: &[f64],
+    record_trace: bool,
+) -> Result<(Tables, Vec<DpTrajectory>)> {
     let sc = &setup.scenario.plant.sc;
     let (lo, hi) = sc.as_ref().map_or((0.0, 0.0), |s| (s.soc_min, s.soc_max));
     for &x in soc0 {
@@ -121,7 +181,7 @@ pub fn solve(
             bail!("initial SoC_sc {x} is outside the SC window [{lo}, {hi}]");
         }
     }
-    let need = memory_estimate_bytes(&p, soc0.len(), record_trace);
+    let need = memory_estimate_bytes(p, soc0.len(), record_trace);
     if let Some(avail) = available_memory_bytes() {
         if need > avail {
             bail!(
@@ -132,26 +192,60 @@ pub fn solve(
             );
         }
     }
-    let tables = engine::backward(&p);
-    let forwards = engine::forward_many(&p, &tables, soc0);
+    let tables = engine::backward(p);
+    let forwards = engine::forward_many(p, &tables, soc0);
     let trajs = soc0
         .iter()
         .zip(forwards)
         .map(|(&x0, f)| {
-            let forward = Forward {
-                u_w: f
-                    .controls
-                    .iter()
-                    .map(|&j| p.controls_w()[j as usize])
-                    .collect(),
+            let u_w: Vec<f64> = f
+                .controls
+                .iter()
+                .map(|&j| p.controls_w()[j as usize])
+                .collect();
+            let mut forward = Forward {
                 cost: f.cost,
                 value0: f.value0,
                 feasible: f.feasible,
+                shortfall_mode: false,
+                unserved_w: Vec::new(),
+                unserved_penalty_cny: 0.0,
+                unserved_energy_kwh: 0.0,
+                u_w,
             };
+            if p.shortfall_mode() {
+                model_shortfall(p, &f.states, &mut forward);
+            }
             trajectory(setup, x0, forward, record_trace)
         })
         .collect();
     Ok((tables, trajs))
+}
+
+/// The shortfall mode's split of a forward pass (states `states`, controls `f.u_w`) into the
+/// model's Σ J_k (`f.cost`, BIG if infeasible), the power left unserved per step and its penalty,
+/// by stepping the model again ([`HessProblem::model_step`]: the same arithmetic as the pass).
+fn model_shortfall(p: &HessProblem, states: &[f64], f: &mut Forward) {
+    let (mut cost, mut penalty, mut unserved_j) = (0.0, 0.0, 0.0);
+    f.unserved_w = Vec::with_capacity(f.u_w.len());
+    for (k, (&u, &x)) in f.u_w.iter().zip(states).enumerate() {
+        let shortfall = match p.model_step(k, x, u) {
+            Ok(o) => {
+                cost += o.cost_cny();
+                penalty += p.unserved_penalty_cny(o.shortfall_w);
+                unserved_j += o.shortfall_w * p.plant.ts_s;
+                o.shortfall_w
+            }
+            Err(_) => 0.0,
+        };
+        f.unserved_w.push(shortfall);
+    }
+    f.shortfall_mode = true;
+    f.unserved_penalty_cny = penalty;
+    f.unserved_energy_kwh = unserved_j / 3.6e6;
+    if f.feasible {
+        f.cost = cost;
+    }
 }
 
 /// One forward pass of the DP's model: the controls and what the model says of them.
@@ -161,6 +255,11 @@ struct Forward {
     cost: f64,
     value0: f64,
     feasible: bool,
+    /// [`DpTrajectory`]'s fields of the same names.
+    shortfall_mode: bool,
+    unserved_w: Vec<f64>,
+    unserved_penalty_cny: f64,
+    unserved_energy_kwh: f64,
 }
 
 /// A forward pass re-simulated through the scalar plant from `x0`.
@@ -169,19 +268,34 @@ fn trajectory(setup: &DpSetup, x0: f64, f: Forward, record_trace: bool) -> DpTra
         label: "dp".into(),
         u_w: f.u_w,
     };
-    let run = setup.scenario.run(&mut replay, x0, record_trace);
+    let mut resim_unserved_steps = Vec::new();
+    let mut k = 0;
+    let run = setup
+        .scenario
+        .run_observed(&mut replay, x0, record_trace, |o| {
+            if o.shortfall_w > 0.0 {
+                resim_unserved_steps.push(k);
+            }
+            k += 1;
+        });
     let s = &run.summary;
     let window_ok = setup.reference_window_steps == 0
         && s.battery_empty_steps == 0
         && s.battery_full_steps == 0;
+    let served = f.unserved_w.iter().all(|&w| w <= 0.0);
     DpTrajectory {
         soc_sc0: x0,
         u_w: replay.u_w,
         model_cost_cny: f.cost,
         value0_cny: f.value0,
         model_feasible: f.feasible,
-        feasible: f.feasible && window_ok,
+        feasible: f.feasible && window_ok && served,
         run,
+        shortfall_mode: f.shortfall_mode,
+        unserved_w: f.unserved_w,
+        unserved_penalty_cny: f.unserved_penalty_cny,
+        unserved_energy_kwh: f.unserved_energy_kwh,
+        resim_unserved_steps,
     }
 }
 
@@ -265,6 +379,10 @@ pub fn solve_shared(
                 cost: t.model_cost_cny,
                 value0: t.value0_cny,
                 feasible: t.model_feasible,
+                shortfall_mode: t.shortfall_mode,
+                unserved_w: t.unserved_w.clone(),
+                unserved_penalty_cny: t.unserved_penalty_cny,
+                unserved_energy_kwh: t.unserved_energy_kwh,
             },
         );
     }
@@ -340,6 +458,47 @@ pub struct DpReport {
     /// full (MODEL.md §4).
     pub reference_window_steps: usize,
     pub kernel: String,
+    /// Solved in the shortfall mode (MODEL.md §10, ours): the power limits cannot be met on
+    /// some steps, so the DP minimised the unserved energy (priced at `dp.unserved_penalty_cny_per_kwh`)
+    /// and then the usual cost.
+    pub shortfall_mode: bool,
+    /// The energy the DP's model leaves unserved \[kWh\] (0 outside the shortfall mode; the
+    /// re-simulation's own figure is `shortfall_kwh`).
+    pub unserved_energy_kwh: f64,
+    /// Steps k (0-based, as the trace's `k`) where the DP's model leaves power unserved.
+    pub unserved_steps: Vec<usize>,
+    /// The model's penalty on that energy \[CNY\] (in `dp_value_cny`, not in `dp_model_cost_cny`).
+    pub unserved_penalty_cny: f64,
+    /// Steps k where the re-simulation finds the battery beyond its pack limit (its
+    /// `over_limit_steps`, listed).
+    pub resim_unserved_steps: Vec<usize>,
+}
+
+/// When `hess dp` solves the shortfall mode (MODEL.md §10, ours; `--shortfall`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Shortfall {
+    /// Only if the ordinary DP finds no feasible trajectory and the battery-only run that gives
+    /// the DP its V_oc(k) stays inside the battery's SoC window (outside it V_oc(k) is no model
+    /// of SoC_bat, and the refusal with its reason is the honest answer).
+    Auto,
+    /// Never: an infeasible DP is refused with an error.
+    Off,
+    /// Always (a feasible cycle then gives a trajectory with nothing unserved, from the scalar
+    /// minimisation).
+    On,
+}
+
+impl std::str::FromStr for Shortfall {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Shortfall, String> {
+        match s {
+            "auto" => Ok(Shortfall::Auto),
+            "off" => Ok(Shortfall::Off),
+            "on" => Ok(Shortfall::On),
+            _ => Err(format!("{s:?}: expected auto, off or on")),
+        }
+    }
 }
 
 /// The DP found no trajectory into the terminal set (a typed error, so callers such as the
@@ -348,9 +507,7 @@ pub struct DpReport {
 #[error("{0}")]
 pub struct NoFeasibleTrajectory(pub String);
 
-/// `hess dp`: solve, re-simulate, compare with the battery-only vehicle. An error if the DP's
-/// model has no feasible trajectory; a report with `dp_feasible = false` (and the summary
-/// flagged) if SoC_bat leaves its window.
+/// `hess dp`: [`run_dp_with`] with [`Shortfall::Auto`].
 pub fn run_dp(
     preset: &Preset,
     cycle: &Cycle,
@@ -359,16 +516,46 @@ pub fn run_dp(
     era: Option<&str>,
     record_trace: bool,
 ) -> Result<(DpReport, RunResult)> {
+    run_dp_with(preset, cycle, sc, soc0, era, Shortfall::Auto, record_trace)
+}
+
+/// `hess dp`: solve, re-simulate, compare with the battery-only vehicle. Where the ordinary DP
+/// has no feasible trajectory, `shortfall` says whether to solve the shortfall mode instead
+/// ([`Shortfall`]); an error if the solved model has none (the terminal set out of reach, or
+/// the shortfall mode not asked for); a report with `dp_feasible = false` (and the summary
+/// flagged) if SoC_bat leaves its window or power is left unserved.
+pub fn run_dp_with(
+    preset: &Preset,
+    cycle: &Cycle,
+    sc: ScConfig,
+    soc0: f64,
+    era: Option<&str>,
+    shortfall: Shortfall,
+    record_trace: bool,
+) -> Result<(DpReport, RunResult)> {
     let setup = DpSetup::new(preset, cycle, sc, era)?;
-    let mut trajs = solve_shared(&setup, &[soc0], KernelMode::Pruned, record_trace)?;
-    let t = trajs.remove(0);
+    let t = if shortfall == Shortfall::On {
+        solve_shortfall(&setup, &[soc0], record_trace)?.1.remove(0)
+    } else {
+        let t = solve_shared(&setup, &[soc0], KernelMode::Pruned, record_trace)?.remove(0);
+        if !t.model_feasible && shortfall == Shortfall::Auto && setup.reference_window_steps == 0 {
+            solve_shortfall(&setup, &[soc0], record_trace)?.1.remove(0)
+        } else {
+            t
+        }
+    };
     if !t.model_feasible {
         let why = if setup.reference_window_steps > 0 {
             format!(" (and the battery-only run that gives the DP its V_oc(k) finds the battery empty or full on {} steps: SoC_bat leaves its window [{}, {}])", setup.reference_window_steps, preset.battery_cell.soc_min, preset.battery_cell.soc_max)
         } else {
             String::new()
         };
-        return Err(NoFeasibleTrajectory(format!("no feasible DP trajectory for {sc} on {} from SoC_sc {soc0}: the terminal set |SoC_sc,N − {}| ≤ {} cannot be reached without breaking a limit{why}", cycle.name, preset.dp.soc_final, preset.dp.soc_final_tol)).into());
+        let even = if t.shortfall_mode {
+            " (even leaving power unserved)"
+        } else {
+            ""
+        };
+        return Err(NoFeasibleTrajectory(format!("no feasible DP trajectory for {sc} on {} from SoC_sc {soc0}: the terminal set |SoC_sc,N − {}| ≤ {} cannot be reached without breaking a limit{even}{why}", cycle.name, preset.dp.soc_final, preset.dp.soc_final_tol)).into());
     }
     let base = battery_only_reference(preset, cycle, era)?;
     let mut s = t.run.summary.clone();
@@ -383,7 +570,16 @@ pub fn run_dp(
         resim_vs_model_rel: (s.cost_cny - t.model_cost_cny) / t.model_cost_cny,
         dp_feasible: t.feasible,
         reference_window_steps: setup.reference_window_steps,
-        kernel: format!("{:?}/{:?}", Isa::detect(), KernelMode::Pruned),
+        kernel: if t.shortfall_mode {
+            format!("{:?}/shortfall", KernelMode::Scalar)
+        } else {
+            format!("{:?}/{:?}", Isa::detect(), KernelMode::Pruned)
+        },
+        shortfall_mode: t.shortfall_mode,
+        unserved_energy_kwh: t.unserved_energy_kwh,
+        unserved_steps: t.unserved_steps(),
+        unserved_penalty_cny: t.unserved_penalty_cny,
+        resim_unserved_steps: t.resim_unserved_steps.clone(),
         summary: s,
     };
     Ok((report, t.run))
@@ -395,6 +591,61 @@ mod tests {
 
     fn json<T: Serialize>(v: &T) -> String {
         serde_json::to_string(v).unwrap()
+    }
+
+    /// The shortfall mode on a hand-made demand (MODEL.md §10): three steps ask more than the
+    /// pack limit plus everything the converter can add, so the ordinary DP is infeasible; the
+    /// shortfall mode serves all it can. With the SC's energy to spare, the least shortfall at
+    /// each step is the analytic P_d − P_max − η·P_sc(u = +rating) at the state the DP reached,
+    /// no control of the grid leaves less there, and nothing is left unserved elsewhere.
+    #[test]
+    fn shortfall_mode_meets_the_analytic_bound_on_a_hand_made_demand() {
+        let p = Preset::load("sedan").unwrap();
+        let c = Cycle::builtin("cltc_p").unwrap();
+        let setup = DpSetup::new(&p, &c, "109s1p".parse().unwrap(), None).unwrap();
+        let plant = &setup.scenario.plant;
+        let voc = plant.battery.ocv_v(plant.battery.soc0);
+        let p_max = plant.battery.max_power_w(voc);
+        let over = 5..8;
+        let mut p_d = vec![5e3; 40];
+        for w in &mut p_d[over.clone()] {
+            *w = p_max + 80e3;
+        }
+        let n = p_d.len();
+        let mut prob =
+            HessProblem::new(plant, &p.dp, p_d.clone(), vec![voc; n], KernelMode::Scalar).unwrap();
+        let t = engine::backward(&prob);
+        assert!(!engine::forward(&prob, &t, 0.75).feasible);
+        prob.set_shortfall(p.dp.unserved_penalty_cny_per_kwh);
+        let t = engine::backward(&prob);
+        let f = engine::forward(&prob, &t, 0.75);
+        assert!(f.feasible);
+        let sc = plant.sc.as_ref().unwrap();
+        let rating = plant.dcdc.rating_w;
+        for k in 0..n {
+            let x = f.states[k];
+            let u = prob.controls_w()[f.controls[k] as usize];
+            let o = prob.model_step(k, x, u).unwrap();
+            let least = prob
+                .controls_w()
+                .iter()
+                .filter_map(|&v| prob.model_step(k, x, v).ok())
+                .map(|o| o.shortfall_w)
+                .fold(f64::INFINITY, f64::min);
+            assert_eq!(o.shortfall_w, least, "step {k}");
+            if over.contains(&k) {
+                let p_sc = sc.terminal_power_w(sc.current_a(x, rating), rating);
+                let bound = p_d[k] - p_max - plant.dcdc.bus_power_w(p_sc);
+                assert!(bound > 0.0);
+                assert!(
+                    (o.shortfall_w - bound).abs() <= 1e-9 * p_d[k],
+                    "step {k}: {} vs {bound}",
+                    o.shortfall_w
+                );
+            } else {
+                assert_eq!(o.shortfall_w, 0.0, "step {k}");
+            }
+        }
     }
 
     #[test]

@@ -220,17 +220,7 @@ impl Plant {
             Err(_) => (0.0, (state.soc_sc, 0.0, 0.0)),
         };
         let p_bat_wanted = self.dcdc.battery_power_w(p_d_w, sc_side.2);
-        let (p_bat, i_bat, shortfall) = match self.battery.current_a(voc, p_bat_wanted) {
-            Some(i) => (p_bat_wanted, i, 0.0),
-            None => {
-                let p_max = self.battery.max_power_w(voc);
-                let i = self
-                    .battery
-                    .current_a(voc, p_max)
-                    .unwrap_or(voc / (2.0 * self.battery.r_ohm));
-                (p_max, i, p_bat_wanted - p_max)
-            }
-        };
+        let (p_bat, i_bat, shortfall) = self.battery_saturated(voc, p_bat_wanted);
         let b = &self.battery;
         let (i_bat, window, edge) = match b.window_limit(state.soc_bat, i_bat, self.ts_s) {
             WindowLimit::Inside => (i_bat, BatteryWindow::Inside, 0.0),
@@ -249,6 +239,44 @@ impl Plant {
             o.soc_bat_next = edge;
         }
         (o, limit)
+    }
+
+    /// The battery side of a step asked for `p_bat_wanted` at V_oc = `voc_v` (MODEL.md §4, §6):
+    /// (P_bat, I_bat, shortfall). Within the pack limit it is the power asked with no shortfall;
+    /// beyond it the battery gives its maximum V_oc²/(4R) and the rest is the shortfall, the part
+    /// of the bus demand neither source delivers. The simulator's step and the DP's shortfall
+    /// mode ([`Plant::step_at_saturating`]) share it, so both call the same power unserved.
+    #[inline(always)]
+    fn battery_saturated(&self, voc_v: f64, p_bat_wanted: f64) -> (f64, f64, f64) {
+        match self.battery.current_a(voc_v, p_bat_wanted) {
+            Some(i) => (p_bat_wanted, i, 0.0),
+            None => {
+                let p_max = self.battery.max_power_w(voc_v);
+                let i = self
+                    .battery
+                    .current_a(voc_v, p_max)
+                    .unwrap_or(voc_v / (2.0 * self.battery.r_ohm));
+                (p_max, i, p_bat_wanted - p_max)
+            }
+        }
+    }
+
+    /// [`Plant::step_at`] with the battery saturated at its pack limit instead of infeasible
+    /// (MODEL.md §6, §10 shortfall mode): the SC limits of §5 stay hard (an infeasible command is
+    /// an error, as in `step_at`), and where the battery cannot supply P_bat it gives
+    /// V_oc²/(4R) and the rest is `shortfall_w`, not delivered and not in the stage cost. The
+    /// DP's shortfall mode prices that shortfall; within the limit the outcome is `step_at`'s.
+    pub fn step_at_saturating(
+        &self,
+        voc_v: f64,
+        state: &PlantState,
+        u_w: f64,
+        p_d_w: f64,
+    ) -> Result<StepOutcome, Infeasible> {
+        let sc_side = self.sc_side(state.soc_sc, u_w)?;
+        let p_bat_wanted = self.dcdc.battery_power_w(p_d_w, sc_side.2);
+        let (p_bat, i_bat, shortfall) = self.battery_saturated(voc_v, p_bat_wanted);
+        Ok(self.finish(voc_v, state, u_w, p_d_w, sc_side, p_bat, i_bat, shortfall))
     }
 
     /// Clamp a command into the SC's feasible interval (MODEL.md §5); `None` if it was inside,
@@ -427,6 +455,42 @@ mod tests {
         // and discharging is free
         let (o, _) = plant.step_saturating(&state, 0.0, 10e3);
         assert_eq!(o.window, BatteryWindow::Inside);
+    }
+
+    /// The DP's shortfall step (MODEL.md §10): within the pack limit it is `step_at` to the bit;
+    /// beyond it the battery gives V_oc²/(4R), the rest is the shortfall the simulator's step
+    /// records for the same command, and an SC limit stays an error.
+    #[test]
+    fn saturating_step_at_is_step_at_within_the_limit_and_the_simulators_beyond() {
+        let plant = sedan(Some("109s1p"));
+        let state = plant.initial_state(0.75);
+        let voc = plant.battery.ocv_v(state.soc_bat);
+        let p_max = plant.battery.max_power_w(voc);
+        for (u, p_d) in [(5e3, 20e3), (-20e3, -30e3), (0.0, 0.0), (40e3, p_max)] {
+            let a = plant.step_at(voc, &state, u, p_d).unwrap();
+            let b = plant.step_at_saturating(voc, &state, u, p_d).unwrap();
+            assert_eq!(format!("{a:?}"), format!("{b:?}"));
+        }
+        let p_d = p_max + 60e3;
+        let u = 30e3;
+        assert_eq!(
+            plant.step_at(voc, &state, u, p_d).unwrap_err(),
+            Infeasible::BatteryLimit
+        );
+        let o = plant.step_at_saturating(voc, &state, u, p_d).unwrap();
+        let (sim, limit) = plant.step_saturating(&state, u, p_d);
+        assert_eq!(limit, None);
+        assert_eq!(o.p_bat_w, p_max);
+        assert_eq!(o.shortfall_w, sim.shortfall_w);
+        assert_eq!(o.cost_cny(), sim.cost_cny());
+        let bus = plant.dcdc.bus_power_w(o.p_sc_w);
+        assert!((o.shortfall_w - (p_d - bus - p_max)).abs() <= 1e-9 * p_d);
+        assert_eq!(
+            plant
+                .step_at_saturating(voc, &state, 2.0 * plant.dcdc.rating_w, p_d)
+                .unwrap_err(),
+            Infeasible::Sc(ScLimit::Rating)
+        );
     }
 
     /// Inside the window the step is what it always was (the paper scenarios never reach an

@@ -317,6 +317,29 @@ pub fn size_text(results: &[ScenarioResult]) -> String {
     t
 }
 
+/// Sorted step indices as ranges, e.g. `3–5, 9, 12–13` ("none" if empty).
+pub fn step_ranges(steps: &[usize]) -> String {
+    let mut parts: Vec<String> = Vec::new();
+    let mut i = 0;
+    while i < steps.len() {
+        let mut j = i;
+        while j + 1 < steps.len() && steps[j + 1] == steps[j] + 1 {
+            j += 1;
+        }
+        parts.push(if j == i {
+            steps[i].to_string()
+        } else {
+            format!("{}–{}", steps[i], steps[j])
+        });
+        i = j + 1;
+    }
+    if parts.is_empty() {
+        "none".into()
+    } else {
+        parts.join(", ")
+    }
+}
+
 /// Human-readable `hess dp` summary.
 pub fn dp_text(r: &dp::DpReport) -> String {
     let s = &r.summary;
@@ -363,7 +386,26 @@ pub fn dp_text(r: &dp::DpReport) -> String {
         "  SC energy change     {:+.5} CNY (price_ele·(E_sc,N − E_sc,0))",
         s.sc_energy_change_cny
     );
-    if !r.dp_feasible {
+    if r.shortfall_mode && r.unserved_steps.is_empty() {
+        let _ = writeln!(
+            t,
+            "  shortfall mode       every step served (solved with unserved power allowed and priced, MODEL.md §10)"
+        );
+    } else if r.shortfall_mode {
+        let _ = writeln!(
+            t,
+            "  SHORTFALL            the power limits cannot be met: the DP leaves {:.5} kWh unserved on {} steps (k = {}), penalty {:.5} CNY in the cost-to-go; re-simulated {:.5} kWh on {} steps (k = {})",
+            r.unserved_energy_kwh,
+            r.unserved_steps.len(),
+            step_ranges(&r.unserved_steps),
+            r.unserved_penalty_cny,
+            s.shortfall_kwh,
+            r.resim_unserved_steps.len(),
+            step_ranges(&r.resim_unserved_steps)
+        );
+    }
+    let window_left = s.battery_empty_steps + s.battery_full_steps + r.reference_window_steps > 0;
+    if !r.dp_feasible && (window_left || !r.shortfall_mode) {
         let _ = writeln!(
             t,
             "  INFEASIBLE: SoC_bat leaves its window (MODEL.md §4): battery empty on {} steps ({:.5} kWh not given), full on {} steps ({:.5} kWh not taken) in the re-simulation; {} steps in the battery-only run that gives the DP its V_oc(k)",

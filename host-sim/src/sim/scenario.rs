@@ -149,7 +149,18 @@ impl Scenario {
 
     /// Run a strategy; the summary carries the vehicle and cycle names.
     pub fn run(&self, strategy: &mut dyn Strategy, soc_sc0: f64, record_trace: bool) -> RunResult {
-        let mut r = simulate::run(
+        self.run_observed(strategy, soc_sc0, record_trace, |_| {})
+    }
+
+    /// [`Scenario::run`], handing every step's outcome to `observe` ([`simulate::run_observed`]).
+    pub fn run_observed(
+        &self,
+        strategy: &mut dyn Strategy,
+        soc_sc0: f64,
+        record_trace: bool,
+        observe: impl FnMut(&crate::plant::StepOutcome),
+    ) -> RunResult {
+        let mut r = simulate::run_observed(
             &self.plant,
             &self.demand,
             strategy,
@@ -157,6 +168,7 @@ impl Scenario {
                 soc_sc0,
                 record_trace,
             },
+            observe,
         );
         r.summary.vehicle = self.preset.name.clone();
         r.summary.cycle = self.cycle.name.clone();

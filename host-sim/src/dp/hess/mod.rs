@@ -92,6 +92,9 @@ pub struct HessProblem<'a> {
     bounds: OnceLock<Bounds>,
     /// [`Problem::keep_every`].
     keep_every: usize,
+    /// The shortfall mode's price of unserved energy \[CNY/kWh\] (MODEL.md §10, ours), `None`
+    /// in the ordinary DP: see [`Self::set_shortfall`].
+    unserved_cny_per_kwh: Option<f64>,
 }
 
 /// What one step prepares: coefficients, the next cost-to-go, this step's ranges of the
@@ -183,7 +186,59 @@ impl<'a> HessProblem<'a> {
             zeros_ctl: vec![0.0; m_pad],
             bounds: OnceLock::new(),
             keep_every,
+            unserved_cny_per_kwh: None,
         })
+    }
+
+    /// Switch to the shortfall mode (MODEL.md §10, ours): a transition whose battery power is
+    /// beyond the pack limit is no longer infeasible; the battery gives its maximum and the
+    /// unserved rest costs `price_cny_per_kwh` per kWh on top of J_k
+    /// ([`Plant::step_at_saturating`], [`Self::unserved_penalty_cny`]). The SC limits and the
+    /// terminal set stay hard. The fast kernel and its bounds assume the pack limit is a
+    /// feasibility limit, so this mode runs every transition through the scalar plant
+    /// ([`KernelMode::Scalar`]): correct first, about 10× slower than the pruned kernel.
+    pub fn set_shortfall(&mut self, price_cny_per_kwh: f64) {
+        self.unserved_cny_per_kwh = Some(price_cny_per_kwh);
+        self.mode = KernelMode::Scalar;
+    }
+
+    /// Every transition through [`Problem::stage`]: the scalar mode, and the shortfall mode
+    /// whatever `mode` says (the kernel cannot price a shortfall).
+    fn scalar(&self) -> bool {
+        self.mode == KernelMode::Scalar || self.shortfall_mode()
+    }
+
+    /// Whether [`Self::set_shortfall`] is on.
+    pub fn shortfall_mode(&self) -> bool {
+        self.unserved_cny_per_kwh.is_some()
+    }
+
+    /// The penalty of a step that leaves `shortfall_w` of the demand unserved for one time step
+    /// (MODEL.md §10, ours): price_unserved·shortfall·Ts/3.6e6 \[CNY\]; 0 in the ordinary DP.
+    pub fn unserved_penalty_cny(&self, shortfall_w: f64) -> f64 {
+        self.unserved_cny_per_kwh
+            .map_or(0.0, |price| price * shortfall_w * self.plant.ts_s / 3.6e6)
+    }
+
+    /// The plant step of the DP's model at step `k` from SoC_sc `x` with command `u_w`: the
+    /// scalar plant at V_oc(k) (MODEL.md §10), battery saturated in the shortfall mode.
+    pub fn model_step(
+        &self,
+        k: usize,
+        x: f64,
+        u_w: f64,
+    ) -> Result<crate::plant::StepOutcome, crate::plant::Infeasible> {
+        let state = PlantState {
+            soc_bat: self.plant.battery.soc0,
+            soc_sc: x,
+            q_loss: self.plant.aging.p.q_loss0,
+        };
+        let (voc, p_d) = (self.voc_v[k], self.p_d_w[k]);
+        if self.shortfall_mode() {
+            self.plant.step_at_saturating(voc, &state, u_w, p_d)
+        } else {
+            self.plant.step_at(voc, &state, u_w, p_d)
+        }
     }
 
     /// Keep every `e`-th cost-to-go row ([`Problem::keep_every`]; 1: all) instead of the choice
@@ -305,8 +360,15 @@ impl Problem for HessProblem<'_> {
         self.p_d_w.len()
     }
 
-    /// The scalar plant step at V_oc(k) (MODEL.md §4–§8).
+    /// The scalar plant step at V_oc(k) (MODEL.md §4–§8); in the shortfall mode J_k carries the
+    /// penalty of the power left unserved.
     fn stage(&self, k: usize, x: f64, j: usize) -> Option<(f64, f64)> {
+        if self.shortfall_mode() {
+            return self.model_step(k, x, self.ctl.u[j]).ok().map(|o| {
+                let j_k = o.cost_cny() + self.unserved_penalty_cny(o.shortfall_w);
+                (j_k, o.soc_sc_next)
+            });
+        }
         let state = PlantState {
             soc_bat: self.plant.battery.soc0,
             soc_sc: x,
@@ -334,7 +396,7 @@ impl Problem for HessProblem<'_> {
             lj: 0..0,
             slack_abs: 0.0,
         };
-        if self.mode != KernelMode::Pruned {
+        if self.mode != KernelMode::Pruned || self.shortfall_mode() {
             return s;
         }
         if self.keep_every > 1 {
@@ -352,7 +414,7 @@ impl Problem for HessProblem<'_> {
     }
 
     fn best_at_node(&self, s: &HessStep, i: usize) -> (f64, u32) {
-        if self.mode == KernelMode::Scalar {
+        if self.scalar() {
             return reference_best(self, s.k, self.grid.node(i), s.v_next.as_deref());
         }
         law_isa_call!(
@@ -367,6 +429,7 @@ impl Problem for HessProblem<'_> {
 
     fn best_at_nodes(&self, s: &HessStep, out: &mut [(f64, u32)]) {
         let priced = self.mode == KernelMode::Pruned
+            && !self.shortfall_mode()
             && self.ctl.n_blocks <= MAX_BLOCKS
             && s.v_next.is_some()
             && out.len() == self.grid.n;
@@ -391,7 +454,7 @@ impl Problem for HessProblem<'_> {
     }
 
     fn best_at_hint(&self, s: &HessStep, x: f64, hint: u32) -> (f64, u32) {
-        if self.mode == KernelMode::Scalar {
+        if self.scalar() {
             return reference_best(self, s.k, x, s.v_next.as_deref());
         }
         // (AVX-512 gains nothing in the forward lanes: the AVX2 build serves both)
