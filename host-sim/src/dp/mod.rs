@@ -622,7 +622,7 @@ mod tests {
         assert!(f.feasible);
         let sc = plant.sc.as_ref().unwrap();
         let rating = plant.dcdc.rating_w;
-        for k in 0..n {
+        for (k, &p_d_k) in p_d.iter().enumerate() {
             let x = f.states[k];
             let u = prob.controls_w()[f.controls[k] as usize];
             let o = prob.model_step(k, x, u).unwrap();
@@ -635,10 +635,10 @@ mod tests {
             assert_eq!(o.shortfall_w, least, "step {k}");
             if over.contains(&k) {
                 let p_sc = sc.terminal_power_w(sc.current_a(x, rating), rating);
-                let bound = p_d[k] - p_max - plant.dcdc.bus_power_w(p_sc);
+                let bound = p_d_k - p_max - plant.dcdc.bus_power_w(p_sc);
                 assert!(bound > 0.0);
                 assert!(
-                    (o.shortfall_w - bound).abs() <= 1e-9 * p_d[k],
+                    (o.shortfall_w - bound).abs() <= 1e-9 * p_d_k,
                     "step {k}: {} vs {bound}",
                     o.shortfall_w
                 );
