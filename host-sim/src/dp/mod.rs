@@ -12,6 +12,12 @@
 //! the battery-only reference run nor the re-simulation of the DP's controls takes SoC_bat to an
 //! edge of its window (the plant step then gives or takes less than asked, MODEL.md §6). The
 //! sweep drops such candidates; `hess dp` reports them with `dp_feasible = false` and flagged.
+//!
+//! Where the power limits cannot be met on some steps the ordinary DP has no trajectory; `hess
+//! dp` then solves the shortfall mode ([`solve_shortfall`], MODEL.md §10, ours): the battery
+//! saturates at its pack limit as in the simulator, and the unserved energy is priced at
+//! `dp.unserved_penalty_cny_per_kwh`, so the DP serves all it can and reports which steps it
+//! could not serve instead of refusing ([`Shortfall`] says when).
 
 pub mod engine;
 pub mod hess;
