@@ -56,3 +56,93 @@ fn missing_or_empty_policies_directory_is_a_named_error() {
     assert!(!o.status.success());
     assert!(String::from_utf8_lossy(&o.stderr).contains("no shipped policy"));
 }
+
+/// A policies directory holding the placeholder blob as the general Sedan policy, with the
+/// summary fields `hess policies --general` reads.
+fn general_dir(summary: &str) -> tempfile::TempDir {
+    let dir = tempfile::tempdir().unwrap();
+    let blob =
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("../firmware-example/weights/placeholder.bin");
+    let g = dir.path().join("general");
+    std::fs::create_dir_all(&g).unwrap();
+    std::fs::copy(&blob, g.join("sedan.bin")).unwrap();
+    std::fs::write(g.join("sedan.json"), summary).unwrap();
+    dir
+}
+
+const SEDAN_SUMMARY: &str = r#"{"config": {"vehicle": "sedan", "sc": "109s1p", "era": null, "seed": 1, "band": 0.02, "synth_duration_s": 0}, "drives": []}"#;
+
+/// Every cycle of the car class in its role, from three starts, on both paths; the test cycles
+/// also with the four robustness variants; every gap is the one its costs give.
+#[test]
+fn general_rows_cover_every_role_start_and_sensing_variant() {
+    let dir = general_dir(SEDAN_SUMMARY);
+    let out = ok_stdout(&[
+        "policies",
+        "--general",
+        "--dir",
+        dir.path().to_str().unwrap(),
+        "--json",
+    ]);
+    let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+    let rows = v["rows"].as_array().unwrap();
+    // 5 cycles × 3 starts + 2 test cycles × 4 variants, two paths each
+    assert_eq!(rows.len(), 2 * (5 * 3 + 2 * 4));
+    let role = |c: &str| match c {
+        "cltc_p" | "udds" => "train",
+        "nedc" => "validation",
+        "wltc_3b" | "hwfet" => "test",
+        other => panic!("{other} is not a car-class cycle"),
+    };
+    for r in rows {
+        let cycle = r["cycle"].as_str().unwrap();
+        assert_eq!(r["role"], role(cycle), "{r}");
+        if r["sensing"] != "exact" {
+            assert_eq!(r["role"], "test", "{r}");
+            assert_eq!(r["soc_sc0"], 0.75, "{r}");
+        }
+        let dp = r["dp_corrected_cost_cny"].as_f64().unwrap();
+        let corr = r["corrected_cost_cny"].as_f64().unwrap();
+        let gap = r["gap_to_dp_corrected_pct"].as_f64().unwrap();
+        assert!((100.0 * (corr - dp) / dp - gap).abs() < 1e-9, "{r}");
+        // the placeholder is no optimum
+        assert!(gap > 0.0, "{r}");
+    }
+    let md = ok_stdout(&[
+        "policies",
+        "--general",
+        "--dir",
+        dir.path().to_str().unwrap(),
+    ]);
+    assert!(md.contains("### sedan") && md.contains("| wltc_3b | test | 0.75 | trip unknown |"));
+}
+
+#[test]
+fn general_policy_without_its_summary_or_class_is_a_named_error() {
+    let dir = general_dir(SEDAN_SUMMARY);
+    std::fs::remove_file(dir.path().join("general/sedan.json")).unwrap();
+    let o = hess(&[
+        "policies",
+        "--general",
+        "--dir",
+        dir.path().to_str().unwrap(),
+    ]);
+    assert!(!o.status.success());
+    assert!(String::from_utf8_lossy(&o.stderr).contains("sedan.json"));
+    let dir = general_dir(r#"{"config": {"vehicle": "sedan"}}"#);
+    let o = hess(&[
+        "policies",
+        "--general",
+        "--dir",
+        dir.path().to_str().unwrap(),
+    ]);
+    assert!(String::from_utf8_lossy(&o.stderr).contains("config.sc missing"));
+    let empty = tempfile::tempdir().unwrap();
+    let o = hess(&[
+        "policies",
+        "--general",
+        "--dir",
+        empty.path().to_str().unwrap(),
+    ]);
+    assert!(String::from_utf8_lossy(&o.stderr).contains("no general policy"));
+}

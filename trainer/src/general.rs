@@ -60,6 +60,8 @@ pub struct GeneralConfig {
     pub updates_initial: u64,
     pub updates_per_round: u64,
     pub fit: FitConfig,
+    /// How BC samples are weighted ([`Weighting`]).
+    pub weighting: Weighting,
     /// Evaluate (a selection candidate) every this many updates.
     pub eval_every: u64,
     /// Synthetic drives (`hess cycle synth`, fitted to the class's `synth_like` training
@@ -95,6 +97,7 @@ impl GeneralConfig {
             updates_initial: 20_000,
             updates_per_round: 8_000,
             fit: FitConfig::default(),
+            weighting: Weighting::Uniform,
             eval_every: crate::train::EVAL_EVERY,
             synth_train: 6,
             synth_validation: 2,
@@ -227,6 +230,7 @@ struct Drive<'s> {
 /// What every drive's labeller shares.
 #[derive(Clone, Copy)]
 struct Lab {
+    weighting: Weighting,
     scaling: InputScaling,
     rating: f64,
     soc_target: f64,
@@ -241,7 +245,7 @@ impl Lab {
             scaling: self.scaling,
             rating_w: self.rating,
             soc_target: self.soc_target,
-            weighting: Weighting::Uniform,
+            weighting: self.weighting,
         })
     }
 }
@@ -459,6 +463,7 @@ pub fn run(cfg: &GeneralConfig, dir: &Path, progress: &dyn Progress) -> Result<G
     let mut rng_bc = SplitMix64::stream(cfg.seed, "bc-shuffle");
     let mut rng_starts = SplitMix64::stream(cfg.seed, "general-dagger-starts");
     let lab = Lab {
+        weighting: cfg.weighting,
         scaling,
         rating,
         soc_target,
@@ -723,6 +728,47 @@ mod tests {
             "{e:#}"
         );
         assert!(!dir.exists(), "a refused run wrote {}", dir.display());
+    }
+
+    /// A small general run end to end: the pool is the class's training drives plus synthetic
+    /// ones, never a test cycle; blob, JSON and log are written; every reported run is a
+    /// training or validation run with finite figures.
+    #[test]
+    fn small_general_run_writes_a_policy_from_training_and_validation_drives_only() {
+        let mut cfg = GeneralConfig::new("bus", "166s1p", None, 7);
+        cfg.expert_starts = vec![0.75];
+        cfg.updates_initial = 500;
+        cfg.updates_per_round = 500;
+        cfg.dagger_rounds = 1;
+        cfg.dagger_rollouts = 1;
+        cfg.synth_train = 1;
+        cfg.synth_validation = 1;
+        cfg.synth_duration_s = 600;
+        let dir = std::env::temp_dir().join(format!("hess-general-{}", std::process::id()));
+        let s = run(&cfg, &dir, &crate::train::Quiet).unwrap();
+        let (blob, json, log_stem) = outputs(&dir, &cfg);
+        assert!(blob.is_file() && json.is_file());
+        assert!(crate::log::with_suffix(&log_stem, "csv").is_file());
+        let split = Split::builtin().unwrap();
+        let test = &split.class_of("bus").unwrap().test;
+        assert!(s.drives.iter().all(|d| !test.contains(&d.cycle)));
+        assert_eq!(
+            s.drives.iter().filter(|d| d.synth_seed.is_some()).count(),
+            2
+        );
+        assert!(s
+            .runs
+            .iter()
+            .all(|r| r.role != Role::Test && r.gap_pct.is_finite() && r.gap_int_pct.is_finite()));
+        assert!(
+            s.provenance.contains("bus/general/166s1p"),
+            "{}",
+            s.provenance
+        );
+        let back: GeneralSummary =
+            serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+        assert_eq!(back.config, cfg);
+        std::fs::remove_dir_all(&dir).ok();
     }
 
     #[test]

@@ -222,7 +222,10 @@ pub fn policy_rows(blob: &Path, split: &Split, opts: &GeneralOptions) -> Result<
     // The pool's synthetic drives, regenerated from their seeds (from the target only).
     let n_builtin = drives.len();
     for (role, like, seed, duration_s) in &m.synth {
-        let src: Vec<Cycle> = like.iter().map(|n| Cycle::builtin(n)).collect::<Result<_, _>>()?;
+        let src: Vec<Cycle> = like
+            .iter()
+            .map(|n| Cycle::builtin(n))
+            .collect::<Result<_, _>>()?;
         let refs: Vec<&Cycle> = src.iter().collect();
         let opts = crate::cycle::synth::SynthOptions {
             seed: *seed,

@@ -200,6 +200,18 @@ fn strategies(out: &Path, policies_dir: &Path) -> Result<StrategyFiles> {
             policies::markdown(&unseen),
         ));
     }
+    // the general policies on their class's training, validation and test cycles
+    let general = crate::ems::general::rows(
+        policies_dir,
+        &crate::ems::general::GeneralOptions::default(),
+    )?;
+    if !general.is_empty() {
+        texts.push(("policies_general.csv".to_string(), csv_string(&general)?));
+        texts.push((
+            "policies_general.md".to_string(),
+            crate::ems::general::markdown(&general),
+        ));
+    }
     // comparison rows: battery-only, DP, Rule, MPC (tables::strategy_runs), then the shipped
     // policies' rows (in the tables, not in Figs. 10 and 11)
     const LABELS: [&str; 4] = ["battery-only", "DP", "Rule", "MPC"];
@@ -496,7 +508,11 @@ pub fn reproduce_with(
             "Fig. 6: capacity loss and SC cost against SC size",
         ));
     }
-    for name in ["strategies_tab_comp.md", "policies_unseen.md"] {
+    for name in [
+        "strategies_tab_comp.md",
+        "policies_unseen.md",
+        "policies_general.md",
+    ] {
         if let Some(t) = text_of(name) {
             report.push_str(&t);
             report.push('\n');
