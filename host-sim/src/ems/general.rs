@@ -353,3 +353,76 @@ pub fn markdown(rows: &[GeneralRow]) -> String {
     }
     md
 }
+
+/// The compact table of README and the report: per policy, its training cycles (the worst
+/// from SoC_sc 0.75), then each validation and test cycle from 0.75 on both paths, with the
+/// worst of the robustness variants on the test cycles. Synthetic drives are left to the full
+/// table ([`markdown`]).
+pub fn summary_markdown(rows: &[GeneralRow]) -> String {
+    use std::fmt::Write as _;
+    let mut md = String::from(
+        "| policy | cycle | role | gap f32 % | gap int % | final SoC_sc f32 / int | in ±0.02 | vs battery-only | worst robustness run: gap % |\n\
+         |---|---|---|---:|---:|---|---|---|---|\n",
+    );
+    let mut policies: Vec<&str> = rows.iter().map(|r| r.policy.as_str()).collect();
+    policies.dedup();
+    let pair = |p: &str, c: &str, sensing: &str| -> Option<(&GeneralRow, &GeneralRow)> {
+        let f = rows.iter().find(|r| {
+            r.policy == p
+                && r.cycle == c
+                && r.soc_sc0 == 0.75
+                && r.sensing == sensing
+                && r.path == "f32"
+        })?;
+        let i = rows.iter().find(|r| {
+            r.policy == p
+                && r.cycle == c
+                && r.soc_sc0 == 0.75
+                && r.sensing == sensing
+                && r.path == "int"
+        })?;
+        Some((f, i))
+    };
+    for p in policies {
+        let mut cycles: Vec<(&str, Role)> = Vec::new();
+        for r in rows.iter().filter(|r| r.policy == p && !r.synthetic) {
+            if !cycles.iter().any(|(c, _)| *c == r.cycle) {
+                cycles.push((&r.cycle, r.role));
+            }
+        }
+        for (c, role) in cycles {
+            let Some((f, i)) = pair(p, c, "exact") else {
+                continue;
+            };
+            let worst = rows
+                .iter()
+                .filter(|r| r.policy == p && r.cycle == c && r.sensing != "exact")
+                .max_by(|a, b| {
+                    a.gap_to_dp_corrected_pct
+                        .total_cmp(&b.gap_to_dp_corrected_pct)
+                })
+                .map_or("–".to_string(), |r| {
+                    format!(
+                        "{:+.2} ({}, {})",
+                        r.gap_to_dp_corrected_pct, r.sensing, r.path
+                    )
+                });
+            let _ = writeln!(
+                md,
+                "| {p} | {c} | {} | {:+.2} | {:+.2} | {:.4} / {:.4} | {} | {} | {worst} |",
+                format!("{role:?}").to_lowercase(),
+                f.gap_to_dp_corrected_pct,
+                i.gap_to_dp_corrected_pct,
+                f.final_soc_sc,
+                i.final_soc_sc,
+                if f.in_band && i.in_band { "yes" } else { "no" },
+                if f.costlier_than_battery_only || i.costlier_than_battery_only {
+                    "costlier"
+                } else {
+                    "cheaper"
+                }
+            );
+        }
+    }
+    md
+}

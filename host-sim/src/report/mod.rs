@@ -211,6 +211,10 @@ fn strategies(out: &Path, policies_dir: &Path) -> Result<StrategyFiles> {
             "policies_general.md".to_string(),
             crate::ems::general::markdown(&general),
         ));
+        texts.push((
+            "policies_general_summary.md".to_string(),
+            crate::ems::general::summary_markdown(&general),
+        ));
     }
     // comparison rows: battery-only, DP, Rule, MPC (tables::strategy_runs), then the shipped
     // policies' rows (in the tables, not in Figs. 10 and 11)
