@@ -134,8 +134,17 @@ struct Meta {
     era: Option<String>,
     seed: Option<u64>,
     band: f64,
-    /// The synthetic drives of its pool: (role, the cycles it was fitted to, seed, length s).
-    synth: Vec<(Role, Vec<String>, u64, u32)>,
+    /// The synthetic drives of its pool.
+    synth: Vec<SynthDrive>,
+}
+
+/// A synthetic drive of a general policy's pool, as its JSON lists it.
+struct SynthDrive {
+    role: Role,
+    /// The cycles it was fitted to.
+    like: Vec<String>,
+    seed: u64,
+    duration_s: u32,
 }
 
 fn meta(blob: &Path) -> Result<Meta> {
@@ -161,7 +170,7 @@ fn meta(blob: &Path) -> Result<Meta> {
 }
 
 /// The synthetic drives a general policy's JSON lists (`drives[]` with a `synth_seed`).
-fn synth_drives(v: &serde_json::Value, path: &Path) -> Result<Vec<(Role, Vec<String>, u64, u32)>> {
+fn synth_drives(v: &serde_json::Value, path: &Path) -> Result<Vec<SynthDrive>> {
     let duration = v["config"]["synth_duration_s"].as_u64().unwrap_or(0);
     let mut out = Vec::new();
     for d in v["drives"].as_array().map_or(&[][..], Vec::as_slice) {
@@ -174,7 +183,12 @@ fn synth_drives(v: &serde_json::Value, path: &Path) -> Result<Vec<(Role, Vec<Str
             .with_context(|| format!("{}: drives[].synth_like", path.display()))?;
         let duration = u32::try_from(duration)
             .with_context(|| format!("{}: config.synth_duration_s", path.display()))?;
-        out.push((role, like, seed, duration));
+        out.push(SynthDrive {
+            role,
+            like,
+            seed,
+            duration_s: duration,
+        });
     }
     Ok(out)
 }
@@ -221,17 +235,18 @@ pub fn policy_rows(blob: &Path, split: &Split, opts: &GeneralOptions) -> Result<
     }
     // The pool's synthetic drives, regenerated from their seeds (from the target only).
     let n_builtin = drives.len();
-    for (role, like, seed, duration_s) in &m.synth {
-        let src: Vec<Cycle> = like
+    for d in &m.synth {
+        let src: Vec<Cycle> = d
+            .like
             .iter()
             .map(|n| Cycle::builtin(n))
             .collect::<Result<_, _>>()?;
         let refs: Vec<&Cycle> = src.iter().collect();
         let opts = crate::cycle::synth::SynthOptions {
-            seed: *seed,
-            duration_s: *duration_s,
+            seed: d.seed,
+            duration_s: d.duration_s,
         };
-        drives.push((crate::cycle::synth::synthesize(&refs, &opts)?, *role));
+        drives.push((crate::cycle::synth::synthesize(&refs, &opts)?, d.role));
     }
     for (i, (cycle, role)) in drives.into_iter().enumerate() {
         let name = &cycle.name.clone();
