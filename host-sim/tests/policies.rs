@@ -114,7 +114,7 @@ fn general_rows_cover_every_role_start_and_sensing_variant() {
         "--dir",
         dir.path().to_str().unwrap(),
     ]);
-    assert!(md.contains("### sedan") && md.contains("| wltc_3b | test | 0.75 | trip unknown |"));
+    assert!(md.contains("### sedan") && md.contains("| wltc_3b | 0.75 | trip unknown | test |"));
 }
 
 #[test]

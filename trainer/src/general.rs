@@ -22,7 +22,6 @@ use crate::scaling::InputScaling;
 use crate::train::Progress;
 use anyhow::{bail, ensure, Context, Result};
 use burn::optim::{AdamConfig, ModuleOptimizer};
-use controller::Normalisation;
 use hess::cycle::split::{Class, Role, Split};
 use hess::cycle::Cycle;
 use hess::dp::DpSetup;
@@ -258,18 +257,6 @@ struct RunSpec {
     dp_corrected_cny: f64,
 }
 
-/// P_d's μ and σ pooled over `scens` (population σ over every step of all of them).
-pub fn pooled_normalisation(scens: &[&hess::sim::scenario::Scenario]) -> Normalisation {
-    let p: Vec<f64> = scens.iter().flat_map(|s| s.demand.p_d_w()).collect();
-    let n = p.len().max(1) as f64;
-    let mean = p.iter().sum::<f64>() / n;
-    let var = p.iter().map(|x| (x - mean) * (x - mean)).sum::<f64>() / n;
-    Normalisation {
-        p_d_mean_w: mean as f32,
-        p_d_std_w: var.sqrt() as f32,
-    }
-}
-
 /// The DP's corrected cost of `setup` from each of `starts` (NaN where infeasible).
 fn dp_corrected(setup: &DpSetup, starts: &[f64]) -> Result<Vec<f64>> {
     let (_, trajs) = hess::dp::solve(setup, starts, hess::dp::KernelMode::Pruned, false)?;
@@ -402,7 +389,7 @@ pub fn run(cfg: &GeneralConfig, dir: &Path, progress: &dyn Progress) -> Result<G
         .filter(|d| d.info.role == Role::Train)
         .map(|d| &d.setup.scenario)
         .collect();
-    let norm = pooled_normalisation(&train_scens);
+    let norm = Env::pooled_normalisation(&train_scens);
     let mut envs: Vec<Env> = drives
         .iter()
         .map(|d| Env::new(&d.setup.scenario, norm))

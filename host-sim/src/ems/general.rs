@@ -325,6 +325,24 @@ pub fn policy_rows(blob: &Path, split: &Split, opts: &GeneralOptions) -> Result<
     Ok(rows)
 }
 
+/// The shared cells of a row pair (f32, int): role, gaps, final SoC, band, battery-only.
+fn pair_cells(f: &GeneralRow, i: &GeneralRow) -> String {
+    format!(
+        "{} | {:+.2} | {:+.2} | {:.4} / {:.4} | {} | {}",
+        format!("{:?}", f.role).to_lowercase(),
+        f.gap_to_dp_corrected_pct,
+        i.gap_to_dp_corrected_pct,
+        f.final_soc_sc,
+        i.final_soc_sc,
+        if f.in_band && i.in_band { "yes" } else { "no" },
+        if f.costlier_than_battery_only || i.costlier_than_battery_only {
+            "costlier"
+        } else {
+            "cheaper"
+        }
+    )
+}
+
 /// The rows as Markdown: one table per policy, the exact-sensing runs by role, then the
 /// robustness runs.
 pub fn markdown(rows: &[GeneralRow]) -> String {
@@ -341,28 +359,18 @@ pub fn markdown(rows: &[GeneralRow]) -> String {
     for p in policies {
         let _ = write!(
             md,
-            "\n### {p}\n\n| cycle | role | start | sensing | gap f32 % | gap int % | final SoC f32 / int | band | vs battery-only |\n|---|---|---:|---|---:|---:|---|---|---|\n"
+            "\n### {p}\n\n| cycle | start | sensing | role | gap f32 % | gap int % | final SoC f32 / int | band | vs battery-only |\n|---|---:|---|---|---:|---:|---|---|---|\n"
         );
         let sel: Vec<&GeneralRow> = rows.iter().filter(|r| r.policy == p).collect();
         for pair in sel.chunks(2) {
             let [f, i] = pair else { continue };
             let _ = writeln!(
                 md,
-                "| {} | {} | {:.2} | {} | {:+.2} | {:+.2} | {:.4} / {:.4} | {} | {} |",
+                "| {} | {:.2} | {} | {} |",
                 f.cycle,
-                format!("{:?}", f.role).to_lowercase(),
                 f.soc_sc0,
                 f.sensing,
-                f.gap_to_dp_corrected_pct,
-                i.gap_to_dp_corrected_pct,
-                f.final_soc_sc,
-                i.final_soc_sc,
-                if f.in_band && i.in_band { "yes" } else { "no" },
-                if f.costlier_than_battery_only || i.costlier_than_battery_only {
-                    "costlier"
-                } else {
-                    "cheaper"
-                }
+                pair_cells(f, i)
             );
         }
     }
@@ -405,7 +413,7 @@ pub fn summary_markdown(rows: &[GeneralRow]) -> String {
                 cycles.push((&r.cycle, r.role));
             }
         }
-        for (c, role) in cycles {
+        for (c, _) in cycles {
             let Some((f, i)) = pair(p, c, "exact") else {
                 continue;
             };
@@ -422,21 +430,7 @@ pub fn summary_markdown(rows: &[GeneralRow]) -> String {
                         r.gap_to_dp_corrected_pct, r.sensing, r.path
                     )
                 });
-            let _ = writeln!(
-                md,
-                "| {p} | {c} | {} | {:+.2} | {:+.2} | {:.4} / {:.4} | {} | {} | {worst} |",
-                format!("{role:?}").to_lowercase(),
-                f.gap_to_dp_corrected_pct,
-                i.gap_to_dp_corrected_pct,
-                f.final_soc_sc,
-                i.final_soc_sc,
-                if f.in_band && i.in_band { "yes" } else { "no" },
-                if f.costlier_than_battery_only || i.costlier_than_battery_only {
-                    "costlier"
-                } else {
-                    "cheaper"
-                }
-            );
+            let _ = writeln!(md, "| {p} | {c} | {} | {worst} |", pair_cells(f, i));
         }
     }
     md

@@ -160,7 +160,13 @@ impl<'s> Env<'s> {
     /// μ and σ of P_d over the scenario's cycle (MODEL.md §11: from the training cycle; stored
     /// in the blob). σ is the population standard deviation.
     pub fn training_normalisation(scen: &Scenario) -> Normalisation {
-        let p: Vec<f64> = scen.demand.p_d_w();
+        Self::pooled_normalisation(&[scen])
+    }
+
+    /// μ and σ of P_d pooled over every step of `scens` (a general policy's training drives;
+    /// one scenario gives [`Env::training_normalisation`]).
+    pub fn pooled_normalisation(scens: &[&Scenario]) -> Normalisation {
+        let p: Vec<f64> = scens.iter().flat_map(|s| s.demand.p_d_w()).collect();
         let n = p.len().max(1) as f64;
         let mean = p.iter().sum::<f64>() / n;
         let var = p.iter().map(|x| (x - mean) * (x - mean)).sum::<f64>() / n;

@@ -142,6 +142,21 @@ fn job(
     })
 }
 
+/// A progress bar whose line starts with `head` (hidden with `--quiet`).
+fn progress_bar(quiet: bool, head: &str) -> Result<ProgressBar> {
+    if quiet {
+        return Ok(ProgressBar::hidden());
+    }
+    let b = ProgressBar::new(0);
+    b.set_style(
+        ProgressStyle::with_template(&format!(
+            "{head} {{bar:30}} {{pos}}/{{len}} {{elapsed_precise}} eta {{eta}} {{msg}}"
+        ))
+        .context("progress bar template")?,
+    );
+    Ok(b)
+}
+
 /// The paper's Table 4 size of `vehicle`, or `--sc`.
 fn paper_sc(vehicle: &str, sc: Option<&str>) -> Result<String> {
     match sc {
@@ -165,19 +180,10 @@ fn general(a: &Args) -> Result<()> {
         let v: serde_json::Value = serde_json::from_str(patch).context("--set: not JSON")?;
         cfg = cfg.merged(&v)?;
     }
-    let bar = if a.quiet {
-        ProgressBar::hidden()
-    } else {
-        let b = ProgressBar::new(0);
-        b.set_style(
-            ProgressStyle::with_template(&format!(
-                "general {} {sc} {{prefix:>12}} {{bar:30}} {{pos}}/{{len}} {{elapsed_precise}} eta {{eta}} {{msg}}",
-                cfg.stem()
-            ))
-            .context("progress bar template")?,
-        );
-        b
-    };
+    let bar = progress_bar(
+        a.quiet,
+        &format!("general {} {sc} {{prefix:>12}}", cfg.stem()),
+    )?;
     let s = trainer::general::run(&cfg, &a.out, &Bar(bar.clone()))?;
     bar.finish_and_clear();
     if a.json {
@@ -244,20 +250,10 @@ fn main() -> Result<()> {
     };
     let n = jobs.len();
     for (i, j) in jobs.iter().enumerate() {
-        let bar = if a.quiet {
-            ProgressBar::hidden()
-        } else {
-            let b = ProgressBar::new(0);
-            b.set_style(
-                ProgressStyle::with_template(&format!(
-                    "[{}/{n}] {} {{prefix:>15}} {{bar:30}} {{pos}}/{{len}} {{elapsed_precise}} eta {{eta}} {{msg}}",
-                    i + 1,
-                    j.label
-                ))
-                .context("progress bar template")?,
-            );
-            b
-        };
+        let bar = progress_bar(
+            a.quiet,
+            &format!("[{}/{n}] {} {{prefix:>15}}", i + 1, j.label),
+        )?;
         let outcome = train::run(&j.cfg, &j.out, &opts, &Bar(bar.clone()))
             .with_context(|| j.label.clone())?;
         bar.finish_and_clear();
