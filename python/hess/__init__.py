@@ -327,9 +327,12 @@ def dp(
     soc0: float = 0.75,
     trace: bool = True,
     progress: Optional[Progress] = None,
+    shortfall: str = "auto",
 ) -> Result:
-    """``hess dp``: the DP optimum, re-simulated (``sc`` required)."""
-    s, t = _hess.dp(_vehicle(vehicle), _cycle(cycle), sc, era, soc0, trace, progress)
+    """``hess dp``: the DP optimum, re-simulated (``sc`` required). ``shortfall`` is
+    ``hess dp --shortfall``: ``"auto"`` (default) minimises unserved energy where the power
+    limits cannot be met, ``"off"`` refuses such a cycle, ``"on"`` always uses that mode."""
+    s, t = _hess.dp(_vehicle(vehicle), _cycle(cycle), sc, era, soc0, trace, progress, shortfall)
     return Result(s, t)
 
 

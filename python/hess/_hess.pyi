@@ -80,6 +80,7 @@ def dp(
     soc0: float = 0.75,
     trace: bool = True,
     progress: Progress = None,
+    shortfall: str = "auto",
 ) -> Tuple[Dict[str, Any], Optional[Trace]]: ...
 def compare(
     vehicle: Vehicle,

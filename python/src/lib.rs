@@ -537,7 +537,7 @@ fn simulate<'py>(
 
 /// `hess dp`: (report, trace or None).
 #[pyfunction]
-#[pyo3(signature = (vehicle, cycle=None, sc=None, era=None, soc0=0.75, trace=true, progress=None))]
+#[pyo3(signature = (vehicle, cycle=None, sc=None, era=None, soc0=0.75, trace=true, progress=None, shortfall="auto"))]
 #[allow(clippy::too_many_arguments)]
 fn dp<'py>(
     py: Python<'py>,
@@ -548,9 +548,15 @@ fn dp<'py>(
     soc0: f64,
     trace: bool,
     progress: Option<PyObject>,
+    shortfall: &str,
 ) -> PyResult<Bound<'py, PyTuple>> {
+    let shortfall: hess::dp::Shortfall = shortfall
+        .parse()
+        .map_err(|e: String| input_err(format!("shortfall: {e}")))?;
     let inputs = inputs(vehicle, cycle, sc, era)?;
-    let (report, run) = run_long(py, progress, move |_| api::dp(&inputs, soc0, trace))?;
+    let (report, run) = run_long(py, progress, move |_| {
+        api::dp_with(&inputs, soc0, shortfall, trace)
+    })?;
     run_to_py(py, &report, &run, trace)
 }
 

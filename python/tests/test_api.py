@@ -214,9 +214,16 @@ def test_bad_cycles(cli, tmp_path):
 
 
 def test_infeasible_raises_infeasible_error(cli, sedan, tmp_path):
+    # The limits cannot be met with a 1s1p pack: by default the DP minimises the unserved
+    # energy and reports it (issue 20); with shortfall="off" it refuses, as the CLI does.
+    r = hess.dp(sedan, sc="1s1p", trace=False)
+    assert r.summary["shortfall_mode"] and r.summary["unserved_energy_kwh"] > 0
+    assert r.summary["unserved_steps"]
     with pytest.raises(hess.InfeasibleError) as e:
-        hess.dp(sedan, sc="1s1p")
-    assert str(e.value) == cli.error("dp", "--vehicle", "sedan", "--sc", "1s1p")
+        hess.dp(sedan, sc="1s1p", shortfall="off")
+    assert str(e.value) == cli.error("dp", "--vehicle", "sedan", "--sc", "1s1p", "--shortfall", "off")
+    with pytest.raises(hess.InputError):
+        hess.dp(sedan, sc="1s1p", shortfall="maybe")
     f = tmp_path / "fast.csv"
     f.write_text("time_s,speed_kmh\n0,0\n1,300\n2,300\n")
     with pytest.raises(hess.InfeasibleError) as e:
