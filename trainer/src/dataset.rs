@@ -139,22 +139,12 @@ impl Labeller<'_, '_> {
     /// The DP feedback policy driven closed loop through `env` from `soc_sc0`: the visited
     /// states with their labels, and the episode.
     pub fn expert_rollout(&self, env: &mut Env<'_>, soc_sc0: f64) -> (Vec<Visit>, eval::Episode) {
-        let mut s = env.reset(soc_sc0);
-        let soc0 = env.soc_sc0();
         let mut visits = Vec::with_capacity(env.n_steps());
-        let mut limited = 0;
-        loop {
-            let (k, soc) = (env.k(), env.soc_sc());
-            visits.push(Visit { k, soc_sc: soc, s });
-            let u = self.command_w(k, soc).map_or(0.0, |(u, _)| u);
-            let st = env.step(u as f32);
-            limited += usize::from(st.limited);
-            s = st.next_state;
-            if st.done {
-                break;
-            }
-        }
-        (visits, eval::summary(env, soc0, limited))
+        let limited = env.fly(soc_sc0, |k, soc_sc, &s| {
+            visits.push(Visit { k, soc_sc, s });
+            self.command_w(k, soc_sc).map_or(0.0, |(u, _)| u) as f32
+        });
+        (visits, eval::summary(env, limited))
     }
 
     /// DAgger: roll `net` out from `soc_sc0` and label every state it visits.

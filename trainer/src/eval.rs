@@ -68,29 +68,24 @@ fn closed_loop(
     forward: impl Fn(&State, f32) -> f32,
 ) -> Episode {
     let mut rec = visits;
-    let limited = env.fly(
-        soc_sc0,
-        |k, soc_sc, s| {
-            if let Some(v) = rec.as_deref_mut() {
-                v.push(Visit { k, soc_sc, s: *s });
-            }
-        },
-        forward,
-    );
-    summary(env, env.soc_sc0(), limited)
+    let scale = env.rating_w() as f32;
+    let limited = env.fly(soc_sc0, |k, soc_sc, s| {
+        if let Some(v) = rec.as_deref_mut() {
+            v.push(Visit { k, soc_sc, s: *s });
+        }
+        forward(s, scale)
+    });
+    summary(env, limited)
 }
 
-/// The episode summary once `env` is at its end.
-pub fn summary(env: &Env<'_>, soc_sc0: f64, limited_steps: usize) -> Episode {
-    let cost = env.episode_cost_cny();
-    let fin = env.soc_sc();
-    // Corrected to the episode's own start (= the target for the 0.75 episodes that matter).
-    let corr = env.plant().sc_energy_change_cny(fin, soc_sc0);
+/// The episode summary once `env` is at its end; the cost corrected to the episode's own start
+/// (= the target for the 0.75 episodes that matter).
+pub fn summary(env: &Env<'_>, limited_steps: usize) -> Episode {
     Episode {
-        soc_sc0,
-        cost_cny: cost,
-        final_soc_sc: fin,
-        corrected_cost_cny: cost + corr,
+        soc_sc0: env.soc_sc0(),
+        cost_cny: env.episode_cost_cny(),
+        final_soc_sc: env.soc_sc(),
+        corrected_cost_cny: env.corrected_cost_cny(),
         success: env.success(),
         limited_steps,
     }

@@ -264,7 +264,7 @@ fn dp_corrected(setup: &DpSetup, starts: &[f64]) -> Result<Vec<f64>> {
         .iter()
         .map(|t| {
             if t.feasible {
-                t.run.summary.cost_cny - t.run.summary.sc_energy_change_cny
+                t.run.summary.corrected_cost_cny()
             } else {
                 f64::NAN
             }
@@ -305,14 +305,9 @@ pub fn run(cfg: &GeneralConfig, dir: &Path, progress: &dyn Progress) -> Result<G
     let preset = hess::config::Preset::load(&cfg.vehicle)?;
     // The pool: training and validation cycles, each through the split's gate.
     let mut cycles: Vec<(Cycle, Role)> = Vec::new();
-    for (names, role) in [
-        (&class.train, Role::Train),
-        (&class.validation, Role::Validation),
-    ] {
-        for name in names {
-            split.check_trainable(&cfg.vehicle, name, "pool")?;
-            cycles.push((Cycle::builtin(name)?, role));
-        }
+    for (name, role) in class.drives().filter(|&(_, r)| r != Role::Test) {
+        split.check_trainable(&cfg.vehicle, name, "pool")?;
+        cycles.push((Cycle::builtin(name)?, role));
     }
     // Synthetic drives, fitted to training cycles only.
     let mut synth_meta: Vec<Option<u64>> = vec![None; cycles.len()];
@@ -471,7 +466,6 @@ pub fn run(cfg: &GeneralConfig, dir: &Path, progress: &dyn Progress) -> Result<G
     let mut best: Option<(Score, Vec<u8>, u64)> = None;
     let mut log_rows: Vec<LogRow> = Vec::new();
     let mut t = 0_u64;
-    let mut last_loss = f64::NAN;
     for round in 0..=cfg.dagger_rounds {
         let n_round = if round == 0 {
             cfg.updates_initial
@@ -494,7 +488,6 @@ pub fn run(cfg: &GeneralConfig, dir: &Path, progress: &dyn Progress) -> Result<G
                 &td,
             )?;
             actor = a;
-            last_loss = loss;
             done += n;
             t += n;
             let net = export::to_controller(&actor, &scaling)?;
@@ -560,7 +553,6 @@ pub fn run(cfg: &GeneralConfig, dir: &Path, progress: &dyn Progress) -> Result<G
             }
         }
     }
-    let _ = last_loss;
     let (_, bytes, step) = best.context("no actor was evaluated")?;
     let actor = crate::checkpoint::load_module(Actor::new(0, &pd), &bytes, "best_actor")?;
     let method = format!(

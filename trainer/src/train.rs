@@ -509,7 +509,7 @@ fn world(cfg: &TrainConfig) -> Result<World> {
     let s = &t.run.summary;
     let dp = DpReference {
         cost_cny: s.cost_cny,
-        corrected_cost_cny: s.cost_cny - s.sc_energy_change_cny,
+        corrected_cost_cny: s.corrected_cost_cny(),
         final_soc_sc: s.final_soc_sc.unwrap_or(f64::NAN),
     };
     Ok(World { setup, dp })

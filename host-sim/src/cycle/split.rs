@@ -41,6 +41,17 @@ pub struct Class {
 }
 
 impl Class {
+    /// Every cycle of the class with its role: training, then validation, then test.
+    pub fn drives(&self) -> impl Iterator<Item = (&str, Role)> {
+        [
+            (&self.train, Role::Train),
+            (&self.validation, Role::Validation),
+            (&self.test, Role::Test),
+        ]
+        .into_iter()
+        .flat_map(|(v, r)| v.iter().map(move |c| (c.as_str(), r)))
+    }
+
     /// The role of `cycle` (a built-in name) in this class.
     pub fn role(&self, cycle: &str) -> Role {
         let has = |v: &[String]| v.iter().any(|c| c == cycle);
@@ -151,6 +162,15 @@ mod tests {
         // table is in reach: the trainer's `general` tests.)
         let s = Split::builtin().unwrap();
         assert_eq!(s.role("sedan", "cltc_p"), Role::Train);
+        let bus: Vec<(&str, Role)> = s.class_of("bus").unwrap().drives().collect();
+        assert_eq!(
+            bus,
+            [
+                ("china_city_bus", Role::Train),
+                ("ny_bus", Role::Validation),
+                ("manhattan", Role::Test)
+            ]
+        );
         assert_eq!(s.role("sedan", "wltc_3b"), Role::Test);
         assert_eq!(s.role("bus", "ny_bus"), Role::Validation);
         assert_eq!(s.role("sedan", "manhattan"), Role::Unlisted);

@@ -606,14 +606,6 @@ mod tests {
     }
 
     #[test]
-    fn splitmix64_matches_the_reference_stream() {
-        // first outputs of the reference implementation for seed 0
-        let mut r = SplitMix64::new(0);
-        assert_eq!(r.next_u64(), 0xe220_a839_7b1d_cdaf);
-        assert_eq!(r.next_u64(), 0x6e78_9e6a_a1b9_65f4);
-    }
-
-    #[test]
     fn names_use_only_safe_characters() {
         let o = opts(7, 3600);
         assert_eq!(

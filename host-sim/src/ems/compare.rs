@@ -85,7 +85,7 @@ pub struct Comparison {
 /// [`CompareRow::corrected_cost_per_100km`]).
 pub fn corrected_per_100km(s: &RunSummary) -> f64 {
     if s.distance_km > 0.0 {
-        (s.cost_cny - s.sc_energy_change_cny) / s.distance_km * 100.0
+        s.corrected_cost_cny() / s.distance_km * 100.0
     } else {
         0.0
     }

@@ -223,16 +223,10 @@ pub fn policy_rows(blob: &Path, split: &Split, opts: &GeneralOptions) -> Result<
         .map(|s| s.to_string_lossy().into_owned())
         .unwrap_or_default();
     let mut rows = Vec::new();
-    let mut drives: Vec<(Cycle, Role)> = Vec::new();
-    for (names, role) in [
-        (&class.train, Role::Train),
-        (&class.validation, Role::Validation),
-        (&class.test, Role::Test),
-    ] {
-        for n in names {
-            drives.push((Cycle::builtin(n)?, role));
-        }
-    }
+    let mut drives: Vec<(Cycle, Role)> = class
+        .drives()
+        .map(|(n, role)| Ok((Cycle::builtin(n)?, role)))
+        .collect::<Result<_>>()?;
     // The pool's synthetic drives, regenerated from their seeds (from the target only).
     let n_builtin = drives.len();
     for d in &m.synth {
@@ -249,7 +243,7 @@ pub fn policy_rows(blob: &Path, split: &Split, opts: &GeneralOptions) -> Result<
         drives.push((crate::cycle::synth::synthesize(&refs, &opts)?, d.role));
     }
     for (i, (cycle, role)) in drives.into_iter().enumerate() {
-        let name = &cycle.name.clone();
+        let name = &cycle.name;
         let starts: &[f64] = if i < n_builtin {
             &opts.starts
         } else {
@@ -269,6 +263,7 @@ pub fn policy_rows(blob: &Path, split: &Split, opts: &GeneralOptions) -> Result<
         let scen = &setup.scenario;
         let mut env = Env::new(scen, policy.meta.norm)?;
         let (target, _) = env.soc_target();
+        let scale = env.rating_w() as f32;
         for (&x, t) in starts.iter().zip(&trajs) {
             let variants: Vec<(&str, Sensing)> =
                 if role == Role::Test && x == target && opts.robustness {
@@ -278,7 +273,7 @@ pub fn policy_rows(blob: &Path, split: &Split, opts: &GeneralOptions) -> Result<
                 };
             let dp_raw = t.run.summary.cost_cny;
             let dp_corr = if t.feasible {
-                dp_raw - t.run.summary.sc_energy_change_cny
+                t.run.summary.corrected_cost_cny()
             } else {
                 f64::NAN
             };
@@ -286,13 +281,13 @@ pub fn policy_rows(blob: &Path, split: &Split, opts: &GeneralOptions) -> Result<
                 for int in [false, true] {
                     env.set_sensing(sensing)?;
                     let limited = if int {
-                        env.fly(x, |_, _, _| {}, |s, a| q.forward(s, a))
+                        env.fly(x, |_, _, s| q.forward(s, scale))
                     } else {
-                        env.fly(x, |_, _, _| {}, |s, a| policy.net.forward(s, a))
+                        env.fly(x, |_, _, s| policy.net.forward(s, scale))
                     };
                     let cost = env.episode_cost_cny();
                     let fin = env.soc_sc();
-                    let corr = cost + env.plant().sc_energy_change_cny(fin, env.soc_sc0());
+                    let corr = env.corrected_cost_cny();
                     rows.push(GeneralRow {
                         policy: stem.clone(),
                         policy_blob: blob.display().to_string(),
@@ -320,7 +315,6 @@ pub fn policy_rows(blob: &Path, split: &Split, opts: &GeneralOptions) -> Result<
                 }
             }
         }
-        env.set_sensing(Sensing::default())?;
     }
     Ok(rows)
 }

@@ -387,28 +387,37 @@ impl<'s> Env<'s> {
         }
     }
 
-    /// Fly the command `forward(state, action scale)` closed loop from `soc_sc0` to the end of
-    /// the cycle — a policy's SIL run — calling `visit(k, SoC_sc, state)` before each step;
-    /// returns the number of steps the limiter changed the command. The one episode loop of
-    /// the trainer's evaluations and of `hess policies --general`.
+    /// Fly `command(k, SoC_sc, state)` (the raw command in W) closed loop from `soc_sc0` to
+    /// the end of the cycle — a policy's SIL run, or the DP expert's rollout — and return the
+    /// number of steps the limiter changed the command. The one episode loop of the trainer's
+    /// evaluations and expert rollouts and of `hess policies --general`.
     pub fn fly(
         &mut self,
         soc_sc0: f64,
-        mut visit: impl FnMut(usize, f64, &State),
-        forward: impl Fn(&State, f32) -> f32,
+        mut command: impl FnMut(usize, f64, &State) -> f32,
     ) -> usize {
-        let scale = self.rating_w() as f32;
         let mut s = self.reset(soc_sc0);
         let mut limited = 0;
         loop {
-            visit(self.k, self.soc_sc(), &s);
-            let st = self.step(forward(&s, scale));
+            let u = command(self.k, self.soc_sc(), &s);
+            let st = self.step(u);
             limited += usize::from(st.limited);
             s = st.next_state;
             if st.done {
                 return limited;
             }
         }
+    }
+
+    /// The episode's cost so far corrected to its start: plus the value of the SC energy it has
+    /// not returned to SoC_sc,0 (negative when above it), [`Plant::sc_energy_change_cny`]
+    /// \[CNY\]. At the end of an episode, what gaps to the DP are measured on.
+    pub fn corrected_cost_cny(&self) -> f64 {
+        self.episode_cost_cny()
+            + self
+                .scen
+                .plant
+                .sc_energy_change_cny(self.soc_sc(), self.soc_sc0)
     }
 
     /// The reward of step `s` (MODEL.md §11): −J_k / scale, and at the last step minus the
@@ -515,13 +524,13 @@ mod tests {
         let scen = sedan();
         let norm = Env::training_normalisation(&scen);
         let mut env = Env::new(&scen, norm).unwrap();
+        let scale = env.rating_w() as f32;
         let fly = |env: &mut Env<'_>| {
             let mut states = Vec::new();
-            env.fly(
-                0.75,
-                |_, _, s| states.push(*s),
-                |s, a| 0.2 * a * s[0].tanh(),
-            );
+            env.fly(0.75, |_, _, s| {
+                states.push(*s);
+                0.2 * scale * s[0].tanh()
+            });
             (states, env.episode_cost_cny())
         };
         let (exact, c0) = fly(&mut env);

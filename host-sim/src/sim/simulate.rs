@@ -117,6 +117,14 @@ pub struct RunSummary {
     pub flagged: bool,
 }
 
+impl RunSummary {
+    /// The cost corrected to end where it started, cost − `sc_energy_change_cny` \[CNY\]
+    /// (MODEL.md §10): what gaps to the DP are measured on.
+    pub fn corrected_cost_cny(&self) -> f64 {
+        self.cost_cny - self.sc_energy_change_cny
+    }
+}
+
 /// Result of one run.
 #[derive(Debug, Clone)]
 pub struct RunResult {
