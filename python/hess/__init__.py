@@ -129,7 +129,21 @@ class Vehicle:
 
 
 def _f64(name: str, a: Any) -> np.ndarray:
-    x = np.ascontiguousarray(a, dtype=np.float64)
+    """``a`` as a contiguous 1-D float64 array; what numpy would convert with a loss (complex
+    values, a masked array's hidden entries, text) is refused, naming the parameter."""
+    if isinstance(a, np.ma.MaskedArray):
+        raise InputError(f"{name}: masked arrays are not accepted (fill the masked entries, e.g. a.filled(np.nan))")
+    if isinstance(a, (str, bytes)):
+        raise InputError(f"{name}: expected an array of numbers, got {type(a).__name__}")
+    try:
+        raw = np.asarray(a)
+    except (TypeError, ValueError) as e:
+        raise InputError(f"{name}: not an array of numbers ({e})") from None
+    if raw.dtype.kind == "c":
+        raise InputError(f"{name}: complex values are not accepted (give real numbers)")
+    if raw.dtype.kind not in "biuf":
+        raise InputError(f"{name}: expected an array of numbers, got dtype {raw.dtype}")
+    x = np.ascontiguousarray(raw, dtype=np.float64)
     if x.ndim != 1:
         raise InputError(f"{name}: expected a 1-D array, got shape {x.shape}")
     return x
@@ -295,12 +309,16 @@ def _cycle(c: Optional[Union[Cycle, str]]) -> Optional["_hess.Cycle"]:
         return None
     if isinstance(c, Cycle):
         return c._c
+    if not isinstance(c, (str, os.PathLike)):
+        raise TypeError(f"cycle: expected a hess.Cycle, a built-in name or a CSV path, got {type(c).__name__}")
     return Cycle.load(c)._c
 
 
 def _vehicle(v: Union[Vehicle, str]) -> "_hess.Vehicle":
     if isinstance(v, Vehicle):
         return v._v
+    if not isinstance(v, str):
+        raise TypeError(f"vehicle: expected a hess.Vehicle or a preset name, got {type(v).__name__}")
     return Vehicle.preset(v)._v
 
 

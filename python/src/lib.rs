@@ -277,53 +277,119 @@ fn run_long<T: Send + 'static>(
 
 // ---- Inputs ----
 
+/// Deepest nesting of override tables and lists accepted from Python. The deepest preset key is
+/// three levels down (`prices.era[0].year`); the conversion recurses once per level, and
+/// thousands of levels overflowed the interpreter's thread stack (a segfault, not an error).
+pub const MAX_OVERRIDE_DEPTH: usize = 32;
+
+/// The Python containers being converted, outermost first: a dict or list met again while it is
+/// still open is a cycle (`d['vehicle'] = d`), refused instead of recursing forever.
+struct Open(Vec<usize>);
+
+impl Open {
+    /// Enter container `v` at `key`, or the error naming why not.
+    fn enter(&mut self, key: &str, v: &Bound<'_, PyAny>) -> PyResult<()> {
+        let id = v.as_ptr() as usize;
+        if self.0.contains(&id) {
+            return Err(input_err(format!(
+                "override `{key}`: the value contains itself (a self-referencing dict or list)"
+            )));
+        }
+        if self.0.len() >= MAX_OVERRIDE_DEPTH {
+            return Err(input_err(format!(
+                "override `{key}`: nested deeper than {MAX_OVERRIDE_DEPTH} levels (preset keys are at most 3 deep)"
+            )));
+        }
+        self.0.push(id);
+        Ok(())
+    }
+}
+
+/// `key` as written in errors, at most 200 characters: a key built from a deep or long input
+/// must not turn the message into the input.
+fn short_key(key: &str) -> String {
+    const MAX: usize = 200;
+    match key.char_indices().nth(MAX) {
+        Some((i, _)) => format!("{}…", &key[..i]),
+        None => key.to_string(),
+    }
+}
+
 /// A Python override value as TOML (`key` names it in errors).
-fn to_toml(key: &str, v: &Bound<'_, PyAny>) -> PyResult<toml::Value> {
+fn to_toml(key: &str, v: &Bound<'_, PyAny>, open: &mut Open) -> PyResult<toml::Value> {
     if v.is_instance_of::<PyBool>() {
         return Ok(toml::Value::Boolean(v.extract()?));
     }
     if v.is_instance_of::<PyInt>() {
         return Ok(toml::Value::Integer(v.extract().map_err(|_| {
-            input_err(format!("override `{key}`: integer out of range"))
+            input_err(format!(
+                "override `{}`: integer out of range",
+                short_key(key)
+            ))
         })?));
     }
     if let Ok(s) = v.downcast::<PyString>() {
         return Ok(toml::Value::String(s.extract()?));
     }
     if let Ok(d) = v.downcast::<PyDict>() {
-        return Ok(toml::Value::Table(to_table(key, d)?));
+        open.enter(&short_key(key), v)?;
+        let t = to_table(key, d, open)?;
+        open.0.pop();
+        return Ok(toml::Value::Table(t));
     }
     if let Ok(x) = v.extract::<f64>() {
         return Ok(toml::Value::Float(x));
     }
+    // any sequence but a string (a list, tuple, numpy array), copied before converting so a
+    // callback cannot change it under the loop
     if let Ok(items) = v.extract::<Vec<Bound<'_, PyAny>>>() {
-        return items
+        open.enter(&short_key(key), v)?;
+        let a = items
             .iter()
             .enumerate()
-            .map(|(i, x)| to_toml(&format!("{key}[{i}]"), x))
-            .collect::<PyResult<Vec<_>>>()
-            .map(toml::Value::Array);
+            .map(|(i, x)| to_toml(&format!("{key}[{i}]"), x, open))
+            .collect::<PyResult<Vec<_>>>()?;
+        open.0.pop();
+        return Ok(toml::Value::Array(a));
     }
     Err(input_err(format!(
-        "override `{key}`: cannot use a {} as a preset value (give a number, string, bool, list or dict)",
+        "override `{}`: cannot use a {} as a preset value (give a number, string, bool, list or dict)",
+        short_key(key),
         v.get_type().name()?
     )))
 }
 
-fn to_table(path: &str, d: &Bound<'_, PyDict>) -> PyResult<toml::Table> {
+fn to_table(path: &str, d: &Bound<'_, PyDict>, open: &mut Open) -> PyResult<toml::Table> {
     let mut t = toml::Table::new();
-    for (k, v) in d.iter() {
-        let k: String = k
-            .extract()
-            .map_err(|_| input_err(format!("override keys must be strings (in `{path}`)")))?;
+    // a snapshot of the items: a value's `__float__` may change the dict, which would stop
+    // an iterator over the live dict with a panic
+    for (k, v) in d
+        .items()
+        .iter()
+        .map(|kv| kv.extract::<(Bound<'_, PyAny>, Bound<'_, PyAny>)>())
+        .collect::<PyResult<Vec<_>>>()?
+    {
+        let k: String = k.extract().map_err(|_| {
+            input_err(format!(
+                "override keys must be strings (in `{}`)",
+                short_key(path)
+            ))
+        })?;
         let key = if path.is_empty() {
             k.clone()
         } else {
             format!("{path}.{k}")
         };
-        t.insert(k, to_toml(&key, &v)?);
+        t.insert(k, to_toml(&key, &v, open)?);
     }
     Ok(t)
+}
+
+/// The overrides dict as a TOML table (the whole of it is one container on the open path).
+fn overrides_table(d: &Bound<'_, PyDict>) -> PyResult<toml::Table> {
+    let mut open = Open(Vec::new());
+    open.enter("overrides", d.as_any())?;
+    to_table("", d, &mut open)
 }
 
 /// A vehicle preset: the resolved, validated preset and the name or path it was loaded from.
@@ -341,7 +407,7 @@ impl Vehicle {
     #[pyo3(signature = (name_or_path, overrides=None))]
     fn load(name_or_path: &str, overrides: Option<&Bound<'_, PyDict>>) -> PyResult<Vehicle> {
         let table = match overrides {
-            Some(d) => to_table("", d)?,
+            Some(d) => overrides_table(d)?,
             None => toml::Table::new(),
         };
         let preset = hess::config::Preset::load_with_overrides(name_or_path, &table)
