@@ -66,6 +66,8 @@ pub fn error_kind(e: &anyhow::Error) -> ErrorKind {
             || c.is::<crate::plant::supercap::ScConfigError>()
             || c.is::<crate::study::StudyError>()
             || c.is::<crate::ems::rules_file::RulesError>()
+            || c.is::<crate::io::UnsafeName>()
+            || c.is::<crate::io::outdir::ForeignDir>()
     }) {
         ErrorKind::Input
     } else {

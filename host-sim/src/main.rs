@@ -673,9 +673,14 @@ fn dp(a: DpArgs) -> Result<()> {
 
 fn compare(a: CompareArgs) -> Result<()> {
     let specs = hess::api::parse_strategies(&a.strategies)?;
+    if let Some(dir) = &a.out {
+        // before the work: a study's or a store's directory is refused, not written into
+        hess::io::outdir::refuse_foreign(dir, "hess compare", false)?;
+    }
     let inputs = a.scenario.spec(Some(a.soc0)).load()?;
     let c = hess::api::compare(&inputs, &specs, a.soc0, a.out.is_some())?;
     if let Some(dir) = &a.out {
+        let mut traces = Vec::new();
         write_atomic(
             &dir.join("compare.json"),
             serde_json::to_string_pretty(&c)?.as_bytes(),
@@ -690,16 +695,26 @@ fn compare(a: CompareArgs) -> Result<()> {
                 "trace_{i}_{}.csv",
                 hess::ems::compare::file_stem(&row.strategy)
             );
-            write_atomic(&dir.join(name), csv_string(&run.trace)?.as_bytes())?;
+            write_atomic(&dir.join(&name), csv_string(&run.trace)?.as_bytes())?;
+            traces.push(name);
         }
+        // a previous run's rows that this one does not have
+        hess::io::outdir::remove_stale(dir, "trace_", ".csv", &traces)?;
     }
     emit_either(&a.json, &c, text::compare_text)
 }
 
-fn policies(dir: &Path, unseen: bool, json: &JsonArg) -> Result<()> {
-    if !dir.is_dir() {
-        bail!("policies directory {} does not exist", dir.display());
+/// `dir` is a directory, or the error saying what it is instead.
+fn policies_dir(dir: &Path) -> Result<()> {
+    match std::fs::metadata(dir) {
+        Ok(m) if m.is_dir() => Ok(()),
+        Ok(_) => bail!("policies directory {}: is not a directory", dir.display()),
+        Err(e) => bail!("policies directory {}: {e}", dir.display()),
     }
+}
+
+fn policies(dir: &Path, unseen: bool, json: &JsonArg) -> Result<()> {
+    policies_dir(dir)?;
     let rows = hess::report::policies::rows(dir, true, unseen)?;
     if rows.is_empty() {
         bail!(
@@ -718,9 +733,7 @@ fn policies(dir: &Path, unseen: bool, json: &JsonArg) -> Result<()> {
 
 fn general_policies(dir: &Path, json: &JsonArg) -> Result<()> {
     use hess::ems::general;
-    if !dir.is_dir() {
-        bail!("policies directory {} does not exist", dir.display());
-    }
+    policies_dir(dir)?;
     let rows = general::rows(dir, &general::GeneralOptions::default())?;
     if rows.is_empty() {
         bail!(
@@ -1237,8 +1250,8 @@ fn run(cli: Cli) -> Result<()> {
             ));
             let _ = std::io::stderr().write_all(times.as_bytes());
             if let Some(path) = readme {
-                let text = std::fs::read_to_string(&path)
-                    .with_context(|| format!("reading {}", path.display()))?;
+                // a README is ~100 KB; 16 MiB bounds a wrong path (`/dev/zero`)
+                let text = hess::io::read_capped_text(&path, 16 << 20, "README")?;
                 write_atomic(&path, hess::report::readme::splice(&text, &out)?.as_bytes())?;
                 listed.push_str(&format!("updated {}\n", path.display()));
             }

@@ -160,3 +160,47 @@ fn bad_rules_files_are_named_by_file_and_key() {
         &["table.soc_edges", "[0, 1]"],
     );
 }
+
+/// Issue 22 item 9: finite but absurd values (1e306 kW) were accepted and left the SC idle;
+/// `rules show` printed a file's terminal escape codes.
+#[test]
+fn huge_commands_are_refused_and_rules_show_escapes_control_characters() {
+    let dir = tempfile::tempdir().unwrap();
+    let good = RulesFile::load(&extract(dir.path())).unwrap();
+    let mut r = good.clone();
+    r.table.offset_kw[0][0] = 1e306;
+    assert_refused(
+        dir.path(),
+        &toml::to_string(&r).unwrap(),
+        &["table.offset_kw[0][0]", "beyond ±10000 kW"],
+    );
+    let mut r = good.clone();
+    r.table.slope[0][0] = 1e306;
+    assert_refused(
+        dir.path(),
+        &toml::to_string(&r).unwrap(),
+        &["table.offset_kw[0][0]", "with slope 1e306"],
+    );
+    let mut r = good.clone();
+    r.table.p_d_max_kw[0][0] = 1e7;
+    assert_refused(
+        dir.path(),
+        &toml::to_string(&r).unwrap(),
+        &["table.p_d_max_kw[0][0]", "10000000 kW is beyond ±10000 kW"],
+    );
+    let mut r = good;
+    r.source.vehicle = "\u{1b}[2J\u{1b}]0;pwned\u{7}sedan".into();
+    let f = dir.path().join("esc.toml");
+    std::fs::write(&f, toml::to_string(&r).unwrap()).unwrap();
+    let o = hess(&["rules", "show", f.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(
+        !o.stdout.iter().any(|&b| b == 0x1b || b == 0x07),
+        "raw control bytes in the listing"
+    );
+    let text = String::from_utf8(o.stdout).unwrap();
+    assert!(
+        text.contains("rules of \\u{1b}[2J\\u{1b}]0;pwned\\u{7}sedan on"),
+        "{text}"
+    );
+}

@@ -183,7 +183,7 @@ fn bad_strategy_lists_are_clear_errors() {
         ("battery-only,,", "battery-only"),
         ("", "no strategy"),
         ("constant-split=1.5", "[0, 1]"),
-        ("mpc=-3", "positive"),
+        ("mpc=-3", "must lie in [1, 1e6] s"),
         ("mpc=soon", "soon"),
         ("rules", "rules=FILE"),
         ("policy=", "policy=BLOB"),

@@ -63,6 +63,9 @@ pub enum CycleError {
     Read(#[from] crate::io::ReadError),
     #[error("{label}:1: empty file; expected the header `{HEADER_HINT}` and at least 2 rows")]
     Empty { label: String },
+    /// A cycle name that cannot become part of a result path (see [`crate::io::names`]).
+    #[error(transparent)]
+    Name(#[from] crate::io::UnsafeName),
     #[error("{label}:{line}: bad header: {message}; expected `{HEADER_HINT}`")]
     Header {
         label: String,
@@ -457,6 +460,8 @@ impl Cycle {
         payload_kg: Option<&[f64]>,
     ) -> Result<Cycle, CycleError> {
         use std::fmt::Write;
+        // the name becomes part of the sweep store's path (`OUT/<vehicle>_<cycle>_<era>`)
+        crate::io::check_component(name, "cycle name")?;
         let n = speed_kmh.len();
         for (column, len) in [
             ("grade_pct", grade_pct.map(<[f64]>::len)),

@@ -19,6 +19,11 @@ use anyhow::{anyhow, bail, Result};
 use std::fmt;
 use std::path::{Path, PathBuf};
 
+/// Longest MPC horizon a strategy spec (`mpc=H`) takes [s]: the range of the preset key
+/// `mpc.horizon_s`. A horizon past the cycle's end is clamped to it (each step then solves the
+/// rest of the cycle, as the DP does once).
+pub const MAX_MPC_HORIZON_S: f64 = 1e6;
+
 /// The trained policies a project ships (MODEL.md §11): (label in tables, folder under the
 /// policies directory), in tab_comp's row order.
 pub const POLICY_METHODS: [(&str, &str); 3] = [("BC", "bc"), ("TD3", "td3"), ("DRL-BC", "drl-bc")];
@@ -55,7 +60,12 @@ impl std::str::FromStr for StrategySpec {
     type Err = String;
 
     fn from_str(spec: &str) -> Result<StrategySpec, String> {
-        let bad = |why: String| Err(format!("strategy `{spec}`: {why}"));
+        let bad = |why: String| {
+            Err(format!(
+                "strategy `{}`: {why}",
+                crate::io::clip(spec, crate::io::text::MAX_QUOTED_CHARS)
+            ))
+        };
         let (name, arg) = match spec.split_once('=') {
             Some((n, a)) => (n, Some(a)),
             None => (spec, None),
@@ -72,8 +82,12 @@ impl std::str::FromStr for StrategySpec {
                 Err(_) => bad(format!("`{f}` is not a number")),
             },
             ("mpc", Some(h)) => match h.parse::<f64>() {
-                Ok(x) if x.is_finite() && x > 0.0 => Ok(StrategySpec::Mpc { horizon_s: Some(x) }),
-                Ok(_) => bad("the horizon must be a positive number of seconds".into()),
+                Ok(x) if (1.0..=MAX_MPC_HORIZON_S).contains(&x) => {
+                    Ok(StrategySpec::Mpc { horizon_s: Some(x) })
+                }
+                Ok(_) => bad(format!(
+                    "the horizon must lie in [1, {MAX_MPC_HORIZON_S:e}] s (the range of `mpc.horizon_s`)"
+                )),
                 Err(_) => bad(format!("horizon `{h}` is not a number of seconds")),
             },
             ("rules", Some(f)) if !f.is_empty() => Ok(StrategySpec::Rules { file: f.into() }),
@@ -124,6 +138,12 @@ impl fmt::Display for StrategySpec {
 
 /// A comma-separated list of strategies (`--strategies`).
 pub fn parse_list(list: &str) -> Result<Vec<StrategySpec>, String> {
+    let n = list.split(',').filter(|s| !s.trim().is_empty()).count();
+    if n > MAX_STRATEGIES {
+        return Err(format!(
+            "{n} strategies: at most {MAX_STRATEGIES} can be compared in one run (each is a whole simulation, with its trace)"
+        ));
+    }
     let specs = list
         .split(',')
         .map(str::trim)
@@ -131,10 +151,17 @@ pub fn parse_list(list: &str) -> Result<Vec<StrategySpec>, String> {
         .map(str::parse)
         .collect::<Result<Vec<StrategySpec>, String>>()?;
     if specs.is_empty() {
-        return Err(format!("--strategies `{list}`: no strategy given (expected a comma-separated list of {SYNTAX})"));
+        return Err(format!(
+            "--strategies `{}`: no strategy given (expected a comma-separated list of {SYNTAX})",
+            crate::io::clip(list, crate::io::text::MAX_QUOTED_CHARS)
+        ));
     }
     Ok(specs)
 }
+
+/// Most strategies one `compare` runs: the paper's table has 7 rows; each row is a simulation
+/// of the whole cycle (an MPC row a DP per step) and, with `--out`, a trace file.
+pub const MAX_STRATEGIES: usize = 64;
 
 impl StrategySpec {
     /// Whether the strategy needs the scenario (the MPC's P_d preview, the DP's whole cycle).

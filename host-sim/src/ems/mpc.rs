@@ -102,7 +102,10 @@ impl<'a> Mpc<'a> {
             battery_only_voc(scen),
             mode,
         )?;
-        let horizon_steps = ((horizon_s / ts).round() as usize).max(1);
+        // clamped to the cycle: a longer window solves to the end just the same, and `k + h`
+        // below cannot overflow (`mpc=1e19` was 2^64 steps and wrapped)
+        let n = problem.n_steps().max(1);
+        let horizon_steps = ((horizon_s / ts).round().min(n as f64) as usize).max(1);
         Ok(Mpc {
             problem,
             horizon_steps,
@@ -125,7 +128,7 @@ impl<'a> Mpc<'a> {
         }
         let mut h = self.horizon_steps;
         loop {
-            let end = (k + h).min(n);
+            let end = k.saturating_add(h).min(n);
             // the cost-to-go after step k over the rest of the window (none: the terminal rule)
             let tail = (end > k + 1).then(|| {
                 let w = Window {
@@ -143,7 +146,7 @@ impl<'a> Mpc<'a> {
             if end == n {
                 return None;
             }
-            h *= 2;
+            h = h.saturating_mul(2);
         }
     }
 }

@@ -23,6 +23,10 @@ pub const FORMAT: u32 = 1;
 
 /// Rules files above this size are refused unread (a table has a few hundred numbers).
 pub const MAX_FILE_BYTES: u64 = 16 * 1024 * 1024;
+/// Largest power a rules file may name or command [kW]: 10 MW, over 30× the largest vehicle's
+/// (the truck's 300 kW). Past it a value is a typo or an attack, and at 1e306 kW the command
+/// overflowed to infinity.
+pub const MAX_POWER_KW: f64 = 10_000.0;
 
 #[derive(Debug, thiserror::Error)]
 pub enum RulesError {
@@ -343,6 +347,33 @@ impl RulesFile {
         )?;
         for i in 0..rows {
             for j in 0..cols {
+                // finite but huge values (1e306 kW) would overflow or leave the SC idle: the
+                // command over the cell's fitted P_d range must be one a vehicle can ask for
+                for (key, x) in [
+                    ("table.p_d_min_kw", t.p_d_min_kw[i][j]),
+                    ("table.p_d_max_kw", t.p_d_max_kw[i][j]),
+                ] {
+                    if x.abs() > MAX_POWER_KW {
+                        return fail(
+                            &format!("{key}[{i}][{j}]"),
+                            format!("{} kW is beyond ±{MAX_POWER_KW} kW", num(x)),
+                        );
+                    }
+                }
+                for p in [t.p_d_min_kw[i][j], t.p_d_max_kw[i][j]] {
+                    let u = t.offset_kw[i][j] + t.slope[i][j] * p;
+                    if !(u.is_finite() && u.abs() <= MAX_POWER_KW) {
+                        return fail(
+                            &format!("table.offset_kw[{i}][{j}]"),
+                            format!(
+                                "with slope {} the cell's command at P_d = {} kW is {} kW, beyond ±{MAX_POWER_KW} kW",
+                                num(t.slope[i][j]),
+                                num(p),
+                                num(u)
+                            ),
+                        );
+                    }
+                }
                 if t.p_d_min_kw[i][j] > t.p_d_max_kw[i][j] {
                     return fail(
                         &format!("table.p_d_max_kw[{i}][{j}]"),
@@ -355,6 +386,15 @@ impl RulesFile {
             }
         }
         Ok(())
+    }
+}
+
+/// `x` as written in messages: plainly, or in exponent form when huge (1e306, not 307 digits).
+fn num(x: f64) -> String {
+    if x.is_finite() && x.abs() >= 1e9 {
+        format!("{x:e}")
+    } else {
+        x.to_string()
     }
 }
 

@@ -555,12 +555,19 @@ pub fn compare_text(c: &Comparison) -> String {
 
 /// `hess rules extract` / `hess rules show`: the rule table, one line per P_d band.
 pub fn rules_text(r: &RulesFile) -> String {
+    // the file's strings as inert text (a `\x1b[2J` in `source.vehicle` must not clear the screen)
+    let esc = |x: &str| crate::io::clip(x, crate::io::text::MAX_QUOTED_CHARS);
     let (s, tb) = (&r.source, &r.table);
     let mut t = String::new();
     let _ = writeln!(
         t,
         "rules of {} on {} (SC {}, era {}): {} DP samples from SoC_sc,0 {:?}",
-        s.vehicle, s.cycle, s.sc, s.era, s.samples, s.soc_sc0
+        esc(&s.vehicle),
+        esc(&s.cycle),
+        esc(&s.sc),
+        esc(&s.era),
+        s.samples,
+        s.soc_sc0
     );
     let _ = writeln!(
         t,

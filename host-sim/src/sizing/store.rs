@@ -28,7 +28,6 @@
 
 use crate::config::Preset;
 use crate::cycle::Cycle;
-use crate::io::atomic::write_atomic;
 use crate::plant::supercap::ScConfig;
 use crate::sizing::sweep::CandidateResult;
 use anyhow::{bail, Context, Result};
@@ -47,9 +46,14 @@ pub const MODEL_VERSION: u32 = 1;
 /// The OS lock of a scenario directory.
 pub const LOCK_FILE: &str = "lock";
 /// The manifest of a scenario directory.
-pub const MANIFEST_FILE: &str = "meta.json";
+pub const MANIFEST_FILE: &str = crate::io::outdir::STORE_MANIFEST_FILE;
 /// The folder of the per-candidate files.
 pub const CANDIDATES_DIR: &str = "candidates";
+/// Largest candidate (or study unit) file read: a real one holds ~2.2 KB (one candidate's
+/// figures), so 1 MiB is ~500× that and anything larger is not a candidate file.
+pub const MAX_CANDIDATE_BYTES: u64 = 1 << 20;
+/// Largest `meta.json` read: a real one is ~1 KB (a fingerprint, a description, a host name).
+pub const MAX_MANIFEST_BYTES: u64 = 1 << 20;
 
 /// How long a run waits for another one to finish setting a directory up (clearing it for
 /// `--fresh` takes well under a second even for the paper's 700 candidates of one scenario).
@@ -269,6 +273,12 @@ impl Store {
         manifest: Manifest,
         fresh: bool,
     ) -> Result<(Store, Vec<String>)> {
+        // the one place a store path is derived: a name from a preset, cycle or study must not
+        // lead out of `out`
+        crate::io::check_component(
+            scenario,
+            "scenario directory name (from the vehicle, cycle and era names)",
+        )?;
         let scenario = scenario.to_string();
         let dir = out.join(&scenario);
         std::fs::create_dir_all(&dir)
@@ -283,7 +293,9 @@ impl Store {
             .with_context(|| format!("cannot open the lock file {}", lock_path.display()))?;
         let meta_path = dir.join(MANIFEST_FILE);
         let mut warnings = Vec::new();
-        if try_lock(&lock, &lock_path, Lock::Exclusive)? {
+        // whether another run held the directory when this one came (the manifest is theirs)
+        let shared = !try_lock(&lock, &lock_path, Lock::Exclusive)?;
+        if !shared {
             // Nobody else uses the directory: check (or set up) the manifest, clear for --fresh.
             match read_manifest(&meta_path) {
                 Ok(Some(old)) if old.fingerprint != manifest.fingerprint && !fresh => bail!(
@@ -299,10 +311,13 @@ impl Store {
             if fresh {
                 clear(&dir)?;
             }
-            write_atomic(
+            // renamed into place, not written through: a FIFO or device link left in its place
+            // (reported above) is replaced, not written to (which would block or vanish)
+            write_renamed(
                 &meta_path,
                 serde_json::to_string_pretty(&manifest)?.as_bytes(),
             )?;
+            flush_file(&meta_path)?;
             // Share the lock now. Converting is not atomic: a run may slip in between, so the
             // manifest is checked again below.
             if !wait_shared(&lock, &lock_path)? {
@@ -338,8 +353,12 @@ impl Store {
                 "{} is in use by another hess run but has no {MANIFEST_FILE} (deleted?); wait for that run to end, or choose another --out",
                 dir.display()
             ),
-            Err(e) => bail!(
+            Err(e) if shared => bail!(
                 "{e:#}, and another hess run is using the directory; wait for it to end, or choose another --out"
+            ),
+            Err(e) => bail!(
+                "{e:#} (rewritten by this run a moment ago: is something else writing into {}?)",
+                dir.display()
             ),
         }
         let store = Store {
@@ -393,10 +412,10 @@ impl Store {
     /// Read and check the file of one candidate.
     pub fn load(&self, sc: ScConfig) -> Reuse {
         let path = self.candidate_path(sc);
-        let text = match std::fs::read_to_string(&path) {
-            Ok(t) => t,
-            Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Reuse::Missing,
-            Err(e) => return Reuse::Corrupt(format!("cannot be read ({e})")),
+        let text = match crate::io::read_stored_text(&path, MAX_CANDIDATE_BYTES, "candidate file") {
+            Ok(Some(t)) => t,
+            Ok(None) => return Reuse::Missing,
+            Err(e) => return Reuse::Corrupt(unprefixed(&e.to_string(), &path)),
         };
         let f = match CandidateFile::parse(&text) {
             Ok(f) => f,
@@ -520,9 +539,10 @@ pub fn flush_file(path: &Path) -> Result<()> {
 }
 
 /// Write `bytes` to a temporary file beside `path` and rename it over `path`, without `fsync`
-/// (see the module doc): the file appears complete or not at all. The candidate files are plain
-/// files in the store's own directory, so none of the special targets of
-/// [`crate::io::atomic::write_atomic`] (links, devices, read-only files) can be met here.
+/// (see the module doc): the file appears complete or not at all. The candidate files and the
+/// manifest are plain files in the store's own directory: whatever else stands at the name (a
+/// FIFO, a link to a device, reported when read) is replaced, never written through as
+/// [`crate::io::atomic::write_atomic`] does for outputs the user names.
 fn write_renamed(path: &Path, bytes: &[u8]) -> Result<()> {
     use std::io::Write as _;
     let dir = path.parent().unwrap_or(Path::new("."));
@@ -581,14 +601,20 @@ pub(crate) fn wait_shared(f: &File, path: &Path) -> Result<bool> {
 
 /// The manifest at `path`: `Ok(None)` if there is none, `Err` naming the file if it is damaged.
 fn read_manifest(path: &Path) -> Result<Option<Manifest>> {
-    let text = match std::fs::read_to_string(path) {
-        Ok(t) => t,
-        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(None),
-        Err(e) => return Err(e).with_context(|| format!("cannot read {}", path.display())),
+    let Some(text) = crate::io::read_stored_text(path, MAX_MANIFEST_BYTES, "sweep manifest")?
+    else {
+        return Ok(None);
     };
     serde_json::from_str(&text)
         .map(Some)
         .with_context(|| format!("{} is not a sweep manifest", path.display()))
+}
+
+/// A read error's message without its leading `path: `, for a line that names the path itself.
+pub(crate) fn unprefixed(msg: &str, path: &Path) -> String {
+    msg.strip_prefix(&format!("{}: ", path.display()))
+        .unwrap_or(msg)
+        .to_string()
 }
 
 fn describe_on_disk(meta_path: &Path) -> String {

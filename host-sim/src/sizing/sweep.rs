@@ -280,6 +280,10 @@ pub fn open_job(
     study: Option<&str>,
     only: Option<&[usize]>,
 ) -> Result<Job> {
+    if study.is_none() {
+        // a plain sweep's files in a study directory would spoil its merge
+        crate::io::outdir::refuse_foreign(out, "hess size", true)?;
+    }
     let (store, mut warnings) = Store::open_named(out, &case.dir, case.manifest()?, fresh)?;
     let store = match study {
         Some(fp) => store.for_study(fp),

@@ -39,6 +39,12 @@ use std::path::{Path, PathBuf};
 /// Largest study file read (a study of a thousand scenarios is about 200 KB).
 pub const MAX_FILE_BYTES: u64 = 4 * 1024 * 1024;
 
+/// The most cases (scenario × era × grid point) a study may expand to. Each case carries its
+/// preset and cycle and is checked on its own (~9 ms); a plan of 1,000 cases takes seconds and
+/// tens of MB, while a 100 × 100 grid was 87 s and 577 MB. Counted before anything is expanded
+/// (the product of the grid's lengths and the eras), so a larger study is refused at once.
+pub const MAX_CASES: usize = 1_000;
+
 /// The keys of each table of a study file.
 const TOP_KEYS: &[&str] = &["study", "scenario"];
 const STUDY_KEYS: &[&str] = &["name", "description", "rule"];
@@ -350,7 +356,10 @@ impl Study {
                 for (i, s) in list.iter().enumerate() {
                     let path = format!("scenario[{i}]");
                     match s.as_table() {
-                        Some(t) => cases.extend(scenario(t, &path, base, &mut p)),
+                        Some(t) => {
+                            let left = MAX_CASES.saturating_sub(cases.len());
+                            cases.extend(scenario(t, &path, base, left, &mut p))
+                        }
                         None => p.invalid(
                             path,
                             format!("must be a table ([[scenario]]), not {}", s.type_str()),
@@ -367,15 +376,15 @@ impl Study {
             ),
         }
         // two cases in one directory would mix their results
-        let mut seen: Vec<(&str, &str)> = Vec::new();
+        let mut seen: std::collections::HashMap<&str, &str> = Default::default();
         for (c, from) in &cases {
-            if let Some((_, first)) = seen.iter().find(|(d, _)| *d == c.dir) {
+            if let Some(first) = seen.get(c.dir.as_str()) {
                 p.invalid(
                     from.as_str(),
                     format!("its case `{}` is also a case of {first}: give one of them its own `name`, or drop the repeat", c.dir),
                 );
             } else {
-                seen.push((&c.dir, from));
+                seen.insert(&c.dir, from);
             }
         }
         if !p.0.is_empty() {
@@ -394,11 +403,14 @@ impl Study {
     }
 }
 
-/// The cases of one `[[scenario]]` at `path`, each with the key path it came from.
+/// The cases of one `[[scenario]]` at `path`, each with the key path it came from; none (and a
+/// problem) if they would be more than `left` (what [`MAX_CASES`] leaves after the scenarios
+/// before).
 fn scenario(
     t: &toml::Table,
     path: &str,
     base: Option<&Path>,
+    left: usize,
     p: &mut Problems,
 ) -> Vec<(SweepCase, String)> {
     p.unknown(t, path, SCENARIO_KEYS);
@@ -592,6 +604,29 @@ fn scenario(
             }
         }
     });
+    // counted before anything is built
+    let lengths: Vec<String> = grid.iter().map(|(_, v)| v.len().to_string()).collect();
+    let count = grid
+        .iter()
+        .try_fold(eras.len(), |n, (_, v)| n.checked_mul(v.len()));
+    if count.is_none_or(|n| n > left) {
+        p.invalid(
+            path.to_string(),
+            format!(
+                "expands to {} cases ({} era(s) × {} grid values), more than the {} a study may have{}: coarsen the grid or split the study",
+                count.map_or_else(|| "over 2^64".to_string(), |n| n.to_string()),
+                eras.len(),
+                if lengths.is_empty() { "1".to_string() } else { lengths.join(" × ") },
+                MAX_CASES,
+                if left < MAX_CASES {
+                    format!(" ({left} left after the scenarios before)")
+                } else {
+                    String::new()
+                }
+            ),
+        );
+        return Vec::new();
+    }
     // every grid point, each value checked on its own
     let mut points: Vec<Vec<(String, usize, toml::Value)>> = vec![Vec::new()];
     for (k, vals) in &grid {
@@ -691,6 +726,11 @@ fn scenario(
                 label.push_str(&format!(" {k}={}", shown(v)));
                 dir.push_str(&format!("__{k}={}", file_part(v)));
                 variant.push(format!("{k}={}", shown(v)));
+            }
+            // the case's results go to `OUT/<dir>`: a preset or cycle name must not lead out
+            if let Err(e) = crate::io::check_component(&dir, "case directory") {
+                p.invalid(path.to_string(), e.to_string());
+                return Vec::new();
             }
             out.push((
                 SweepCase {

@@ -5,7 +5,7 @@
 
 use super::run::{StudyManifest, STUDY_FILE};
 use super::shard::{partition, Shard};
-use crate::sizing::store::{CandidateFile, CANDIDATES_DIR};
+use crate::sizing::store::{self, CandidateFile, CANDIDATES_DIR, MAX_CANDIDATE_BYTES};
 use crate::sizing::sweep::{self, CandidateResult, Rule, ScenarioResult};
 use anyhow::{bail, Context, Result};
 use std::collections::BTreeMap;
@@ -40,6 +40,9 @@ pub fn merge(dir: &Path, shards: Option<usize>) -> Result<StudyResult> {
     let mut bad: Vec<String> = Vec::new();
     let mut cases = Vec::new();
     for (ci, c) in manifest.cases.iter().enumerate() {
+        // a hand-edited `dir` must not make the merge read from outside the study
+        crate::io::check_component(&c.dir, "case directory")
+            .with_context(|| format!("{}: case {}", dir.join(STUDY_FILE).display(), ci + 1))?;
         let cand_dir = dir.join(&c.dir).join(CANDIDATES_DIR);
         let mut found: BTreeMap<String, CandidateResult> = BTreeMap::new();
         let entries = match std::fs::read_dir(&cand_dir) {
@@ -175,7 +178,9 @@ fn check(
     sc: &str,
     study: &str,
 ) -> Result<CandidateResult, String> {
-    let text = std::fs::read_to_string(path).map_err(|e| format!("cannot be read ({e})"))?;
+    let text = crate::io::read_stored_text(path, MAX_CANDIDATE_BYTES, "unit file")
+        .map_err(|e| store::unprefixed(&e.to_string(), path))?
+        .ok_or("disappeared while the merge read it")?;
     let f = CandidateFile::parse(&text)?;
     match &f.fingerprint {
         Some(fp) if *fp == c.fingerprint => {}

@@ -177,51 +177,62 @@ impl Plan {
 
     /// What `hess study plan` prints: the cases, the shards with their estimated CPU time,
     /// wall time on `cpus` threads and memory, and `sbatch` options for the array.
+    ///
+    /// One pass over the units for the per-case and per-shard sums (a nested loop over cases or
+    /// shards made a 10⁴-case plan take minutes). More shards than units is refused: the extra
+    /// array tasks would have nothing to do.
     pub fn summary(&self, shards: usize, cpus: usize) -> Result<PlanSummary> {
+        anyhow::ensure!(
+            shards <= self.units.len().max(1),
+            "--shards {shards}: the study has {} units, so at most {} shards get work",
+            self.units.len(),
+            self.units.len().max(1)
+        );
         let mem = self.dp_memory_bytes()?;
         let cpus = cpus.max(1);
+        let mut case_cpu = vec![0.0_f64; self.study.cases.len()];
+        for u in &self.units {
+            case_cpu[u.case] += u.cpu_s;
+        }
         let cases = self
             .study
             .cases
             .iter()
+            .zip(case_cpu)
             .enumerate()
-            .map(|(i, c)| CasePlan {
+            .map(|(i, (c, cpu_s))| CasePlan {
                 dir: c.dir.clone(),
                 label: c.label.clone(),
                 era: c.era_name(),
                 variant: c.variant.clone(),
                 units: c.candidates.len(),
                 steps: c.cycle.time_s.len(),
-                cpu_s: self
-                    .units
-                    .iter()
-                    .filter(|u| u.case == i)
-                    .map(|u| u.cpu_s)
-                    .sum(),
+                cpu_s,
                 dp_memory_bytes: mem[i],
             })
             .collect();
         let of = self.shard_of(shards);
-        let shard_list: Vec<ShardPlan> = (0..shards)
-            .map(|k| {
-                let mine: Vec<&Unit> = self
-                    .units
-                    .iter()
-                    .zip(&of)
-                    .filter(|(_, s)| **s == k)
-                    .map(|(u, _)| u)
-                    .collect();
-                let cpu: f64 = mine.iter().map(|u| u.cpu_s).sum();
-                let dp_mem = mine.iter().map(|u| mem[u.case]).max().unwrap_or(0);
-                let threads = cpus.min(mine.len().max(1));
+        // per shard: units, CPU [s], largest DP solve [bytes]
+        let mut per = vec![(0usize, 0.0_f64, 0usize); shards];
+        for (u, &k) in self.units.iter().zip(&of) {
+            let s = &mut per[k];
+            s.0 += 1;
+            s.1 += u.cpu_s;
+            s.2 = s.2.max(mem[u.case]);
+        }
+        let shard_list: Vec<ShardPlan> = per
+            .into_iter()
+            .enumerate()
+            .map(|(k, (units, cpu, dp_mem))| {
+                let threads = cpus.min(units.max(1));
                 ShardPlan {
                     shard: Shard { k, n: shards }.to_string(),
-                    units: mine.len(),
+                    units,
                     cpu_s: cpu + RUN_STARTUP_S,
                     wall_s: cpu / threads as f64 + RUN_STARTUP_S,
                     memory_bytes: BASE_RSS_BYTES
                         + (threads as f64 * dp_mem as f64 * DP_MEMORY_FACTOR) as usize
-                        + mine.len() * RESULT_BYTES,
+                        + units * RESULT_BYTES,
                 }
             })
             .collect();

@@ -25,7 +25,10 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 /// The manifest of a study directory.
-pub const STUDY_FILE: &str = "study.json";
+pub const STUDY_FILE: &str = crate::io::outdir::STUDY_FILE;
+/// Largest `study.json` read: it lists each case (~300 bytes) and its candidates (~10 bytes
+/// each), so 64 MiB holds over 100,000 cases of 60 candidates.
+pub const MAX_MANIFEST_BYTES: u64 = 64 << 20;
 /// The merged report's folder under a study directory (the default of `hess study merge --out`).
 pub const REPORT_DIR: &str = "report";
 
@@ -110,10 +113,9 @@ impl StudyManifest {
     /// The manifest in `dir`: `Ok(None)` if there is none.
     pub fn read(dir: &Path) -> Result<Option<StudyManifest>> {
         let path = dir.join(STUDY_FILE);
-        let text = match std::fs::read_to_string(&path) {
-            Ok(t) => t,
-            Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(None),
-            Err(e) => return Err(e).with_context(|| format!("cannot read {}", path.display())),
+        let Some(text) = crate::io::read_stored_text(&path, MAX_MANIFEST_BYTES, "study manifest")?
+        else {
+            return Ok(None);
         };
         serde_json::from_str(&text)
             .map(Some)
@@ -161,6 +163,15 @@ impl StudyDir {
                     return Err(refuse(&old))
                 }
                 Ok(Some(old)) if old == *manifest => {}
+                // a FIFO or device there: an error, never written through
+                Err(e)
+                    if matches!(
+                        e.downcast_ref::<crate::io::ReadError>(),
+                        Some(crate::io::ReadError::NotRegular { .. })
+                    ) =>
+                {
+                    return Err(e)
+                }
                 // new, damaged, or of an older layout: (re)write it
                 _ => write_atomic(&out.join(STUDY_FILE), &manifest.bytes()?)?,
             }

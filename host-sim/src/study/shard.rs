@@ -18,6 +18,8 @@
 
 use anyhow::{bail, Result};
 use serde::Serialize;
+use std::cmp::Reverse;
+use std::collections::BinaryHeap;
 use std::str::FromStr;
 
 /// The most shards a study may be cut into (beyond that a shard is less than one unit of most
@@ -156,26 +158,42 @@ pub fn partition(units: &[(&str, f64)], n: usize) -> Vec<usize> {
             .then(key[a].cmp(&key[b]))
             .then(units[a].0.cmp(units[b].0))
     });
-    let mut load = vec![0.0f64; n.max(1)];
+    // the least loaded shard, ties to the lower index: a min-heap on (load, index), so a
+    // unit costs log(n), not n (10⁵ shards × 10⁵ units was 10¹⁰ steps)
+    let mut load: BinaryHeap<Reverse<(Load, usize)>> =
+        (0..n.max(1)).map(|i| Reverse((Load(0.0), i))).collect();
     let mut of = vec![0usize; costs.len()];
     for u in order {
-        let (best, _) = load
-            .iter()
-            .enumerate()
-            .fold(
-                (0, f64::INFINITY),
-                |(bi, bl), (i, &l)| {
-                    if l < bl {
-                        (i, l)
-                    } else {
-                        (bi, bl)
-                    }
-                },
-            );
+        let Some(Reverse((Load(l), best))) = load.pop() else {
+            break;
+        };
         of[u] = best;
-        load[best] += costs[u];
+        load.push(Reverse((Load(l + costs[u]), best)));
     }
     of
+}
+
+/// A shard's load, ordered by `f64::total_cmp` (costs are finite and non-negative).
+struct Load(f64);
+
+impl PartialEq for Load {
+    fn eq(&self, other: &Self) -> bool {
+        self.cmp(other).is_eq()
+    }
+}
+
+impl Eq for Load {}
+
+impl PartialOrd for Load {
+    fn partial_cmp(&self, other: &Self) -> Option<std::cmp::Ordering> {
+        Some(self.cmp(other))
+    }
+}
+
+impl Ord for Load {
+    fn cmp(&self, other: &Self) -> std::cmp::Ordering {
+        self.0.total_cmp(&other.0)
+    }
 }
 
 #[cfg(test)]

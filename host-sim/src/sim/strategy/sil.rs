@@ -229,8 +229,16 @@ pub fn limiter_config_file(vehicle: &str, sc: Option<&str>, out: Option<&Path>) 
 pub fn sc_or_paper<'a>(vehicle: &str, sc: Option<&'a str>) -> Result<&'a str> {
     match sc {
         Some(s) => Ok(s),
-        None => paper_sc_for(vehicle)
-            .ok_or_else(|| anyhow!("--vehicle {vehicle}: no default SC size, give --sc NsXp")),
+        None => match paper_sc_for(vehicle) {
+            Some(s) => Ok(s),
+            // a name that is no preset at all is that error, not a missing size
+            None => {
+                crate::config::Preset::load(vehicle)?;
+                Err(anyhow!(
+                    "--vehicle {vehicle}: no default SC size (only the built-in vehicles have one), give --sc NsXpY"
+                ))
+            }
+        },
     }
 }
 
