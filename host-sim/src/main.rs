@@ -96,6 +96,10 @@ enum Cmd {
         /// validation and test cycle of their class (docs/TRAINING.md), with robustness runs.
         #[arg(long, conflicts_with = "training_only")]
         general: bool,
+        /// The paper's specialists flown as the general policies are: their own cycle from five
+        /// starts (0.65–0.85) and every other cycle of their class (cycles/split.toml).
+        #[arg(long, conflicts_with_all = ["training_only", "general"])]
+        specialists: bool,
         #[command(flatten)]
         json: JsonArg,
     },
@@ -735,6 +739,27 @@ fn general_policies(dir: &Path, json: &JsonArg) -> Result<()> {
     emit_either(json, &Out { rows: &rows }, |o| general::markdown(o.rows))
 }
 
+fn specialist_policies(dir: &Path, json: &JsonArg) -> Result<()> {
+    use hess::ems::general;
+    if !dir.is_dir() {
+        bail!("policies directory {} does not exist", dir.display());
+    }
+    let rows = general::specialist_rows(dir, &general::GeneralOptions::specialists())?;
+    if rows.is_empty() {
+        bail!(
+            "no shipped specialist under {} (expected <method>/<vehicle>-<cycle>-<NsXpY>.bin)",
+            dir.display()
+        );
+    }
+    #[derive(serde::Serialize)]
+    struct Out<'a> {
+        rows: &'a [general::GeneralRow],
+    }
+    emit_either(json, &Out { rows: &rows }, |o| {
+        general::specialist_markdown(o.rows)
+    })
+}
+
 fn rules(cmd: RulesCmd) -> Result<()> {
     use hess::ems::{rule, rules_file::RulesFile};
     match cmd {
@@ -1188,9 +1213,12 @@ fn run(cli: Cli) -> Result<()> {
             dir,
             training_only,
             general,
+            specialists,
             json,
         } => {
-            if general {
+            if specialists {
+                specialist_policies(&dir, &json)
+            } else if general {
                 general_policies(&dir, &json)
             } else {
                 policies(&dir, !training_only, &json)

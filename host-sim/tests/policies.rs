@@ -22,8 +22,8 @@ fn json_rows_have_the_training_and_unseen_cycles_with_dp_gaps() {
     let out = ok_stdout(&["policies", "--dir", dir.path().to_str().unwrap(), "--json"]);
     let v: serde_json::Value = serde_json::from_str(&out).unwrap();
     let rows = v["rows"].as_array().unwrap();
-    // two methods × (cltc_p + wltc_3b, udds, hwfet)
-    assert_eq!(rows.len(), 8);
+    // two methods × (cltc_p + the car class's other cycles: udds, nedc, wltc_3b, hwfet)
+    assert_eq!(rows.len(), 10);
     let cycles: Vec<&str> = rows.iter().map(|r| r["cycle"].as_str().unwrap()).collect();
     assert_eq!(&cycles[..2], &["cltc_p", "cltc_p"]);
     for r in rows {
@@ -44,6 +44,49 @@ fn json_rows_have_the_training_and_unseen_cycles_with_dp_gaps() {
         "--training-only",
     ]);
     assert!(text.contains("### Training cycle") && !text.contains("### Unseen"));
+}
+
+/// The specialists fly as the general policies do: their own cycle from five starts (role
+/// `train`), every other car-class cycle from 0.75 (role `test`), both paths, the preset's
+/// ±0.001 band; every gap is the one its costs give, and the summary has the DRL-BC rows only.
+#[test]
+fn specialist_rows_cover_other_starts_and_every_other_class_cycle() {
+    let dir = policies_dir();
+    let d = dir.path().to_str().unwrap();
+    let out = ok_stdout(&["policies", "--specialists", "--dir", d, "--json"]);
+    let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+    let rows = v["rows"].as_array().unwrap();
+    // two methods × (cltc_p × 5 starts + 4 other cycles) × two paths
+    assert_eq!(rows.len(), 2 * (5 + 4) * 2);
+    for r in rows {
+        let own = r["cycle"] == "cltc_p";
+        assert_eq!(r["role"], if own { "train" } else { "test" }, "{r}");
+        if !own {
+            assert_eq!(r["soc_sc0"], 0.75, "{r}");
+        }
+        assert_eq!(r["band"], 0.001, "{r}");
+        assert_eq!(r["sensing"], "exact", "{r}");
+        let fin = r["final_soc_sc"].as_f64().unwrap();
+        assert_eq!(r["in_band"], (fin - 0.75).abs() <= 0.001, "{r}");
+        let dp = r["dp_corrected_cost_cny"].as_f64().unwrap();
+        let corr = r["corrected_cost_cny"].as_f64().unwrap();
+        let gap = r["gap_to_dp_corrected_pct"].as_f64().unwrap();
+        assert!((100.0 * (corr - dp) / dp - gap).abs() < 1e-9, "{r}");
+        assert!(gap > 0.0, "{r}");
+    }
+    let starts: Vec<f64> = rows
+        .iter()
+        .filter(|r| {
+            r["cycle"] == "cltc_p" && r["path"] == "f32" && r["policy"] == "bc/sedan-cltc_p-109s1p"
+        })
+        .map(|r| r["soc_sc0"].as_f64().unwrap())
+        .collect();
+    assert_eq!(starts, [0.75, 0.65, 0.70, 0.80, 0.85]);
+    let md = ok_stdout(&["policies", "--specialists", "--dir", d]);
+    assert!(
+        md.contains("### drl-bc/sedan-cltc_p-109s1p") && md.contains("### bc/sedan-cltc_p-109s1p")
+    );
+    assert!(md.contains("| hwfet | 0.75 | exact | test |"), "{md}");
 }
 
 #[test]

@@ -6,6 +6,10 @@
 //! ([`Sensing`]). Every run has the DP of the same vehicle, pack, cycle and start as its
 //! reference, and the battery-only vehicle without m_sc beside it. This is where test figures
 //! are made: the trainer never reads a test cycle.
+//!
+//! The paper's specialists fly through the same code ([`specialist_rows`]): their own cycle from
+//! several starts, every other cycle of their class frozen, so their figures sit beside the
+//! general policies' in one format.
 
 use crate::config::Preset;
 use crate::cycle::split::{Role, Split};
@@ -80,8 +84,11 @@ pub struct GeneralRow {
     pub cost_cny: f64,
     pub corrected_cost_cny: f64,
     pub final_soc_sc: f64,
-    /// |SoC_sc,T − target| ≤ the policy's band (its JSON's `config.band`, else 0.02).
+    /// |SoC_sc,T − target| ≤ [`band`](Self::band).
     pub in_band: bool,
+    /// The policy's terminal band: a general policy's JSON `config.band` (else 0.02), a
+    /// specialist's preset tolerance.
+    pub band: f64,
     pub dp_corrected_cost_cny: f64,
     /// (corrected − DP corrected) / DP corrected \[%\].
     pub gap_to_dp_corrected_pct: f64,
@@ -108,6 +115,16 @@ impl Default for GeneralOptions {
         Self {
             starts: vec![0.75, 0.65, 0.85],
             robustness: true,
+        }
+    }
+}
+
+impl GeneralOptions {
+    /// The specialists' runs: [`SPECIALIST_STARTS`], no robustness variants.
+    pub fn specialists() -> Self {
+        Self {
+            starts: SPECIALIST_STARTS.to_vec(),
+            robustness: false,
         }
     }
 }
@@ -203,10 +220,32 @@ pub fn rows(dir: &Path, opts: &GeneralOptions) -> Result<Vec<GeneralRow>> {
     Ok(out)
 }
 
-/// One policy's rows.
+/// A policy and the drives it flies on: what [`subject_rows`] needs of a general policy (from
+/// its JSON) or of a paper specialist (from its scenario).
+struct Subject {
+    /// Row label: `<vehicle>[-<era>]` or `<method>/<vehicle>-<cycle>-<NsXpY>`.
+    label: String,
+    blob: PathBuf,
+    vehicle: String,
+    sc: String,
+    era: Option<String>,
+    seed: Option<u64>,
+    band: f64,
+    drives: Vec<Drive>,
+}
+
+/// One drive of a [`Subject`].
+struct Drive {
+    cycle: Cycle,
+    role: Role,
+    synthetic: bool,
+    /// Flown from every start of [`GeneralOptions::starts`], else from the first only.
+    all_starts: bool,
+}
+
+/// One general policy's rows.
 pub fn policy_rows(blob: &Path, split: &Split, opts: &GeneralOptions) -> Result<Vec<GeneralRow>> {
     let m = meta(blob)?;
-    let policy = read_blob(blob)?;
     let Some(class) = split.class_of(&m.vehicle) else {
         bail!(
             "{}: vehicle `{}` has no class in cycles/split.toml",
@@ -214,21 +253,18 @@ pub fn policy_rows(blob: &Path, split: &Split, opts: &GeneralOptions) -> Result<
             m.vehicle
         );
     };
-    let mut q = Box::new(QuantActor::ZERO);
-    q.quantise_from(&policy.net)
-        .map_err(|e| anyhow::anyhow!("{}: cannot quantise the actor: {e}", blob.display()))?;
-    let preset = Preset::load(&m.vehicle)?;
-    let stem = blob
-        .file_stem()
-        .map(|s| s.to_string_lossy().into_owned())
-        .unwrap_or_default();
-    let mut rows = Vec::new();
-    let mut drives: Vec<(Cycle, Role)> = class
+    let mut drives: Vec<Drive> = class
         .drives()
-        .map(|(n, role)| Ok((Cycle::builtin(n)?, role)))
+        .map(|(n, role)| {
+            Ok(Drive {
+                cycle: Cycle::builtin(n)?,
+                role,
+                synthetic: false,
+                all_starts: true,
+            })
+        })
         .collect::<Result<_>>()?;
     // The pool's synthetic drives, regenerated from their seeds (from the target only).
-    let n_builtin = drives.len();
     for d in &m.synth {
         let src: Vec<Cycle> = d
             .like
@@ -240,11 +276,114 @@ pub fn policy_rows(blob: &Path, split: &Split, opts: &GeneralOptions) -> Result<
             seed: d.seed,
             duration_s: d.duration_s,
         };
-        drives.push((crate::cycle::synth::synthesize(&refs, &opts)?, d.role));
+        drives.push(Drive {
+            cycle: crate::cycle::synth::synthesize(&refs, &opts)?,
+            role: d.role,
+            synthetic: true,
+            all_starts: false,
+        });
     }
-    for (i, (cycle, role)) in drives.into_iter().enumerate() {
+    let label = blob
+        .file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    subject_rows(
+        &Subject {
+            label,
+            blob: blob.to_path_buf(),
+            vehicle: m.vehicle,
+            sc: m.sc,
+            era: m.era,
+            seed: m.seed,
+            band: m.band,
+            drives,
+        },
+        opts,
+    )
+}
+
+/// The initial SoC_sc the specialists fly from on their own cycle: the paper's start first,
+/// then the other starts of issue 20's measurement.
+pub const SPECIALIST_STARTS: [f64; 5] = [0.75, 0.65, 0.70, 0.80, 0.85];
+
+/// Every shipped specialist (`<dir>/<method>/<vehicle>-<cycle>-<NsXpY>.bin` of a paper
+/// scenario) on its own cycle from every start of `opts` (role `train`: the cycle it was
+/// trained **and selected** on, the paper's protocol) and, frozen, on every other cycle of its
+/// vehicle's class from the first start (role `test`: never read in its training or selection,
+/// whatever that cycle's role for the general policies). Band: the preset's terminal tolerance
+/// (MODEL.md §11's ±0.001), the specialists' success criterion.
+pub fn specialist_rows(dir: &Path, opts: &GeneralOptions) -> Result<Vec<GeneralRow>> {
+    let split = Split::builtin()?;
+    let mut out = Vec::new();
+    for s in &crate::paper::SCENARIOS {
+        let Some(class) = split.class_of(s.vehicle) else {
+            bail!("vehicle `{}` has no class in cycles/split.toml", s.vehicle);
+        };
+        for &(_, folder) in &super::POLICY_METHODS {
+            let blob = super::policy_file(dir, folder, s.vehicle, s.cycle, s.paper_sc);
+            if !blob.is_file() {
+                continue;
+            }
+            let preset = Preset::load(s.vehicle)?;
+            let seed = specialist_seed(&blob)?;
+            let mut drives = vec![Drive {
+                cycle: Cycle::builtin(s.cycle)?,
+                role: Role::Train,
+                synthetic: false,
+                all_starts: true,
+            }];
+            for (n, _) in class.drives().filter(|(n, _)| *n != s.cycle) {
+                drives.push(Drive {
+                    cycle: Cycle::builtin(n)?,
+                    role: Role::Test,
+                    synthetic: false,
+                    all_starts: false,
+                });
+            }
+            out.extend(subject_rows(
+                &Subject {
+                    label: format!("{folder}/{}-{}-{}", s.vehicle, s.cycle, s.paper_sc),
+                    blob,
+                    vehicle: s.vehicle.into(),
+                    sc: s.paper_sc.into(),
+                    era: None,
+                    seed,
+                    band: preset.dp.soc_final_tol,
+                    drives,
+                },
+                opts,
+            )?);
+        }
+    }
+    Ok(out)
+}
+
+/// The training seed a specialist's JSON summary records (`config.seed`), if it has one.
+fn specialist_seed(blob: &Path) -> Result<Option<u64>> {
+    let path = blob.with_extension("json");
+    if !path.is_file() {
+        return Ok(None);
+    }
+    let text = crate::io::read_capped_text(&path, 16 << 20, "policy summary")
+        .with_context(|| format!("{}: the policy's summary", path.display()))?;
+    let v: serde_json::Value =
+        serde_json::from_str(&text).with_context(|| format!("{}: not JSON", path.display()))?;
+    Ok(v["config"]["seed"].as_u64())
+}
+
+/// A subject's rows: every drive from its starts, each with the DP of the same drive and start
+/// and the battery-only vehicle; the robustness variants on test drives from the first start.
+fn subject_rows(sub: &Subject, opts: &GeneralOptions) -> Result<Vec<GeneralRow>> {
+    let policy = read_blob(&sub.blob)?;
+    let mut q = Box::new(QuantActor::ZERO);
+    q.quantise_from(&policy.net)
+        .map_err(|e| anyhow::anyhow!("{}: cannot quantise the actor: {e}", sub.blob.display()))?;
+    let preset = Preset::load(&sub.vehicle)?;
+    let mut rows = Vec::new();
+    for d in &sub.drives {
+        let (cycle, role) = (&d.cycle, d.role);
         let name = &cycle.name;
-        let starts: &[f64] = if i < n_builtin {
+        let starts: &[f64] = if d.all_starts {
             &opts.starts
         } else {
             &opts.starts[..1]
@@ -252,21 +391,21 @@ pub fn policy_rows(blob: &Path, split: &Split, opts: &GeneralOptions) -> Result<
         let inputs = ScenarioInputs::new(
             preset.clone(),
             cycle.clone(),
-            Some(&m.sc),
-            m.era.as_deref(),
+            Some(&sub.sc),
+            sub.era.as_deref(),
             None,
         )?;
         let setup = DpSetup::from_scenario(inputs.scenario()?);
         let (_, trajs) = dp::solve(&setup, starts, KernelMode::Pruned, false)
-            .with_context(|| format!("the DP of {} {name}", m.vehicle))?;
-        let bo = dp::battery_only_reference(&preset, &cycle, m.era.as_deref())?.cost_cny;
+            .with_context(|| format!("the DP of {} {name}", sub.vehicle))?;
+        let bo = dp::battery_only_reference(&preset, cycle, sub.era.as_deref())?.cost_cny;
         let scen = &setup.scenario;
         let mut env = Env::new(scen, policy.meta.norm)?;
         let (target, _) = env.soc_target();
         let scale = env.rating_w() as f32;
         for (&x, t) in starts.iter().zip(&trajs) {
             let variants: Vec<(&str, Sensing)> =
-                if role == Role::Test && x == target && opts.robustness {
+                if role == Role::Test && x == opts.starts[0] && opts.robustness {
                     sensing_variants().to_vec()
                 } else {
                     vec![sensing_variants()[0]]
@@ -289,14 +428,14 @@ pub fn policy_rows(blob: &Path, split: &Split, opts: &GeneralOptions) -> Result<
                     let fin = env.soc_sc();
                     let corr = env.corrected_cost_cny();
                     rows.push(GeneralRow {
-                        policy: stem.clone(),
-                        policy_blob: blob.display().to_string(),
-                        vehicle: m.vehicle.clone(),
-                        era: m.era.clone(),
-                        sc: m.sc.clone(),
-                        seed: m.seed,
+                        policy: sub.label.clone(),
+                        policy_blob: sub.blob.display().to_string(),
+                        vehicle: sub.vehicle.clone(),
+                        era: sub.era.clone(),
+                        sc: sub.sc.clone(),
+                        seed: sub.seed,
                         cycle: name.clone(),
-                        synthetic: i >= n_builtin,
+                        synthetic: d.synthetic,
                         role,
                         soc_sc0: x,
                         sensing: label.into(),
@@ -304,7 +443,8 @@ pub fn policy_rows(blob: &Path, split: &Split, opts: &GeneralOptions) -> Result<
                         cost_cny: cost,
                         corrected_cost_cny: corr,
                         final_soc_sc: fin,
-                        in_band: (fin - target).abs() <= m.band,
+                        in_band: (fin - target).abs() <= sub.band,
+                        band: sub.band,
                         dp_corrected_cost_cny: dp_corr,
                         gap_to_dp_corrected_pct: 100.0 * (corr - dp_corr) / dp_corr,
                         gap_to_dp_pct: 100.0 * (cost - dp_raw) / dp_raw,
@@ -323,24 +463,19 @@ pub fn policy_rows(blob: &Path, split: &Split, opts: &GeneralOptions) -> Result<
 fn pair_cells(f: &GeneralRow, i: &GeneralRow) -> String {
     format!(
         "{} | {:+.2} | {:+.2} | {:.4} / {:.4} | {} | {}",
-        format!("{:?}", f.role).to_lowercase(),
+        role_name(f.role),
         f.gap_to_dp_corrected_pct,
         i.gap_to_dp_corrected_pct,
         f.final_soc_sc,
         i.final_soc_sc,
         if f.in_band && i.in_band { "yes" } else { "no" },
-        if f.costlier_than_battery_only || i.costlier_than_battery_only {
-            "costlier"
-        } else {
-            "cheaper"
-        }
+        cheaper(&[f, i])
     )
 }
 
-/// The rows as Markdown: one table per policy, the exact-sensing runs by role, then the
-/// robustness runs.
+/// The general policies' rows as Markdown: one table per policy, the exact-sensing runs by
+/// role, then the robustness runs.
 pub fn markdown(rows: &[GeneralRow]) -> String {
-    use std::fmt::Write as _;
     let mut md = String::from(
         "## General policies: training, validation and test cycles (held-out split)\n\n\
          Each `policies/general/<vehicle>.bin` flies unchanged on every cycle of its class \
@@ -348,6 +483,27 @@ pub fn markdown(rows: &[GeneralRow]) -> String {
          corrected cost against the DP of the same cycle and start (both corrected to end at the \
          start's SoC_sc). Band: final SoC_sc within ±0.02 of 0.75.\n",
     );
+    policy_tables(&mut md, rows);
+    md
+}
+
+/// The specialists' rows ([`specialist_rows`]) as Markdown, one table per policy.
+pub fn specialist_markdown(rows: &[GeneralRow]) -> String {
+    let mut md = String::from(
+        "## Specialists: their own cycle from other starts, and every other cycle of their class\n\n\
+         Each paper specialist (`policies/<method>/<vehicle>-<cycle>-<NsXpY>.bin`) was trained \
+         and selected on its own cycle from SoC_sc 0.75 (role `train`, the paper's protocol); \
+         every other cycle of its class was never read in its training or selection (role \
+         `test`). Gap: corrected cost against the DP of the same cycle and start. Band: final \
+         SoC_sc within ±0.001 of 0.75.\n",
+    );
+    policy_tables(&mut md, rows);
+    md
+}
+
+/// One table per policy of `rows`, appended to `md`.
+fn policy_tables(md: &mut String, rows: &[GeneralRow]) {
+    use std::fmt::Write as _;
     let mut policies: Vec<&str> = rows.iter().map(|r| r.policy.as_str()).collect();
     policies.dedup();
     for p in policies {
@@ -368,7 +524,6 @@ pub fn markdown(rows: &[GeneralRow]) -> String {
             );
         }
     }
-    md
 }
 
 /// The compact table of README and the report: per policy, its training cycles (the worst
@@ -428,4 +583,104 @@ pub fn summary_markdown(rows: &[GeneralRow]) -> String {
         }
     }
     md
+}
+
+/// The specialists' compact table (README and the report): per DRL-BC specialist, its own cycle
+/// from the paper's start, the worst of its other starts, and every other cycle of its class
+/// from the paper's start, on both paths. BC and TD3 rows are in the full table ([`markdown`]).
+pub fn specialist_summary_markdown(rows: &[GeneralRow]) -> String {
+    use std::fmt::Write as _;
+    let mut md = String::from(
+        "| DRL-BC specialist | cycle | role | from SoC_sc | gap f32 % | gap int % | final SoC_sc f32 / int | in band f32 / int | vs battery-only |\n\
+         |---|---|---|---|---:|---:|---|---|---|\n",
+    );
+    let drl: Vec<&GeneralRow> = rows
+        .iter()
+        .filter(|r| r.policy.starts_with("drl-bc/") && r.sensing == "exact")
+        .collect();
+    let mut policies: Vec<&str> = drl.iter().map(|r| r.policy.as_str()).collect();
+    policies.dedup();
+    let band = |b: bool| if b { "yes" } else { "no" };
+    for p in policies {
+        let sel: Vec<&GeneralRow> = drl.iter().copied().filter(|r| r.policy == p).collect();
+        let Some(first) = sel.first() else { continue };
+        let start0 = first.soc_sc0;
+        let name = p.trim_start_matches("drl-bc/");
+        let mut cycles: Vec<&str> = sel.iter().map(|r| r.cycle.as_str()).collect();
+        cycles.dedup();
+        for c in cycles {
+            let on = |path: &str, first_start: bool| -> Vec<&GeneralRow> {
+                sel.iter()
+                    .copied()
+                    .filter(|r| {
+                        r.cycle == c && r.path == path && ((r.soc_sc0 == start0) == first_start)
+                    })
+                    .collect()
+            };
+            let (f0, i0) = (on("f32", true), on("int", true));
+            if let (Some(f), Some(i)) = (f0.first(), i0.first()) {
+                let _ = writeln!(
+                    md,
+                    "| {name} | {c} | {} | {:.2} | {:+.2} | {:+.2} | {:.4} / {:.4} | {} / {} | {} |",
+                    role_name(f.role),
+                    f.soc_sc0,
+                    f.gap_to_dp_corrected_pct,
+                    i.gap_to_dp_corrected_pct,
+                    f.final_soc_sc,
+                    i.final_soc_sc,
+                    band(f.in_band),
+                    band(i.in_band),
+                    cheaper(&[f, i]),
+                );
+            }
+            let (fs, is) = (on("f32", false), on("int", false));
+            if fs.is_empty() || is.is_empty() {
+                continue;
+            }
+            let worst = |v: &[&GeneralRow]| {
+                v.iter()
+                    .map(|r| r.gap_to_dp_corrected_pct)
+                    .fold(f64::NEG_INFINITY, f64::max)
+            };
+            let range = |v: &[&GeneralRow]| {
+                let (lo, hi) = v
+                    .iter()
+                    .fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), r| {
+                        (l.min(r.final_soc_sc), h.max(r.final_soc_sc))
+                    });
+                format!("{lo:.4}–{hi:.4}")
+            };
+            let starts: Vec<String> = fs.iter().map(|r| format!("{:.2}", r.soc_sc0)).collect();
+            let n_in = |v: &[&GeneralRow]| v.iter().filter(|r| r.in_band).count();
+            let all: Vec<&GeneralRow> = fs.iter().chain(&is).copied().collect();
+            let _ = writeln!(
+                md,
+                "| {name} | {c} | {}, other starts | {} (worst) | {:+.2} | {:+.2} | {} / {} | {} of {n} / {} of {n} | {} |",
+                role_name(fs[0].role),
+                starts.join(", "),
+                worst(&fs),
+                worst(&is),
+                range(&fs),
+                range(&is),
+                n_in(&fs),
+                n_in(&is),
+                cheaper(&all),
+                n = fs.len(),
+            );
+        }
+    }
+    md
+}
+
+fn role_name(r: Role) -> String {
+    format!("{r:?}").to_lowercase()
+}
+
+/// "costlier" if any of the runs costs more than the battery-only vehicle, else "cheaper".
+fn cheaper(runs: &[&GeneralRow]) -> &'static str {
+    if runs.iter().any(|r| r.costlier_than_battery_only) {
+        "costlier"
+    } else {
+        "cheaper"
+    }
 }

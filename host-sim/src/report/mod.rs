@@ -191,13 +191,24 @@ fn strategies(out: &Path, policies_dir: &Path) -> Result<StrategyFiles> {
             tables::tab_comp_markdown(&rows),
         ),
     ];
-    // the shipped policies frozen on unseen cycles (their training-cycle rows are in tab_comp)
-    let unseen = policies::rows(policies_dir, false, true)?;
-    if !unseen.is_empty() {
-        texts.push(("policies_unseen.csv".to_string(), csv_string(&unseen)?));
+    // the shipped specialists from other starts and frozen on the other cycles of their class
+    // (their rows from 0.75 on their own cycle are tab_comp's)
+    let specialists = crate::ems::general::specialist_rows(
+        policies_dir,
+        &crate::ems::general::GeneralOptions::specialists(),
+    )?;
+    if !specialists.is_empty() {
         texts.push((
-            "policies_unseen.md".to_string(),
-            policies::markdown(&unseen),
+            "policies_specialists.csv".to_string(),
+            csv_string(&specialists)?,
+        ));
+        texts.push((
+            "policies_specialists.md".to_string(),
+            crate::ems::general::specialist_markdown(&specialists),
+        ));
+        texts.push((
+            "policies_specialists_summary.md".to_string(),
+            crate::ems::general::specialist_summary_markdown(&specialists),
         ));
     }
     // the general policies on their class's training, validation and test cycles
@@ -514,7 +525,7 @@ pub fn reproduce_with(
     }
     for name in [
         "strategies_tab_comp.md",
-        "policies_unseen.md",
+        "policies_specialists.md",
         "policies_general.md",
     ] {
         if let Some(t) = text_of(name) {

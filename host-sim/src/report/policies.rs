@@ -11,18 +11,6 @@ use serde::Serialize;
 use std::fmt::Write as _;
 use std::path::Path;
 
-/// The unseen cycles each paper scenario's policies are tested on (ours; the paper names WLTC for
-/// the passenger cars and "other" cycles for the rest): built-in cycles the vehicle can drive
-/// (within its motor's speed), never used in training or checkpoint selection.
-pub const UNSEEN_CYCLES: [(&str, &str, &[&str]); 6] = [
-    ("sedan", "cltc_p", &["wltc_3b", "udds", "hwfet"]),
-    ("suv", "cltc_p", &["wltc_3b", "udds"]),
-    ("bus", "china_city_bus", &["manhattan", "ny_bus"]),
-    ("truck", "chtc_ht", &["chtc_lt"]),
-    ("truck", "mine_downhill", &["mine_uphill"]),
-    ("truck", "mine_uphill", &["mine_downhill"]),
-];
-
 /// One policy on one cycle: the f32 actor's figures, its integer twin's, the DP of the cycle.
 #[derive(Debug, Clone, Serialize)]
 pub struct PolicyRow {
@@ -54,9 +42,10 @@ pub struct PolicyRow {
 }
 
 /// Every shipped policy (under `dir`) of every paper scenario, on its training cycle (with
-/// `training`) and on the scenario's [`UNSEEN_CYCLES`] (with `unseen`). Scenarios without a
-/// shipped policy are skipped.
+/// `training`) and on every other cycle of its vehicle's class in `cycles/split.toml` (with
+/// `unseen`). Scenarios without a shipped policy are skipped.
 pub fn rows(dir: &Path, training: bool, unseen: bool) -> Result<Vec<PolicyRow>> {
+    let split = crate::cycle::split::Split::builtin()?;
     let mut out = Vec::new();
     for s in &paper::SCENARIOS {
         let blobs: Vec<(&str, std::path::PathBuf)> = POLICY_METHODS
@@ -72,11 +61,8 @@ pub fn rows(dir: &Path, training: bool, unseen: bool) -> Result<Vec<PolicyRow>> 
             cycles.push(s.cycle);
         }
         if unseen {
-            if let Some((_, _, list)) = UNSEEN_CYCLES
-                .iter()
-                .find(|(v, c, _)| *v == s.vehicle && *c == s.cycle)
-            {
-                cycles.extend_from_slice(list);
+            if let Some(class) = split.class_of(s.vehicle) {
+                cycles.extend(class.drives().map(|(c, _)| c).filter(|c| *c != s.cycle));
             }
         }
         for cycle in cycles {
