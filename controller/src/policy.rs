@@ -4,9 +4,10 @@
 //! - [`Mlp::forward`]: f32 with [`tanh_fast`]; additions in a fixed left-to-right order and no
 //!   `mul_add`, so Rust/LLVM emit separate multiply and add (LLVM never contracts `a*b + c` into an
 //!   FMA unless asked) and the host and the Cortex-M4F give the same bits.
-//! - [`QuantMlp::forward`]: int16 weights with one scale per layer, Q11 inputs, Q12 activations,
-//!   i32 accumulators (overflow excluded by construction, see [`QuantMlp::quantise_from`]) and the
-//!   table tanh [`tanh_q12`]; bit-exact on every platform.
+//! - [`QuantMlp::forward`]: int16 weights with one scale per neuron in the first layer and one per
+//!   layer after it, the normalised demand in Q11 and the unit-range inputs (SoC_bat, SoC_sc, τ̂)
+//!   in Q14, Q12 activations, i32 accumulators (overflow excluded by construction, see
+//!   [`QuantMlp::quantise_from`]) and the table tanh [`tanh_q12`]; bit-exact on every platform.
 
 use crate::activation::{tanh_fast, tanh_q12, Q12_ONE};
 use core::fmt;
@@ -146,10 +147,17 @@ impl<const I: usize, const H1: usize, const H2: usize> MlpView<'_, I, H1, H2> {
     }
 }
 
-/// Input format of the integer path: Q11 (one LSB = 1/2048), so ±16 fits in i16.
+/// Integer-path format of input 0, the normalised demand P̃_d: Q11 (one LSB = 1/2048), so ±16
+/// fits in i16.
 pub const INPUT_Q_SHIFT: u32 = 11;
-/// Largest |input| the integer path represents; the observation mapping clamps P̃_d to this.
+/// Largest |P̃_d| the integer path represents; the observation mapping clamps P̃_d to this.
 pub const INPUT_ABS_MAX: f32 = 15.0;
+/// Integer-path format of every other input (SoC_bat, SoC_sc, τ̂: each in [0, 1] for every
+/// measurement the limiter accepts): Q14 (one LSB = 1/16384). Q11 there put the SoC_sc input's
+/// rounding at ±2.4e-4, a quarter of the ±0.001 terminal band; Q14 takes it to ±3.1e-5.
+pub const UNIT_INPUT_Q_SHIFT: u32 = 14;
+/// Largest |input| the Q14 inputs represent, 32767/16384 ≈ 2 (twice the range they take).
+pub const UNIT_INPUT_ABS_MAX: f32 = 32_767.0 / 16_384.0;
 
 /// Fixed-point rescale from an accumulator to Q12: `factor = mult · 2^−(32 + post_shift)`,
 /// applied as the high word of the 64-bit product (one `SMMUL`) and a rounding right shift.
@@ -211,9 +219,9 @@ pub enum QuantError {
         index: usize,
         value: f32,
     },
-    /// A layer's rescale factor (weight LSB × input LSB × 4096) is outside what int16 weights and
-    /// i32 accumulators carry, [2^−32, 0.125): the layer's weights (largest |w| given) or biases
-    /// are too large, or all but vanishing.
+    /// A layer's (or a first-layer neuron's) rescale factor (accumulator LSB × 4096) is outside
+    /// what int16 weights and i32 accumulators carry, [2^−32, 0.125): its weights (largest |w|
+    /// given) or biases are too large.
     ScaleOutOfRange {
         field: &'static str,
         max_abs_weight: f32,
@@ -248,19 +256,22 @@ impl fmt::Display for QuantError {
 
 impl core::error::Error for QuantError {}
 
-/// Integer actor: int16 weights with one scale per layer, i32 biases in accumulator units.
+/// Integer actor: int16 weights, i32 biases in accumulator units. The first layer has one scale
+/// (and rescale) per neuron, the two after it one per layer.
 #[derive(Clone, Debug, PartialEq)]
 pub struct QuantMlp<const I: usize, const H1: usize, const H2: usize> {
     pub w1: [Row<I>; H1],
     pub b1: [i32; H1],
-    pub r1: Requant,
+    /// One rescale per first-layer neuron.
+    pub r1: [Requant; H1],
     pub w2: [Row<H1>; H2],
     pub b2: [i32; H2],
     pub r2: Requant,
     pub w3: Row<H2>,
     pub b3: i32,
     pub r3: Requant,
-    /// Real value of one weight LSB per layer (for inspection and error analysis).
+    /// Real value of one weight LSB per layer, the coarsest of the layer (the first layer's LSB
+    /// differs by neuron and by input format); for inspection and error analysis.
     pub weight_scale: [f32; 3],
 }
 
@@ -480,8 +491,8 @@ fn layer_i16<const N: usize, const M: usize>(
     }
 }
 
-/// Quantise one input to Q11, saturating at ±[`INPUT_ABS_MAX`] (NaN → 0, but the limiter's fault
-/// path rejects NaN measurements before they get here).
+/// Quantise input 0 (the normalised demand) to Q11, saturating at ±[`INPUT_ABS_MAX`] (NaN → 0,
+/// but the limiter's fault path rejects NaN measurements before they get here).
 ///
 /// Rounding is micromath's `round`, `(v + ½·sign(v)) as i32`: 44 instructions per step cheaper
 /// than `libm::roundf` on the M4F, and equal to round-half-away-from-zero except at
@@ -493,55 +504,111 @@ pub fn quantise_input(x: f32) -> i16 {
     micromath::F32Ext::round(c * (1 << INPUT_Q_SHIFT) as f32) as i16
 }
 
-/// Layer quantisation: weight scale `s` such that every weight fits in i16 and no accumulator can
-/// overflow i32 for inputs bounded by `in_abs_max` (in input LSBs). Returns `s` and the largest
-/// |weight|. `w_field`/`b_field` name the layer's weights and biases in errors.
-fn layer_scale<'a>(
-    rows: impl Iterator<Item = (&'a [f32], f32)>,
-    in_lsb: f64,
-    in_abs_max: f64,
-    (w_field, b_field): (&'static str, &'static str),
-) -> Result<(f64, f32), QuantError> {
-    let mut max_w = 0.0_f32;
-    let mut need = 0.0_f64;
-    let mut w_index = 0;
-    for (b_index, (row, b)) in rows.enumerate() {
-        let mut l1 = 0.0_f64;
-        for w in row {
-            if !w.is_finite() {
-                return Err(QuantError::NonFinite {
-                    field: w_field,
-                    index: w_index,
-                    value: *w,
-                });
-            }
-            max_w = max_w.max(w.abs());
-            l1 += f64::from(w.abs());
-            w_index += 1;
-        }
-        if !b.is_finite() {
-            return Err(QuantError::NonFinite {
-                field: b_field,
-                index: b_index,
-                value: b,
-            });
-        }
-        // |acc| ≤ Σ(|w|/s + ½)·A + |b|/(s·lsb) + ½ must stay below 2^31 − 1.
-        let headroom = 2_147_483_647.0 - 0.5 * (row.len() as f64 * in_abs_max + 1.0) - 1.0;
-        need = need.max((l1 * in_abs_max + f64::from(b.abs()) / in_lsb) / headroom);
-    }
-    let s = (f64::from(max_w) / 32_767.0).max(need);
-    if s > 0.0 {
-        Ok((s, max_w))
+/// Quantise a unit-range input (every input but the first) to Q14, saturating at
+/// ±[`UNIT_INPUT_ABS_MAX`] (NaN → 0); rounding as [`quantise_input`].
+#[inline]
+pub fn quantise_unit_input(x: f32) -> i16 {
+    let c = x.clamp(-UNIT_INPUT_ABS_MAX, UNIT_INPUT_ABS_MAX);
+    micromath::F32Ext::round(c * (1 << UNIT_INPUT_Q_SHIFT) as f32) as i16
+}
+
+/// Input `i` of the state in its integer format: the normalised demand (input 0) in Q11, every
+/// other input in Q14.
+#[inline(always)]
+fn quantise_input_at(i: usize, x: f32) -> i16 {
+    if i == 0 {
+        quantise_input(x)
     } else {
-        // All-zero layer: any positive scale works.
-        Ok((1.0 / 32_767.0, max_w))
+        quantise_unit_input(x)
     }
 }
 
-/// The layer's rescale, or the error naming it.
-fn requant(field: &'static str, s: f64, max_w: f32, in_lsb: f64) -> Result<Requant, QuantError> {
-    let factor = s * in_lsb * f64::from(Q12_ONE);
+/// Format of input `i` of the first layer: (real value of one LSB, largest |input| in LSBs).
+fn input_format(i: usize) -> (f64, f64) {
+    let (shift, max) = if i == 0 {
+        (INPUT_Q_SHIFT, INPUT_ABS_MAX)
+    } else {
+        (UNIT_INPUT_Q_SHIFT, UNIT_INPUT_ABS_MAX)
+    };
+    let scale = f64::from(1_u32 << shift);
+    (1.0 / scale, f64::from(max) * scale)
+}
+
+/// Format of every input of the hidden layers: Q12 activations, |h| ≤ 4096 LSBs.
+fn hidden_format(_: usize) -> (f64, f64) {
+    (1.0 / f64::from(Q12_ONE), f64::from(Q12_ONE))
+}
+
+/// The smallest accumulator LSB a neuron is given (its rescale factor 2^−28, inside the range
+/// [`Requant`] carries): weights so small that they round to 0 at this LSB (|w|·input LSB below
+/// 2^−41, i.e. |w| < 2^−27 on the Q14 inputs) are below any effect on a Q12 activation.
+const ACC_LSB_MIN: f64 = 1.0 / (1_u64 << 40) as f64;
+
+/// One neuron's accumulator LSB `s` (the real value of one unit of its i32 sum): the smallest such
+/// that every weight `w_i·lsb_i/s` fits in i16 and no accumulator can overflow i32 for inputs up
+/// to `max_i` LSBs (`format(i)` = (lsb_i, max_i)), floored at [`ACC_LSB_MIN`]. Returns `s` and
+/// the neuron's largest |weight|. `w_index` is the row's first index in `w_field` and `b_index`
+/// its bias's index in `b_field`, for the errors.
+fn neuron_scale(
+    row: &[f32],
+    b: f32,
+    format: fn(usize) -> (f64, f64),
+    (w_field, w_index): (&'static str, usize),
+    (b_field, b_index): (&'static str, usize),
+) -> Result<(f64, f32), QuantError> {
+    let mut max_w = 0.0_f32;
+    let mut max_scaled = 0.0_f64;
+    let mut l1 = 0.0_f64;
+    let mut in_sum = 0.0_f64;
+    for (i, w) in row.iter().enumerate() {
+        if !w.is_finite() {
+            return Err(QuantError::NonFinite {
+                field: w_field,
+                index: w_index + i,
+                value: *w,
+            });
+        }
+        let (lsb, in_max) = format(i);
+        // Exact: lsb is a power of two.
+        let scaled = f64::from(w.abs()) * lsb;
+        max_w = max_w.max(w.abs());
+        max_scaled = max_scaled.max(scaled);
+        l1 += scaled * in_max;
+        in_sum += in_max;
+    }
+    if !b.is_finite() {
+        return Err(QuantError::NonFinite {
+            field: b_field,
+            index: b_index,
+            value: b,
+        });
+    }
+    // |acc| ≤ Σ(|w_i|·lsb_i/s + ½)·max_i + |b|/s + ½ must stay below 2^31 − 1.
+    let headroom = 2_147_483_647.0 - 0.5 * (in_sum + 1.0) - 1.0;
+    let need = (l1 + f64::from(b.abs())) / headroom;
+    Ok(((max_scaled / 32_767.0).max(need).max(ACC_LSB_MIN), max_w))
+}
+
+/// A whole layer at one accumulator LSB: the largest any of its neurons needs.
+fn layer_scale<'a>(
+    rows: impl Iterator<Item = (&'a [f32], f32)>,
+    format: fn(usize) -> (f64, f64),
+    (w_field, b_field): (&'static str, &'static str),
+) -> Result<(f64, f32), QuantError> {
+    let (mut s, mut max_w) = (ACC_LSB_MIN, 0.0_f32);
+    let mut w_index = 0;
+    for (b_index, (row, b)) in rows.enumerate() {
+        let (sj, mj) = neuron_scale(row, b, format, (w_field, w_index), (b_field, b_index))?;
+        s = s.max(sj);
+        max_w = max_w.max(mj);
+        w_index += row.len();
+    }
+    Ok((s, max_w))
+}
+
+/// The rescale from accumulator LSB `s` to Q12, or the error naming the layer.
+fn requant(field: &'static str, s: f64, max_w: f32) -> Result<Requant, QuantError> {
+    let factor = s * f64::from(Q12_ONE);
     Requant::from_factor(factor).ok_or(QuantError::ScaleOutOfRange {
         field,
         max_abs_weight: max_w,
@@ -549,12 +616,14 @@ fn requant(field: &'static str, s: f64, max_w: f32, in_lsb: f64) -> Result<Requa
     })
 }
 
-fn q_weight(w: f32, s: f64) -> i16 {
-    libm::round(f64::from(w) / s).clamp(-32_767.0, 32_767.0) as i16
+/// Weight `w` on an input of LSB `lsb` at accumulator LSB `s`.
+fn q_weight(w: f32, lsb: f64, s: f64) -> i16 {
+    libm::round(f64::from(w) * lsb / s).clamp(-32_767.0, 32_767.0) as i16
 }
 
-fn q_bias(b: f32, s: f64, in_lsb: f64) -> i32 {
-    libm::round(f64::from(b) / (s * in_lsb)) as i32
+/// Bias `b` at accumulator LSB `s`.
+fn q_bias(b: f32, s: f64) -> i32 {
+    libm::round(f64::from(b) / s) as i32
 }
 
 impl<const I: usize, const H1: usize, const H2: usize> QuantMlp<I, H1, H2> {
@@ -562,7 +631,7 @@ impl<const I: usize, const H1: usize, const H2: usize> QuantMlp<I, H1, H2> {
     pub const ZERO: Self = Self {
         w1: [Row::ZERO; H1],
         b1: [0; H1],
-        r1: Requant::ZERO,
+        r1: [Requant::ZERO; H1],
         w2: [Row::ZERO; H2],
         b2: [0; H2],
         r2: Requant::ZERO,
@@ -574,84 +643,89 @@ impl<const I: usize, const H1: usize, const H2: usize> QuantMlp<I, H1, H2> {
 
     /// Quantise `net` into `self` in place (no large temporaries on the stack).
     ///
-    /// Per layer the scale is the larger of max|w|/32767 and the bound that keeps every
-    /// accumulator inside i32 for the largest possible input (Q11 inputs ≤ 15·2048, Q12
-    /// activations ≤ 4096), so the i32 sums never wrap and the result is exact integer math.
+    /// Every neuron of the first layer gets its own scale, the hidden and output layers one each
+    /// (per-neuron scales there were measured to change nothing: MODEL.md §11): the larger of
+    /// max|w|·input LSB/32767 and the bound that keeps every accumulator inside i32 for the largest
+    /// possible input (P̃_d ≤ 15·2048 in Q11, the other inputs ≤ 32767 in Q14, Q12 activations
+    /// ≤ 4096), so the i32 sums never wrap and the result is exact integer math.
     pub fn quantise_from(&mut self, net: &Mlp<I, H1, H2>) -> Result<(), QuantError> {
         self.quantise_from_view(&net.as_view())
     }
 
     /// [`Self::quantise_from`] for borrowed weights (e.g. a blob in flash).
     pub fn quantise_from_view(&mut self, net: &MlpView<'_, I, H1, H2>) -> Result<(), QuantError> {
-        let in1_lsb = 1.0 / f64::from(1_u32 << INPUT_Q_SHIFT);
-        let in1_max = f64::from(INPUT_ABS_MAX) * f64::from(1_u32 << INPUT_Q_SHIFT);
-        let hid_lsb = 1.0 / f64::from(Q12_ONE);
-        let hid_max = f64::from(Q12_ONE);
-
-        let (s1, m1) = layer_scale(
-            net.w1
-                .iter()
-                .map(|r| r.as_slice())
-                .zip(net.b1.iter().copied()),
-            in1_lsb,
-            in1_max,
-            ("w1", "b1"),
-        )?;
+        let neuron1 = |j: usize, row: &[f32; I], b: f32| -> Result<(f64, Requant), QuantError> {
+            let (s, m) = neuron_scale(row, b, input_format, ("w1", j * I), ("b1", j))?;
+            Ok((s, requant("w1", s, m)?))
+        };
+        // Validate everything before writing anything (`self` is untouched on error); the first
+        // layer's per-neuron scales are recomputed below rather than kept in a stack array.
+        for (j, (row, b)) in net.w1.iter().zip(net.b1.iter()).enumerate() {
+            neuron1(j, row, *b)?;
+        }
         let (s2, m2) = layer_scale(
             net.w2
                 .iter()
                 .map(|r| r.as_slice())
                 .zip(net.b2.iter().copied()),
-            hid_lsb,
-            hid_max,
+            hidden_format,
             ("w2", "b2"),
         )?;
         let (s3, m3) = layer_scale(
             core::iter::once((net.w3.as_slice(), net.b3)),
-            hid_lsb,
-            hid_max,
+            hidden_format,
             ("w3", "b3"),
         )?;
-        // Validate all three rescales before writing anything (`self` is untouched on error).
-        let r1 = requant("w1", s1, m1, in1_lsb)?;
-        let r2 = requant("w2", s2, m2, hid_lsb)?;
-        let r3 = requant("w3", s3, m3, hid_lsb)?;
-        for (qr, r) in self.w1.iter_mut().zip(net.w1.iter()) {
-            for (q, w) in qr.0.iter_mut().zip(r.iter()) {
-                *q = q_weight(*w, s1);
+        let r2 = requant("w2", s2, m2)?;
+        let r3 = requant("w3", s3, m3)?;
+        let hid_lsb = hidden_format(0).0;
+        // The coarsest real weight LSB of the first layer: s/lsb on its finest input.
+        let finest_in = (0..I).map(|i| input_format(i).0).fold(1.0_f64, f64::min);
+        let mut ws1 = 0.0_f64;
+        for (j, (((qr, qb), qrq), (row, b))) in self
+            .w1
+            .iter_mut()
+            .zip(self.b1.iter_mut())
+            .zip(self.r1.iter_mut())
+            .zip(net.w1.iter().zip(net.b1.iter()))
+            .enumerate()
+        {
+            let (s, r) = neuron1(j, row, *b)?;
+            for (i, (q, w)) in qr.0.iter_mut().zip(row.iter()).enumerate() {
+                *q = q_weight(*w, input_format(i).0, s);
             }
-        }
-        for (q, b) in self.b1.iter_mut().zip(net.b1.iter()) {
-            *q = q_bias(*b, s1, in1_lsb);
+            *qb = q_bias(*b, s);
+            *qrq = r;
+            ws1 = ws1.max(s / finest_in);
         }
         for (qr, r) in self.w2.iter_mut().zip(net.w2.iter()) {
             for (q, w) in qr.0.iter_mut().zip(r.iter()) {
-                *q = q_weight(*w, s2);
+                *q = q_weight(*w, hid_lsb, s2);
             }
         }
         for (q, b) in self.b2.iter_mut().zip(net.b2.iter()) {
-            *q = q_bias(*b, s2, hid_lsb);
+            *q = q_bias(*b, s2);
         }
         for (q, w) in self.w3.0.iter_mut().zip(net.w3.iter()) {
-            *q = q_weight(*w, s3);
+            *q = q_weight(*w, hid_lsb, s3);
         }
-        self.b3 = q_bias(net.b3, s3, hid_lsb);
-        self.r1 = r1;
+        self.b3 = q_bias(net.b3, s3);
         self.r2 = r2;
         self.r3 = r3;
-        self.weight_scale = [s1 as f32, s2 as f32, s3 as f32];
+        self.weight_scale = [ws1 as f32, (s2 / hid_lsb) as f32, (s3 / hid_lsb) as f32];
         Ok(())
     }
 
     /// Network output in Q12 (|result| ≤ 4096).
     pub fn forward_q12(&self, x: &[f32; I]) -> i32 {
         let mut xq = Row::<I>::ZERO;
-        for (q, v) in xq.0.iter_mut().zip(x.iter()) {
-            *q = quantise_input(*v);
+        for (i, (q, v)) in xq.0.iter_mut().zip(x.iter()).enumerate() {
+            *q = quantise_input_at(i, *v);
         }
         let mut h1 = Row::<H1>::ZERO;
-        for (h, (row, b)) in h1.0.iter_mut().zip(self.w1.iter().zip(self.b1.iter())) {
-            *h = tanh_q12(self.r1.apply(dot_i16(*b, row, &xq))) as i16;
+        let first = self.w1.iter().zip(self.b1.iter()).zip(self.r1.iter());
+        for (h, ((row, b), r)) in h1.0.iter_mut().zip(first) {
+            *h = tanh_q12(r.apply(dot_i16(*b, row, &xq))) as i16;
         }
         let mut h2 = Row::<H2>::ZERO;
         layer_i16(&self.w2, &self.b2, self.r2, &h1, &mut h2);
@@ -859,13 +933,16 @@ mod tests {
         let net = random_actor(50.0, 5.0);
         let mut q = std::boxed::Box::new(QuantActor::ZERO);
         q.quantise_from(&net).unwrap();
-        let x_max = i64::from(quantise_input(1.0e9));
+        // Largest |input| in LSBs per first-layer column: P̃_d in Q11, the rest in Q14.
+        let x_max = |i: usize| i64::from(quantise_input_at(i, 1.0e9));
+        assert_eq!((x_max(0), x_max(1)), (30_720, 32_767));
         for (row, b) in q.w1.iter().zip(q.b1.iter()) {
             let worst: i64 = i64::from(*b).abs()
                 + row
                     .0
                     .iter()
-                    .map(|w| i64::from(*w).abs() * x_max)
+                    .enumerate()
+                    .map(|(i, w)| i64::from(*w).abs() * x_max(i))
                     .sum::<i64>();
             assert!(worst < i64::from(i32::MAX));
         }
@@ -878,6 +955,13 @@ mod tests {
                     .sum::<i64>();
             assert!(worst < i64::from(i32::MAX));
         }
+        let worst: i64 = i64::from(q.b3).abs()
+            + q.w3
+                .0
+                .iter()
+                .map(|w| i64::from(*w).abs() * 4096)
+                .sum::<i64>();
+        assert!(worst < i64::from(i32::MAX));
         let y = q.forward_q12(&[f32::MAX, f32::MIN, 1.0, 0.0]);
         assert!(y.abs() <= 4096);
     }
