@@ -2,24 +2,65 @@
 //! and turn the limiter file `config/limiter.toml` (written by `hess limiter-config`; another file
 //! with `HESS_LIMITER_CONFIG=path`) into the `LIMITER` constant of `src/limits.rs`, validated by
 //! the controller's own `Limiter::new`: a bad file fails the build, naming the field. The policy
-//! blob (default: the shipped policy of the vehicle and pack the limiter file names,
-//! `../policies/<POLICY_METHOD>/<vehicle>-<cycle>-<sc>.bin` with the vehicle's paper cycle; another blob
-//! with `HESS_POLICY_BLOB=path`) is decoded and checked against the limits the same way (its
-//! action scale must be the converter rating) and copied to `OUT_DIR/policy.bin` for
+//! blob (default: the shipped general policy of the vehicle the limiter file names,
+//! `../policies/general/<vehicle>.bin`, whose JSON summary must name the limiter file's pack;
+//! another blob with `HESS_POLICY_BLOB=path`) is decoded and checked against the limits the same
+//! way (its action scale must be the converter rating) and copied to `OUT_DIR/policy.bin` for
 //! `include_bytes!`.
 use std::path::{Path, PathBuf};
 
-/// Which shipped policy the firmware flies by default (a folder of `policies/`): the paper's
-/// online strategy, DRL-BC.
-const POLICY_METHOD: &str = "drl-bc";
+/// Which shipped policy the firmware flies by default (a folder of `policies/`): the general
+/// policy of the vehicle (`<vehicle>.bin`, trained on a pool of drives for the 2026 era; README
+/// *General policies*), not a specialist of one cycle.
+const POLICY_DIR: &str = "general";
 
-/// The training cycle of each vehicle's shipped policy (the paper's first scenario per vehicle).
-const POLICY_CYCLE: [(&str, &str); 4] = [
-    ("sedan", "cltc_p"),
-    ("suv", "cltc_p"),
-    ("bus", "china_city_bus"),
-    ("truck", "chtc_ht"),
-];
+/// The part of a policy's JSON summary (written by `hess-train` beside the blob) the build checks.
+#[derive(serde::Deserialize)]
+struct PolicySummary {
+    config: PolicySummaryConfig,
+}
+
+#[derive(serde::Deserialize)]
+struct PolicySummaryConfig {
+    vehicle: String,
+    sc: String,
+    era: Option<String>,
+}
+
+/// The default blob for the limiter file's vehicle and pack: the general policy, if its summary
+/// says it was trained for that vehicle, that pack and the base era.
+fn default_policy(root: &Path, f: &LimiterFile) -> Result<PathBuf, String> {
+    let dir = root.join("../policies").join(POLICY_DIR);
+    let blob = dir.join(format!("{}.bin", f.vehicle));
+    let json = dir.join(format!("{}.json", f.vehicle));
+    println!("cargo:rerun-if-changed={}", json.display());
+    let text = std::fs::read_to_string(&json).map_err(|e| {
+        format!(
+            "no shipped general policy for vehicle `{}` ({}: {e}): set HESS_POLICY_BLOB",
+            f.vehicle,
+            json.display()
+        )
+    })?;
+    let s: PolicySummary =
+        serde_json::from_str(&text).map_err(|e| format!("{}: {e}", json.display()))?;
+    let c = &s.config;
+    if c.vehicle != f.vehicle || c.sc != f.sc || c.era.is_some() {
+        return Err(format!(
+            "the shipped general policy {} was trained for {} {}{}, the limiter file names {} {} \
+             (and the firmware flies the base era's policy): set HESS_POLICY_BLOB",
+            blob.display(),
+            c.vehicle,
+            c.sc,
+            c.era
+                .as_deref()
+                .map(|e| format!(" era {e}"))
+                .unwrap_or_default(),
+            f.vehicle,
+            f.sc
+        ));
+    }
+    Ok(blob)
+}
 
 /// Decode `blob` with the controller's own decoder and check it fits `limiter`.
 fn check_policy(blob: &Path, limiter: &controller::LimiterConfig) -> Result<Vec<u8>, String> {
@@ -129,20 +170,7 @@ fn policy(root: &Path, limiter_file: &Path, out_dir: &Path) {
     println!("cargo:rerun-if-env-changed=HESS_POLICY_BLOB");
     let blob = match std::env::var_os("HESS_POLICY_BLOB") {
         Some(p) => PathBuf::from(p),
-        None => {
-            let Some((_, cycle)) = POLICY_CYCLE.iter().find(|(v, _)| *v == f.vehicle) else {
-                fail(
-                    "policy",
-                    format!(
-                        "no shipped policy for vehicle `{}`: set HESS_POLICY_BLOB",
-                        f.vehicle
-                    ),
-                )
-            };
-            root.join("../policies")
-                .join(POLICY_METHOD)
-                .join(format!("{}-{cycle}-{}.bin", f.vehicle, f.sc))
-        }
+        None => default_policy(root, &f).unwrap_or_else(|e| fail("policy", e)),
     };
     println!("cargo:rerun-if-changed={}", blob.display());
     let bytes = check_policy(&blob, &f.limiter)

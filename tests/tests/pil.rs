@@ -26,9 +26,9 @@ use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::time::{Duration, Instant};
 
-/// The blob `firmware-example/build.rs` embeds by default (its `POLICY_METHOD` and the limiter
-/// file's vehicle and pack): the shipped, trained DRL-BC Sedan policy.
-const FIRMWARE_POLICY: &str = "policies/drl-bc/sedan-cltc_p-109s1p.bin";
+/// The blob `firmware-example/build.rs` embeds by default (its `POLICY_DIR` and the limiter
+/// file's vehicle, whose pack the policy's summary names): the shipped general Sedan policy.
+const FIRMWARE_POLICY: &str = "policies/general/sedan.bin";
 fn repo() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("..")
 }
