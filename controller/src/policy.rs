@@ -843,32 +843,123 @@ mod tests {
         assert!(worst < 5.0e-3, "{worst:e}");
     }
 
-    /// micromath's rounding against exact round-half-away-from-zero (f64): equal everywhere on a
-    /// dense grid over the whole input range, and at most one step off just below the halves.
+    /// micromath's rounding against exact round-half-away-from-zero (f64), for both input
+    /// formats (P̃_d in Q11 to ±15, the rest in Q14 to ±32767/16384): equal everywhere on a dense
+    /// grid over the whole input range, and at most one step off just below the halves.
     #[test]
     fn input_rounding_matches_exact_rounding() {
-        let exact = |x: f32| libm::round(f64::from(x.clamp(-15.0, 15.0)) * 2048.0) as i16;
-        let n = 2_000_000;
-        for k in 0..=n {
-            let x = -16.0 + 32.0 * (k as f32) / (n as f32);
-            assert_eq!(quantise_input(x), exact(x), "{x}");
-        }
-        let mut differ = 0;
-        for h in -30_720..30_720 {
-            let half = (h as f32 + 0.5) / 2048.0;
-            for x in [
-                half,
-                f32::from_bits(half.to_bits() - 1),
-                f32::from_bits(half.to_bits() + 1),
-            ] {
-                let d = i32::from(quantise_input(x)) - i32::from(exact(x));
-                assert!(d.abs() <= 1, "{x}");
-                differ += usize::from(d != 0);
+        let formats: [(fn(f32) -> i16, f32, f64); 2] = [
+            (quantise_input, INPUT_ABS_MAX, 2048.0),
+            (quantise_unit_input, UNIT_INPUT_ABS_MAX, 16_384.0),
+        ];
+        for (quantise, max, scale) in formats {
+            let exact = |x: f32| libm::round(f64::from(x.clamp(-max, max)) * scale) as i16;
+            let n = 2_000_000;
+            for k in 0..=n {
+                let x = -1.1 * max + 2.2 * max * (k as f32) / (n as f32);
+                assert_eq!(quantise(x), exact(x), "{x}");
             }
+            let mut differ = 0;
+            let top = exact(max) as i32;
+            for h in -top..top {
+                let half = ((f64::from(h) + 0.5) / scale) as f32;
+                for x in [
+                    half,
+                    f32::from_bits(half.to_bits() - 1),
+                    f32::from_bits(half.to_bits() + 1),
+                ] {
+                    let d = i32::from(quantise(x)) - i32::from(exact(x));
+                    assert!(d.abs() <= 1, "{x}");
+                    differ += usize::from(d != 0);
+                }
+            }
+            // Only the two inputs whose scaled value is ±0.49999997 (the f32 just below ½)
+            // round up.
+            assert_eq!(differ, 2, "scale {scale}");
+            assert_eq!(quantise(f32::NAN), 0);
+            assert_eq!(quantise(f32::INFINITY), top as i16);
+            assert_eq!(quantise(f32::NEG_INFINITY), -top as i16);
         }
-        // Only ±0.49999997 (the f32 just below ½) round up.
-        assert_eq!(differ, 2);
-        assert!(quantise_input(f32::NAN) == 0 && quantise_input(f32::INFINITY) == 30_720);
+        assert_eq!(quantise_unit_input(1.0), 16_384);
+        assert_eq!(quantise_unit_input(0.75), 12_288);
+    }
+
+    /// Exact values on a 2-2-2 network: every quantised integer and three outputs, computed
+    /// independently (Python, from the formulas documented on `quantise_from_view`, `Requant`
+    /// and `tanh_q12`). E.g. for x = (0.5, 0.75): neuron 0 of the first layer sums
+    /// 0.5 + 0.25 = 3072/4096 → tanh = 2602/4096, neuron 1 0.5·0.75 − 0.125 = 1024/4096 →
+    /// 1003/4096; the second layer gives 1934 and 3348, the output tanh(0.266) = 1064/4096.
+    #[test]
+    fn quantised_network_exact_values() {
+        let net = Mlp::<2, 2, 2> {
+            w1: [[1.0, 0.0], [0.0, 0.5]],
+            b1: [0.25, -0.125],
+            w2: [[1.0, -0.5], [0.25, 2.0]],
+            b2: [0.0, 0.5],
+            w3: [-1.0, 0.75],
+            b3: 0.125,
+        };
+        let mut q = QuantMlp::<2, 2, 2>::ZERO;
+        q.quantise_from(&net).unwrap();
+        // One scale per first-layer neuron: both use the whole int16 range (one scale for the
+        // layer would have left neuron 1's weight at 32767/16 = 2048).
+        assert_eq!(q.w1, [Row([32_767, 0]), Row([0, 32_767])]);
+        assert_eq!(q.b1, [16_776_704, -134_213_632]);
+        let r = |post_shift| Requant {
+            mult: 1_073_774_593,
+            post_shift,
+        };
+        assert_eq!(q.r1, [r(12), r(16)]);
+        // One scale for the second layer, set by its largest weight (2.0).
+        assert_eq!(q.w2, [Row([16_384, -8_192]), Row([4_096, 32_767])]);
+        assert_eq!(q.b2, [0, 33_553_408]);
+        assert_eq!(q.r2, r(12));
+        assert_eq!(q.w3, Row([-32_767, 24_575]));
+        assert_eq!(q.b3, 16_776_704);
+        assert_eq!(q.r3, r(13));
+        assert_eq!(q.forward_q12(&[0.5, 0.75]), 1064);
+        assert_eq!(q.forward_q12(&[-2.0, 0.25]), 3210);
+        assert_eq!(q.forward_q12(&[15.0, 1.0]), 504);
+        // Beyond the formats' ranges the inputs saturate at their edges.
+        assert_eq!(
+            q.forward_q12(&[1.0e9, 5.0]),
+            q.forward_q12(&[15.0, UNIT_INPUT_ABS_MAX])
+        );
+    }
+
+    /// A neuron (or a whole network) whose weights are all but zero quantises to zeros instead of
+    /// failing (its accumulator LSB is floored), and the rest of the layer keeps its own scale.
+    #[test]
+    fn vanishing_weights_quantise_to_zero() {
+        let mut net = random_actor(1.0, 0.25);
+        let full = {
+            let mut q = std::boxed::Box::new(QuantActor::ZERO);
+            q.quantise_from(&net).unwrap();
+            q
+        };
+        net.w1[7] = [1.0e-30; N_IN];
+        net.b1[7] = -1.0e-30;
+        let mut q = std::boxed::Box::new(QuantActor::ZERO);
+        q.quantise_from(&net).unwrap();
+        assert_eq!(q.w1[7], Row([0; N_IN]));
+        assert_eq!(q.b1[7], 0);
+        for j in (0..N_H1).filter(|j| *j != 7) {
+            assert_eq!(
+                (q.w1[j], q.b1[j], q.r1[j]),
+                (full.w1[j], full.b1[j], full.r1[j])
+            );
+        }
+        let tiny = {
+            let mut n = std::boxed::Box::new(Actor::ZERO);
+            n.try_for_each_param_mut::<()>(|v| {
+                *v = 1.0e-20;
+                Ok(())
+            })
+            .unwrap();
+            n
+        };
+        q.quantise_from(&tiny).unwrap();
+        assert_eq!(q.forward_q12(&[1.0, 0.5, 0.7, 0.2]), 0);
     }
 
     #[test]
