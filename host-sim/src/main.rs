@@ -1296,9 +1296,37 @@ fn main() {
     unsafe {
         libc::signal(libc::SIGPIPE, libc::SIG_DFL);
     }
-    if let Err(e) = run(Cli::parse()) {
+    // an error quotes a long argument clipped (a 100 KB `--sc` is not echoed whole)
+    let args: Vec<String> = std::env::args_os()
+        .map(|a| a.to_string_lossy().into_owned())
+        .collect();
+    let cli = match Cli::try_parse() {
+        Ok(c) => c,
+        Err(e) => {
+            use clap::error::ErrorKind as K;
+            let text = e.render().to_string();
+            let help = matches!(
+                e.kind(),
+                K::DisplayHelp | K::DisplayVersion | K::DisplayHelpOnMissingArgumentOrSubcommand
+            );
+            let long = args
+                .iter()
+                .any(|a| a.chars().count() > hess::io::text::MAX_QUOTED_CHARS);
+            if help || !long {
+                e.exit(); // clap's own output (coloured): help, version, a usage error
+            }
+            let _ = write!(
+                std::io::stderr(),
+                "{}",
+                hess::io::text::clip_message(&text, &args)
+            );
+            std::process::exit(e.exit_code());
+        }
+    };
+    if let Err(e) = run(cli) {
         // stderr may be gone too: the exit code still tells.
-        let _ = writeln!(std::io::stderr(), "error: {e:#}");
+        let msg = hess::io::text::clip_message(&format!("{e:#}"), &args);
+        let _ = writeln!(std::io::stderr(), "error: {msg}");
         std::process::exit(1);
     }
 }

@@ -360,3 +360,60 @@ fn the_binary_refuses_with_file_and_key() {
         }
     }
 }
+
+/// Issue 22 item 9: `[battery] cell_ah = 0.1` lies in its range (0, 2000] but runs the cells at
+/// a C-rate of thousands, where the §7 aging law overflowed: the capacity loss and the cost were
+/// `inf` (flagged). Refused before running, naming the key, the C-rate and the smallest cell
+/// that passes; that cell runs with finite figures.
+#[test]
+fn a_cell_so_small_that_aging_overflows_is_refused_naming_the_least_size() {
+    let d = Dir::new();
+    let f = d.file(
+        "tiny.toml",
+        "base = \"sedan\"\nname = \"tiny\"\n[battery]\ncell_ah = 0.1\n",
+    );
+    let path = f.to_str().unwrap();
+    let o = hess(&["simulate", "--vehicle", path, "--json"]);
+    let err = String::from_utf8_lossy(&o.stderr).into_owned();
+    assert_eq!(o.status.code(), Some(1), "{err}");
+    assert!(o.stdout.is_empty() && !err.contains("panicked"), "{err}");
+    for needle in [
+        path,
+        "`battery.cell_ah`",
+        "0.1 Ah makes the model non-finite",
+        "the C-rate is",
+        "an infinite capacity loss (exp overflows)",
+        "more than the whole life (aging.eol_loss = 0.2)",
+    ] {
+        assert!(err.contains(needle), "`{needle}` missing from: {err}");
+    }
+    // the smallest size the message names passes, and its run has finite figures
+    let least: f64 = err
+        .split("must be at least ")
+        .nth(1)
+        .and_then(|r| r.split(' ').next())
+        .and_then(|x| x.parse().ok())
+        .unwrap_or_else(|| panic!("no least size in: {err}"));
+    assert!(least > 0.1 && least < 150.0, "{least}");
+    let ok = d.file(
+        "least.toml",
+        &format!("base = \"sedan\"\nname = \"least\"\n[battery]\ncell_ah = {least}\n"),
+    );
+    let o = hess(&["simulate", "--vehicle", ok.to_str().unwrap(), "--json"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    for k in ["capacity_loss_pct", "cost_per_100km"] {
+        let x = v[k].as_f64();
+        assert!(x.is_some_and(f64::is_finite), "{k} = {:?}", v[k]);
+    }
+    // a value just below it is refused
+    let below = d.file(
+        "below.toml",
+        &format!(
+            "base = \"sedan\"\nname = \"below\"\n[battery]\ncell_ah = {}\n",
+            least * 0.99
+        ),
+    );
+    let o = hess(&["presets", "show", below.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(1));
+}

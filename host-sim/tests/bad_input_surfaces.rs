@@ -555,3 +555,36 @@ fn messages_say_what_is_wrong() {
         &["/no/such/dir: No such file or directory"],
     );
 }
+
+/// Issue 22 item 10: an error echoed a 100 KB argument whole (every command, clap's errors too).
+#[test]
+fn errors_quote_a_100_kb_argument_clipped() {
+    let long = "x".repeat(100_000);
+    let l = long.as_str();
+    for args in [
+        &["simulate", "--vehicle", l][..],
+        &["simulate", "--vehicle", "sedan", "--sc", l],
+        &["simulate", "--vehicle", "sedan", "--era", l],
+        &["simulate", "--vehicle", "sedan", "--strategy", l],
+        &["simulate", "--vehicle", "sedan", "--cycle", l],
+        &["presets", "show", l],
+        &["rules", "show", l],
+        &["study", "plan", l],
+        &["dp", "--vehicle", "sedan", "--soc0", l],
+        &["feasibility", "--vehicle", "sedan", "--ems", l],
+        &["weights", "inspect", l],
+    ] {
+        let o = hess_bounded(args);
+        let e = err(&o);
+        assert!(!o.status.success(), "{:?} succeeded", &args[..2]);
+        assert!(!e.contains("panicked"), "{e}");
+        assert!(
+            e.len() < 2_000,
+            "{:?}: {} bytes of error: {}",
+            &args[..args.len() - 1],
+            e.len(),
+            &e[..300]
+        );
+        assert!(e.contains("… (100000 bytes)"), "{:?}: {e}", &args[..2]);
+    }
+}

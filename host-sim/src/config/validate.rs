@@ -30,6 +30,7 @@ impl Preset {
         dp_lists(self, &mut v);
         feasibility_directions(self, &mut v);
         ordered_pairs(self, &mut v);
+        aging_at_the_pack_limit(self, &mut v);
         let mut seen = std::collections::HashSet::new();
         v.problems.retain(|p| seen.insert(p.key.clone()));
         v.problems
@@ -264,6 +265,105 @@ fn feasibility_directions(p: &Preset, v: &mut Validator) {
     }
 }
 
+/// The largest exponent of the §7 Arrhenius factor taken: `exp` overflows past ~709.8, and a
+/// factor of e^700 (10^304) has long left any fitted range.
+const MAX_ARRHENIUS_EXPONENT: f64 = 700.0;
+
+/// MODEL.md §4, §7: the current of the pack at its power limit (V_oc,max/(2R), per cell
+/// V_oc,max/(2·r_cell)) must not age the battery past its end of life in one step. Each key
+/// may lie in its range while together they do not: a 0.1 Ah cell runs at a C-rate of
+/// thousands, where exp(k·C/(z·R·T)) overflows and the capacity loss and cost were `inf`
+/// (or 10^58). Checked with the smallest `battery_capacity_factor` of the eras (the smallest
+/// capacity, the highest C-rate); the message gives the smallest `battery.cell_ah` that passes.
+fn aging_at_the_pack_limit(p: &Preset, v: &mut Validator) {
+    let (cell_ah, key) = field!(p.battery.cell_ah);
+    let (c, a) = (&p.battery_cell, &p.aging);
+    let inputs = [
+        key,
+        field!(p.battery_cell.r_cell_ohm).1,
+        field!(p.battery_cell.ocv_v).1,
+        field!(p.constants.ts_s).1,
+        field!(p.constants.gas_constant).1,
+        field!(p.prices.era).1,
+        "aging",
+    ];
+    if inputs.iter().any(|k| v.has_problem(k))
+        || v.problems.iter().any(|q| q.key.starts_with("aging."))
+    {
+        return; // reported already; the figures below would mean nothing
+    }
+    let voc = c.ocv_v.iter().copied().fold(f64::NAN, f64::max);
+    let i_cell = voc / (2.0 * c.r_cell_ohm);
+    let factor = p
+        .prices
+        .era
+        .iter()
+        .map(|e| e.battery_capacity_factor)
+        .fold(f64::INFINITY, f64::min);
+    let factor = if factor.is_finite() { factor } else { 1.0 };
+    let inv_zrt = 1.0 / (a.z * p.constants.gas_constant * a.temp_k);
+    let exponent =
+        |q_cell: f64| (-a.activation_j_mol + a.c_rate_j_mol * i_cell / (q_cell * factor)) * inv_zrt;
+    // the capacity loss of one step at that current, as plant::aging computes it
+    let step_loss = |q_cell: f64| {
+        let x = exponent(q_cell);
+        if x > MAX_ARRHENIUS_EXPONENT {
+            return f64::INFINITY;
+        }
+        let ah = i_cell * p.constants.ts_s / 3600.0;
+        match a.mode {
+            super::AgingMode::Frozen => {
+                a.coeff * a.q_ref.powf(a.q_ref_exponent) * a.rate_multiplier * ah * x.exp()
+            }
+            super::AgingMode::Exact => {
+                let d0 = a.q_loss0.max(0.0).powf(1.0 / a.z);
+                (d0 + a.d_coeff * x.exp() * ah * a.rate_multiplier).powf(a.z) - a.q_loss0
+            }
+        }
+    };
+    let loss = step_loss(*cell_ah);
+    if loss.is_finite() && loss <= a.eol_loss {
+        return;
+    }
+    // the loss falls as the cell grows: the smallest cell that passes, by bisection
+    let top = 2000.0; // the range's upper end
+    let least = (step_loss(top) <= a.eol_loss).then(|| {
+        let (mut lo, mut hi) = (*cell_ah, top);
+        for _ in 0..100 {
+            let mid = 0.5 * (lo + hi);
+            if step_loss(mid) <= a.eol_loss {
+                hi = mid;
+            } else {
+                lo = mid;
+            }
+        }
+        hi
+    });
+    let c_rate = i_cell / (cell_ah * factor);
+    let shown = if loss.is_finite() {
+        format!("{} of capacity", Num(loss))
+    } else {
+        "an infinite capacity loss (exp overflows)".to_string()
+    };
+    v.fail(
+        key,
+        format!(
+            "{} Ah makes the model non-finite: at the pack limit (OCV {} V, r_cell_ohm {} Ω: {:.0} A per cell) the C-rate is {:.0}, and one {} s step of MODEL.md §7 aging there is {shown}, more than the whole life (aging.eol_loss = {}); {}",
+            Num(*cell_ah),
+            Num(voc),
+            Num(c.r_cell_ohm),
+            i_cell,
+            c_rate,
+            Num(p.constants.ts_s),
+            Num(a.eol_loss),
+            match least {
+                Some(q) => format!("with these cells and aging keys `{key}` must be at least {} Ah", Num((q * 1e3).ceil() / 1e3)),
+                None => "no cell size up to 2000 Ah is enough: check battery_cell.r_cell_ohm and the aging keys (c_rate_j_mol, temp_k)".to_string(),
+            }
+        ),
+    );
+}
+
 /// (min, max) pairs: min first; a map's price range must also have a width (MODEL.md §3, §12).
 fn ordered_pairs(p: &Preset, v: &mut Validator) {
     for ((pair, key), strict) in [
@@ -406,6 +506,33 @@ mod tests {
             keys(&p),
             ["vehicle.cargo_m3", "feasibility.breakeven_sc_cny_kwh"]
         );
+    }
+
+    #[test]
+    fn aging_must_stay_finite_at_the_pack_limit() {
+        let mut p = sedan();
+        p.battery.cell_ah = 0.1;
+        assert_eq!(keys(&p), ["battery.cell_ah"]);
+        // each key in its range, together beyond the law: a hot cell with a steep C-rate term
+        let mut p = sedan();
+        p.aging.c_rate_j_mol = 1e5;
+        assert_eq!(keys(&p), ["battery.cell_ah"]);
+        let msg = format!("{:?}", p.problems()[0].problem);
+        assert!(msg.contains("must be at least 6"), "{msg}");
+        let mut p = sedan();
+        p.battery_cell.r_cell_ohm = 1e-6;
+        assert_eq!(keys(&p), ["battery.cell_ah"]);
+        let msg = format!("{:?}", p.problems()[0].problem);
+        assert!(
+            msg.contains("no cell size up to 2000 Ah is enough"),
+            "{msg}"
+        );
+        // no aging at all (rate multiplier 0) passes unless exp overflows (0·inf is NaN)
+        let mut p = sedan();
+        p.aging.rate_multiplier = 0.0;
+        assert!(keys(&p).is_empty());
+        p.battery.cell_ah = 0.01;
+        assert_eq!(keys(&p), ["battery.cell_ah"]);
     }
 
     #[test]

@@ -29,9 +29,58 @@ pub fn clip(s: &str, max_chars: usize) -> String {
     }
 }
 
+/// Longest line of an error message, in characters: a multi-problem message has short lines,
+/// a longer one quotes input (a 100 KB argument, a file's 100 KB line).
+pub const MAX_MESSAGE_LINE_CHARS: usize = 1000;
+
+/// An error message as printed: every occurrence of an input longer than [`MAX_QUOTED_CHARS`]
+/// (the command-line arguments) clipped to it, then every line escaped and clipped to
+/// [`MAX_MESSAGE_LINE_CHARS`]. Whatever the message quotes, it stays a few KB at most.
+pub fn clip_message(msg: &str, inputs: &[String]) -> String {
+    let mut long: Vec<&String> = inputs
+        .iter()
+        .filter(|a| a.chars().count() > MAX_QUOTED_CHARS)
+        .collect();
+    // the longest first: an argument that contains a shorter one is replaced whole
+    long.sort_by_key(|a| std::cmp::Reverse(a.len()));
+    let mut m = msg.to_string();
+    for a in long {
+        if m.contains(a.as_str()) {
+            m = m.replace(a.as_str(), &clip(a, MAX_QUOTED_CHARS));
+        }
+    }
+    let lines: Vec<String> = m
+        .split('\n')
+        .map(|l| clip(l, MAX_MESSAGE_LINE_CHARS))
+        .collect();
+    lines.join("\n")
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn messages_quote_long_inputs_clipped() {
+        let arg = "y".repeat(100_000);
+        let msg = format!("error: --sc {arg}: not NsXpY\ncause: `{arg}`\nshort line");
+        let out = clip_message(&msg, &["sedan".into(), arg.clone()]);
+        assert!(out.len() < 400, "{}", out.len());
+        assert_eq!(out.lines().count(), 3);
+        assert!(out.contains(&format!(
+            "--sc {}… (100000 bytes): not NsXpY",
+            "y".repeat(80)
+        )));
+        assert!(out.ends_with("\nshort line"));
+        // a long line that is no argument (a file's content) is cut at the line limit
+        let line = "z".repeat(5000);
+        let out = clip_message(&line, &[]);
+        assert_eq!(
+            out,
+            format!("{}… (5000 bytes)", "z".repeat(MAX_MESSAGE_LINE_CHARS))
+        );
+        assert_eq!(clip_message("a\tb \u{1b}[2J", &[]), "a\\tb \\u{1b}[2J");
+    }
 
     #[test]
     fn controls_are_escaped_and_long_text_is_clipped() {
