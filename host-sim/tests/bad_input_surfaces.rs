@@ -588,3 +588,67 @@ fn errors_quote_a_100_kb_argument_clipped() {
         assert!(e.contains("… (100000 bytes)"), "{:?}: {e}", &args[..2]);
     }
 }
+
+// ---- item 5: results edited in place ----
+
+/// `path`'s JSON with the first number of its `result` scaled by 1.5 (still a valid file).
+fn edit_result(path: &Path) {
+    let mut v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap();
+    let r = v["result"].as_object_mut().expect("a result object");
+    let (_, x) = r
+        .iter_mut()
+        .find(|(_, x)| x.as_f64().is_some_and(|f| f != 0.0) && !x.is_u64())
+        .expect("a float in the result");
+    *x = serde_json::json!(x.as_f64().unwrap() * 1.5);
+    std::fs::write(path, serde_json::to_string_pretty(&v).unwrap()).unwrap();
+}
+
+#[test]
+fn an_edited_candidate_file_is_recomputed_and_an_edited_unit_refused() {
+    let tmp = tempfile::tempdir().unwrap();
+    let trip = write_trip(tmp.path(), 60);
+    let out = tmp.path().join("out");
+    let args = [
+        "size",
+        "--vehicle",
+        "sedan",
+        "--quiet",
+        "--json",
+        "--cycle",
+        s(&trip),
+        "--out",
+        s(&out),
+    ];
+    let first = hess_bounded(&args);
+    assert!(first.status.success(), "{}", err(&first));
+    let cands = out.join("sedan_trip_2026/candidates");
+    let file = cands.join("79s1p.json");
+    let before = std::fs::read(&file).unwrap();
+    edit_result(&file);
+    let again = hess_bounded(&args);
+    assert!(again.status.success(), "{}", err(&again));
+    let e = err(&again);
+    assert!(
+        e.contains("79s1p.json") && e.contains("does not match its digest"),
+        "{e}"
+    );
+    let v = |o: &Output| -> serde_json::Value { serde_json::from_slice(&o.stdout).unwrap() };
+    assert_eq!(v(&again)[0]["computed_now"], 1, "{}", v(&again));
+    assert_eq!(v(&first)[0]["selected"], v(&again)[0]["selected"]);
+    assert_eq!(
+        std::fs::read(&file).unwrap(),
+        before,
+        "rewritten as computed"
+    );
+    // a unit of a study edited in place: the merge names it
+    let study = small_study(tmp.path(), "case");
+    let sout = tmp.path().join("sout");
+    let o = hess_bounded(&["study", "run", s(&study), "--out", s(&sout), "--quiet"]);
+    assert!(o.status.success(), "{}", err(&o));
+    edit_result(&sout.join("case/candidates/109s1p.json"));
+    refused(
+        &hess_bounded(&["study", "merge", s(&sout)]),
+        &["109s1p.json", "does not match its digest"],
+    );
+}

@@ -208,6 +208,24 @@ struct CandidateFileOut<'a> {
     #[serde(skip_serializing_if = "Option::is_none")]
     unit: Option<String>,
     result: &'a CandidateResult,
+    /// SHA-256 (first 16 bytes, hex) of this file's compact JSON without the digest: a file
+    /// edited in place no longer matches and is recomputed (reuse) or refused (merge).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    digest: Option<String>,
+}
+
+impl CandidateFileOut<'_> {
+    /// The digest of this content (its `digest` left out).
+    fn content_digest(&self) -> Result<String, String> {
+        let bare = CandidateFileOut {
+            unit: self.unit.clone(),
+            candidate: self.candidate.clone(),
+            digest: None,
+            ..*self
+        };
+        let json = serde_json::to_string(&bare).map_err(|e| e.to_string())?;
+        Ok(hex(&Sha256::digest(json.as_bytes())[..16]))
+    }
 }
 
 /// One candidate file as read: every field optional so a file of an older layout is told apart
@@ -217,15 +235,52 @@ pub struct CandidateFile {
     pub scenario: Option<String>,
     pub candidate: Option<String>,
     pub fingerprint: Option<String>,
+    pub model_version: Option<u32>,
     pub study: Option<String>,
     pub unit: Option<String>,
     pub result: Option<CandidateResult>,
+    pub digest: Option<String>,
 }
 
 impl CandidateFile {
-    /// Parse the text of a candidate file (`Err`: why it is not one).
+    /// Parse the text of a candidate file and check its digest (`Err`: why it is not one, or
+    /// not the file that was written: edited by hand, or of a hess before digests).
     pub fn parse(text: &str) -> Result<CandidateFile, String> {
-        serde_json::from_str(text).map_err(|e| format!("not a candidate file ({e})"))
+        let f: CandidateFile =
+            serde_json::from_str(text).map_err(|e| format!("not a candidate file ({e})"))?;
+        f.check_digest()?;
+        Ok(f)
+    }
+
+    fn check_digest(&self) -> Result<(), String> {
+        let Some(digest) = &self.digest else {
+            return Err("has no digest of its content (written by an older hess)".into());
+        };
+        let (Some(scenario), Some(candidate), Some(fingerprint), Some(model_version), Some(result)) = (
+            &self.scenario,
+            &self.candidate,
+            &self.fingerprint,
+            self.model_version,
+            &self.result,
+        ) else {
+            return Err("lacks a field of a candidate file".into());
+        };
+        let out = CandidateFileOut {
+            scenario,
+            candidate: candidate.clone(),
+            fingerprint,
+            model_version,
+            study: self.study.as_deref(),
+            unit: self.unit.clone(),
+            result,
+            digest: None,
+        };
+        if out.content_digest()? != *digest {
+            return Err(format!(
+                "its content does not match its digest {digest} (edited since it was written)"
+            ));
+        }
+        Ok(())
     }
 }
 
@@ -521,6 +576,11 @@ impl Store {
             study: self.study.as_deref(),
             unit: self.study.as_ref().map(|_| self.unit_id(sc)),
             result,
+            digest: None,
+        };
+        let file = CandidateFileOut {
+            digest: Some(file.content_digest().map_err(anyhow::Error::msg)?),
+            ..file
         };
         let path = self.candidate_path(sc);
         write_renamed(&path, serde_json::to_string_pretty(&file)?.as_bytes())?;
