@@ -147,6 +147,12 @@ impl GeneralConfig {
     pub fn merged(&self, patch: &serde_json::Value) -> Result<Self> {
         let mut v = serde_json::to_value(self)?;
         crate::train::merge_json(&mut v, patch);
+        crate::settings::check(
+            patch,
+            &v,
+            &crate::settings::general(),
+            crate::settings::FIXED_GENERAL,
+        )?;
         let c: Self = serde_json::from_value(v).context("--set")?;
         c.check()?;
         Ok(c)

@@ -17,6 +17,7 @@ pub mod replay;
 pub mod rng;
 pub mod scaling;
 pub mod serde_nan;
+pub mod settings;
 pub mod shaping;
 pub mod td3;
 pub mod train;

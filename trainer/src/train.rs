@@ -277,6 +277,12 @@ impl TrainConfig {
     pub fn merged(&self, patch: &serde_json::Value) -> Result<Self> {
         let mut v = serde_json::to_value(self)?;
         merge_json(&mut v, patch);
+        crate::settings::check(
+            patch,
+            &v,
+            &crate::settings::specialist(),
+            crate::settings::FIXED_SPECIALIST,
+        )?;
         let c: Self = serde_json::from_value(v).context("--set")?;
         c.check()?;
         Ok(c)
