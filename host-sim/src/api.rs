@@ -14,6 +14,7 @@ use crate::dp::DpReport;
 use crate::ems::compare::Comparison;
 use crate::ems::StrategySpec;
 use crate::feasibility::{self as feas, FeasibilityReport, Target};
+use crate::io::policies::PolicySet;
 use crate::sim::scenario::ScenarioInputs;
 use crate::sim::simulate::RunResult;
 use crate::sim::strategy::sil;
@@ -192,11 +193,24 @@ pub fn feasibility(
     feas::analyse(&[target], opts)
 }
 
-/// `--ems` of `hess feasibility` (None: the shipped policies under `policies`).
-pub fn ems_choice(ems: Option<&str>, policies: &Path) -> Result<feas::EmsChoice> {
+/// `--ems` of `hess feasibility` (None: the shipped policies, from the `policies` directory if
+/// given, else the copy embedded in the build).
+pub fn ems_choice(ems: Option<&str>, policies: Option<&Path>) -> Result<feas::EmsChoice> {
     match ems {
         Some(s) => feas::EmsChoice::parse(s).map_err(bad_input),
-        None => Ok(feas::EmsChoice::Shipped(policies.to_path_buf())),
+        None => {
+            let set = PolicySet::new(policies);
+            set.check().map_err(bad_input)?;
+            // the layout of `policies/`; a directory of blobs (the old `policies/drl-bc`) would
+            // otherwise fall back to the DP without a word
+            if let Some(d) = policies.filter(|d| !d.join("drl-bc").is_dir()) {
+                return Err(bad_input(anyhow!(
+                    "--policies {}: no drl-bc/ folder (give a directory laid out like policies/: DIR/drl-bc/<vehicle>-<cycle>-<NsXpY>.bin)",
+                    d.display()
+                )));
+            }
+            Ok(feas::EmsChoice::Shipped(set))
+        }
     }
 }
 

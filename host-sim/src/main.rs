@@ -6,6 +6,7 @@ use hess::config::{self, Preset};
 use hess::cycle::mine::{MineKind, MineParams};
 use hess::cycle::Cycle;
 use hess::io::atomic::{csv_string, write_atomic};
+use hess::io::policies::PolicySet;
 use hess::io::weights as weights_cli;
 use hess::report::text;
 use hess::sim::scenario::{ScenarioInputs, ScenarioSpec};
@@ -86,9 +87,10 @@ enum Cmd {
     /// The shipped policies (BC, TD3, DRL-BC) through SIL on the paper's scenarios and, frozen, on
     /// unseen cycles: gap to the DP of each cycle, final SoC_sc, both actor paths (MODEL.md §11).
     Policies {
-        /// The policies directory (`<DIR>/<method>/<vehicle>-<cycle>-<NsXpY>.bin`).
-        #[arg(long, default_value = hess::report::DEFAULT_POLICIES_DIR)]
-        dir: PathBuf,
+        /// A policies directory laid out like `policies/`
+        /// (`<DIR>/<method>/<vehicle>-<cycle>-<NsXpY>.bin`; default: the policies built into hess).
+        #[arg(long)]
+        dir: Option<PathBuf>,
         /// Only the training cycles (skip the unseen ones).
         #[arg(long)]
         training_only: bool,
@@ -123,10 +125,11 @@ enum Cmd {
         /// Discard the sweep's finished candidates under OUT/size and start over.
         #[arg(long)]
         fresh: bool,
-        /// The shipped policies (`<DIR>/<method>/<vehicle>-<cycle>-<NsXpY>.bin`) for the BC, TD3
-        /// and DRL-BC rows of tab_comp.
-        #[arg(long, default_value = hess::report::DEFAULT_POLICIES_DIR)]
-        policies: PathBuf,
+        /// A policies directory laid out like `policies/`
+        /// (`<DIR>/<method>/<vehicle>-<cycle>-<NsXpY>.bin`) for the BC, TD3 and DRL-BC rows of
+        /// tab_comp, the general policies and the feasibility EMS (default: the built-in ones).
+        #[arg(long)]
+        policies: Option<PathBuf>,
     },
 }
 
@@ -219,6 +222,7 @@ struct SocArg {
 enum WeightsCmd {
     /// Validate a blob; print its header, provenance and integer-vs-f32 error.
     Inspect {
+        /// A blob file, or a built-in policy (`builtin:drl-bc/sedan-cltc_p-109s1p`).
         file: PathBuf,
         #[command(flatten)]
         json: JsonArg,
@@ -396,9 +400,10 @@ struct SizeArgs {
     target: SizeTarget,
     #[command(flatten)]
     cycle: CycleArg,
-    /// Results directory (one file per finished candidate; a rerun resumes).
-    #[arg(long, default_value = "results/size")]
-    out: PathBuf,
+    /// Results directory (one file per finished candidate; a rerun resumes) [default:
+    /// results/size under the working directory, said on stderr].
+    #[arg(long)]
+    out: Option<PathBuf>,
     /// Selection rule. min-loss: smallest battery capacity loss (mean over the initial SoC);
     /// min-cost: smallest operation cost (mean); fewest-cells-within=PCT: the fewest cells whose
     /// capacity-loss reduction is at least (100 − PCT) % of the best candidate's.
@@ -453,15 +458,17 @@ struct FeasibilityArgs {
     /// DRL-BC policy of each scenario under --policies where it exists, the DP otherwise).
     #[arg(long, conflicts_with = "policies")]
     ems: Option<String>,
-    /// Directory of the shipped DRL-BC policies, `<vehicle>-<cycle>-<NsXpY>.bin`.
-    #[arg(long, default_value = hess::feasibility::SHIPPED_POLICIES)]
-    policies: PathBuf,
+    /// A policies directory laid out like `policies/`, whose
+    /// `drl-bc/<vehicle>-<cycle>-<NsXpY>.bin` replace the policies built into hess.
+    #[arg(long)]
+    policies: Option<PathBuf>,
     /// SC sizes: the paper's Table 4, or the sweep's selection.
     #[arg(long, value_enum, default_value = "paper")]
     sizes: SizesArg,
-    /// The sizing sweep's store for --sizes selected.
-    #[arg(long, default_value = "results/size")]
-    size_dir: PathBuf,
+    /// The sizing sweep's store for --sizes selected [default: results/size under the working
+    /// directory, said on stderr].
+    #[arg(long)]
+    size_dir: Option<PathBuf>,
     /// Write the tables (Markdown, CSV, JSON) and the figures (Figs. 12–14, break-even maps) here.
     #[arg(long)]
     out: Option<PathBuf>,
@@ -625,7 +632,15 @@ fn write_trace(out: Option<&Path>, r: &hess::sim::simulate::RunResult) -> Result
 fn weights(cmd: WeightsCmd) -> Result<()> {
     match cmd {
         WeightsCmd::Inspect { file, json } => {
-            emit_either(&json, &weights_cli::inspect(&file)?, weights_cli::render)
+            let blob = match file.to_str() {
+                Some(name) => hess::io::policies::PolicyRef::parse(name)?,
+                None => hess::io::policies::PolicyRef::File(file),
+            };
+            emit_either(
+                &json,
+                &weights_cli::inspect_ref(&blob)?,
+                weights_cli::render,
+            )
         }
         WeightsCmd::ToJson { file } => emit(&format!("{}\n", weights_cli::blob_to_json(&file)?)),
         WeightsCmd::FromJson { json, out } => {
@@ -696,16 +711,11 @@ fn compare(a: CompareArgs) -> Result<()> {
     emit_either(&a.json, &c, text::compare_text)
 }
 
-fn policies(dir: &Path, unseen: bool, json: &JsonArg) -> Result<()> {
-    if !dir.is_dir() {
-        bail!("policies directory {} does not exist", dir.display());
-    }
-    let rows = hess::report::policies::rows(dir, true, unseen)?;
+fn policies(set: &PolicySet, unseen: bool, json: &JsonArg) -> Result<()> {
+    set.check()?;
+    let rows = hess::report::policies::rows(set, true, unseen)?;
     if rows.is_empty() {
-        bail!(
-            "no shipped policy under {} (expected <method>/<vehicle>-<cycle>-<NsXpY>.bin)",
-            dir.display()
-        );
+        bail!("no shipped policy in {set} (expected <method>/<vehicle>-<cycle>-<NsXpY>.bin)");
     }
     #[derive(serde::Serialize)]
     struct Out<'a> {
@@ -716,17 +726,12 @@ fn policies(dir: &Path, unseen: bool, json: &JsonArg) -> Result<()> {
     })
 }
 
-fn general_policies(dir: &Path, json: &JsonArg) -> Result<()> {
+fn general_policies(set: &PolicySet, json: &JsonArg) -> Result<()> {
     use hess::ems::general;
-    if !dir.is_dir() {
-        bail!("policies directory {} does not exist", dir.display());
-    }
-    let rows = general::rows(dir, &general::GeneralOptions::default())?;
+    set.check()?;
+    let rows = general::rows(set, &general::GeneralOptions::default())?;
     if rows.is_empty() {
-        bail!(
-            "no general policy under {} (expected general/<vehicle>[-<era>].bin with its .json)",
-            dir.join(general::GENERAL_DIR).display()
-        );
+        bail!("no general policy in {set} (expected general/<vehicle>[-<era>].bin with its .json)");
     }
     #[derive(serde::Serialize)]
     struct Out<'a> {
@@ -755,9 +760,23 @@ fn rules(cmd: RulesCmd) -> Result<()> {
     }
 }
 
+/// Where the sizing sweep stores its results without `--out` / `--size-dir`: `results/size`
+/// under the working directory. A default that writes files says so (stderr, full path).
+fn default_size_dir() -> PathBuf {
+    let d = PathBuf::from("results/size");
+    let shown = std::path::absolute(&d).unwrap_or_else(|_| d.clone());
+    let _ = writeln!(
+        std::io::stderr(),
+        "hess: storing the sizing sweep's results under {} (no --out / --size-dir given)",
+        shown.display()
+    );
+    d
+}
+
 fn size(a: SizeArgs) -> Result<()> {
+    let out_dir = a.out.unwrap_or_else(default_size_dir);
     let opts = hess::sizing::sweep::SizeOptions {
-        out_dir: a.out,
+        out_dir,
         rule: a.rule.parse()?,
         era: a.era.era,
         fresh: a.fresh,
@@ -787,7 +806,15 @@ fn size(a: SizeArgs) -> Result<()> {
         }
         (false, None) => bail!("give --vehicle V or --paper"),
     };
-    emit_either(&a.json, &r, |r| text::size_text(r))
+    emit_either(&a.json, &r, |r| {
+        let mut t = text::size_text(r);
+        for s in r {
+            let d = Path::new(&s.dir);
+            let shown = std::path::absolute(d).unwrap_or_else(|_| d.to_path_buf());
+            t.push_str(&format!("wrote {}\n", shown.display()));
+        }
+        t
+    })
 }
 
 #[derive(clap::Args)]
@@ -815,9 +842,10 @@ struct SensitivityArgs {
     /// each scenario under --policies where it exists, the DP otherwise).
     #[arg(long, conflicts_with = "policies")]
     ems: Option<String>,
-    /// Directory of the shipped DRL-BC policies, `<vehicle>-<cycle>-<NsXpY>.bin`.
-    #[arg(long, default_value = hess::feasibility::SHIPPED_POLICIES)]
-    policies: PathBuf,
+    /// A policies directory laid out like `policies/`, whose
+    /// `drl-bc/<vehicle>-<cycle>-<NsXpY>.bin` replace the policies built into hess.
+    #[arg(long)]
+    policies: Option<PathBuf>,
     /// Write the table (Markdown, CSV, JSON) and the figure here.
     #[arg(long)]
     out: Option<PathBuf>,
@@ -827,14 +855,11 @@ struct SensitivityArgs {
 
 fn sensitivity(a: SensitivityArgs) -> Result<()> {
     use hess::feasibility::sensitivity::{self as sens, Param};
-    use hess::feasibility::{EmsChoice, Sizes, Target};
+    use hess::feasibility::{Sizes, Target};
     use std::io::IsTerminal;
     let param: Param = a.param.parse()?;
     let values = a.values.as_deref().map(sens::parse_values).transpose()?;
-    let ems = match &a.ems {
-        Some(s) => EmsChoice::parse(s)?,
-        None => EmsChoice::Shipped(a.policies.clone()),
-    };
+    let ems = hess::api::ems_choice(a.ems.as_deref(), a.policies.as_deref())?;
     let targets = match (a.target.paper, &a.target.vehicle) {
         (true, _) => {
             if a.cycle.cycle.is_some() || a.sc.is_some() {
@@ -884,11 +909,11 @@ fn feasibility(a: FeasibilityArgs) -> Result<()> {
     let sizes = match a.sizes {
         SizesArg::Paper => Sizes::Paper,
         SizesArg::Selected => Sizes::Selected {
-            store: a.size_dir.clone(),
+            store: a.size_dir.clone().unwrap_or_else(default_size_dir),
             progress: !a.json.json,
         },
     };
-    let ems = hess::api::ems_choice(a.ems.as_deref(), &a.policies)?;
+    let ems = hess::api::ems_choice(a.ems.as_deref(), a.policies.as_deref())?;
     let opts = feas::Options {
         era: Some(a.era.clone()),
         ems,
@@ -1190,10 +1215,11 @@ fn run(cli: Cli) -> Result<()> {
             general,
             json,
         } => {
+            let set = PolicySet::new(dir.as_deref());
             if general {
-                general_policies(&dir, &json)
+                general_policies(&set, &json)
             } else {
-                policies(&dir, !training_only, &json)
+                policies(&set, !training_only, &json)
             }
         }
         Cmd::Reproduce {
@@ -1203,7 +1229,9 @@ fn run(cli: Cli) -> Result<()> {
             fresh,
             policies,
         } => {
-            let r = hess::report::reproduce_with(&out, !skip_sizing, fresh, &policies)
+            let set = PolicySet::new(policies.as_deref());
+            set.check()?;
+            let r = hess::report::reproduce_with(&out, !skip_sizing, fresh, &set)
                 .with_context(|| format!("reproduce into {}", out.display()))?;
             let mut listed: String = r
                 .files

@@ -181,9 +181,15 @@ fn ems_policy_shipped_and_dp() {
     let r = &v["rows"][0];
     assert!(r["ems"].as_str().unwrap().starts_with("policy="), "{r}");
     assert_ne!(r["ems_cost_per_100km"], r["dp_cost_per_100km"]);
-    // a shipped policy under --policies is found by vehicle, cycle and size
+    // a shipped policy under --policies (laid out like policies/) is found by vehicle, cycle
+    // and size, and the row names it with its fingerprint
     let dir = tempfile::tempdir().unwrap();
-    std::fs::copy(&blob, dir.path().join("bus-china_city_bus-166s1p.bin")).unwrap();
+    std::fs::create_dir(dir.path().join("drl-bc")).unwrap();
+    std::fs::copy(
+        &blob,
+        dir.path().join("drl-bc/bus-china_city_bus-166s1p.bin"),
+    )
+    .unwrap();
     let run = |policies: &Path| {
         let out = ok_stdout(&[
             "feasibility",
@@ -205,6 +211,7 @@ fn ems_policy_shipped_and_dp() {
     assert_eq!(ems, "drl-bc");
     assert!(note.contains("bus-china_city_bus-166s1p.bin"), "{note}");
     let empty = tempfile::tempdir().unwrap();
+    std::fs::create_dir(empty.path().join("drl-bc")).unwrap();
     let (ems, note) = run(empty.path());
     assert_eq!(ems, "dp");
     assert!(note.contains("no shipped policy"), "{note}");
@@ -260,7 +267,12 @@ fn bad_input_is_a_named_error() {
         &["--sc and --sizes selected"],
     );
     // a shipped policy that does not load is an error, not a silent fall-back to the DP
-    std::fs::write(dir.path().join("bus-china_city_bus-166s1p.bin"), b"broken").unwrap();
+    std::fs::create_dir(dir.path().join("drl-bc")).unwrap();
+    std::fs::write(
+        dir.path().join("drl-bc/bus-china_city_bus-166s1p.bin"),
+        b"broken",
+    )
+    .unwrap();
     assert_clean_error(
         &[
             f,

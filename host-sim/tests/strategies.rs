@@ -193,7 +193,11 @@ fn every_strategy_keeps_the_soc_window_on_every_builtin_cycle() {
 fn tab_comp_and_figures_9_to_11() {
     use hess::report::tables;
     let dir = tempfile::tempdir().unwrap();
-    let runs = tables::strategy_runs(dir.path(), &dir.path().join("no-policies")).unwrap();
+    let runs = tables::strategy_runs(
+        dir.path(),
+        &hess::io::policies::PolicySet::Dir(dir.path().join("no-policies")),
+    )
+    .unwrap();
     // the rules: one file per vehicle, extracted on its first scenario's cycle
     for f in [
         "rules_sedan_cltc_p.toml",

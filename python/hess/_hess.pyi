@@ -7,7 +7,7 @@ import numpy.typing as npt
 __version__: str
 DEFAULT_RULE: str
 DEFAULT_STRATEGIES: str
-SHIPPED_POLICIES: str
+BUILTIN_POLICIES: List[str]
 
 Trace = Dict[str, npt.NDArray[Any]]
 Progress = Optional[Callable[[int, int], Any]]
@@ -117,7 +117,7 @@ def feasibility(
     sc: Optional[str] = None,
     era: str = "all",
     ems: Optional[str] = None,
-    policies: str = ...,
+    policies: Optional[str] = None,
     sizes: str = "paper",
     size_dir: str = "results/size",
     progress: Progress = None,

@@ -662,7 +662,7 @@ fn size<'py>(
 
 /// `hess feasibility --vehicle`: the report.
 #[pyfunction]
-#[pyo3(signature = (vehicle, cycle=None, sc=None, era="all", ems=None, policies=hess::feasibility::SHIPPED_POLICIES.into(), sizes="paper", size_dir="results/size".into(), progress=None))]
+#[pyo3(signature = (vehicle, cycle=None, sc=None, era="all", ems=None, policies=None, sizes="paper", size_dir="results/size".into(), progress=None))]
 #[allow(clippy::too_many_arguments)]
 fn feasibility<'py>(
     py: Python<'py>,
@@ -671,7 +671,7 @@ fn feasibility<'py>(
     sc: Option<&str>,
     era: &str,
     ems: Option<&str>,
-    policies: PathBuf,
+    policies: Option<PathBuf>,
     sizes: &str,
     size_dir: PathBuf,
     progress: Option<PyObject>,
@@ -691,7 +691,7 @@ fn feasibility<'py>(
     };
     let opts = Options {
         era: Some(era.to_string()),
-        ems: api::ems_choice(ems, &policies).map_err(py_err)?,
+        ems: api::ems_choice(ems, policies.as_deref()).map_err(py_err)?,
         breakeven: true,
     };
     let inputs = inputs(vehicle, cycle, sc, None)?;
@@ -787,7 +787,7 @@ fn _hess(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("__version__", version())?;
     m.add("DEFAULT_RULE", hess::sizing::sweep::DEFAULT_RULE)?;
     m.add("DEFAULT_STRATEGIES", hess::ems::compare::DEFAULT_STRATEGIES)?;
-    m.add("SHIPPED_POLICIES", hess::feasibility::SHIPPED_POLICIES)?;
+    m.add("BUILTIN_POLICIES", hess::io::policies::builtin_names())?;
     m.add_class::<Vehicle>()?;
     m.add_class::<Cycle>()?;
     m.add_function(wrap_pyfunction!(simulate, m)?)?;

@@ -22,6 +22,8 @@ pub const DEFAULT_STRATEGIES: &str = "battery-only,mpc,dp";
 #[derive(Debug, Clone, Serialize)]
 pub struct CompareRow {
     pub strategy: String,
+    /// A `policy=` row's blob fingerprint (its CRC-32, as `hess weights inspect` prints it).
+    pub policy_fingerprint: Option<String>,
     pub cost_per_100km: f64,
     pub cost_traction_per_100km: f64,
     pub cost_loss_per_100km: f64,
@@ -95,6 +97,7 @@ pub fn corrected_per_100km(s: &RunSummary) -> f64 {
 fn row(label: String, s: &RunSummary, run_time_s: f64) -> CompareRow {
     CompareRow {
         strategy: label,
+        policy_fingerprint: None,
         cost_per_100km: s.cost_per_100km,
         cost_traction_per_100km: s.cost_traction_per_100km,
         cost_loss_per_100km: s.cost_loss_per_100km,
@@ -158,6 +161,9 @@ pub fn compare(
             .with_context(|| format!("strategy `{spec}`"))?;
         let r = scen.run(strategy.as_mut(), soc_sc0, record_trace);
         let mut row = row(spec.to_string(), &r.summary, t0.elapsed().as_secs_f64());
+        if let StrategySpec::Policy { blob, .. } = spec {
+            row.policy_fingerprint = Some(blob.fingerprint()?);
+        }
         let stats = strategy.stats();
         if let Some(l) = stats.limiter {
             row.controller_fault_steps = Some(l.fault_steps);

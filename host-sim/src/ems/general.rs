@@ -11,16 +11,16 @@ use crate::config::Preset;
 use crate::cycle::split::{Role, Split};
 use crate::cycle::Cycle;
 use crate::dp::{self, DpSetup, KernelMode};
-use crate::io::weights::read_blob;
+use crate::io::policies::{PolicyRef, PolicySet};
 use crate::sim::env::{Env, Sensing};
 use crate::sim::scenario::ScenarioInputs;
 use anyhow::{bail, Context, Result};
 use controller::QuantActor;
 use serde::Serialize;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 /// The folder of the general policies under a policies directory.
-pub const GENERAL_DIR: &str = "general";
+pub const GENERAL_DIR: &str = crate::io::policies::GENERAL;
 
 /// The sensing variants of the robustness runs (label, sensing).
 pub fn sensing_variants() -> [(&'static str, Sensing); 5] {
@@ -64,7 +64,10 @@ pub fn sensing_variants() -> [(&'static str, Sensing); 5] {
 pub struct GeneralRow {
     /// `<vehicle>` or `<vehicle>-<era>`.
     pub policy: String,
+    /// `builtin:general/<stem>` or the file's path.
     pub policy_blob: String,
+    /// The blob's CRC-32 (as `hess weights inspect` prints it).
+    pub policy_fingerprint: String,
     pub vehicle: String,
     pub era: Option<String>,
     pub sc: String,
@@ -112,19 +115,9 @@ impl Default for GeneralOptions {
     }
 }
 
-/// The general policies under `dir/general/` (each `.bin` with its `.json`), sorted.
-pub fn blobs(dir: &Path) -> Result<Vec<PathBuf>> {
-    let d = dir.join(GENERAL_DIR);
-    if !d.is_dir() {
-        return Ok(Vec::new());
-    }
-    let mut v: Vec<PathBuf> = std::fs::read_dir(&d)
-        .with_context(|| format!("reading {}", d.display()))?
-        .filter_map(|e| e.ok().map(|e| e.path()))
-        .filter(|p| p.extension().is_some_and(|e| e == "bin"))
-        .collect();
-    v.sort();
-    Ok(v)
+/// The general policies of `set` (`general/*.bin`, each with its `.json`), sorted.
+pub fn blobs(set: &PolicySet) -> Result<Vec<PolicyRef>> {
+    set.list(GENERAL_DIR)
 }
 
 /// What a general policy's JSON says of it (the trainer's summary; only what is needed here).
@@ -147,10 +140,10 @@ struct SynthDrive {
     duration_s: u32,
 }
 
-fn meta(blob: &Path) -> Result<Meta> {
-    let path = blob.with_extension("json");
-    let text = crate::io::read_capped_text(&path, 16 << 20, "policy summary")
-        .with_context(|| format!("{}: the policy's summary", path.display()))?;
+fn meta(blob: &PolicyRef) -> Result<Meta> {
+    let text = blob.summary_json()?;
+    // errors name the summary (`….json` beside the blob)
+    let path = std::path::PathBuf::from(blob.to_string()).with_extension("json");
     let v: serde_json::Value =
         serde_json::from_str(&text).with_context(|| format!("{}: not JSON", path.display()))?;
     let c = &v["config"];
@@ -193,35 +186,36 @@ fn synth_drives(v: &serde_json::Value, path: &Path) -> Result<Vec<SynthDrive>> {
     Ok(out)
 }
 
-/// Every general policy under `dir` on every drive of its class.
-pub fn rows(dir: &Path, opts: &GeneralOptions) -> Result<Vec<GeneralRow>> {
+/// Every general policy of `set` on every drive of its class.
+pub fn rows(set: &PolicySet, opts: &GeneralOptions) -> Result<Vec<GeneralRow>> {
     let split = Split::builtin()?;
     let mut out = Vec::new();
-    for blob in blobs(dir)? {
+    for blob in blobs(set)? {
         out.extend(policy_rows(&blob, &split, opts)?);
     }
     Ok(out)
 }
 
 /// One policy's rows.
-pub fn policy_rows(blob: &Path, split: &Split, opts: &GeneralOptions) -> Result<Vec<GeneralRow>> {
+pub fn policy_rows(
+    blob: &PolicyRef,
+    split: &Split,
+    opts: &GeneralOptions,
+) -> Result<Vec<GeneralRow>> {
     let m = meta(blob)?;
-    let policy = read_blob(blob)?;
+    let policy = blob.read()?;
+    let fingerprint = blob.fingerprint()?;
     let Some(class) = split.class_of(&m.vehicle) else {
         bail!(
-            "{}: vehicle `{}` has no class in cycles/split.toml",
-            blob.display(),
+            "{blob}: vehicle `{}` has no class in cycles/split.toml",
             m.vehicle
         );
     };
     let mut q = Box::new(QuantActor::ZERO);
     q.quantise_from(&policy.net)
-        .map_err(|e| anyhow::anyhow!("{}: cannot quantise the actor: {e}", blob.display()))?;
+        .map_err(|e| anyhow::anyhow!("{blob}: cannot quantise the actor: {e}"))?;
     let preset = Preset::load(&m.vehicle)?;
-    let stem = blob
-        .file_stem()
-        .map(|s| s.to_string_lossy().into_owned())
-        .unwrap_or_default();
+    let stem = blob.stem();
     let mut rows = Vec::new();
     let mut drives: Vec<(Cycle, Role)> = class
         .drives()
@@ -290,7 +284,8 @@ pub fn policy_rows(blob: &Path, split: &Split, opts: &GeneralOptions) -> Result<
                     let corr = env.corrected_cost_cny();
                     rows.push(GeneralRow {
                         policy: stem.clone(),
-                        policy_blob: blob.display().to_string(),
+                        policy_blob: blob.to_string(),
+                        policy_fingerprint: fingerprint.clone(),
                         vehicle: m.vehicle.clone(),
                         era: m.era.clone(),
                         sc: m.sc.clone(),

@@ -13,6 +13,7 @@ pub mod rule;
 pub mod rules_file;
 
 use crate::dp::{self, DpSetup, KernelMode};
+use crate::io::policies::PolicyRef;
 use crate::sim::scenario::Scenario;
 use crate::sim::strategy::{sil, BatteryOnly, ConstantSplit, Replay, Strategy};
 use anyhow::{anyhow, bail, Result};
@@ -24,7 +25,8 @@ use std::path::{Path, PathBuf};
 pub const POLICY_METHODS: [(&str, &str); 3] = [("BC", "bc"), ("TD3", "td3"), ("DRL-BC", "drl-bc")];
 
 /// Where the policy of `method` (a folder of [`POLICY_METHODS`]) for a vehicle, cycle and SC
-/// size lives: `<dir>/<method>/<vehicle>-<cycle>-<NsXpY>.bin`.
+/// size lives: `<dir>/<method>/<vehicle>-<cycle>-<NsXpY>.bin` (where the trainer writes it;
+/// readers look policies up with [`crate::io::policies::PolicySet::find`]).
 pub fn policy_file(dir: &Path, method: &str, vehicle: &str, cycle: &str, sc: &str) -> PathBuf {
     dir.join(method).join(format!("{vehicle}-{cycle}-{sc}.bin"))
 }
@@ -41,8 +43,9 @@ pub enum StrategySpec {
     Rules { file: PathBuf },
     /// The MPC ([`mpc`]); `None`: the preset's `mpc.horizon_s`.
     Mpc { horizon_s: Option<f64> },
-    /// A controller weights blob through SIL ([`sil`]), f32 or integer actor.
-    Policy { blob: PathBuf, int: bool },
+    /// A controller weights blob through SIL ([`sil`]), f32 or integer actor: a file or an
+    /// embedded policy (`builtin:<method>/<stem>`).
+    Policy { blob: PolicyRef, int: bool },
     /// The DP optimum for the run's initial SoC_sc, replayed (offline: it knows the whole cycle).
     Dp,
 }
@@ -87,7 +90,8 @@ impl std::str::FromStr for StrategySpec {
                     return bad("give the weights blob: policy=BLOB[:f32|:int]".into());
                 }
                 Ok(StrategySpec::Policy {
-                    blob: blob.into(),
+                    blob: PolicyRef::parse(blob)
+                        .map_err(|e| format!("strategy `{spec}`: {e:#}"))?,
                     int,
                 })
             }
@@ -110,12 +114,7 @@ impl fmt::Display for StrategySpec {
             StrategySpec::Mpc { horizon_s: None } => write!(f, "mpc"),
             StrategySpec::Mpc { horizon_s: Some(h) } => write!(f, "mpc={h}"),
             StrategySpec::Policy { blob, int } => {
-                write!(
-                    f,
-                    "policy={}:{}",
-                    blob.display(),
-                    if *int { "int" } else { "f32" }
-                )
+                write!(f, "policy={blob}:{}", if *int { "int" } else { "f32" })
             }
             StrategySpec::Dp => write!(f, "dp"),
         }
@@ -157,7 +156,7 @@ impl StrategySpec {
                 } else {
                     controller::Path::F32
                 };
-                Box::new(sil::Sil::from_file(blob, path)?)
+                Box::new(sil::Sil::from_ref(blob, path)?)
             }
             StrategySpec::Mpc { .. } | StrategySpec::Dp => {
                 bail!("strategy `{self}` needs the whole scenario (the P_d preview or the whole cycle) and cannot run here; `hess compare --strategies {self}` runs it")

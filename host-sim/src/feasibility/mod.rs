@@ -6,8 +6,9 @@
 //! battery (`prices.era[].battery_capacity_factor`: twice Q_bat in the same mass and volume, so
 //! half the C-rate) changes the aging (§7, §12), so the DP is solved again for each era, never a
 //! 2026 result rescaled. The online-EMS column is the shipped DRL-BC policy of the scenario where
-//! one exists (`policies/drl-bc/<vehicle>-<cycle>-<NsXpY>.bin`, through SIL), a `--ems` blob, or
-//! the DP, and each row says which.
+//! one exists (`policies/drl-bc/<vehicle>-<cycle>-<NsXpY>.bin`, embedded in the build or from a
+//! `--policies` directory, through SIL), a `--ems` blob, or the DP, and each row names it with
+//! the blob's fingerprint.
 //!
 //! | file | holds |
 //! |---|---|
@@ -29,6 +30,7 @@ use crate::config::{Era, Preset};
 use crate::cycle::Cycle;
 use crate::dp::{self, reduction_pct, DpSetup, DpTrajectory, KernelMode};
 use crate::ems::StrategySpec;
+use crate::io::policies::{PolicyKey, PolicySet};
 use crate::paper;
 use crate::plant::cost::sc_initial_cost_cny;
 use crate::plant::supercap::{ScConfig, ScPack};
@@ -46,10 +48,6 @@ use scores::{linear_score, Dimension, Ratios, Scores};
 use serde::Serialize;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
-
-/// Where the shipped DRL-BC policies are looked for by default (relative to the working
-/// directory, like `results/`): `<vehicle>-<cycle>-<NsXpY>.bin`.
-pub const SHIPPED_POLICIES: &str = "policies/drl-bc";
 
 /// One scenario of the analysis: a vehicle with an SC size on a cycle.
 #[derive(Debug, Clone)]
@@ -219,9 +217,9 @@ pub enum EmsChoice {
     Dp,
     /// A weights blob through SIL (`--ems policy=BLOB[:f32|:int]`), for every scenario.
     Policy(StrategySpec),
-    /// The shipped DRL-BC policy of each scenario under this directory where it exists, the DP
-    /// otherwise (the default, [`SHIPPED_POLICIES`]).
-    Shipped(PathBuf),
+    /// The shipped DRL-BC policy of each scenario in this set (the embedded copy unless a
+    /// directory is given) where it exists, the DP otherwise (the default).
+    Shipped(PolicySet),
 }
 
 impl EmsChoice {
@@ -242,47 +240,79 @@ impl EmsChoice {
     }
 }
 
-/// The EMS of one scenario: the strategy (None = the DP), its label and where it comes from.
+/// The EMS of one scenario: the strategy (None = the DP), its label, where it comes from and the
+/// policy it runs (name and fingerprint, None for the DP).
 #[derive(Debug, Clone)]
 struct EmsPlan {
     spec: Option<StrategySpec>,
     label: String,
     note: String,
+    policy: Option<(String, String)>,
 }
 
-fn plan_ems(choice: &EmsChoice, t: &Target) -> Result<EmsPlan> {
+/// The policy the online EMS of `t` uses in `era`: today the scenario's DRL-BC specialist in
+/// every era (trained in 2026; `_era` is where the era policies would be keyed in).
+fn shipped_key<'a>(t: &'a Target, sc: &'a str, _era: &Era) -> PolicyKey<'a> {
+    PolicyKey {
+        method: "drl-bc",
+        vehicle: &t.preset.name,
+        scenario: Some((&t.cycle.name, sc)),
+        era: None,
+    }
+}
+
+fn plan_ems(choice: &EmsChoice, t: &Target, era: &Era) -> Result<EmsPlan> {
+    let named = |spec: &StrategySpec| -> Result<Option<(String, String)>> {
+        Ok(match spec {
+            StrategySpec::Policy { blob, .. } => Some((blob.to_string(), blob.fingerprint()?)),
+            _ => None,
+        })
+    };
     Ok(match choice {
         EmsChoice::Dp => EmsPlan {
             spec: None,
             label: "dp".into(),
             note: "DP (--ems dp)".into(),
+            policy: None,
         },
         EmsChoice::Policy(spec) => EmsPlan {
             spec: Some(spec.clone()),
             label: spec.to_string(),
             note: "policy given by --ems".into(),
+            policy: named(spec)?,
         },
-        EmsChoice::Shipped(dir) => {
-            let file = dir.join(format!("{}-{}-{}.bin", t.preset.name, t.cycle.name, t.sc));
-            if file.exists() {
-                let spec = StrategySpec::Policy {
-                    blob: file.clone(),
-                    int: false,
-                };
-                // a shipped file that is broken is an error, never a silent fall-back to the DP
-                spec.build_standalone()
-                    .with_context(|| format!("shipped policy {}", file.display()))?;
-                EmsPlan {
-                    spec: Some(spec),
-                    label: "drl-bc".into(),
-                    note: format!("shipped DRL-BC policy {}", file.display()),
+        EmsChoice::Shipped(set) => {
+            let sc = t.sc.to_string();
+            let key = shipped_key(t, &sc, era);
+            match set.find(&key)? {
+                Some(blob) => {
+                    let spec = StrategySpec::Policy {
+                        blob: blob.clone(),
+                        int: false,
+                    };
+                    // a shipped file that is broken is an error, never a silent fall-back to the DP
+                    spec.build_standalone()
+                        .with_context(|| format!("shipped policy {blob}"))?;
+                    let policy = named(&spec)?;
+                    EmsPlan {
+                        spec: Some(spec),
+                        label: "drl-bc".into(),
+                        note: format!(
+                            "shipped DRL-BC policy {blob} ({})",
+                            policy.as_ref().map_or("", |p| p.1.as_str())
+                        ),
+                        policy,
+                    }
                 }
-            } else {
-                EmsPlan {
+                None => EmsPlan {
                     spec: None,
                     label: "dp".into(),
-                    note: format!("DP (no shipped policy {})", file.display()),
-                }
+                    note: format!(
+                        "DP (no shipped policy {}/{}-{}-{sc} in {set})",
+                        key.method, t.preset.name, t.cycle.name
+                    ),
+                    policy: None,
+                },
             }
         }
     })
@@ -316,6 +346,10 @@ pub struct Row {
     /// The EMS the scores come from ("dp", "drl-bc", "policy=…") and why that one.
     pub ems: String,
     pub ems_note: String,
+    /// The policy the EMS runs (`builtin:<method>/<stem>` or its path; None for the DP) and its
+    /// fingerprint (the blob's CRC-32).
+    pub policy: Option<String>,
+    pub policy_fingerprint: Option<String>,
     /// The EMS run was flagged (MODEL.md §6).
     pub ems_flagged: bool,
     pub soc_sc0: f64,
@@ -449,6 +483,8 @@ fn evaluate_with(t: &Target, era: &Era, ems: &EmsPlan, f_c_mhz: f64) -> Result<R
         battery_capacity_factor: era.battery_capacity_factor,
         ems: ems.label.clone(),
         ems_note: ems.note.clone(),
+        policy: ems.policy.as_ref().map(|p| p.0.clone()),
+        policy_fingerprint: ems.policy.as_ref().map(|p| p.1.clone()),
         ems_flagged: ems_s.flagged,
         soc_sc0: soc0,
         battery_only_cost_per_100km: base.cost_per_100km,
@@ -514,7 +550,7 @@ fn f_c_of(t: &Target) -> Result<f64> {
 /// One scenario in one era with an EMS choice (a hook for the sensitivities: `era` may be a
 /// modified copy of a preset era).
 pub fn evaluate(t: &Target, era: &Era, ems: &EmsChoice) -> Result<Row> {
-    evaluate_with(t, era, &plan_ems(ems, t)?, f_c_of(t)?)
+    evaluate_with(t, era, &plan_ems(ems, t, era)?, f_c_of(t)?)
 }
 
 /// The eras of `preset` that `era` names (None: all of them), or an error listing its eras.
@@ -791,10 +827,10 @@ pub fn analyse(targets: &[Target], opts: &Options) -> Result<FeasibilityReport> 
         .ok_or_else(|| anyhow!("the feasibility analysis needs a scenario"))?;
     let mut jobs = Vec::new();
     for t in targets {
-        let plan = plan_ems(&opts.ems, t)?;
         let fc = f_c_of(t)?;
         for era in eras_of(&t.preset, opts.era.as_deref()).with_context(|| t.label.clone())? {
-            jobs.push((t, era, plan.clone(), fc));
+            let plan = plan_ems(&opts.ems, t, &era)?;
+            jobs.push((t, era, plan, fc));
         }
     }
     let rows: Vec<Row> = jobs

@@ -542,6 +542,8 @@ mod tests {
             battery_capacity_factor: 1.0,
             ems: "dp".into(),
             ems_note: String::new(),
+            policy: None,
+            policy_fingerprint: None,
             ems_flagged: false,
             soc_sc0: 0.75,
             battery_only_cost_per_100km: 100.0,

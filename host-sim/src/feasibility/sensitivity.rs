@@ -201,6 +201,9 @@ pub struct Point {
     pub sc: String,
     pub era: String,
     pub ems: String,
+    /// The policy the EMS ran (None for the DP) and its fingerprint, as in [`Row`].
+    pub policy: Option<String>,
+    pub policy_fingerprint: Option<String>,
     pub battery_only_capacity_loss_pct: f64,
     pub ems_capacity_loss_pct: f64,
     pub degradation_reduction_pct: f64,
@@ -229,6 +232,8 @@ impl Point {
             sc: r.sc,
             era: r.era,
             ems: r.ems,
+            policy: r.policy,
+            policy_fingerprint: r.policy_fingerprint,
             battery_only_capacity_loss_pct: r.battery_only_capacity_loss_pct,
             ems_capacity_loss_pct: r.ems_capacity_loss_pct,
             degradation_reduction_pct: r.degradation_reduction_pct,

@@ -1,7 +1,9 @@
 //! Files in and out: size-capped input reads ([`read`]), outputs that never clobber what they
-//! should not ([`atomic`]) and weight-blob files ([`weights`]); and the one seeded generator
+//! should not ([`atomic`]), weight-blob files ([`weights`]) and the shipped policies embedded in
+//! the build ([`policies`]); and the one seeded generator
 //! ([`rng`]) every layer draws from (here because every layer may use `io`).
 pub mod atomic;
+pub mod policies;
 pub mod read;
 pub mod rng;
 pub mod weights;

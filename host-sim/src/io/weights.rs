@@ -42,7 +42,7 @@ pub fn max_blob_bytes() -> u64 {
 pub const MAX_JSON_BYTES: u64 = 16 * 1024 * 1024;
 
 /// A blob file's bytes, refused past [`max_blob_bytes`].
-fn read_blob_bytes(path: &Path) -> anyhow::Result<Vec<u8>> {
+pub(crate) fn read_blob_bytes(path: &Path) -> anyhow::Result<Vec<u8>> {
     Ok(crate::io::read_capped(
         path,
         max_blob_bytes(),
@@ -115,24 +115,30 @@ pub fn int_vs_f32_max_error(policy: &Policy, quant: &QuantActor, states: &[[f32;
 
 /// Inspect a blob file.
 pub fn inspect(path: &Path) -> anyhow::Result<BlobSummary> {
-    let bytes = read_blob_bytes(path)?;
+    inspect_ref(&crate::io::policies::PolicyRef::File(path.to_path_buf()))
+}
+
+/// Inspect a blob, embedded (`builtin:<method>/<stem>`) or a file.
+pub fn inspect_ref(blob: &crate::io::policies::PolicyRef) -> anyhow::Result<BlobSummary> {
+    let bytes = blob.bytes()?;
+    let name = blob.to_string();
     let (header, _) =
         weights::inspect::<{ controller::N_IN }, { controller::N_H1 }, { controller::N_H2 }>(
             &bytes,
         )
-        .map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?;
-    let policy = decode_blob(&bytes).map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?;
+        .map_err(|e| anyhow::anyhow!("{}: {e}", name))?;
+    let policy = decode_blob(&bytes).map_err(|e| anyhow::anyhow!("{}: {e}", name))?;
     let mut quant = Box::new(QuantActor::ZERO);
     quant
         .quantise_from(&policy.net)
-        .map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?;
+        .map_err(|e| anyhow::anyhow!("{}: {e}", name))?;
     let mut max_abs = 0.0_f32;
     policy
         .net
         .for_each_param(|v| max_abs = max_abs.max(v.abs()));
     let grid = int_error_grid();
     Ok(BlobSummary {
-        file: path.display().to_string(),
+        file: name,
         bytes: bytes.len(),
         format_version: header.version,
         shape: header.shape,

@@ -14,6 +14,7 @@ pub mod text;
 use crate::config::Preset;
 use crate::cycle::Cycle;
 use crate::io::atomic::{csv_string, write_atomic};
+use crate::io::policies::PolicySet;
 use crate::paper;
 use crate::sim::scenario::Scenario;
 use crate::sim::strategy::BatteryOnly;
@@ -175,8 +176,8 @@ type StrategyFiles = (Vec<(String, String)>, Vec<String>);
 /// The strategy table tab_comp (DP, Rule and MPC ours beside the paper's) and Figs. 9–11. Returns
 /// the tables to write (name, text) and the files already written under `out`: the rules files
 /// the Rule rows run from, then the figures.
-fn strategies(out: &Path, policies_dir: &Path) -> Result<StrategyFiles> {
-    let runs = tables::strategy_runs(out, policies_dir)?;
+fn strategies(out: &Path, set: &PolicySet) -> Result<StrategyFiles> {
+    let runs = tables::strategy_runs(out, set)?;
     let mut written: Vec<String> = Vec::new();
     for r in &runs {
         if !written.contains(&r.rules_file) {
@@ -192,7 +193,7 @@ fn strategies(out: &Path, policies_dir: &Path) -> Result<StrategyFiles> {
         ),
     ];
     // the shipped policies frozen on unseen cycles (their training-cycle rows are in tab_comp)
-    let unseen = policies::rows(policies_dir, false, true)?;
+    let unseen = policies::rows(set, false, true)?;
     if !unseen.is_empty() {
         texts.push(("policies_unseen.csv".to_string(), csv_string(&unseen)?));
         texts.push((
@@ -201,10 +202,7 @@ fn strategies(out: &Path, policies_dir: &Path) -> Result<StrategyFiles> {
         ));
     }
     // the general policies on their class's training, validation and test cycles
-    let general = crate::ems::general::rows(
-        policies_dir,
-        &crate::ems::general::GeneralOptions::default(),
-    )?;
+    let general = crate::ems::general::rows(set, &crate::ems::general::GeneralOptions::default())?;
     if !general.is_empty() {
         texts.push(("policies_general.csv".to_string(), csv_string(&general)?));
         texts.push((
@@ -272,10 +270,10 @@ fn strategies(out: &Path, policies_dir: &Path) -> Result<StrategyFiles> {
 
 /// The feasibility analysis of `reproduce`: every era, the shipped DRL-BC policies where they
 /// exist (else the DP), break-even maps only for the paper's sizes.
-fn feasibility_options(breakeven: bool) -> crate::feasibility::Options {
+fn feasibility_options(breakeven: bool, policies: &PolicySet) -> crate::feasibility::Options {
     crate::feasibility::Options {
         era: None,
-        ems: crate::feasibility::EmsChoice::Shipped(crate::feasibility::SHIPPED_POLICIES.into()),
+        ems: crate::feasibility::EmsChoice::Shipped(policies.clone()),
         breakeven,
     }
 }
@@ -371,25 +369,22 @@ impl Stopwatch {
     }
 }
 
-/// Where `hess reproduce` looks for the shipped policies (relative to the working directory:
-/// the repository root).
-pub const DEFAULT_POLICIES_DIR: &str = "policies";
-
 /// Write every reproduced table under `out` (Markdown + CSV, each file atomically), with an index
 /// `report.md`.
 pub fn reproduce(out: &Path) -> Result<ReproduceReport> {
-    reproduce_with(out, true, false, Path::new(DEFAULT_POLICIES_DIR))
+    reproduce_with(out, true, false, &PolicySet::Builtin)
 }
 
 /// [`reproduce`], optionally without the sizing sweep (`sizing = false`: no Fig. 6 and no
 /// selection table; everything else is written); `fresh` discards the sweep's finished
 /// candidates (e.g. results of an older model version, which the sweep refuses to reuse);
-/// `policies` is the directory of the shipped policies (BC, TD3, DRL-BC rows of tab_comp).
+/// `policies` are the shipped policies (BC, TD3, DRL-BC rows of tab_comp, the unseen and general
+/// tables, the feasibility analysis's online EMS).
 pub fn reproduce_with(
     out: &Path,
     sizing: bool,
     fresh: bool,
-    policies: &Path,
+    policies: &PolicySet,
 ) -> Result<ReproduceReport> {
     let mut clock = Stopwatch::new();
     let t4 = table4()?;
@@ -534,14 +529,14 @@ pub fn reproduce_with(
     // break-even maps, and at the sizes the sweep selected
     let feas_paper = crate::feasibility::analyse(
         &crate::feasibility::Target::paper_all(&crate::feasibility::Sizes::Paper)?,
-        &feasibility_options(true),
+        &feasibility_options(true, policies),
     )?;
     let feas_selected = if sweep.is_empty() {
         None
     } else {
         Some(crate::feasibility::analyse(
             &crate::feasibility::Target::from_sweep(&sweep)?,
-            &feasibility_options(false),
+            &feasibility_options(false, policies),
         )?)
     };
     let mut feas_files = feasibility::write(&feas_paper, out)?;
@@ -589,7 +584,7 @@ pub fn reproduce_with(
                 .map(|&p| (p, None))
                 .collect(),
             era: None,
-            ems: feasibility_options(false).ems,
+            ems: feasibility_options(false, policies).ems,
             progress: false,
         },
     )?;

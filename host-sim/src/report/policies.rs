@@ -4,12 +4,12 @@
 //! the DP of the same vehicle, pack and cycle as its reference; `hess policies` prints them.
 
 use crate::ems::compare::{self, CompareRow};
-use crate::ems::{policy_file, StrategySpec, POLICY_METHODS};
+use crate::ems::{StrategySpec, POLICY_METHODS};
+use crate::io::policies::{PolicyKey, PolicyRef, PolicySet};
 use crate::paper::{self, PaperScenario};
 use anyhow::{Context, Result};
 use serde::Serialize;
 use std::fmt::Write as _;
-use std::path::Path;
 
 /// The unseen cycles each paper scenario's policies are tested on (ours; the paper names WLTC for
 /// the passenger cars and "other" cycles for the rest): built-in cycles the vehicle can drive
@@ -35,7 +35,10 @@ pub struct PolicyRow {
     pub unseen: bool,
     pub sc: String,
     pub method: String,
+    /// `builtin:<method>/<stem>` or the file's path.
     pub policy_blob: String,
+    /// The blob's CRC-32 (as `hess weights inspect` prints it).
+    pub policy_fingerprint: String,
     pub cost_per_100km: f64,
     pub final_soc_sc: Option<f64>,
     /// The cost corrected to end at the initial SoC_sc ([`compare::corrected_per_100km`]).
@@ -53,17 +56,34 @@ pub struct PolicyRow {
     pub int_gap_to_dp_corrected_pct: Option<f64>,
 }
 
-/// Every shipped policy (under `dir`) of every paper scenario, on its training cycle (with
+/// The shipped policies of paper scenario `s` in `set`, (tab_comp label, blob) in
+/// [`POLICY_METHODS`] order.
+pub fn scenario_blobs(
+    set: &PolicySet,
+    s: &PaperScenario,
+) -> Result<Vec<(&'static str, PolicyRef)>> {
+    let mut out = Vec::new();
+    for &(m, folder) in &POLICY_METHODS {
+        let key = PolicyKey {
+            method: folder,
+            vehicle: s.vehicle,
+            scenario: Some((s.cycle, s.paper_sc)),
+            era: None,
+        };
+        if let Some(b) = set.find(&key)? {
+            out.push((m, b));
+        }
+    }
+    Ok(out)
+}
+
+/// Every shipped policy (in `set`) of every paper scenario, on its training cycle (with
 /// `training`) and on the scenario's [`UNSEEN_CYCLES`] (with `unseen`). Scenarios without a
 /// shipped policy are skipped.
-pub fn rows(dir: &Path, training: bool, unseen: bool) -> Result<Vec<PolicyRow>> {
+pub fn rows(set: &PolicySet, training: bool, unseen: bool) -> Result<Vec<PolicyRow>> {
     let mut out = Vec::new();
     for s in &paper::SCENARIOS {
-        let blobs: Vec<(&str, std::path::PathBuf)> = POLICY_METHODS
-            .iter()
-            .map(|&(m, folder)| (m, policy_file(dir, folder, s.vehicle, s.cycle, s.paper_sc)))
-            .filter(|(_, b)| b.is_file())
-            .collect();
+        let blobs = scenario_blobs(set, s)?;
         if blobs.is_empty() {
             continue;
         }
@@ -90,7 +110,7 @@ pub fn rows(dir: &Path, training: bool, unseen: bool) -> Result<Vec<PolicyRow>> 
 fn scenario_rows(
     s: &PaperScenario,
     cycle: &str,
-    blobs: &[(&str, std::path::PathBuf)],
+    blobs: &[(&str, PolicyRef)],
 ) -> Result<Vec<PolicyRow>> {
     let inputs = super::tables::paper_inputs(s, cycle)?;
     let soc0 = inputs.preset.dp.soc_final;
@@ -106,9 +126,9 @@ fn scenario_rows(
         .collect();
     let c = compare::compare(&inputs, &specs, soc0, false)
         .with_context(|| format!("policies of {} on {cycle}", s.label))?;
-    let row = |(i, (method, blob)): (usize, &(&str, std::path::PathBuf))| {
+    let row = |(i, (method, blob)): (usize, &(&str, PolicyRef))| -> Result<PolicyRow> {
         let (f, q): (&CompareRow, &CompareRow) = (&c.rows[2 * i], &c.rows[2 * i + 1]);
-        PolicyRow {
+        Ok(PolicyRow {
             scenario: s.label.into(),
             vehicle: s.vehicle.into(),
             train_cycle: s.cycle.into(),
@@ -116,7 +136,8 @@ fn scenario_rows(
             unseen: cycle != s.cycle,
             sc: s.paper_sc.into(),
             method: (*method).into(),
-            policy_blob: blob.display().to_string(),
+            policy_blob: blob.to_string(),
+            policy_fingerprint: blob.fingerprint()?,
             cost_per_100km: f.cost_per_100km,
             final_soc_sc: f.final_soc_sc,
             corrected_cost_per_100km: f.corrected_cost_per_100km,
@@ -130,9 +151,9 @@ fn scenario_rows(
             int_cost_per_100km: q.cost_per_100km,
             int_final_soc_sc: q.final_soc_sc,
             int_gap_to_dp_corrected_pct: q.gap_to_dp_corrected_pct,
-        }
+        })
     };
-    Ok(blobs.iter().enumerate().map(row).collect())
+    blobs.iter().enumerate().map(row).collect()
 }
 
 /// The rows as Markdown: trained cycle and unseen cycles in two tables.

@@ -7,6 +7,7 @@ use crate::cycle::Cycle;
 use crate::dp;
 use crate::ems::compare::{self, Comparison};
 use crate::ems::{rule, StrategySpec};
+use crate::io::policies::PolicySet;
 use crate::paper;
 use crate::sim::scenario::{ScenarioInputs, ScenarioSpec};
 use crate::sizing::sweep::{CandidateResult, ScenarioResult, SocResult};
@@ -259,8 +260,10 @@ pub struct StrategyRuns {
 pub struct PolicyRows {
     /// tab_comp's method label (`BC`, `TD3`, `DRL-BC`).
     pub method: &'static str,
-    /// The blob, as found (relative to the working directory or absolute).
+    /// The blob: `builtin:<method>/<stem>` or its path.
     pub blob: String,
+    /// Its CRC-32 (as `hess weights inspect` prints it).
+    pub fingerprint: String,
     pub f32_row: usize,
     pub int_row: usize,
 }
@@ -288,7 +291,7 @@ pub(crate) fn paper_inputs(s: &paper::PaperScenario, cycle: &str) -> Result<Scen
 
 /// Extract the rules of every vehicle into `rules_dir` (`rules_<vehicle>_<cycle>.toml`) and run
 /// battery-only, DP, Rule and MPC on the six paper scenarios (traces recorded for the figures).
-pub fn strategy_runs(rules_dir: &Path, policies_dir: &Path) -> Result<Vec<StrategyRuns>> {
+pub fn strategy_runs(rules_dir: &Path, policies: &PolicySet) -> Result<Vec<StrategyRuns>> {
     let rules_file = |s: &paper::PaperScenario| {
         let src = rules_scenario(s);
         format!("rules_{}_{}.toml", src.vehicle, src.cycle)
@@ -308,7 +311,7 @@ pub fn strategy_runs(rules_dir: &Path, policies_dir: &Path) -> Result<Vec<Strate
         .collect::<Result<()>>()?;
     scenarios
         .par_iter()
-        .map(|s| strategy_run(s, rules_dir, &rules_file(s), policies_dir))
+        .map(|s| strategy_run(s, rules_dir, &rules_file(s), policies))
         .collect()
 }
 
@@ -318,7 +321,7 @@ fn strategy_run(
     s: &'static paper::PaperScenario,
     rules_dir: &Path,
     name: &str,
-    policies_dir: &Path,
+    set: &PolicySet,
 ) -> Result<StrategyRuns> {
     let src = rules_scenario(s);
     let file = rules_dir.join(name);
@@ -331,14 +334,11 @@ fn strategy_run(
         StrategySpec::Mpc { horizon_s: None },
     ];
     let mut policies = Vec::new();
-    for (method, folder) in crate::ems::POLICY_METHODS {
-        let blob = crate::ems::policy_file(policies_dir, folder, s.vehicle, s.cycle, s.paper_sc);
-        if !blob.is_file() {
-            continue;
-        }
+    for (method, blob) in super::policies::scenario_blobs(set, s)? {
         policies.push(PolicyRows {
             method,
-            blob: blob.display().to_string(),
+            blob: blob.to_string(),
+            fingerprint: blob.fingerprint()?,
             f32_row: specs.len(),
             int_row: specs.len() + 1,
         });
@@ -392,8 +392,9 @@ pub struct TabCompRow {
     pub int_cost_per_100km: Option<f64>,
     pub int_final_soc_sc: Option<f64>,
     pub int_gap_to_dp_corrected_pct: Option<f64>,
-    /// The policy blob the row ran.
+    /// The policy blob the row ran (`builtin:<method>/<stem>` or its path) and its CRC-32.
     pub policy_blob: Option<String>,
+    pub policy_fingerprint: Option<String>,
     pub paper_cost_per_100km: f64,
     pub paper_final_soc_sc: Option<f64>,
     /// (ours − paper) / paper [%].
@@ -450,6 +451,7 @@ pub fn tab_comp_rows(runs: &[StrategyRuns]) -> Vec<TabCompRow> {
                 int_final_soc_sc: int.and_then(|o| o.final_soc_sc),
                 int_gap_to_dp_corrected_pct: int.and_then(|o| o.gap_to_dp_corrected_pct),
                 policy_blob: policy.map(|p| p.blob.clone()),
+                policy_fingerprint: policy.map(|p| p.fingerprint.clone()),
                 paper_cost_per_100km: paper_cost,
                 paper_final_soc_sc: paper_soc,
                 diff_pct: ours.map(|o| paper::diff_pct(o.cost_per_100km, paper_cost)),

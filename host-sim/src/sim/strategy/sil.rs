@@ -7,6 +7,7 @@
 //! `sc_limited_steps > 0` in the summary rather than as a broken SoC window.
 
 use crate::config::Preset;
+use crate::io::policies::PolicyRef;
 use crate::plant::supercap::{ScConfig, ScPack};
 use crate::plant::Plant;
 use crate::sim::scenario::{ScenarioInputs, ScenarioSpec};
@@ -134,8 +135,12 @@ impl Sil {
 
     /// Load and validate a weights blob (errors name the file).
     pub fn from_file(file: &Path, path: CtrlPath) -> Result<Sil> {
-        let policy = crate::io::weights::read_blob(file)?;
-        Sil::new(policy, path).map_err(|e| anyhow!("{}: {e}", file.display()))
+        Sil::from_ref(&PolicyRef::File(file.to_path_buf()), path)
+    }
+
+    /// Load and validate a blob, embedded or a file (errors name it).
+    pub fn from_ref(blob: &PolicyRef, path: CtrlPath) -> Result<Sil> {
+        Sil::new(blob.read()?, path).map_err(|e| anyhow!("{blob}: {e}"))
     }
 
     /// The limiter configuration for `plant` (none without an SC pack).
@@ -287,7 +292,12 @@ pub fn run_inputs(
     soc_sc0: f64,
     record_trace: bool,
 ) -> Result<(RunResult, SilStats)> {
-    let mut sil = Sil::from_file(weights, path)?;
+    // `builtin:<method>/<stem>` names an embedded policy, anything else a file
+    let blob = match weights.to_str() {
+        Some(name) => PolicyRef::parse(name)?,
+        None => PolicyRef::File(weights.to_path_buf()),
+    };
+    let mut sil = Sil::from_ref(&blob, path)?;
     let scen = inputs.scenario()?;
     // The strategy cannot report errors from `reset`; refuse a bad converter/pack here instead.
     let cfg = Sil::limiter_config(&scen.plant).ok_or_else(|| anyhow!("SIL needs an SC pack"))?;
