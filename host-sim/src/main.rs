@@ -112,6 +112,19 @@ enum Cmd {
     /// Sensitivities (MODEL.md §12, Figs. 15–17): one parameter's preset keys overridden per
     /// value, the battery-only reference, the DP and the online EMS re-solved at every point.
     Sensitivity(SensitivityArgs),
+    /// Shell completions, generated from these definitions, on standard output
+    /// (`hess completions bash > ~/.local/share/bash-completion/completions/hess`).
+    Completions {
+        #[arg(value_enum)]
+        shell: clap_complete::Shell,
+    },
+    /// The man page (roff) on standard output (`hess man | man -l -`), or with --dir one page
+    /// per command (hess.1, hess-feasibility.1, …) written there.
+    Man {
+        /// Write every page into this directory (e.g. ~/.local/share/man/man1).
+        #[arg(long)]
+        dir: Option<PathBuf>,
+    },
     /// Reproduce the paper's tables on built-in defaults into a results directory.
     Reproduce {
         #[arg(long, default_value = "results")]
@@ -1156,8 +1169,52 @@ fn cycle_synth(
     emit_either(json, &report, text::synth_text)
 }
 
+/// `hess completions SHELL`: the script clap_complete generates from [`Cli`].
+fn completions(shell: clap_complete::Shell) -> Result<()> {
+    use clap::CommandFactory as _;
+    let mut buf = Vec::new();
+    clap_complete::generate(shell, &mut Cli::command(), "hess", &mut buf);
+    emit(&String::from_utf8(buf).context("completion script is not UTF-8")?)
+}
+
+/// `hess man`: the top page on stdout, or every command's page into `dir` (each atomically).
+fn man(dir: Option<&Path>) -> Result<()> {
+    use clap::CommandFactory as _;
+    fn render(cmd: &clap::Command) -> Result<Vec<u8>> {
+        let mut buf = Vec::new();
+        clap_mangen::Man::new(cmd.clone())
+            .render(&mut buf)
+            .context("rendering the man page")?;
+        Ok(buf)
+    }
+    /// `cmd` as `name`, then its subcommands as `name-sub` (as git names its pages).
+    fn pages(cmd: &clap::Command, name: String, out: &mut Vec<(String, Vec<u8>)>) -> Result<()> {
+        let cmd = cmd.clone().name(name.clone());
+        out.push((format!("{name}.1"), render(&cmd)?));
+        for sub in cmd.get_subcommands().filter(|s| s.get_name() != "help") {
+            pages(sub, format!("{name}-{}", sub.get_name()), out)?;
+        }
+        Ok(())
+    }
+    let mut cmd = Cli::command();
+    cmd.build();
+    let Some(dir) = dir else {
+        return emit(&String::from_utf8(render(&cmd)?).context("man page is not UTF-8")?);
+    };
+    let mut out = Vec::new();
+    pages(&cmd, "hess".into(), &mut out)?;
+    let mut listed = String::new();
+    for (file, bytes) in &out {
+        write_atomic(&dir.join(file), bytes)?;
+        listed.push_str(&format!("wrote {}\n", dir.join(file).display()));
+    }
+    emit(&listed)
+}
+
 fn run(cli: Cli) -> Result<()> {
     match cli.cmd {
+        Cmd::Completions { shell } => completions(shell),
+        Cmd::Man { dir } => man(dir.as_deref()),
         Cmd::Presets {
             cmd: PresetsCmd::List,
         } => {
