@@ -186,6 +186,28 @@ impl Preset {
         Preset::from_toml_str(&label, &text)
     }
 
+    /// [`Preset::from_toml_str`] with `overrides` deep-merged over the text's own keys before
+    /// validation (the Python API's `Vehicle.from_toml_str(text, vehicle={...})`).
+    pub fn from_toml_str_with_overrides(
+        label: &str,
+        text: &str,
+        overrides: &toml::Table,
+    ) -> Result<Preset, PresetError> {
+        if overrides.is_empty() {
+            return Preset::from_toml_str(label, text);
+        }
+        let mut user: toml::Table = toml::from_str(text).map_err(|e| PresetError::Syntax {
+            file: label.to_string(),
+            message: e.to_string().trim_end().to_string(),
+        })?;
+        merge::merge_tables(&mut user, overrides.clone());
+        let merged = toml::to_string(&user).map_err(|e| PresetError::Syntax {
+            file: label.to_string(),
+            message: e.to_string(),
+        })?;
+        Preset::from_toml_str(label, &merged)
+    }
+
     /// Parse a vehicle file's text (named `label` in errors), merge it (common → base → file),
     /// validate; every problem is reported in one error.
     pub fn from_toml_str(label: &str, text: &str) -> Result<Preset, PresetError> {
@@ -275,6 +297,32 @@ mod tests {
             Preset::load_with_overrides("sedna", &t),
             Err(PresetError::UnknownName(_))
         ));
+    }
+
+    /// `hess presets show` output loads back to the same preset, bit for bit (the Python
+    /// API pickles a vehicle as this text).
+    #[test]
+    fn resolved_toml_round_trips_exactly() {
+        for name in builtin_names() {
+            let p = Preset::load(name).unwrap();
+            let back = Preset::from_toml_str("shown.toml", &p.to_toml_string()).unwrap();
+            // Rust prints an f64 in its shortest round-trip form: equal text is equal bits
+            assert_eq!(back.to_toml_string(), p.to_toml_string(), "{name}");
+            assert_eq!(
+                serde_json::to_string(&back).unwrap(),
+                serde_json::to_string(&p).unwrap(),
+                "{name}"
+            );
+        }
+        let t: toml::Table = toml::from_str("[vehicle]\nm_veh_kg = 1890").unwrap();
+        let text = builtin_text("sedan").unwrap();
+        let p = Preset::from_toml_str_with_overrides("s.toml", text, &t).unwrap();
+        assert_eq!(p.vehicle.m_veh_kg, 1890.0);
+        let bad: toml::Table = toml::from_str("[vehicle]\nm_veh_kg = -1").unwrap();
+        let e = Preset::from_toml_str_with_overrides("s.toml", text, &bad)
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("s.toml") && e.contains("vehicle.m_veh_kg"), "{e}");
     }
 
     #[test]
