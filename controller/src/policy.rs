@@ -848,7 +848,9 @@ mod tests {
     /// grid over the whole input range, and at most one step off just below the halves.
     #[test]
     fn input_rounding_matches_exact_rounding() {
-        let formats: [(fn(f32) -> i16, f32, f64); 2] = [
+        /// (quantiser, largest |input|, scale)
+        type Format = (fn(f32) -> i16, f32, f64);
+        let formats: [Format; 2] = [
             (quantise_input, INPUT_ABS_MAX, 2048.0),
             (quantise_unit_input, UNIT_INPUT_ABS_MAX, 16_384.0),
         ];
