@@ -217,6 +217,48 @@ fn ems_policy_shipped_and_dp() {
     assert!(note.contains("no shipped policy"), "{note}");
 }
 
+/// Outside the preset's default era the shipped set flies the vehicle's general policy of that
+/// era (`general/<vehicle>-<era>`, trained for the same pack); a set without one falls back to
+/// the 2026 specialist and the row says so.
+#[test]
+fn other_eras_fly_the_era_policies() {
+    let repo = Path::new(env!("CARGO_MANIFEST_DIR")).join("../policies");
+    let row = |policies: &Path, era: &str| {
+        let out = ok_stdout(&[
+            "feasibility",
+            "--vehicle",
+            "bus",
+            "--era",
+            era,
+            "--policies",
+            policies.to_str().unwrap(),
+            "--json",
+        ]);
+        let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+        v["rows"][0].clone()
+    };
+    let r = row(&repo, "2030+");
+    assert_eq!(r["ems"], "general", "{r}");
+    assert!(r["policy"].as_str().unwrap().ends_with("general/bus-2030+.bin"), "{r}");
+    let r = row(&repo, "2026");
+    assert_eq!(r["ems"], "drl-bc", "{r}");
+    // a set with the specialists only
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::create_dir(dir.path().join("drl-bc")).unwrap();
+    std::fs::copy(
+        repo.join("drl-bc/bus-china_city_bus-166s1p.bin"),
+        dir.path().join("drl-bc/bus-china_city_bus-166s1p.bin"),
+    )
+    .unwrap();
+    let r = row(dir.path(), "2030");
+    assert_eq!(r["ems"], "drl-bc", "{r}");
+    let note = r["ems_note"].as_str().unwrap();
+    assert!(
+        note.contains("trained in era 2026") && note.contains("no general 2030 policy"),
+        "{note}"
+    );
+}
+
 /// Fails with exit code 1, an `error:` line mentioning every `needle`, and no panic.
 fn assert_clean_error(args: &[&str], needles: &[&str]) {
     let o = hess(args);

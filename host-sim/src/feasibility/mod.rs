@@ -30,7 +30,7 @@ use crate::config::{Era, Preset};
 use crate::cycle::Cycle;
 use crate::dp::{self, reduction_pct, DpSetup, DpTrajectory, KernelMode};
 use crate::ems::StrategySpec;
-use crate::io::policies::{PolicyKey, PolicySet};
+use crate::io::policies::{PolicyKey, PolicyRef, PolicySet};
 use crate::paper;
 use crate::plant::cost::sc_initial_cost_cny;
 use crate::plant::supercap::{ScConfig, ScPack};
@@ -217,8 +217,10 @@ pub enum EmsChoice {
     Dp,
     /// A weights blob through SIL (`--ems policy=BLOB[:f32|:int]`), for every scenario.
     Policy(StrategySpec),
-    /// The shipped DRL-BC policy of each scenario in this set (the embedded copy unless a
-    /// directory is given) where it exists, the DP otherwise (the default).
+    /// The shipped policies of this set (the embedded copy unless a directory is given; the
+    /// default): in the preset's default era the scenario's DRL-BC specialist (the paper's), in
+    /// any other era the vehicle's general policy of that era (`general/<vehicle>-<era>`, same
+    /// pack), else the specialist with a note; the DP where neither exists.
     Shipped(PolicySet),
 }
 
@@ -250,14 +252,49 @@ struct EmsPlan {
     policy: Option<(String, String)>,
 }
 
-/// The policy the online EMS of `t` uses in `era`: today the scenario's DRL-BC specialist in
-/// every era (trained in 2026; `_era` is where the era policies would be keyed in).
-fn shipped_key<'a>(t: &'a Target, sc: &'a str, _era: &Era) -> PolicyKey<'a> {
+/// The paper's specialist of `t`: the scenario's DRL-BC policy (trained in the preset's
+/// default era).
+fn specialist_key<'a>(t: &'a Target, sc: &'a str) -> PolicyKey<'a> {
     PolicyKey {
         method: "drl-bc",
         vehicle: &t.preset.name,
         scenario: Some((&t.cycle.name, sc)),
         era: None,
+    }
+}
+
+/// The general policy trained in `era` for `t`'s vehicle (issue 20, docs/TRAINING.md), if `set`
+/// has one for `t`'s pack: the online EMS of the rows of an era other than the preset's default
+/// (the specialists are trained in the default era's prices and battery only). Err(reason) when
+/// there is none to use, said in the row's note.
+fn era_policy(
+    set: &PolicySet,
+    t: &Target,
+    sc: &str,
+    era: &Era,
+) -> Result<std::result::Result<PolicyRef, String>> {
+    let key = PolicyKey {
+        method: crate::io::policies::GENERAL,
+        vehicle: &t.preset.name,
+        scenario: None,
+        era: Some(&era.name),
+    };
+    let Some(blob) = set.find(&key)? else {
+        return Ok(Err(format!(
+            "no general {} policy {}/{}-{} in {set}",
+            era.name, key.method, t.preset.name, era.name
+        )));
+    };
+    let text = blob.summary_json()?;
+    let v: serde_json::Value =
+        serde_json::from_str(&text).with_context(|| format!("{blob}: the summary is not JSON"))?;
+    match v["config"]["sc"].as_str() {
+        Some(trained) if trained == sc => Ok(Ok(blob)),
+        trained => Ok(Err(format!(
+            "the general {} policy {blob} is trained for the {} pack, not {sc}",
+            era.name,
+            trained.unwrap_or("(unnamed)")
+        ))),
     }
 }
 
@@ -283,38 +320,54 @@ fn plan_ems(choice: &EmsChoice, t: &Target, era: &Era) -> Result<EmsPlan> {
         },
         EmsChoice::Shipped(set) => {
             let sc = t.sc.to_string();
-            let key = shipped_key(t, &sc, era);
+            let default_era = era.name == t.preset.prices.default_era;
+            let mut why_not_era = String::new();
+            if !default_era {
+                match era_policy(set, t, &sc, era)? {
+                    Ok(blob) => return shipped_plan(blob, "general", "general"),
+                    Err(why) => why_not_era = format!("; {why}"),
+                }
+            }
+            let key = specialist_key(t, &sc);
             match set.find(&key)? {
+                Some(blob) if default_era => shipped_plan(blob, "drl-bc", "DRL-BC")?,
                 Some(blob) => {
-                    let spec = StrategySpec::Policy {
-                        blob: blob.clone(),
-                        int: false,
-                    };
-                    // a shipped file that is broken is an error, never a silent fall-back to the DP
-                    spec.build_standalone()
-                        .with_context(|| format!("shipped policy {blob}"))?;
-                    let policy = named(&spec)?;
-                    EmsPlan {
-                        spec: Some(spec),
-                        label: "drl-bc".into(),
-                        note: format!(
-                            "shipped DRL-BC policy {blob} ({})",
-                            policy.as_ref().map_or("", |p| p.1.as_str())
-                        ),
-                        policy,
-                    }
+                    let mut plan = shipped_plan(blob, "drl-bc", "DRL-BC")?;
+                    plan.note.push_str(&format!(
+                        ", trained in era {}{why_not_era}",
+                        t.preset.prices.default_era
+                    ));
+                    plan
                 }
                 None => EmsPlan {
                     spec: None,
                     label: "dp".into(),
                     note: format!(
-                        "DP (no shipped policy {}/{}-{}-{sc} in {set})",
+                        "DP (no shipped policy {}/{}-{}-{sc} in {set}{why_not_era})",
                         key.method, t.preset.name, t.cycle.name
                     ),
                     policy: None,
                 },
             }
         }
+    })
+}
+
+/// The plan flying the shipped `blob` (f32 path), labelled `label`; `what` names it in the note.
+fn shipped_plan(blob: PolicyRef, label: &str, what: &str) -> Result<EmsPlan> {
+    let spec = StrategySpec::Policy {
+        blob: blob.clone(),
+        int: false,
+    };
+    // a shipped file that is broken is an error, never a silent fall-back to the DP
+    spec.build_standalone()
+        .with_context(|| format!("shipped policy {blob}"))?;
+    let fingerprint = blob.fingerprint()?;
+    Ok(EmsPlan {
+        spec: Some(spec),
+        label: label.into(),
+        note: format!("shipped {what} policy {blob} ({fingerprint})"),
+        policy: Some((blob.to_string(), fingerprint)),
     })
 }
 
