@@ -181,9 +181,15 @@ fn ems_policy_shipped_and_dp() {
     let r = &v["rows"][0];
     assert!(r["ems"].as_str().unwrap().starts_with("policy="), "{r}");
     assert_ne!(r["ems_cost_per_100km"], r["dp_cost_per_100km"]);
-    // a shipped policy under --policies is found by vehicle, cycle and size
+    // a shipped policy under --policies (laid out like policies/) is found by vehicle, cycle
+    // and size, and the row names it with its fingerprint
     let dir = tempfile::tempdir().unwrap();
-    std::fs::copy(&blob, dir.path().join("bus-china_city_bus-166s1p.bin")).unwrap();
+    std::fs::create_dir(dir.path().join("drl-bc")).unwrap();
+    std::fs::copy(
+        &blob,
+        dir.path().join("drl-bc/bus-china_city_bus-166s1p.bin"),
+    )
+    .unwrap();
     let run = |policies: &Path| {
         let out = ok_stdout(&[
             "feasibility",
@@ -205,9 +211,52 @@ fn ems_policy_shipped_and_dp() {
     assert_eq!(ems, "drl-bc");
     assert!(note.contains("bus-china_city_bus-166s1p.bin"), "{note}");
     let empty = tempfile::tempdir().unwrap();
+    std::fs::create_dir(empty.path().join("drl-bc")).unwrap();
     let (ems, note) = run(empty.path());
     assert_eq!(ems, "dp");
     assert!(note.contains("no shipped policy"), "{note}");
+}
+
+/// Outside the preset's default era the shipped set flies the vehicle's general policy of that
+/// era (`general/<vehicle>-<era>`, trained for the same pack); a set without one falls back to
+/// the 2026 specialist and the row says so.
+#[test]
+fn other_eras_fly_the_era_policies() {
+    let repo = Path::new(env!("CARGO_MANIFEST_DIR")).join("../policies");
+    let row = |policies: &Path, era: &str| {
+        let out = ok_stdout(&[
+            "feasibility",
+            "--vehicle",
+            "bus",
+            "--era",
+            era,
+            "--policies",
+            policies.to_str().unwrap(),
+            "--json",
+        ]);
+        let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+        v["rows"][0].clone()
+    };
+    let r = row(&repo, "2030+");
+    assert_eq!(r["ems"], "general", "{r}");
+    assert!(r["policy"].as_str().unwrap().ends_with("general/bus-2030+.bin"), "{r}");
+    let r = row(&repo, "2026");
+    assert_eq!(r["ems"], "drl-bc", "{r}");
+    // a set with the specialists only
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::create_dir(dir.path().join("drl-bc")).unwrap();
+    std::fs::copy(
+        repo.join("drl-bc/bus-china_city_bus-166s1p.bin"),
+        dir.path().join("drl-bc/bus-china_city_bus-166s1p.bin"),
+    )
+    .unwrap();
+    let r = row(dir.path(), "2030");
+    assert_eq!(r["ems"], "drl-bc", "{r}");
+    let note = r["ems_note"].as_str().unwrap();
+    assert!(
+        note.contains("trained in era 2026") && note.contains("no general 2030 policy"),
+        "{note}"
+    );
 }
 
 /// Fails with exit code 1, an `error:` line mentioning every `needle`, and no panic.
@@ -260,7 +309,12 @@ fn bad_input_is_a_named_error() {
         &["--sc and --sizes selected"],
     );
     // a shipped policy that does not load is an error, not a silent fall-back to the DP
-    std::fs::write(dir.path().join("bus-china_city_bus-166s1p.bin"), b"broken").unwrap();
+    std::fs::create_dir(dir.path().join("drl-bc")).unwrap();
+    std::fs::write(
+        dir.path().join("drl-bc/bus-china_city_bus-166s1p.bin"),
+        b"broken",
+    )
+    .unwrap();
     assert_clean_error(
         &[
             f,

@@ -15,16 +15,16 @@ use crate::config::Preset;
 use crate::cycle::split::{Role, Split};
 use crate::cycle::Cycle;
 use crate::dp::{self, DpSetup, KernelMode};
-use crate::io::weights::read_blob;
+use crate::io::policies::{PolicyKey, PolicyRef, PolicySet};
 use crate::sim::env::{Env, Sensing};
 use crate::sim::scenario::ScenarioInputs;
 use anyhow::{bail, Context, Result};
 use controller::QuantActor;
 use serde::Serialize;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 /// The folder of the general policies under a policies directory.
-pub const GENERAL_DIR: &str = "general";
+pub const GENERAL_DIR: &str = crate::io::policies::GENERAL;
 
 /// The sensing variants of the robustness runs (label, sensing).
 pub fn sensing_variants() -> [(&'static str, Sensing); 5] {
@@ -68,7 +68,10 @@ pub fn sensing_variants() -> [(&'static str, Sensing); 5] {
 pub struct GeneralRow {
     /// `<vehicle>` or `<vehicle>-<era>`.
     pub policy: String,
+    /// `builtin:general/<stem>` or the file's path.
     pub policy_blob: String,
+    /// The blob's CRC-32 (as `hess weights inspect` prints it).
+    pub policy_fingerprint: String,
     pub vehicle: String,
     pub era: Option<String>,
     pub sc: String,
@@ -129,19 +132,9 @@ impl GeneralOptions {
     }
 }
 
-/// The general policies under `dir/general/` (each `.bin` with its `.json`), sorted.
-pub fn blobs(dir: &Path) -> Result<Vec<PathBuf>> {
-    let d = dir.join(GENERAL_DIR);
-    if !d.is_dir() {
-        return Ok(Vec::new());
-    }
-    let mut v: Vec<PathBuf> = std::fs::read_dir(&d)
-        .with_context(|| format!("reading {}", d.display()))?
-        .filter_map(|e| e.ok().map(|e| e.path()))
-        .filter(|p| p.extension().is_some_and(|e| e == "bin"))
-        .collect();
-    v.sort();
-    Ok(v)
+/// The general policies of `set` (`general/*.bin`, each with its `.json`), sorted.
+pub fn blobs(set: &PolicySet) -> Result<Vec<PolicyRef>> {
+    set.list(GENERAL_DIR)
 }
 
 /// What a general policy's JSON says of it (the trainer's summary; only what is needed here).
@@ -164,10 +157,10 @@ struct SynthDrive {
     duration_s: u32,
 }
 
-fn meta(blob: &Path) -> Result<Meta> {
-    let path = blob.with_extension("json");
-    let text = crate::io::read_capped_text(&path, 16 << 20, "policy summary")
-        .with_context(|| format!("{}: the policy's summary", path.display()))?;
+fn meta(blob: &PolicyRef) -> Result<Meta> {
+    let text = blob.summary_json()?;
+    // errors name the summary (`….json` beside the blob)
+    let path = std::path::PathBuf::from(blob.to_string()).with_extension("json");
     let v: serde_json::Value =
         serde_json::from_str(&text).with_context(|| format!("{}: not JSON", path.display()))?;
     let c = &v["config"];
@@ -210,11 +203,11 @@ fn synth_drives(v: &serde_json::Value, path: &Path) -> Result<Vec<SynthDrive>> {
     Ok(out)
 }
 
-/// Every general policy under `dir` on every drive of its class.
-pub fn rows(dir: &Path, opts: &GeneralOptions) -> Result<Vec<GeneralRow>> {
+/// Every general policy of `set` on every drive of its class.
+pub fn rows(set: &PolicySet, opts: &GeneralOptions) -> Result<Vec<GeneralRow>> {
     let split = Split::builtin()?;
     let mut out = Vec::new();
-    for blob in blobs(dir)? {
+    for blob in blobs(set)? {
         out.extend(policy_rows(&blob, &split, opts)?);
     }
     Ok(out)
@@ -225,7 +218,7 @@ pub fn rows(dir: &Path, opts: &GeneralOptions) -> Result<Vec<GeneralRow>> {
 struct Subject {
     /// Row label: `<vehicle>[-<era>]` or `<method>/<vehicle>-<cycle>-<NsXpY>`.
     label: String,
-    blob: PathBuf,
+    blob: PolicyRef,
     vehicle: String,
     sc: String,
     era: Option<String>,
@@ -244,12 +237,15 @@ struct Drive {
 }
 
 /// One general policy's rows.
-pub fn policy_rows(blob: &Path, split: &Split, opts: &GeneralOptions) -> Result<Vec<GeneralRow>> {
+pub fn policy_rows(
+    blob: &PolicyRef,
+    split: &Split,
+    opts: &GeneralOptions,
+) -> Result<Vec<GeneralRow>> {
     let m = meta(blob)?;
     let Some(class) = split.class_of(&m.vehicle) else {
         bail!(
-            "{}: vehicle `{}` has no class in cycles/split.toml",
-            blob.display(),
+            "{blob}: vehicle `{}` has no class in cycles/split.toml",
             m.vehicle
         );
     };
@@ -283,14 +279,10 @@ pub fn policy_rows(blob: &Path, split: &Split, opts: &GeneralOptions) -> Result<
             all_starts: false,
         });
     }
-    let label = blob
-        .file_stem()
-        .map(|s| s.to_string_lossy().into_owned())
-        .unwrap_or_default();
     subject_rows(
         &Subject {
-            label,
-            blob: blob.to_path_buf(),
+            label: blob.stem(),
+            blob: blob.clone(),
             vehicle: m.vehicle,
             sc: m.sc,
             era: m.era,
@@ -312,7 +304,7 @@ pub const SPECIALIST_STARTS: [f64; 5] = [0.75, 0.65, 0.70, 0.80, 0.85];
 /// vehicle's class from the first start (role `test`: never read in its training or selection,
 /// whatever that cycle's role for the general policies). Band: the preset's terminal tolerance
 /// (MODEL.md §11's ±0.001), the specialists' success criterion.
-pub fn specialist_rows(dir: &Path, opts: &GeneralOptions) -> Result<Vec<GeneralRow>> {
+pub fn specialist_rows(set: &PolicySet, opts: &GeneralOptions) -> Result<Vec<GeneralRow>> {
     let split = Split::builtin()?;
     let mut out = Vec::new();
     for s in &crate::paper::SCENARIOS {
@@ -320,10 +312,15 @@ pub fn specialist_rows(dir: &Path, opts: &GeneralOptions) -> Result<Vec<GeneralR
             bail!("vehicle `{}` has no class in cycles/split.toml", s.vehicle);
         };
         for &(_, folder) in &super::POLICY_METHODS {
-            let blob = super::policy_file(dir, folder, s.vehicle, s.cycle, s.paper_sc);
-            if !blob.is_file() {
+            let key = PolicyKey {
+                method: folder,
+                vehicle: s.vehicle,
+                scenario: Some((s.cycle, s.paper_sc)),
+                era: None,
+            };
+            let Some(blob) = set.find(&key)? else {
                 continue;
-            }
+            };
             let preset = Preset::load(s.vehicle)?;
             let seed = specialist_seed(&blob)?;
             let mut drives = vec![Drive {
@@ -359,25 +356,26 @@ pub fn specialist_rows(dir: &Path, opts: &GeneralOptions) -> Result<Vec<GeneralR
 }
 
 /// The training seed a specialist's JSON summary records (`config.seed`), if it has one.
-fn specialist_seed(blob: &Path) -> Result<Option<u64>> {
-    let path = blob.with_extension("json");
-    if !path.is_file() {
-        return Ok(None);
+fn specialist_seed(blob: &PolicyRef) -> Result<Option<u64>> {
+    if let PolicyRef::File(p) = blob {
+        if !p.with_extension("json").is_file() {
+            return Ok(None);
+        }
     }
-    let text = crate::io::read_capped_text(&path, 16 << 20, "policy summary")
-        .with_context(|| format!("{}: the policy's summary", path.display()))?;
+    let text = blob.summary_json()?;
     let v: serde_json::Value =
-        serde_json::from_str(&text).with_context(|| format!("{}: not JSON", path.display()))?;
+        serde_json::from_str(&text).with_context(|| format!("{blob}: the summary is not JSON"))?;
     Ok(v["config"]["seed"].as_u64())
 }
 
 /// A subject's rows: every drive from its starts, each with the DP of the same drive and start
 /// and the battery-only vehicle; the robustness variants on test drives from the first start.
 fn subject_rows(sub: &Subject, opts: &GeneralOptions) -> Result<Vec<GeneralRow>> {
-    let policy = read_blob(&sub.blob)?;
+    let policy = sub.blob.read()?;
+    let fingerprint = sub.blob.fingerprint()?;
     let mut q = Box::new(QuantActor::ZERO);
     q.quantise_from(&policy.net)
-        .map_err(|e| anyhow::anyhow!("{}: cannot quantise the actor: {e}", sub.blob.display()))?;
+        .map_err(|e| anyhow::anyhow!("{}: cannot quantise the actor: {e}", sub.blob))?;
     let preset = Preset::load(&sub.vehicle)?;
     let mut rows = Vec::new();
     for d in &sub.drives {
@@ -429,7 +427,8 @@ fn subject_rows(sub: &Subject, opts: &GeneralOptions) -> Result<Vec<GeneralRow>>
                     let corr = env.corrected_cost_cny();
                     rows.push(GeneralRow {
                         policy: sub.label.clone(),
-                        policy_blob: sub.blob.display().to_string(),
+                        policy_blob: sub.blob.to_string(),
+                        policy_fingerprint: fingerprint.clone(),
                         vehicle: sub.vehicle.clone(),
                         era: sub.era.clone(),
                         sc: sub.sc.clone(),

@@ -13,6 +13,7 @@ pub mod rule;
 pub mod rules_file;
 
 use crate::dp::{self, DpSetup, KernelMode};
+use crate::io::policies::PolicyRef;
 use crate::sim::scenario::Scenario;
 use crate::sim::strategy::{sil, BatteryOnly, ConstantSplit, Replay, Strategy};
 use anyhow::{anyhow, bail, Result};
@@ -29,7 +30,8 @@ pub const MAX_MPC_HORIZON_S: f64 = 1e6;
 pub const POLICY_METHODS: [(&str, &str); 3] = [("BC", "bc"), ("TD3", "td3"), ("DRL-BC", "drl-bc")];
 
 /// Where the policy of `method` (a folder of [`POLICY_METHODS`]) for a vehicle, cycle and SC
-/// size lives: `<dir>/<method>/<vehicle>-<cycle>-<NsXpY>.bin`.
+/// size lives: `<dir>/<method>/<vehicle>-<cycle>-<NsXpY>.bin` (where the trainer writes it;
+/// readers look policies up with [`crate::io::policies::PolicySet::find`]).
 pub fn policy_file(dir: &Path, method: &str, vehicle: &str, cycle: &str, sc: &str) -> PathBuf {
     dir.join(method).join(format!("{vehicle}-{cycle}-{sc}.bin"))
 }
@@ -46,8 +48,9 @@ pub enum StrategySpec {
     Rules { file: PathBuf },
     /// The MPC ([`mpc`]); `None`: the preset's `mpc.horizon_s`.
     Mpc { horizon_s: Option<f64> },
-    /// A controller weights blob through SIL ([`sil`]), f32 or integer actor.
-    Policy { blob: PathBuf, int: bool },
+    /// A controller weights blob through SIL ([`sil`]), f32 or integer actor: a file or an
+    /// embedded policy (`builtin:<method>/<stem>`).
+    Policy { blob: PolicyRef, int: bool },
     /// The DP optimum for the run's initial SoC_sc, replayed (offline: it knows the whole cycle).
     Dp,
 }
@@ -101,7 +104,8 @@ impl std::str::FromStr for StrategySpec {
                     return bad("give the weights blob: policy=BLOB[:f32|:int]".into());
                 }
                 Ok(StrategySpec::Policy {
-                    blob: blob.into(),
+                    blob: PolicyRef::parse(blob)
+                        .map_err(|e| format!("strategy `{spec}`: {e:#}"))?,
                     int,
                 })
             }
@@ -124,12 +128,7 @@ impl fmt::Display for StrategySpec {
             StrategySpec::Mpc { horizon_s: None } => write!(f, "mpc"),
             StrategySpec::Mpc { horizon_s: Some(h) } => write!(f, "mpc={h}"),
             StrategySpec::Policy { blob, int } => {
-                write!(
-                    f,
-                    "policy={}:{}",
-                    blob.display(),
-                    if *int { "int" } else { "f32" }
-                )
+                write!(f, "policy={blob}:{}", if *int { "int" } else { "f32" })
             }
             StrategySpec::Dp => write!(f, "dp"),
         }
@@ -184,7 +183,7 @@ impl StrategySpec {
                 } else {
                     controller::Path::F32
                 };
-                Box::new(sil::Sil::from_file(blob, path)?)
+                Box::new(sil::Sil::from_ref(blob, path)?)
             }
             StrategySpec::Mpc { .. } | StrategySpec::Dp => {
                 bail!("strategy `{self}` needs the whole scenario (the P_d preview or the whole cycle) and cannot run here; `hess compare --strategies {self}` runs it")
