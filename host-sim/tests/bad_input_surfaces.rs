@@ -247,11 +247,23 @@ fn a_case_dir_leading_out_of_the_study_is_refused() {
     let manifest = out.join("study.json");
     let text = std::fs::read_to_string(&manifest).unwrap();
     assert!(text.contains("\"dir\": \"case\""), "{text}");
+    // edited by hand: its digest no longer matches
     std::fs::write(
         &manifest,
         text.replace("\"dir\": \"case\"", "\"dir\": \"../../elsewhere\""),
     )
     .unwrap();
+    refused(
+        &hess_bounded(&["study", "merge", s(&out)]),
+        &["study.json: its content does not match its digest"],
+    );
+    // and with the digest made to match, the directory check still refuses it
+    std::fs::write(&manifest, &text).unwrap();
+    let mut sm = hess::study::run::StudyManifest::read(&out)
+        .unwrap()
+        .unwrap();
+    sm.cases[0].dir = "../../elsewhere".into();
+    std::fs::write(&manifest, sm.bytes().unwrap()).unwrap();
     let _ = std::fs::remove_dir_all(out.join("report"));
     let e = refused(
         &hess_bounded(&["study", "merge", s(&out)]),

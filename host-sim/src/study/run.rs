@@ -117,16 +117,53 @@ impl StudyManifest {
         else {
             return Ok(None);
         };
-        serde_json::from_str(&text)
-            .map(Some)
-            .with_context(|| format!("{} is not a study manifest", path.display()))
+        let f: Stamped = serde_json::from_str(&text)
+            .with_context(|| format!("{} is not a study manifest", path.display()))?;
+        let Some(digest) = &f.digest else {
+            bail!(
+                "{}: has no digest of its content (written by an older hess): run `hess study run` again",
+                path.display()
+            );
+        };
+        if f.manifest.digest()? != *digest {
+            bail!(
+                "{}: its content does not match its digest {digest} (edited since it was written): run `hess study run` again to rewrite it",
+                path.display()
+            );
+        }
+        Ok(Some(f.manifest))
     }
 
-    fn bytes(&self) -> Result<Vec<u8>> {
-        let mut s = serde_json::to_string_pretty(self)?;
+    /// SHA-256 (first 16 bytes, hex) of this manifest's compact JSON.
+    fn digest(&self) -> Result<String> {
+        use sha2::{Digest, Sha256};
+        let json = serde_json::to_string(self)?;
+        Ok(Sha256::digest(json.as_bytes())[..16]
+            .iter()
+            .map(|b| format!("{b:02x}"))
+            .collect())
+    }
+
+    /// The text of `study.json`: this manifest and its digest.
+    pub fn bytes(&self) -> Result<Vec<u8>> {
+        let stamped = Stamped {
+            manifest: self.clone(),
+            digest: Some(self.digest()?),
+        };
+        let mut s = serde_json::to_string_pretty(&stamped)?;
         s.push('\n');
         Ok(s.into_bytes())
     }
+}
+
+/// `study.json` as written: the manifest and the digest of its content, so a hand-edited
+/// manifest is refused by `study merge` (and rewritten by `study run`).
+#[derive(Serialize, Deserialize)]
+struct Stamped {
+    #[serde(flatten)]
+    manifest: StudyManifest,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    digest: Option<String>,
 }
 
 /// A study directory in use by this run: its lock held shared until the value is dropped.
