@@ -248,6 +248,7 @@ fn tab_comp_and_figures_9_to_11() {
         Labelled {
             label,
             trace: &c.runs[i].trace,
+            light: label == "Rule",
         }
     }
     let c = &runs[2].comparison;

@@ -1,17 +1,19 @@
-//! SVG figures of the feasibility analysis (MODEL.md §12–§13), in the style of `figures.rs`:
-//! paper Fig. 12 (radar of the five scores per era, one polygon per vehicle), Fig. 13 (SC cost /
-//! battery asset value against operation-cost reduction, bubble area ∝ battery asset value, the
-//! commercial threshold, per era), Fig. 14 (f_c against degradation and cost reduction, the Truck's
-//! cycles connected) and the break-even map of one vehicle (ours). Each is rendered into memory and
-//! written atomically.
+//! SVG figures of the feasibility analysis (MODEL.md §12–§13), in the one style of
+//! [`super::style`]: paper Fig. 12 (radar of the five scores per era, one polygon per vehicle),
+//! Fig. 13 (SC cost / battery asset value against operation-cost reduction, bubble area ∝
+//! battery asset value, the commercial threshold; the eras stacked on one shared x axis),
+//! Fig. 14 (f_c against degradation and cost reduction, the Truck's cycles connected) and the
+//! break-even map of one vehicle (ours). Labels are placed where they overlap no other label
+//! and no mark ([`Placer`]).
 
-use super::figures::{pe, range, titled_grid, PALETTE};
+use super::figures::{pe, render};
+use super::style::{self, Axis, Legend, Swatch};
 use crate::feasibility::scores::Dimension;
 use crate::feasibility::{BreakEvenMap, Row};
-use crate::io::atomic::write_atomic;
 use anyhow::{anyhow, Result};
+use plotters::coord::Shift;
 use plotters::prelude::*;
-use plotters::style::text_anchor::{HPos, Pos, VPos};
+use plotters::style::text_anchor::{HPos, VPos};
 use std::path::Path;
 
 /// The eras of `rows` in first-seen order.
@@ -25,46 +27,116 @@ fn eras(rows: &[Row]) -> Vec<String> {
     out
 }
 
-/// The vehicles of `rows` in first-seen order (their palette index).
-fn vehicles(rows: &[Row]) -> Vec<String> {
-    let mut out: Vec<String> = Vec::new();
-    for r in rows {
-        if !out.contains(&r.vehicle) {
-            out.push(r.vehicle.clone());
+/// A pixel box (x0, y0, x1, y1).
+type PxBox = (f64, f64, f64, f64);
+
+fn intersects(a: PxBox, b: PxBox) -> bool {
+    a.0 < b.2 && b.0 < a.2 && a.1 < b.3 && b.1 < a.3
+}
+
+/// Greedy label placement in pixels: each label tries positions around its mark (right, left,
+/// above, below, then further out) and takes the first inside the plot that overlaps no label
+/// placed before and no registered mark; a label set off from its mark gets a leader line.
+struct Placer {
+    bounds: PxBox,
+    taken: Vec<PxBox>,
+}
+
+impl Placer {
+    fn new(bounds: PxBox) -> Placer {
+        Placer {
+            bounds,
+            taken: Vec::new(),
         }
     }
-    out
-}
 
-fn colour_of(vehicles: &[String], v: &str) -> RGBColor {
-    let k = vehicles.iter().position(|x| x == v).unwrap_or(0);
-    PALETTE[k % PALETTE.len()]
-}
-
-/// Draw `text` at pixel `(x, y)` of `root`, moved down in 15-pixel steps while it would overlap a
-/// label already `placed` (labels of points that lie close together stay readable).
-fn place_label<DB: DrawingBackend>(
-    root: &DrawingArea<DB, plotters::coord::Shift>,
-    placed: &mut Vec<(i32, i32)>,
-    (x, mut y): (i32, i32),
-    text: String,
-) -> Result<()>
-where
-    DB::ErrorType: 'static,
-{
-    while placed
-        .iter()
-        .any(|&(px, py)| (px - x).abs() < 170 && (py - y).abs() < 15)
-    {
-        y += 15;
+    /// A mark (a bubble or a dot) at `(x, y)` of radius `r` labels must keep clear of.
+    fn mark(&mut self, (x, y): (f64, f64), r: f64) {
+        self.taken.push((x - r, y - r, x + r, y + r));
     }
-    placed.push((x, y));
-    root.draw(&Text::new(
-        text,
-        (x, y),
-        TextStyle::from(("sans-serif", 12).into_font()).pos(Pos::new(HPos::Left, VPos::Center)),
-    ))
-    .map_err(pe)
+
+    /// Draw `text` for the mark at `(x, y)` (radius `r`) on `root`.
+    fn label<DB: DrawingBackend>(
+        &mut self,
+        root: &DrawingArea<DB, Shift>,
+        (x, y): (f64, f64),
+        r: f64,
+        text: &str,
+    ) -> Result<()>
+    where
+        DB::ErrorType: 'static,
+    {
+        let px = style::NOTE_PX;
+        let (w, h) = (style::text_width(text, px), 1.3 * px);
+        let gap = r + 4.0;
+        // (box left, box top, how the text is anchored): right of, left of, above, below the
+        // mark, then further up and down on either side
+        #[derive(Clone, Copy, PartialEq)]
+        enum Side {
+            Right,
+            Left,
+            Centre,
+        }
+        let mut tries: Vec<(f64, f64, Side)> = vec![
+            (x + gap, y - 0.5 * h, Side::Right),
+            (x - gap - w, y - 0.5 * h, Side::Left),
+            (x - 0.5 * w, y - gap - h, Side::Centre),
+            (x - 0.5 * w, y + gap, Side::Centre),
+        ];
+        for step in 1..=8 {
+            let d = step as f64 * (h + 2.0);
+            tries.extend([
+                (x + gap, y - 0.5 * h - d, Side::Right),
+                (x + gap, y - 0.5 * h + d, Side::Right),
+                (x - gap - w, y - 0.5 * h - d, Side::Left),
+                (x - gap - w, y - 0.5 * h + d, Side::Left),
+            ]);
+        }
+        let bounds = self.bounds;
+        let fits =
+            |b: PxBox| b.0 >= bounds.0 && b.2 <= bounds.2 && b.1 >= bounds.1 && b.3 <= bounds.3;
+        let (chosen, side) = tries
+            .iter()
+            .map(|&(x0, y0, side)| ((x0, y0, x0 + w, y0 + h), side))
+            .find(|(b, _)| fits(*b) && !self.taken.iter().any(|t| intersects(*t, *b)))
+            .unwrap_or((
+                (tries[0].0, tries[0].1, tries[0].0 + w, tries[0].1 + h),
+                Side::Right,
+            ));
+        self.taken.push(chosen);
+        let cy = 0.5 * (chosen.1 + chosen.3);
+        // the text's anchor: a label left of its mark ends at the box's right edge (the width
+        // estimate is generous), so a leader line meets the text
+        let (tx, hpos) = match side {
+            Side::Right => (chosen.0, HPos::Left),
+            Side::Left => (chosen.2, HPos::Right),
+            Side::Centre => (0.5 * (chosen.0 + chosen.2), HPos::Center),
+        };
+        if side != Side::Centre && (cy - y).abs() > h {
+            let end_x = if side == Side::Right {
+                tx - 2.0
+            } else {
+                tx + 2.0
+            };
+            root.draw(&PathElement::new(
+                vec![(x as i32, y as i32), (end_x as i32, cy as i32)],
+                style::GREY.stroke_width(1),
+            ))
+            .map_err(pe)?;
+        }
+        root.draw(&Text::new(
+            text.to_string(),
+            (tx as i32, cy as i32),
+            style::font_at(px, hpos, VPos::Center),
+        ))
+        .map_err(pe)
+    }
+
+    /// A horizontal line at pixel row `y` (a threshold) labels must not cross.
+    fn line(&mut self, y: f64) {
+        self.taken
+            .push((self.bounds.0, y - 2.0, self.bounds.2, y + 2.0));
+    }
 }
 
 fn score(r: &Row, d: Dimension) -> f64 {
@@ -77,221 +149,308 @@ fn score(r: &Row, d: Dimension) -> f64 {
     }
 }
 
-/// Paper Fig. 12: one radar per era of the five §12 scores, one polygon per vehicle (its first
-/// scenario, as the paper shows the Truck on CHTC-D only).
+/// Paper Fig. 12: one radar per era of the five §12 scores (rings every 20 points, labelled),
+/// one outline per vehicle (its first scenario, as the paper shows the Truck on CHTC-D only),
+/// each era's radar beside its list of verdicts; eras stacked.
 pub fn fig12(rows: &[Row], path: &Path) -> Result<()> {
     let eras = eras(rows);
     if eras.is_empty() {
         return Err(anyhow!("fig12: no rows"));
     }
-    let vehicles = vehicles(rows);
     let n = Dimension::ALL.len();
-    // axis k points at angle 90° − k·72° (the first axis up)
-    let dir = |k: usize| {
-        let a = std::f64::consts::FRAC_PI_2 - 2.0 * std::f64::consts::PI * k as f64 / n as f64;
-        (a.cos(), a.sin())
-    };
-    let at = |k: usize, s: f64| {
-        let (x, y) = dir(k);
-        (x * s / 100.0, y * s / 100.0)
-    };
-    let mut svg = String::new();
-    {
-        let root =
-            SVGBackend::with_string(&mut svg, (600 * eras.len() as u32, 660)).into_drawing_area();
-        let areas = titled_grid(
-            &root,
-            "Fig. 12: feasibility scores per era (MODEL.md §12; 100 = most favourable)",
-            1,
-            eras.len(),
-        )?;
-        let grey = RGBColor(190, 190, 190);
-        let font = |px: u32, h: HPos, v: VPos| {
-            TextStyle::from(("sans-serif", px).into_font()).pos(Pos::new(h, v))
-        };
-        for (era, area) in eras.iter().zip(areas.iter()) {
-            let (top, bottom) = area.split_vertically(470);
-            // equal units per pixel on both axes, so the pentagon is regular
-            let (w, h) = top.dim_in_pixel();
-            let (margin, caption) = (20.0, 28.0);
-            let half_x = 1.75;
-            let upp = 2.0 * half_x / (w as f64 - 2.0 * margin);
-            let half_y = 0.5 * upp * (h as f64 - 2.0 * margin - caption);
-            let mut chart = ChartBuilder::on(&top)
-                .caption(format!("era {era}"), ("sans-serif", 18))
-                .margin(margin as u32)
-                .build_cartesian_2d(-half_x..half_x, (0.1 - half_y)..(0.1 + half_y))
-                .map_err(pe)?;
-            for ring in [20.0, 40.0, 60.0, 80.0, 100.0] {
-                let mut pts: Vec<(f64, f64)> = (0..n).map(|k| at(k, ring)).collect();
-                pts.push(pts[0]);
-                chart
-                    .draw_series(std::iter::once(PathElement::new(pts, grey)))
-                    .map_err(pe)?;
-            }
-            for (k, d) in Dimension::ALL.iter().enumerate() {
-                chart
-                    .draw_series(std::iter::once(PathElement::new(
-                        vec![(0.0, 0.0), at(k, 100.0)],
-                        grey,
-                    )))
-                    .map_err(pe)?;
-                let (x, y) = dir(k);
-                let hpos = if x > 0.2 {
-                    HPos::Left
-                } else if x < -0.2 {
-                    HPos::Right
-                } else {
-                    HPos::Center
+    let row_px = 430;
+    render(
+        path,
+        style::TITLE_BAND_PX + row_px * eras.len() as u32,
+        |root, extras| {
+            let body = style::titled(
+                root,
+                "Fig. 12 — feasibility scores per era (100 = most favourable)",
+            )?;
+            let panels = body.split_evenly((eras.len(), 1));
+            for (ei, (era, area)) in eras.iter().zip(&panels).enumerate() {
+                let (radar, list) = area.split_horizontally(560);
+                let (bx, by) = radar.get_base_pixel();
+                let (cx, cy, rad) = (f64::from(bx) + 280.0, f64::from(by) + 220.0, 140.0);
+                // screen direction of axis k (the first up, clockwise)
+                let dir = |k: usize| {
+                    let a = 2.0 * std::f64::consts::PI * k as f64 / n as f64;
+                    (a.sin(), -a.cos())
                 };
-                // two lines: the label's first word(s), then its last word
-                let label = d.label();
-                let (a, b) = label.rsplit_once(' ').unwrap_or((label, ""));
-                let (x, y) = (x * 1.07, y * 1.07 + if y > 0.5 { 0.1 } else { 0.0 });
-                for (line, dy) in [(a, 0.05), (b, -0.05)] {
-                    chart
-                        .draw_series(std::iter::once(Text::new(
-                            line.to_string(),
-                            (x, y + dy),
-                            font(13, hpos, VPos::Center),
-                        )))
+                let at = |k: usize, s: f64| {
+                    let (dx, dy) = dir(k);
+                    (
+                        (cx + dx * rad * s / 100.0) as i32,
+                        (cy + dy * rad * s / 100.0) as i32,
+                    )
+                };
+                root.draw(&Text::new(
+                    style::panel(ei, &format!("era {era}")),
+                    (f64::from(bx) as i32 + 12, f64::from(by) as i32 + 14),
+                    style::font_at(style::PANEL_PX, HPos::Left, VPos::Center),
+                ))
+                .map_err(pe)?;
+                for ring in [20.0, 40.0, 60.0, 80.0, 100.0] {
+                    let mut pts: Vec<(i32, i32)> = (0..n).map(|k| at(k, ring)).collect();
+                    pts.push(pts[0]);
+                    root.draw(&PathElement::new(pts, style::LIGHT_GREY.stroke_width(1)))
                         .map_err(pe)?;
-                }
-            }
-            let mut seen: Vec<&str> = Vec::new();
-            let mut legend: Vec<(String, RGBColor)> = Vec::new();
-            for r in rows.iter().filter(|r| &r.era == era) {
-                if seen.contains(&r.vehicle.as_str()) {
-                    continue;
-                }
-                seen.push(&r.vehicle);
-                let c = colour_of(&vehicles, &r.vehicle);
-                let pts: Vec<(f64, f64)> = Dimension::ALL
-                    .iter()
-                    .enumerate()
-                    .map(|(k, &d)| at(k, score(r, d)))
-                    .collect();
-                chart
-                    .draw_series(std::iter::once(Polygon::new(pts.clone(), c.mix(0.15))))
-                    .map_err(pe)?;
-                let mut ring = pts;
-                ring.push(ring[0]);
-                chart
-                    .draw_series(std::iter::once(PathElement::new(ring, c.stroke_width(2))))
-                    .map_err(pe)?;
-                legend.push((
-                    format!(
-                        "{} ({}): {}, mean {:.0}",
-                        r.label,
-                        r.sc,
-                        r.verdict.label(),
-                        r.score_mean
-                    ),
-                    c,
-                ));
-            }
-            for (i, (text, c)) in legend.iter().enumerate() {
-                let y = 12 + 22 * i as i32;
-                bottom
-                    .draw(&PathElement::new(vec![(40, y), (70, y)], c.stroke_width(3)))
-                    .map_err(pe)?;
-                bottom
-                    .draw(&Text::new(
-                        text.clone(),
-                        (80, y),
-                        font(14, HPos::Left, VPos::Center),
+                    let (x, y) = at(0, ring);
+                    root.draw(&Text::new(
+                        format!("{ring:.0}"),
+                        (x + 4, y),
+                        style::font_at(12.0, HPos::Left, VPos::Center),
                     ))
                     .map_err(pe)?;
+                }
+                for (k, d) in Dimension::ALL.iter().enumerate() {
+                    root.draw(&PathElement::new(
+                        vec![at(k, 0.0), at(k, 100.0)],
+                        style::LIGHT_GREY.stroke_width(1),
+                    ))
+                    .map_err(pe)?;
+                    let (dx, dy) = dir(k);
+                    let (ax, ay) = (cx + dx * (rad + 14.0), cy + dy * (rad + 14.0));
+                    let h = if dx > 0.2 {
+                        HPos::Left
+                    } else if dx < -0.2 {
+                        HPos::Right
+                    } else {
+                        HPos::Center
+                    };
+                    let label = d.label();
+                    let (a, b) = label.rsplit_once(' ').unwrap_or((label, ""));
+                    let lines = if b.is_empty() { vec![a] } else { vec![a, b] };
+                    let lh = 17.0;
+                    let y0 = if dy < -0.5 {
+                        ay - lh * (lines.len() as f64 - 0.5)
+                    } else if dy > 0.5 {
+                        ay + 0.5 * lh
+                    } else {
+                        ay - 0.5 * lh * (lines.len() as f64 - 1.0)
+                    };
+                    for (i, line) in lines.iter().enumerate() {
+                        root.draw(&Text::new(
+                            line.to_string(),
+                            (ax as i32, (y0 + lh * i as f64) as i32),
+                            style::font_at(style::TICK_PX, h, VPos::Center),
+                        ))
+                        .map_err(pe)?;
+                    }
+                }
+                let mut seen: Vec<&str> = Vec::new();
+                let mut lg = Legend::new();
+                for r in rows.iter().filter(|r| &r.era == era) {
+                    if seen.contains(&r.vehicle.as_str()) {
+                        continue;
+                    }
+                    seen.push(&r.vehicle);
+                    let c = style::vehicle_colour(&r.vehicle);
+                    let pts: Vec<(i32, i32)> = Dimension::ALL
+                        .iter()
+                        .enumerate()
+                        .map(|(k, &d)| at(k, score(r, d).clamp(0.0, 100.0)))
+                        .collect();
+                    root.draw(&Polygon::new(pts.clone(), c.mix(0.06)))
+                        .map_err(pe)?;
+                    let mut ring = pts.clone();
+                    ring.push(ring[0]);
+                    root.draw(&PathElement::new(ring, c.stroke_width(2)))
+                        .map_err(pe)?;
+                    for p in pts {
+                        root.draw(&Circle::new(p, 3, c.filled())).map_err(pe)?;
+                    }
+                    lg.add(
+                        Swatch::Line {
+                            colour: c,
+                            width: 3,
+                            dashed: false,
+                        },
+                        format!(
+                            "{} ({}): {}, mean {:.0}",
+                            r.label,
+                            r.sc,
+                            r.verdict.label(),
+                            r.score_mean
+                        ),
+                    );
+                }
+                let (lx, ly) = list.get_base_pixel();
+                let (lw, _) = list.dim_in_pixel();
+                extras.push(lg.svg((lx, ly + 60), lw));
             }
-        }
-        root.present().map_err(pe)?;
-    }
-    write_atomic(path, svg.as_bytes())
+            Ok(())
+        },
+    )
 }
 
-/// Paper Fig. 13: per era, SC initial cost / battery asset value against the operation-cost
-/// reduction of every scenario, bubble area ∝ battery asset value, the commercial threshold dashed.
+/// Paper Fig. 13: per era (stacked, one shared log x axis so the eras' shift shows), SC initial
+/// cost / battery asset value against the operation-cost reduction of every scenario, bubble area
+/// ∝ battery asset value (one scale for all eras), the commercial threshold dashed; scenarios
+/// whose bubbles coincide are named in the panel caption.
 pub fn fig13(rows: &[Row], threshold_pct: f64, path: &Path) -> Result<()> {
     let eras = eras(rows);
     if eras.is_empty() {
         return Err(anyhow!("fig13: no rows"));
     }
-    let vehicles = vehicles(rows);
     let max_asset = rows.iter().map(|r| r.battery_asset_cny).fold(0.0, f64::max);
-    // the largest battery value of all eras gets a 34-pixel radius, so areas compare across panels
-    let radius = |asset: f64| (34.0 * (asset / max_asset).sqrt()).max(3.0) as i32;
-    let (_, y_hi) = range(
-        rows.iter()
-            .map(|r| r.cost_reduction_pct)
-            .chain(std::iter::once(threshold_pct)),
+    let radius = |asset: f64| 5.0 + 25.0 * (asset / max_asset.max(1e-300)).sqrt();
+    let panel_px = 330u32;
+    // the plot's size in pixels, to keep every bubble inside the axes
+    let (plot_w, plot_h) = (
+        f64::from(style::WIDTH_PX) - 110.0,
+        f64::from(panel_px) - 90.0,
     );
-    let y_lo = rows
+    let xs: Vec<(f64, f64)> = rows
         .iter()
-        .map(|r| r.cost_reduction_pct)
-        .fold(0.0, f64::min)
-        .min(0.0)
-        - 2.0;
-    let mut svg = String::new();
-    {
-        let root =
-            SVGBackend::with_string(&mut svg, (560 * eras.len() as u32, 560)).into_drawing_area();
-        let areas = titled_grid(
-            &root,
-            &format!("Fig. 13: SC cost against the operation-cost reduction; bubble area ∝ battery asset value; dashed: the {threshold_pct:.0} % threshold"),
-            1,
-            eras.len(),
-        )?;
-        for (era, area) in eras.iter().zip(areas.iter()) {
-            let here: Vec<&Row> = rows.iter().filter(|r| &r.era == era).collect();
-            let (_, x_hi) = range(here.iter().map(|r| r.sc_cost_ratio_pct));
-            let x_hi = x_hi * 1.45;
-            let mut chart = ChartBuilder::on(area)
-                .caption(format!("era {era}"), ("sans-serif", 18))
-                .margin(14)
-                .x_label_area_size(40)
-                .y_label_area_size(55)
-                .build_cartesian_2d(0.0..x_hi, y_lo..y_hi + 5.0)
-                .map_err(pe)?;
-            chart
-                .configure_mesh()
-                .x_desc("SC initial cost / battery asset value [%]")
-                .y_desc("operation-cost reduction [%]")
-                .draw()
-                .map_err(pe)?;
-            chart
-                .draw_series(DashedLineSeries::new(
-                    vec![(0.0, threshold_pct), (x_hi, threshold_pct)],
-                    8,
-                    5,
-                    RED.stroke_width(2),
-                ))
-                .map_err(pe)?;
-            // labels right of their bubble, moved down where they would overlap another
-            let mut placed: Vec<(i32, i32)> = Vec::new();
-            let mut order = here.clone();
-            order.sort_by(|a, b| b.cost_reduction_pct.total_cmp(&a.cost_reduction_pct));
-            for r in order {
-                let c = colour_of(&vehicles, &r.vehicle);
-                let at = (r.sc_cost_ratio_pct, r.cost_reduction_pct);
-                let rad = radius(r.battery_asset_cny);
-                chart
-                    .draw_series(std::iter::once(Circle::new(at, rad, c.mix(0.35).filled())))
-                    .map_err(pe)?;
-                chart
-                    .draw_series(std::iter::once(Circle::new(at, rad, c.stroke_width(1))))
-                    .map_err(pe)?;
-                let (px, py) = chart.backend_coord(&at);
-                place_label(
-                    &root,
-                    &mut placed,
-                    (px + rad + 4, py),
-                    format!("{} ({:.0}k CNY)", r.label, r.battery_asset_cny / 1e3),
-                )?;
-            }
-        }
-        root.present().map_err(pe)?;
+        .map(|r| (r.sc_cost_ratio_pct.max(1e-6), radius(r.battery_asset_cny)))
+        .collect();
+    let (mut lx0, mut lx1) = xs
+        .iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), (x, _)| {
+            (a.min(x.log10()), b.max(x.log10()))
+        });
+    for _ in 0..3 {
+        let dpp = (lx1 - lx0).max(0.1) / plot_w;
+        lx0 = xs
+            .iter()
+            .map(|(x, r)| x.log10() - r * dpp)
+            .fold(lx0, f64::min);
+        // room on the right for the labels
+        lx1 = xs
+            .iter()
+            .map(|(x, r)| x.log10() + (r + 150.0) * dpp)
+            .fold(lx1, f64::max);
     }
-    write_atomic(path, svg.as_bytes())
+    let x = Axis::log(
+        "SC initial cost / battery asset value",
+        "%",
+        10f64.powf(lx0),
+        10f64.powf(lx1),
+    );
+    let ys: Vec<(f64, f64)> = rows
+        .iter()
+        .map(|r| (r.cost_reduction_pct, radius(r.battery_asset_cny)))
+        .collect();
+    let (mut y0, mut y1) = (
+        ys.iter().map(|q| q.0).fold(0.0, f64::min),
+        ys.iter().map(|q| q.0).fold(threshold_pct, f64::max),
+    );
+    let mut y = Axis::linear("operation-cost reduction", "%", y0, y1, 6, false);
+    for _ in 0..3 {
+        let upp = (y.hi - y.lo) / plot_h;
+        y0 = ys
+            .iter()
+            .map(|(v, r)| v - (r + 2.0) * upp)
+            .fold(y0, f64::min);
+        y1 = ys
+            .iter()
+            .map(|(v, r)| v + (r + 2.0) * upp)
+            .fold(y1, f64::max);
+        y = Axis::linear("operation-cost reduction", "%", y0, y1, 6, false);
+    }
+    render(
+        path,
+        style::TITLE_BAND_PX + 34 + panel_px * eras.len() as u32,
+        |root, extras| {
+            let body = style::titled(
+                root,
+                "Fig. 13 — SC cost share against operation-cost reduction per era",
+            )?;
+            let mut lg = Legend::new();
+            for v in ["sedan", "suv", "bus", "truck"] {
+                if rows.iter().any(|r| r.vehicle == v) {
+                    lg.add(Swatch::Dot(style::vehicle_colour(v)), style::capitalised(v));
+                }
+            }
+            lg.add(
+                Swatch::Line {
+                    colour: style::SERIES[1],
+                    width: 2,
+                    dashed: true,
+                },
+                format!("{threshold_pct:.0} % commercial threshold"),
+            );
+            lg.add(
+                Swatch::Dot(style::LIGHT_GREY),
+                "bubble area ∝ battery asset value",
+            );
+            let body = lg.above(&body, extras);
+            let panels = body.split_evenly((eras.len(), 1));
+            for (ei, (era, area)) in eras.iter().zip(&panels).enumerate() {
+                let here: Vec<&Row> = rows.iter().filter(|r| &r.era == era).collect();
+                let mut same = Vec::new();
+                for (i, a) in here.iter().enumerate() {
+                    for b in &here[i + 1..] {
+                        let close = (a.sc_cost_ratio_pct / b.sc_cost_ratio_pct).ln().abs() < 0.02
+                            && (a.cost_reduction_pct - b.cost_reduction_pct).abs()
+                                < 0.03 * (y.hi - y.lo);
+                        if close {
+                            same.push(format!("{} ≈ {}", a.label, b.label));
+                        }
+                    }
+                }
+                let caption = if same.is_empty() {
+                    format!("era {era}")
+                } else {
+                    format!("era {era} (bubbles coincide: {})", same.join(", "))
+                };
+                let mut chart = style::chart_logx(area, &style::panel(ei, &caption), &x, &y)?;
+                chart
+                    .draw_series(DashedLineSeries::new(
+                        vec![(x.lo, threshold_pct), (x.hi, threshold_pct)],
+                        8,
+                        5,
+                        style::SERIES[1].stroke_width(2),
+                    ))
+                    .map_err(pe)?;
+                let (xr, yr) = chart.plotting_area().get_pixel_range();
+                let mut placer = Placer::new((
+                    f64::from(xr.start),
+                    f64::from(yr.start),
+                    f64::from(xr.end),
+                    f64::from(yr.end),
+                ));
+                placer.line(f64::from(chart.backend_coord(&(x.lo, threshold_pct)).1));
+                let mut order = here.clone();
+                order.sort_by(|a, b| b.battery_asset_cny.total_cmp(&a.battery_asset_cny));
+                let mut placed = Vec::new();
+                for r in &order {
+                    let c = style::vehicle_colour(&r.vehicle);
+                    let at = (r.sc_cost_ratio_pct.max(1e-6), r.cost_reduction_pct);
+                    let rad = radius(r.battery_asset_cny);
+                    chart
+                        .draw_series(std::iter::once(Circle::new(
+                            at,
+                            rad as i32,
+                            c.mix(0.3).filled(),
+                        )))
+                        .map_err(pe)?;
+                    chart
+                        .draw_series(std::iter::once(Circle::new(
+                            at,
+                            rad as i32,
+                            c.stroke_width(2),
+                        )))
+                        .map_err(pe)?;
+                    let (px, py) = chart.backend_coord(&at);
+                    placer.mark((f64::from(px), f64::from(py)), rad);
+                    placed.push(((f64::from(px), f64::from(py)), rad, r));
+                }
+                // labels of the small bubbles first (they have the least room)
+                placed.sort_by(|a, b| a.1.total_cmp(&b.1));
+                for (at, rad, r) in placed {
+                    placer.label(
+                        root,
+                        at,
+                        rad,
+                        &format!("{} ({:.0}k CNY)", r.label, r.battery_asset_cny / 1e3),
+                    )?;
+                }
+            }
+            Ok(())
+        },
+    )
 }
 
 /// Paper Fig. 14: f_c of every scenario against (a) its degradation reduction and (b) its
@@ -301,48 +460,52 @@ pub fn fig14(rows: &[Row], era: &str, path: &Path) -> Result<()> {
     if here.is_empty() {
         return Err(anyhow!("fig14: no rows in era {era}"));
     }
-    let vehicles = vehicles(rows);
     let (f_lo, f_hi) = here
         .iter()
         .map(|r| r.f_c_mhz)
         .fold((f64::INFINITY, 0.0_f64), |(a, b), v| (a.min(v), b.max(v)));
     // room on the right for the labels
-    let (f_lo, f_hi) = (f_lo / 1.5, f_hi * 3.0);
-    let mut svg = String::new();
-    {
-        let root = SVGBackend::with_string(&mut svg, (1200, 560)).into_drawing_area();
-        let areas = titled_grid(
-            &root,
-            &format!("Fig. 14: load spectral centroid f_c (MODEL.md §13) and HESS benefit, era {era}; the Truck's cycles connected"),
-            1,
-            2,
+    let x = Axis::log(
+        "load spectral centroid f_c",
+        "mHz (log)",
+        f_lo / 1.4,
+        f_hi * 4.0,
+    );
+    render(path, style::TITLE_BAND_PX + 34 + 2 * 330, |root, extras| {
+        let body = style::titled(
+            root,
+            &format!("Fig. 14 — load spectral centroid f_c and HESS benefit, era {era}"),
         )?;
-        for (area, (name, get)) in areas.iter().zip([
-            (
-                "(a) battery degradation reduction [%]",
-                (|r: &Row| r.degradation_reduction_pct) as fn(&Row) -> f64,
-            ),
-            ("(b) operation-cost reduction [%]", |r: &Row| {
-                r.cost_reduction_pct
-            }),
-        ]) {
-            let (y0, y1) = range(here.iter().map(|r| get(r)).chain([0.0]));
-            let mut chart = ChartBuilder::on(area)
-                .caption(name, ("sans-serif", 16))
-                .margin(14)
-                .x_label_area_size(40)
-                .y_label_area_size(55)
-                .build_cartesian_2d((f_lo..f_hi).log_scale(), y0..y1 + 5.0)
-                .map_err(pe)?;
-            chart
-                .configure_mesh()
-                .max_light_lines(1)
-                .x_labels(8)
-                .x_label_formatter(&|v| format!("{v:.0}"))
-                .x_desc("f_c [mHz] (log)")
-                .y_desc(name)
-                .draw()
-                .map_err(pe)?;
+        let mut lg = Legend::new();
+        for v in ["sedan", "suv", "bus", "truck"] {
+            if here.iter().any(|r| r.vehicle == v) {
+                lg.add(Swatch::Dot(style::vehicle_colour(v)), style::capitalised(v));
+            }
+        }
+        lg.add(
+            Swatch::Line {
+                colour: style::vehicle_colour("truck"),
+                width: 2,
+                dashed: false,
+            },
+            "the Truck's cycles connected",
+        );
+        let body = lg.above(&body, extras);
+        let panels = body.split_evenly((2, 1));
+        for (i, (area, (name, get))) in panels
+            .iter()
+            .zip([
+                (
+                    "battery degradation reduction",
+                    (|r: &Row| r.degradation_reduction_pct) as fn(&Row) -> f64,
+                ),
+                ("operation-cost reduction", |r: &Row| r.cost_reduction_pct),
+            ])
+            .enumerate()
+        {
+            let (y0, y1) = style::extent(here.iter().map(|r| get(r)).chain([0.0]));
+            let y = Axis::linear(name, "%", y0, y1, 5, false);
+            let mut chart = style::chart_logx(area, &style::panel(i, name), &x, &y)?;
             let mut truck: Vec<(f64, f64)> = here
                 .iter()
                 .filter(|r| r.vehicle == "truck")
@@ -353,46 +516,58 @@ pub fn fig14(rows: &[Row], era: &str, path: &Path) -> Result<()> {
                 chart
                     .draw_series(LineSeries::new(
                         truck,
-                        colour_of(&vehicles, "truck").stroke_width(2),
+                        style::vehicle_colour("truck").stroke_width(2),
                     ))
                     .map_err(pe)?;
             }
-            let mut placed = Vec::new();
-            let mut order = here.clone();
-            order.sort_by(|a, b| get(b).total_cmp(&get(a)));
-            for r in order {
-                let c = colour_of(&vehicles, &r.vehicle);
+            let (xr, yr) = chart.plotting_area().get_pixel_range();
+            let mut placer = Placer::new((
+                f64::from(xr.start),
+                f64::from(yr.start),
+                f64::from(xr.end),
+                f64::from(yr.end),
+            ));
+            let mut pts = Vec::new();
+            for r in &here {
                 let at = (r.f_c_mhz, get(r));
                 chart
-                    .draw_series(std::iter::once(Circle::new(at, 6, c.filled())))
+                    .draw_series(std::iter::once(Circle::new(
+                        at,
+                        6,
+                        style::vehicle_colour(&r.vehicle).filled(),
+                    )))
                     .map_err(pe)?;
                 let (px, py) = chart.backend_coord(&at);
-                place_label(
-                    &root,
-                    &mut placed,
-                    (px + 9, py),
-                    format!("{} ({:.1} mHz)", r.label, r.f_c_mhz),
+                placer.mark((f64::from(px), f64::from(py)), 6.0);
+                pts.push(((f64::from(px), f64::from(py)), r));
+            }
+            for (at, r) in pts {
+                placer.label(
+                    root,
+                    at,
+                    6.0,
+                    &format!("{} ({:.1} mHz)", r.label, r.f_c_mhz),
                 )?;
             }
         }
-        root.present().map_err(pe)?;
-    }
-    write_atomic(path, svg.as_bytes())
+        Ok(())
+    })
 }
 
-/// The colour of a net reduction on the break-even map: red below 0, amber up to the threshold,
-/// greens above (darker = more).
+/// The colour of a net reduction on the break-even map: vermillion below 0, then a sequential
+/// blue scale (light: below the threshold, dark: four times it and more) — readable with every
+/// common colour vision deficiency.
 fn net_colour(net: f64, threshold: f64) -> RGBColor {
     if net < 0.0 {
-        RGBColor(214, 96, 77)
+        RGBColor(230, 140, 100)
     } else if net < threshold {
-        RGBColor(253, 219, 120)
+        RGBColor(222, 235, 247)
     } else if net < 2.0 * threshold {
-        RGBColor(166, 217, 106)
+        RGBColor(158, 202, 225)
     } else if net < 4.0 * threshold {
-        RGBColor(102, 189, 99)
+        RGBColor(66, 146, 198)
     } else {
-        RGBColor(26, 152, 80)
+        RGBColor(8, 81, 156)
     }
 }
 
@@ -419,34 +594,47 @@ pub fn breakeven(m: &BreakEvenMap, path: &Path) -> Result<()> {
     };
     let (eb, es) = (edges(&m.battery_cny_kwh), edges(&m.sc_cny_kwh));
     let t = m.threshold_pct;
-    let mut svg = String::new();
-    {
-        let root = SVGBackend::with_string(&mut svg, (1000, 760)).into_drawing_area();
-        root.fill(&WHITE).map_err(pe)?;
-        let mut chart = ChartBuilder::on(&root)
-            .caption(
-                format!(
-                    "Break-even map: {} (SC {}), operation-cost reduction net of the SC over {:.0} km",
-                    m.label, m.sc, m.life_km
-                ),
-                ("sans-serif", 18),
-            )
-            .margin(16)
-            .x_label_area_size(45)
-            .y_label_area_size(75)
-            .build_cartesian_2d(
-                (eb[0]..eb[nb]).log_scale(),
-                (es[0]..es[ns]).log_scale(),
-            )
-            .map_err(pe)?;
-        chart
-            .configure_mesh()
-            .x_desc("battery price [CNY/kWh] (DP re-solved at each)")
-            .y_desc("SC price [CNY/kWh]")
-            .x_label_formatter(&|v| format!("{v:.0}"))
-            .y_label_formatter(&|v| format!("{v:.0}"))
-            .draw()
-            .map_err(pe)?;
+    render(path, 760, |root, extras| {
+        let body = style::titled(
+            root,
+            &format!(
+                "Break-even map (ours) — {} (SC {}): net operation-cost reduction over {} km",
+                m.label,
+                m.sc,
+                style::thousands(m.life_km)
+            ),
+        )?;
+        let mut lg = Legend::new();
+        for (name, c) in [
+            ("net < 0 %".to_string(), net_colour(-1.0, t)),
+            (format!("0–{t:.0} %"), net_colour(0.5 * t, t)),
+            (format!("{t:.0}–{:.0} %", 2.0 * t), net_colour(1.5 * t, t)),
+            (
+                format!("{:.0}–{:.0} %", 2.0 * t, 4.0 * t),
+                net_colour(3.0 * t, t),
+            ),
+            (format!("≥ {:.0} %", 4.0 * t), net_colour(5.0 * t, t)),
+        ] {
+            lg.add(Swatch::Block(c), name);
+        }
+        lg.add(
+            Swatch::Line {
+                colour: style::INK,
+                width: 3,
+                dashed: false,
+            },
+            format!("net reduction = {t:.0} % (above: less)"),
+        );
+        lg.add(Swatch::Dot(style::INK), "the eras' prices");
+        let body = lg.above(&body, extras);
+        let x = Axis::log(
+            "battery price (DP re-solved at each)",
+            "CNY/kWh",
+            eb[0],
+            eb[nb],
+        );
+        let y = Axis::log("SC price", "CNY/kWh", es[0], es[ns]);
+        let mut chart = style::chart_loglog(&body, "", &x, &y)?;
         for i in 0..nb {
             chart
                 .draw_series((0..ns).map(|j| {
@@ -469,57 +657,36 @@ pub fn breakeven(m: &BreakEvenMap, path: &Path) -> Result<()> {
                 _ => runs.push(Vec::new()),
             }
         }
-        let mut labelled = false;
         for run in runs.into_iter().filter(|r| r.len() > 1) {
-            let s = chart
-                .draw_series(LineSeries::new(run, BLACK.stroke_width(3)))
-                .map_err(pe)?;
-            if !labelled {
-                labelled = true;
-                s.label(format!("net reduction = {t:.0} % (above: less)"))
-                    .legend(|(x, y)| {
-                        PathElement::new(vec![(x, y), (x + 20, y)], BLACK.stroke_width(3))
-                    });
-            }
-        }
-        for (name, c) in [
-            ("net < 0 %".to_string(), net_colour(-1.0, t)),
-            (format!("0–{t:.0} %"), net_colour(0.5 * t, t)),
-            (format!("{t:.0}–{:.0} %", 2.0 * t), net_colour(1.5 * t, t)),
-            (
-                format!("{:.0}–{:.0} %", 2.0 * t, 4.0 * t),
-                net_colour(3.0 * t, t),
-            ),
-            (format!("≥ {:.0} %", 4.0 * t), net_colour(5.0 * t, t)),
-        ] {
             chart
-                .draw_series(std::iter::empty::<Circle<(f64, f64), i32>>())
-                .map_err(pe)?
-                .label(name)
-                .legend(move |(x, y)| Rectangle::new([(x, y - 5), (x + 14, y + 5)], c.filled()));
+                .draw_series(LineSeries::new(run, style::INK.stroke_width(3)))
+                .map_err(pe)?;
         }
+        let (xr, yr) = chart.plotting_area().get_pixel_range();
+        let mut placer = Placer::new((
+            f64::from(xr.start),
+            f64::from(yr.start),
+            f64::from(xr.end),
+            f64::from(yr.end),
+        ));
+        let mut pts = Vec::new();
         for e in &m.eras {
             let at = (e.battery_cny_kwh, e.sc_cny_kwh);
             chart
-                .draw_series(std::iter::once(Cross::new(at, 8, BLACK.stroke_width(2))))
+                .draw_series(std::iter::once(Circle::new(at, 6, style::INK.filled())))
                 .map_err(pe)?;
-            chart
-                .draw_series(std::iter::once(Text::new(
-                    format!("{} ({:+.1} %)", e.era, e.net_reduction_pct),
-                    at,
-                    TextStyle::from(("sans-serif", 14).into_font())
-                        .pos(Pos::new(HPos::Left, VPos::Bottom)),
-                )))
-                .map_err(pe)?;
+            let (px, py) = chart.backend_coord(&at);
+            placer.mark((f64::from(px), f64::from(py)), 6.0);
+            pts.push(((f64::from(px), f64::from(py)), e));
         }
-        chart
-            .configure_series_labels()
-            .position(SeriesLabelPosition::LowerRight)
-            .background_style(WHITE.mix(0.9))
-            .border_style(BLACK)
-            .draw()
-            .map_err(pe)?;
-        root.present().map_err(pe)?;
-    }
-    write_atomic(path, svg.as_bytes())
+        for (at, e) in pts {
+            placer.label(
+                root,
+                at,
+                6.0,
+                &format!("{} ({:+.1} %)", e.era, e.net_reduction_pct),
+            )?;
+        }
+        Ok(())
+    })
 }

@@ -1,418 +1,332 @@
-//! SVG figures (plotters): paper Fig. 5 (the SC candidates of each vehicle on the Ns × Np grid
-//! with the mass and volume limits), Fig. 6 (capacity
-//! loss and SC cost against total cells for the three initial SoC), Fig. 8 (DP power split and
-//! SoC trajectories), Fig. 9 (an online strategy's power split and SoC beside the DP's), Fig. 10
+//! SVG figures (plotters, in the one style of [`super::style`]): paper Fig. 5 (volume and mass
+//! of every feasible SC candidate with the limits), Fig. 6 (capacity loss and SC cost against
+//! total cells for the three initial SoC), Fig. 7 (the cycles, stand-ins labelled), Fig. 8 (DP
+//! power split and SoC), Fig. 9 (DRL-BC's power split and SoC beside the DP's), Fig. 10
 //! (capacity-loss trajectories per strategy) and Fig. 11 (stacked cost split per strategy). Each
 //! figure is rendered into memory and written atomically.
 
+use super::style::{self, Axis, Legend, Swatch};
 use crate::config::Preset;
+use crate::cycle::Cycle;
 use crate::io::atomic::write_atomic;
+use crate::paper;
 use crate::sim::simulate::TraceRow;
 use crate::sizing::sweep::ScenarioResult;
-use crate::sizing::{candidate_configs, np_limits, ns_range, pack_physicals};
+use crate::sizing::{candidate_configs, pack_physicals};
 use anyhow::{anyhow, Result};
+use plotters::coord::Shift;
 use plotters::prelude::*;
-use plotters::style::text_anchor::{HPos, Pos, VPos};
+use plotters::style::text_anchor::{HPos, VPos};
 use std::path::Path;
 
-pub(super) fn pe<E: std::fmt::Debug>(e: E) -> anyhow::Error {
-    anyhow!("plotting: {e:?}")
-}
+pub(super) use style::pe;
 
-pub(super) const PALETTE: [RGBColor; 6] = [
-    RGBColor(31, 119, 180),
-    RGBColor(255, 127, 14),
-    RGBColor(44, 160, 44),
-    RGBColor(214, 39, 40),
-    RGBColor(148, 103, 189),
-    RGBColor(140, 86, 75),
-];
-
-/// (min, max) padded by 5 % (and never empty).
-pub(super) fn range(vals: impl Iterator<Item = f64>) -> (f64, f64) {
-    let (lo, hi) = vals
-        .filter(|v| v.is_finite())
-        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| {
-            (a.min(v), b.max(v))
-        });
-    if !lo.is_finite() {
-        return (0.0, 1.0);
-    }
-    let pad = ((hi - lo) * 0.05).max(hi.abs() * 1e-3).max(1e-12);
-    (lo - pad, hi + pad)
-}
-
-/// Paper Fig. 5: the feasible SC candidates of each vehicle, one panel per vehicle over the
-/// Ns × Np grid, with the limits of MODEL.md §9 drawn — the series range [Ns,min, Ns,max] and the
-/// mass and volume limits on Np ([`np_limits`]) — and the heaviest candidate marked in red.
-pub fn fig5(vehicles: &[&str], path: &Path) -> Result<()> {
+/// Render a figure `height` px tall (and [`style::WIDTH_PX`] wide) with `draw`, which gets the
+/// root area and the list of legend groups to append; written atomically to `path`.
+pub(super) fn render(
+    path: &Path,
+    height: u32,
+    draw: impl FnOnce(&DrawingArea<SVGBackend<'_>, Shift>, &mut Vec<String>) -> Result<()>,
+) -> Result<()> {
     let mut svg = String::new();
+    let mut extras = Vec::new();
     {
-        let root = SVGBackend::with_string(&mut svg, (1100, 900)).into_drawing_area();
-        let cols = vehicles.len().clamp(1, 2);
-        let panels = titled_grid(
-            &root,
-            "Fig. 5: feasible SC candidates (Ns, Np) per vehicle, limits of MODEL.md §9; heaviest in red",
-            vehicles.len().div_ceil(cols),
-            cols,
-        )?;
-        for (v, area) in vehicles.iter().zip(&panels) {
-            let p = Preset::load(v)?;
-            let cands = candidate_configs(&p);
-            let (ns_lo, ns_hi) = ns_range(&p);
-            let heaviest = cands.iter().copied().max_by(|a, b| {
-                let (ma, mb) = (
-                    pack_physicals(&p, *a).mass_kg,
-                    pack_physicals(&p, *b).mass_kg,
-                );
-                ma.total_cmp(&mb).then(a.cells().cmp(&b.cells()))
-            });
-            let pad = ((ns_hi - ns_lo) as f64 * 0.15).max(2.0);
-            let (x0, x1) = (ns_lo as f64 - pad, ns_hi as f64 + pad);
-            let np_top = cands.iter().map(|c| c.np).max().unwrap_or(1) as f64;
-            let y1 = (np_top * 1.6).max(np_top + 1.5);
-            let mut chart = ChartBuilder::on(area)
-                .caption(
-                    match heaviest {
-                        Some(h) => format!(
-                            "{v}: {} candidates, heaviest {h} ({:.0} kg)",
-                            cands.len(),
-                            pack_physicals(&p, h).mass_kg
-                        ),
-                        None => format!("{v}: no feasible candidate"),
-                    },
-                    ("sans-serif", 16),
-                )
-                .margin(10)
-                .x_label_area_size(36)
-                .y_label_area_size(50)
-                .build_cartesian_2d(x0..x1, 0.0..y1)
-                .map_err(pe)?;
-            chart
-                .configure_mesh()
-                .x_desc("series cells Ns")
-                .y_desc("parallel strings Np")
-                .x_label_formatter(&|v| format!("{v:.0}"))
-                .y_label_formatter(&|v| format!("{v:.0}"))
-                .draw()
-                .map_err(pe)?;
-            let curve = |which: usize| -> Vec<(f64, f64)> {
-                (0..=200)
-                    .map(|i| x0 + (x1 - x0) * i as f64 / 200.0)
-                    .map(|ns| {
-                        let (m, vol) = np_limits(&p, ns);
-                        (ns, (if which == 0 { m } else { vol }).min(y1))
-                    })
-                    .collect()
-            };
-            for (which, colour, name) in [
-                (0, PALETTE[0], "mass limit 0.3·m_bat"),
-                (1, PALETTE[2], "volume limit Vol_bat"),
-            ] {
-                chart
-                    .draw_series(LineSeries::new(curve(which), colour.stroke_width(2)))
-                    .map_err(pe)?
-                    .label(name)
-                    .legend(move |(x, y)| {
-                        PathElement::new(vec![(x, y), (x + 18, y)], colour.stroke_width(2))
-                    });
-            }
-            let grey = RGBColor(120, 120, 120);
-            chart
-                .draw_series([ns_lo, ns_hi].map(|ns| {
-                    PathElement::new(
-                        vec![(ns as f64, 0.0), (ns as f64, y1)],
-                        grey.stroke_width(1),
-                    )
-                }))
-                .map_err(pe)?
-                .label(format!("series range Ns {ns_lo}–{ns_hi} (converter ratio)"))
-                .legend(move |(x, y)| {
-                    PathElement::new(vec![(x, y), (x + 18, y)], grey.stroke_width(1))
-                });
-            chart
-                .draw_series(
-                    cands
-                        .iter()
-                        .filter(|c| Some(**c) != heaviest)
-                        .map(|c| Circle::new((c.ns as f64, c.np as f64), 2, BLACK.filled())),
-                )
-                .map_err(pe)?
-                .label("feasible candidate")
-                .legend(|(x, y)| Circle::new((x, y), 3, BLACK.filled()));
-            if let Some(h) = heaviest {
-                chart
-                    .draw_series(std::iter::once(Circle::new(
-                        (h.ns as f64, h.np as f64),
-                        5,
-                        RED.filled(),
-                    )))
-                    .map_err(pe)?
-                    .label(format!("heaviest: {h}"))
-                    .legend(|(x, y)| Circle::new((x, y), 4, RED.filled()));
-            }
-            chart
-                .configure_series_labels()
-                .position(SeriesLabelPosition::UpperRight)
-                .background_style(WHITE.mix(0.85))
-                .border_style(BLACK)
-                .label_font(("sans-serif", 12))
-                .draw()
-                .map_err(pe)?;
-        }
+        let root = SVGBackend::with_string(&mut svg, (style::WIDTH_PX, height)).into_drawing_area();
+        draw(&root, &mut extras)?;
         root.present().map_err(pe)?;
     }
-    write_atomic(path, svg.as_bytes())
+    write_atomic(path, style::finish(svg, &extras).as_bytes())
 }
 
-/// Paper Fig. 6 for one scenario: capacity loss (each initial SoC) and SC cost against total cells,
-/// with the selected size and the paper's choice marked.
+/// Split `area` into `rows` × `cols` equal panels, row by row.
+pub(super) fn grid<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
+    rows: usize,
+    cols: usize,
+) -> Vec<DrawingArea<DB, Shift>> {
+    area.split_evenly((rows.max(1), cols.max(1)))
+}
+
+/// Paper Fig. 5: (a) volume and (b) mass of every feasible SC candidate of each vehicle
+/// (MODEL.md §9), against its total cells, with the vehicle's limit (Vol_bat, 0.3·m_bat) dashed
+/// where it falls within four times the largest candidate (else the caption gives it as off the
+/// scale), the heaviest/biggest candidate in vermillion. One row per vehicle.
+pub fn fig5(vehicles: &[&str], path: &Path) -> Result<()> {
+    let rows = vehicles.len().max(1);
+    render(
+        path,
+        style::TITLE_BAND_PX + 40 + 270 * rows as u32,
+        |root, extras| {
+            let body = style::titled(
+                root,
+                "Fig. 5 — volume and mass of the feasible SC candidates per vehicle",
+            )?;
+            let mut lg = Legend::new();
+            lg.add(Swatch::Dot(style::GREY), "feasible candidate")
+                .add(
+                    Swatch::Dot(style::SERIES[1]),
+                    "heaviest / biggest candidate",
+                )
+                .add(
+                    Swatch::Line {
+                        colour: style::SERIES[0],
+                        width: 2,
+                        dashed: true,
+                    },
+                    "limit: Vol_bat (volume), 0.3·m_bat (mass)",
+                );
+            let body = lg.above(&body, extras);
+            let panels = grid(&body, rows, 2);
+            for (vi, v) in vehicles.iter().enumerate() {
+                let p = Preset::load(v)?;
+                let phys: Vec<_> = candidate_configs(&p)
+                    .into_iter()
+                    .map(|c| pack_physicals(&p, c))
+                    .collect();
+                if phys.is_empty() {
+                    return Err(anyhow!("fig5: {v} has no feasible candidate"));
+                }
+                let heaviest = phys
+                    .iter()
+                    .max_by(|a, b| a.mass_kg.total_cmp(&b.mass_kg).then(a.cells.cmp(&b.cells)))
+                    .map(|h| h.sc.clone());
+                let b = &phys[0];
+                let limits = [
+                    (
+                        "volume",
+                        "m³",
+                        (|q: &crate::sizing::PackPhysicals| q.volume_m3) as fn(&_) -> f64,
+                        p.sizing.volume_ratio_max * b.battery_volume_m3,
+                    ),
+                    (
+                        "mass",
+                        "kg",
+                        |q: &crate::sizing::PackPhysicals| q.mass_kg,
+                        p.sizing.mass_ratio_max * b.battery_mass_kg,
+                    ),
+                ];
+                for (k, (what, unit, get, limit)) in limits.into_iter().enumerate() {
+                    let area = &panels[2 * vi + k];
+                    let top = phys.iter().map(get).fold(0.0, f64::max);
+                    let shown = limit <= 4.0 * top;
+                    let y_hi = if shown { top.max(limit) } else { top } * 1.05;
+                    let (c0, c1) = (
+                        phys.iter().map(|q| q.cells).min().unwrap_or(0) as f64,
+                        phys.iter().map(|q| q.cells).max().unwrap_or(1) as f64,
+                    );
+                    let pad = ((c1 - c0) * 0.05).max(1.0);
+                    let x = Axis::linear("total cells Ns·Np", "", c0 - pad, c1 + pad, 6, true);
+                    let y = Axis::linear(&format!("SC {what}"), unit, 0.0, y_hi, 5, false);
+                    let caption = if shown {
+                        format!("{}: {what}", style::capitalised(v))
+                    } else {
+                        format!(
+                            "{}: {what} (limit {:.3} {unit} off scale)",
+                            style::capitalised(v),
+                            limit
+                        )
+                    };
+                    let mut chart =
+                        style::chart(area, &style::panel(2 * vi + k, &caption), &x, &y)?;
+                    if shown {
+                        chart
+                            .draw_series(DashedLineSeries::new(
+                                vec![(x.lo, limit), (x.hi, limit)],
+                                8,
+                                5,
+                                style::SERIES[0].stroke_width(2),
+                            ))
+                            .map_err(pe)?;
+                    }
+                    chart
+                        .draw_series(
+                            phys.iter()
+                                .filter(|q| Some(&q.sc) != heaviest.as_ref())
+                                .map(|q| {
+                                    Circle::new((q.cells as f64, get(q)), 3, style::GREY.filled())
+                                }),
+                        )
+                        .map_err(pe)?;
+                    if let Some(h) = phys.iter().find(|q| Some(&q.sc) == heaviest.as_ref()) {
+                        chart
+                            .draw_series(std::iter::once(Circle::new(
+                                (h.cells as f64, get(h)),
+                                6,
+                                style::SERIES[1].filled(),
+                            )))
+                            .map_err(pe)?;
+                    }
+                }
+            }
+            Ok(())
+        },
+    )
+}
+
+/// Paper Fig. 6 for one scenario: (a) capacity loss (each initial SoC) and (b) SC cost against
+/// total cells, with the selected size and the paper's choice marked.
 pub fn fig6(r: &ScenarioResult, path: &Path) -> Result<()> {
     let cands: Vec<_> = r.candidates.iter().filter(|c| c.feasible).collect();
-    let mut svg = String::new();
-    {
-        let root = SVGBackend::with_string(&mut svg, (1000, 800)).into_drawing_area();
-        root.fill(&WHITE).map_err(pe)?;
-        let (top, bottom) = root.split_vertically(430);
-        let (x0, x1) = range(cands.iter().map(|c| c.cells as f64));
-        let (y0, y1) = range(
+    if cands.is_empty() {
+        return Err(anyhow!("fig6 {}: no feasible candidate", r.label));
+    }
+    render(path, 760, |root, extras| {
+        let body = style::titled(
+            root,
+            &format!(
+                "Fig. 6 — {}: capacity loss and SC cost against SC size",
+                r.label
+            ),
+        )?;
+        let n_soc = cands[0].per_soc0.len();
+        let mut lg = Legend::new();
+        for q in 0..n_soc {
+            lg.add(
+                Swatch::Dot(style::colour(q)),
+                format!("SoC_sc,0 = {:.2}", cands[0].per_soc0[q].soc_sc0),
+            );
+        }
+        let marks = [
+            (&r.selected_candidate, style::INK, "selected"),
+            (&r.paper_candidate, style::SERIES[4], "paper Table 4"),
+        ];
+        for (c, colour, name) in &marks {
+            if let Some(c) = c {
+                lg.add(Swatch::Dot(*colour), format!("{name}: {} (mean)", c.sc));
+            }
+        }
+        let body = lg.above(&body, extras);
+        let (top, bottom) = body.split_vertically(body.dim_in_pixel().1 * 55 / 100);
+        let (x0, x1) = style::extent(cands.iter().map(|c| c.cells as f64));
+        let x = Axis::linear("total cells Ns·Np", "", x0, x1, 8, true);
+        let (y0, y1) = style::extent(
             cands
                 .iter()
                 .flat_map(|c| c.per_soc0.iter().map(|s| s.capacity_loss_pct)),
         );
-        let mut chart = ChartBuilder::on(&top)
-            .caption(
-                format!(
-                    "Fig. 6: {} — DP capacity loss vs SC size (battery-only {:.3e} %)",
-                    r.label, r.battery_only.capacity_loss_pct
-                ),
-                ("sans-serif", 18),
-            )
-            .margin(12)
-            .x_label_area_size(40)
-            .y_label_area_size(80)
-            .build_cartesian_2d(x0..x1, y0..y1)
-            .map_err(pe)?;
-        chart
-            .configure_mesh()
-            .x_desc("total cells Ns·Np")
-            .y_desc("capacity loss over the cycle [%]")
-            .y_label_formatter(&|v| format!("{v:.2e}"))
-            .draw()
-            .map_err(pe)?;
-        let n_soc = cands.first().map_or(0, |c| c.per_soc0.len());
+        let y = Axis::linear("capacity loss over the cycle", "%", y0, y1, 6, false);
+        let caption = format!(
+            "DP capacity loss (battery-only: {} %)",
+            style::sig(r.battery_only.capacity_loss_pct, 3)
+        );
+        let mut chart = style::chart(&top, &style::panel(0, &caption), &x, &y)?;
         for q in 0..n_soc {
-            let c = PALETTE[q % PALETTE.len()];
-            let soc0 = cands[0].per_soc0[q].soc_sc0;
+            let c = style::colour(q);
             chart
                 .draw_series(cands.iter().map(|cd| {
                     Circle::new(
                         (cd.cells as f64, cd.per_soc0[q].capacity_loss_pct),
-                        2,
+                        3,
                         c.filled(),
                     )
                 }))
-                .map_err(pe)?
-                .label(format!("SoC_sc,0 = {soc0:.2}"))
-                .legend(move |(x, y)| Circle::new((x, y), 4, c.filled()));
+                .map_err(pe)?;
         }
-        for (which, colour, name) in [
-            (&r.selected_candidate, BLACK, "selected"),
-            (&r.paper_candidate, RED, "paper Table 4"),
-        ] {
-            if let Some(c) = which {
+        for (c, colour, _) in &marks {
+            if let Some(c) = c {
                 chart
-                    .draw_series(std::iter::once(Cross::new(
+                    .draw_series(std::iter::once(Circle::new(
                         (c.cells as f64, c.mean_capacity_loss_pct),
-                        8,
-                        colour.stroke_width(2),
+                        7,
+                        colour.stroke_width(3),
                     )))
-                    .map_err(pe)?
-                    .label(format!("{name}: {} (mean over SoC_sc,0)", c.sc))
-                    .legend(move |(x, y)| Cross::new((x, y), 5, colour.stroke_width(2)));
+                    .map_err(pe)?;
             }
         }
-        chart
-            .configure_series_labels()
-            .position(SeriesLabelPosition::UpperRight)
-            .background_style(WHITE.mix(0.85))
-            .border_style(BLACK)
-            .draw()
-            .map_err(pe)?;
-        let (c0, c1) = range(cands.iter().map(|c| c.sc_cost_cny));
-        let mut chart = ChartBuilder::on(&bottom)
-            .caption(
-                format!("SC initial cost, era {}", r.era),
-                ("sans-serif", 16),
-            )
-            .margin(12)
-            .x_label_area_size(40)
-            .y_label_area_size(80)
-            .build_cartesian_2d(x0..x1, c0..c1)
-            .map_err(pe)?;
-        chart
-            .configure_mesh()
-            .x_desc("total cells Ns·Np")
-            .y_desc("SC cost [CNY]")
-            .draw()
-            .map_err(pe)?;
+        let (c0, c1) = style::extent(cands.iter().map(|c| c.sc_cost_cny));
+        let y = Axis::linear("SC cost", "CNY", c0.min(0.0), c1, 5, false);
+        let mut chart = style::chart(
+            &bottom,
+            &style::panel(1, &format!("SC initial cost, era {}", r.era)),
+            &x,
+            &y,
+        )?;
         chart
             .draw_series(
                 cands
                     .iter()
-                    .map(|c| Circle::new((c.cells as f64, c.sc_cost_cny), 2, PALETTE[3].filled())),
+                    .map(|c| Circle::new((c.cells as f64, c.sc_cost_cny), 3, style::GREY.filled())),
             )
             .map_err(pe)?;
-        root.present().map_err(pe)?;
+        Ok(())
+    })
+}
+
+/// Paper Fig. 7: the speed trace of every cycle the paper's scenarios run, one panel each,
+/// captioned with the paper's cycle and, where ours replaces it, "stand-in" or "synthetic"
+/// (provenance: `cycles/SOURCES.md`).
+pub fn fig7(path: &Path) -> Result<()> {
+    let mut cycles: Vec<&paper::PaperScenario> = Vec::new();
+    for s in &paper::SCENARIOS {
+        if !cycles.iter().any(|c| c.cycle == s.cycle) {
+            cycles.push(s);
+        }
     }
-    write_atomic(path, svg.as_bytes())
+    let rows = cycles.len().div_ceil(2);
+    render(path, style::TITLE_BAND_PX + 250 * rows as u32, |root, _| {
+        let body = style::titled(root, "Fig. 7 — the driving cycles of the six scenarios")?;
+        let panels = grid(&body, rows, 2);
+        for (i, (s, area)) in cycles.iter().zip(&panels).enumerate() {
+            let c = Cycle::builtin(s.cycle)?;
+            let mut users: Vec<String> = Vec::new();
+            for x in paper::SCENARIOS.iter().filter(|x| x.cycle == s.cycle) {
+                let u = style::capitalised(x.vehicle);
+                if !users.contains(&u) {
+                    users.push(u);
+                }
+            }
+            // our cycle's display name; where it is not the paper's, what it replaces
+            let ours = match s.cycle {
+                "china_city_bus" => "China city-bus cycle",
+                "chtc_ht" => "CHTC-HT",
+                "mine_uphill" => "mine uphill",
+                "mine_downhill" => "mine downhill",
+                _ => s.paper_cycle,
+            };
+            let caption = if s.cycle.starts_with("mine") {
+                format!(
+                    "{}: {ours} (synthetic; paper: {})",
+                    users.join(", "),
+                    s.paper_cycle
+                )
+            } else if s.stand_in {
+                format!(
+                    "{}: {ours} (stand-in for {})",
+                    users.join(", "),
+                    s.paper_cycle
+                )
+            } else {
+                format!("{}: {ours}", users.join(", "))
+            };
+            let t1 = c.time_s.last().copied().unwrap_or(1.0);
+            let x = Axis::linear("time", "s", 0.0, t1, 6, false);
+            let y = Axis::linear(
+                "speed",
+                "km/h",
+                0.0,
+                // 5 % headroom: a cycle's top speed is not drawn on the frame
+                1.05 * c.speed_kmh.iter().copied().fold(1.0, f64::max),
+                5,
+                false,
+            );
+            let mut chart = style::chart(area, &style::panel(i, &caption), &x, &y)?;
+            chart
+                .draw_series(LineSeries::new(
+                    c.time_s.iter().copied().zip(c.speed_kmh.iter().copied()),
+                    style::vehicle_colour(s.vehicle).stroke_width(2),
+                ))
+                .map_err(pe)?;
+        }
+        Ok(())
+    })
 }
 
-/// Paper Fig. 8: the DP's power split (P_d, battery and SC bus-side power) and the SoC
-/// trajectories of one re-simulated run.
-pub fn fig8(trace: &[TraceRow], title: &str, path: &Path) -> Result<()> {
-    if trace.is_empty() {
-        return Err(anyhow!("fig8: empty trace"));
-    }
-    let t1 = trace.last().map_or(1.0, |r| r.time_s + 1.0);
-    let kw = |w: f64| w / 1000.0;
-    let series: [(&str, Vec<(f64, f64)>); 3] = [
-        (
-            "P_d",
-            trace.iter().map(|r| (r.time_s, kw(r.p_d_w))).collect(),
-        ),
-        (
-            "P_bat",
-            trace.iter().map(|r| (r.time_s, kw(r.p_bat_w))).collect(),
-        ),
-        (
-            "SC to bus (P_d − P_bat)",
-            trace
-                .iter()
-                .map(|r| (r.time_s, kw(r.p_d_w - r.shortfall_w - r.p_bat_w)))
-                .collect(),
-        ),
-    ];
-    let soc: [(&str, Vec<(f64, f64)>); 2] = [
-        (
-            "SoC_sc",
-            trace.iter().map(|r| (r.time_s, r.soc_sc)).collect(),
-        ),
-        (
-            "SoC_bat",
-            trace.iter().map(|r| (r.time_s, r.soc_bat)).collect(),
-        ),
-    ];
-    let mut svg = String::new();
-    {
-        let root = SVGBackend::with_string(&mut svg, (1200, 800)).into_drawing_area();
-        root.fill(&WHITE).map_err(pe)?;
-        let (top, bottom) = root.split_vertically(460);
-        let power = Panel {
-            caption: format!("Fig. 8: {title} — DP power split"),
-            caption_px: 18,
-            y_desc: "power [kW]",
-            palette_offset: 0,
-            stroke: 1,
-            legend: SeriesLabelPosition::UpperRight,
-        };
-        time_panel(&top, power, t1, &series)?;
-        let state = Panel {
-            caption: "state of charge".into(),
-            caption_px: 16,
-            y_desc: "SoC",
-            palette_offset: 3,
-            stroke: 2,
-            legend: SeriesLabelPosition::LowerRight,
-        };
-        time_panel(&bottom, state, t1, &soc)?;
-        root.present().map_err(pe)?;
-    }
-    write_atomic(path, svg.as_bytes())
-}
-
-/// How one time-series panel of Fig. 8 looks.
-struct Panel {
-    caption: String,
-    caption_px: u32,
-    y_desc: &'static str,
-    palette_offset: usize,
-    stroke: u32,
-    legend: SeriesLabelPosition,
-}
-
-/// Fill `root` white, write `title` into a 50-pixel head and split the rest into a
-/// `rows` × `cols` grid of panels (the multi-scenario figures 10 and 11).
-pub(super) fn titled_grid<DB: DrawingBackend>(
-    root: &DrawingArea<DB, plotters::coord::Shift>,
-    title: &str,
-    rows: usize,
-    cols: usize,
-) -> Result<Vec<DrawingArea<DB, plotters::coord::Shift>>>
-where
-    DB::ErrorType: 'static,
-{
-    root.fill(&WHITE).map_err(pe)?;
-    let (head, body) = root.split_vertically(50);
-    head.draw(&Text::new(title, (20, 15), ("sans-serif", 20).into_font()))
-        .map_err(pe)?;
-    Ok(body.split_evenly((rows, cols)))
-}
-
-/// Draw named (t, y) series over [0, t1] into `area`, with a mesh and a legend.
-fn time_panel<DB: DrawingBackend>(
-    area: &DrawingArea<DB, plotters::coord::Shift>,
-    p: Panel,
-    t1: f64,
-    series: &[(&str, Vec<(f64, f64)>)],
-) -> Result<()>
-where
-    DB::ErrorType: 'static,
-{
-    let (y0, y1) = range(series.iter().flat_map(|(_, s)| s.iter().map(|q| q.1)));
-    let mut chart = ChartBuilder::on(area)
-        .caption(&p.caption, ("sans-serif", p.caption_px))
-        .margin(12)
-        .x_label_area_size(40)
-        .y_label_area_size(70)
-        .build_cartesian_2d(0.0..t1, y0..y1)
-        .map_err(pe)?;
-    chart
-        .configure_mesh()
-        .x_desc("time [s]")
-        .y_desc(p.y_desc)
-        .draw()
-        .map_err(pe)?;
-    for (k, (name, s)) in series.iter().enumerate() {
-        let c = PALETTE[k + p.palette_offset];
-        chart
-            .draw_series(LineSeries::new(s.iter().copied(), c.stroke_width(p.stroke)))
-            .map_err(pe)?
-            .label(*name)
-            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], c));
-    }
-    chart
-        .configure_series_labels()
-        .position(p.legend)
-        .background_style(WHITE.mix(0.85))
-        .border_style(BLACK)
-        .draw()
-        .map_err(pe)?;
-    Ok(())
-}
-
-/// A strategy's trace under its label, for the strategy figures.
-pub struct Labelled<'a> {
-    pub label: &'a str,
-    pub trace: &'a [TraceRow],
-}
-
-/// (t, kW) of P_d, P_bat and the SC's bus-side power of a trace.
+/// (t, kW) of P_d, P_bat and the SC's bus-side power of a trace, with their names.
 fn power_split(trace: &[TraceRow]) -> [(&'static str, Vec<(f64, f64)>); 3] {
     let kw = |w: f64| w / 1000.0;
     [
         (
-            "P_d",
+            "P_d (demand)",
             trace.iter().map(|r| (r.time_s, kw(r.p_d_w))).collect(),
         ),
         (
@@ -420,7 +334,7 @@ fn power_split(trace: &[TraceRow]) -> [(&'static str, Vec<(f64, f64)>); 3] {
             trace.iter().map(|r| (r.time_s, kw(r.p_bat_w))).collect(),
         ),
         (
-            "SC to bus (P_d − P_bat)",
+            "P_sc to bus (P_d − P_bat)",
             trace
                 .iter()
                 .map(|r| (r.time_s, kw(r.p_d_w - r.shortfall_w - r.p_bat_w)))
@@ -429,8 +343,154 @@ fn power_split(trace: &[TraceRow]) -> [(&'static str, Vec<(f64, f64)>); 3] {
     ]
 }
 
-/// Paper Fig. 9 for one scenario: an online strategy's power split above the DP's, and SoC_sc of
-/// the DP and every online strategy given.
+/// The colour, width of the power-split lines (demand black and thin, under the others).
+fn power_style(k: usize) -> (RGBColor, u32) {
+    match k {
+        0 => (style::GREY, 1),
+        1 => (style::SERIES[0], 1),
+        _ => (style::SERIES[1], 1),
+    }
+}
+
+/// A line: its colour, stroke width and (t, y) points.
+type Series = (RGBColor, u32, Vec<(f64, f64)>);
+
+/// A time-series panel: the named series over [0, t1] on the time axis `x`.
+fn time_panel<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
+    caption: &str,
+    x: &Axis,
+    y_name: (&str, &str),
+    series: &[Series],
+) -> Result<()>
+where
+    DB::ErrorType: 'static,
+{
+    let (y0, y1) = style::extent(series.iter().flat_map(|(_, _, s)| s.iter().map(|q| q.1)));
+    let y = Axis::linear(y_name.0, y_name.1, y0, y1, 6, false);
+    let mut chart = style::chart(area, caption, x, &y)?;
+    for (c, w, s) in series {
+        chart
+            .draw_series(LineSeries::new(s.iter().copied(), c.stroke_width(*w)))
+            .map_err(pe)?;
+    }
+    Ok(())
+}
+
+fn time_axis(trace: &[TraceRow]) -> Axis {
+    let t1 = trace.last().map_or(1.0, |r| r.time_s + 1.0);
+    Axis::linear("time", "s", 0.0, t1, 8, false)
+}
+
+fn power_legend() -> Legend {
+    let mut lg = Legend::new();
+    for (k, name) in ["P_d (demand)", "P_bat", "P_sc to bus (P_d − P_bat)"]
+        .iter()
+        .enumerate()
+    {
+        let (colour, width) = power_style(k);
+        lg.add(
+            Swatch::Line {
+                colour,
+                width,
+                dashed: false,
+            },
+            *name,
+        );
+    }
+    lg
+}
+
+fn power_series(trace: &[TraceRow]) -> Vec<Series> {
+    power_split(trace)
+        .into_iter()
+        .enumerate()
+        .map(|(k, (_, s))| {
+            let (c, w) = power_style(k);
+            (c, w, s)
+        })
+        .collect()
+}
+
+/// Paper Fig. 8: the DP's (a) power split (P_d, battery and SC bus-side power) and (b) SoC
+/// trajectories of one re-simulated run; `title` names the scenario ("SUV CLTC-P, SC 244s1p").
+pub fn fig8(trace: &[TraceRow], title: &str, path: &Path) -> Result<()> {
+    if trace.is_empty() {
+        return Err(anyhow!("fig8: empty trace"));
+    }
+    render(path, 760, |root, extras| {
+        let body = style::titled(root, &format!("Fig. 8 — DP power split and SoC: {title}"))?;
+        let body = power_legend().above(&body, extras);
+        let x = time_axis(trace);
+        let (top, bottom) = body.split_vertically(body.dim_in_pixel().1 * 55 / 100);
+        time_panel(
+            &top,
+            &style::panel(0, "power split"),
+            &x,
+            ("power", "kW"),
+            &power_series(trace),
+        )?;
+        let mut lg = Legend::new();
+        lg.add(
+            Swatch::Line {
+                colour: style::SERIES[2],
+                width: 2,
+                dashed: false,
+            },
+            "SoC_sc",
+        )
+        .add(
+            Swatch::Line {
+                colour: style::SERIES[4],
+                width: 2,
+                dashed: false,
+            },
+            "SoC_bat",
+        );
+        let bottom = lg.above(&bottom, extras);
+        time_panel(
+            &bottom,
+            &style::panel(1, "state of charge"),
+            &x,
+            ("SoC", ""),
+            &[
+                (
+                    style::SERIES[2],
+                    2,
+                    trace.iter().map(|r| (r.time_s, r.soc_sc)).collect(),
+                ),
+                (
+                    style::SERIES[4],
+                    2,
+                    trace.iter().map(|r| (r.time_s, r.soc_bat)).collect(),
+                ),
+            ],
+        )
+    })
+}
+
+/// A strategy's trace under its label, for the strategy figures; `light` draws it as a thin
+/// context line (the paper's figures show battery-only, DRL-BC and DP; Rule and MPC are extra).
+pub struct Labelled<'a> {
+    pub label: &'a str,
+    pub trace: &'a [TraceRow],
+    pub light: bool,
+}
+
+/// The colour of a strategy in Figs. 9–11: the paper's three first, then the extra ones.
+pub fn strategy_colour(label: &str) -> RGBColor {
+    match label {
+        "battery-only" | "Bat-only" => style::GREY,
+        "DP" => style::INK,
+        "DRL-BC" => style::SERIES[1],
+        "Rule" => style::SERIES[0],
+        "MPC" => style::SERIES[2],
+        _ => style::SERIES[4],
+    }
+}
+
+/// Paper Fig. 9 for one scenario: (a) the online strategy's (DRL-BC's) power split, (b) the
+/// DP's, (c) SoC_sc of the DP, the online strategy and any other strategies given (lighter).
 pub fn fig9(
     online: &Labelled<'_>,
     dp: &[TraceRow],
@@ -441,133 +501,175 @@ pub fn fig9(
     if online.trace.is_empty() || dp.is_empty() {
         return Err(anyhow!("fig9: empty trace"));
     }
-    let t1 = dp.last().map_or(1.0, |r| r.time_s + 1.0);
-    let soc: Vec<(&str, Vec<(f64, f64)>)> = std::iter::once(Labelled {
-        label: "DP",
-        trace: dp,
-    })
-    .chain(soc_of.iter().map(|l| Labelled {
-        label: l.label,
-        trace: l.trace,
-    }))
-    .map(|l| {
-        (
-            l.label,
-            l.trace.iter().map(|r| (r.time_s, r.soc_sc)).collect(),
+    render(path, 1040, |root, extras| {
+        let body = style::titled(
+            root,
+            &format!(
+                "Fig. 9 — {} and DP power split and SoC_sc: {title}",
+                online.label
+            ),
+        )?;
+        let body = power_legend().above(&body, extras);
+        let x = time_axis(dp);
+        let h = body.dim_in_pixel().1;
+        let (top, rest) = body.split_vertically(h * 32 / 100);
+        let (middle, bottom) = rest.split_vertically(h * 32 / 100);
+        time_panel(
+            &top,
+            &style::panel(0, &format!("{} power split (online)", online.label)),
+            &x,
+            ("power", "kW"),
+            &power_series(online.trace),
+        )?;
+        time_panel(
+            &middle,
+            &style::panel(1, "DP power split (offline optimum)"),
+            &x,
+            ("power", "kW"),
+            &power_series(dp),
+        )?;
+        let mut all = vec![Labelled {
+            label: "DP",
+            trace: dp,
+            light: false,
+        }];
+        all.extend(soc_of.iter().map(|l| Labelled {
+            label: l.label,
+            trace: l.trace,
+            light: l.light,
+        }));
+        let mut lg = Legend::new();
+        let mut series = Vec::new();
+        // light lines first, so the paper's strategies are drawn over them
+        all.sort_by_key(|l| !l.light);
+        for l in &all {
+            let (c, w) = (strategy_colour(l.label), if l.light { 1 } else { 2 });
+            lg.add(
+                Swatch::Line {
+                    colour: c,
+                    width: w,
+                    dashed: false,
+                },
+                l.label,
+            );
+            series.push((c, w, l.trace.iter().map(|r| (r.time_s, r.soc_sc)).collect()));
+        }
+        let bottom = lg.above(&bottom, extras);
+        time_panel(
+            &bottom,
+            &style::panel(2, "SC state of charge"),
+            &x,
+            ("SoC_sc", ""),
+            &series,
         )
     })
-    .collect();
-    let mut svg = String::new();
-    {
-        let root = SVGBackend::with_string(&mut svg, (1200, 1100)).into_drawing_area();
-        root.fill(&WHITE).map_err(pe)?;
-        let (top, rest) = root.split_vertically(400);
-        let (middle, bottom) = rest.split_vertically(380);
-        for (area, label, trace) in [(&top, online.label, online.trace), (&middle, "DP", dp)] {
-            let caption = if label == "DP" {
-                "DP power split (offline optimum)".to_string()
-            } else {
-                format!("Fig. 9: {title} — {label} power split (online)")
-            };
-            let p = Panel {
-                caption,
-                caption_px: if label == "DP" { 16 } else { 18 },
-                y_desc: "power [kW]",
-                palette_offset: 0,
-                stroke: 1,
-                legend: SeriesLabelPosition::UpperRight,
-            };
-            time_panel(area, p, t1, &power_split(trace))?;
-        }
-        let p = Panel {
-            caption: "SC state of charge".into(),
-            caption_px: 16,
-            y_desc: "SoC_sc",
-            palette_offset: 3,
-            stroke: 2,
-            legend: SeriesLabelPosition::LowerRight,
+}
+
+/// The legend of the strategies of Figs. 10 and 11 (paper's first, the extra ones thin).
+fn strategy_legend(labels: &[(&str, bool)], line: bool) -> Legend {
+    let mut lg = Legend::new();
+    for (l, light) in labels {
+        let c = strategy_colour(l);
+        let sw = if line {
+            Swatch::Line {
+                colour: c,
+                width: if *light { 1 } else { 2 },
+                dashed: false,
+            }
+        } else {
+            Swatch::Block(c)
         };
-        if 3 + soc.len() > PALETTE.len() {
-            return Err(anyhow!("fig9: at most {} SoC curves", PALETTE.len() - 3));
-        }
-        time_panel(&bottom, p, t1, &soc)?;
-        root.present().map_err(pe)?;
+        lg.add(
+            sw,
+            format!(
+                "{l}{}",
+                if *light {
+                    " (not in the paper's figure)"
+                } else {
+                    ""
+                }
+            ),
+        );
     }
-    write_atomic(path, svg.as_bytes())
+    lg
 }
 
 /// Paper Fig. 10: battery capacity loss over the cycle [%] of each strategy, one panel per
-/// scenario (`panels`: title and the strategies' traces).
+/// scenario (`panels`: title and the strategies' traces); where two of the paper's strategies'
+/// curves coincide, the panel caption says so.
 pub fn fig10(panels: &[(String, Vec<Labelled<'_>>)], path: &Path) -> Result<()> {
-    if panels.is_empty() {
+    let Some((_, first)) = panels.first() else {
         return Err(anyhow!("fig10: no scenario"));
-    }
-    let cols = 2;
-    let rows = panels.len().div_ceil(cols);
-    let mut svg = String::new();
-    {
-        let root =
-            SVGBackend::with_string(&mut svg, (1200, 60 + 360 * rows as u32)).into_drawing_area();
-        let areas = titled_grid(
-            &root,
-            "Fig. 10: battery capacity loss over the cycle, SoC_sc,0 = 0.75",
-            rows,
-            cols,
-        )?;
-        for ((title, series), area) in panels.iter().zip(areas.iter()) {
-            let lines: Vec<(&str, Vec<(f64, f64)>)> = series
-                .iter()
-                .map(|l| {
-                    let mut q = 0.0;
-                    let pts = l
-                        .trace
-                        .iter()
-                        .map(|r| {
-                            q += r.dq_loss * 100.0;
-                            (r.time_s + 1.0, q)
-                        })
-                        .collect();
-                    (l.label, pts)
-                })
-                .collect();
-            let t1 = lines
-                .iter()
-                .flat_map(|(_, p)| p.last().map(|q| q.0))
-                .fold(1.0, f64::max);
-            let (_, y1) = range(lines.iter().flat_map(|(_, p)| p.iter().map(|q| q.1)));
-            let mut chart = ChartBuilder::on(area)
-                .caption(title, ("sans-serif", 16))
-                .margin(10)
-                .x_label_area_size(35)
-                .y_label_area_size(80)
-                .build_cartesian_2d(0.0..t1, 0.0..y1)
-                .map_err(pe)?;
-            chart
-                .configure_mesh()
-                .x_desc("time [s]")
-                .y_desc("capacity loss [%]")
-                .y_label_formatter(&|v| format!("{v:.1e}"))
-                .draw()
-                .map_err(pe)?;
-            for (k, (name, pts)) in lines.iter().enumerate() {
-                let c = PALETTE[k % PALETTE.len()];
-                chart
-                    .draw_series(LineSeries::new(pts.iter().copied(), c.stroke_width(2)))
-                    .map_err(pe)?
-                    .label(*name)
-                    .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], c));
+    };
+    let rows = panels.len().div_ceil(2);
+    render(
+        path,
+        style::TITLE_BAND_PX + 40 + 300 * rows as u32,
+        |root, extras| {
+            let body = style::titled(
+                root,
+                "Fig. 10 — battery capacity loss over the cycle per strategy, SoC_sc,0 = 0.75",
+            )?;
+            let labels: Vec<(&str, bool)> = first.iter().map(|l| (l.label, l.light)).collect();
+            let body = strategy_legend(&labels, true).above(&body, extras);
+            let areas = grid(&body, rows, 2);
+            for (i, ((title, series), area)) in panels.iter().zip(&areas).enumerate() {
+                let lines: Vec<(&Labelled, Vec<(f64, f64)>)> = series
+                    .iter()
+                    .map(|l| {
+                        let mut q = 0.0;
+                        let pts = l
+                            .trace
+                            .iter()
+                            .map(|r| {
+                                q += r.dq_loss * 100.0;
+                                (r.time_s + 1.0, q)
+                            })
+                            .collect();
+                        (l, pts)
+                    })
+                    .collect();
+                let t1 = lines
+                    .iter()
+                    .flat_map(|(_, p)| p.last().map(|q| q.0))
+                    .fold(1.0, f64::max);
+                let (_, y1) = style::extent(lines.iter().flat_map(|(_, p)| p.iter().map(|q| q.1)));
+                let x = Axis::linear("time", "s", 0.0, t1, 5, false);
+                let y = Axis::linear("capacity loss", "%", 0.0, y1, 5, false);
+                // the paper's strategies whose curves coincide (one hides the other)
+                let main: Vec<&(&Labelled, Vec<(f64, f64)>)> =
+                    lines.iter().filter(|(l, _)| !l.light).collect();
+                let mut same = Vec::new();
+                for a in 0..main.len() {
+                    for b in a + 1..main.len() {
+                        let ya: Vec<f64> = main[a].1.iter().map(|q| q.1).collect();
+                        let yb: Vec<f64> = main[b].1.iter().map(|q| q.1).collect();
+                        if style::coincide(&ya, &yb, 0.01) {
+                            same.push(format!("{} = {}", main[a].0.label, main[b].0.label));
+                        }
+                    }
+                }
+                let caption = if same.is_empty() {
+                    title.clone()
+                } else {
+                    format!("{title} ({} coincide)", same.join(", "))
+                };
+                let mut chart = style::chart(area, &style::panel(i, &caption), &x, &y)?;
+                let mut order: Vec<&(&Labelled, Vec<(f64, f64)>)> = lines.iter().collect();
+                order.sort_by_key(|(l, _)| !l.light);
+                for (l, pts) in order {
+                    let c = strategy_colour(l.label);
+                    chart
+                        .draw_series(LineSeries::new(
+                            pts.iter().copied(),
+                            c.stroke_width(if l.light { 1 } else { 2 }),
+                        ))
+                        .map_err(pe)?;
+                }
             }
-            chart
-                .configure_series_labels()
-                .position(SeriesLabelPosition::UpperLeft)
-                .background_style(WHITE.mix(0.85))
-                .border_style(BLACK)
-                .draw()
-                .map_err(pe)?;
-        }
-        root.present().map_err(pe)?;
-    }
-    write_atomic(path, svg.as_bytes())
+            Ok(())
+        },
+    )
 }
 
 /// One stacked bar of Fig. 11: a strategy's operation cost split [CNY/100 km].
@@ -579,98 +681,66 @@ pub struct CostBar {
 }
 
 /// Paper Fig. 11: the operation cost of each strategy stacked as traction + loss + degradation,
-/// one panel per scenario.
+/// one panel per scenario, the total over each bar.
 pub fn fig11(panels: &[(String, Vec<CostBar>)], path: &Path) -> Result<()> {
     if panels.is_empty() || panels.iter().any(|(_, b)| b.is_empty()) {
         return Err(anyhow!("fig11: no bars"));
     }
-    let cols = 3;
-    let rows = panels.len().div_ceil(cols);
+    let rows = panels.len().div_ceil(2);
     let parts: [(&str, RGBColor); 3] = [
-        ("traction", PALETTE[0]),
-        ("loss", PALETTE[1]),
-        ("degradation", PALETTE[3]),
+        ("traction (electricity)", style::SERIES[0]),
+        ("losses", style::SERIES[3]),
+        ("battery degradation", style::SERIES[1]),
     ];
-    let mut svg = String::new();
-    {
-        let root =
-            SVGBackend::with_string(&mut svg, (1300, 60 + 420 * rows as u32)).into_drawing_area();
-        let areas = titled_grid(
-            &root,
-            "Fig. 11: operation cost split per strategy [CNY/100 km], SoC_sc,0 = 0.75",
-            rows,
-            cols,
-        )?;
-        for ((title, bars), area) in panels.iter().zip(areas.iter()) {
-            let top = bars
-                .iter()
-                .map(|b| b.traction.max(0.0) + b.loss.max(0.0) + b.degradation.max(0.0))
-                .fold(0.0, f64::max)
-                * 1.5;
-            let n = bars.len();
-            let names: Vec<String> = bars.iter().map(|b| b.label.clone()).collect();
-            let mut chart = ChartBuilder::on(area)
-                .caption(title, ("sans-serif", 16))
-                .margin(10)
-                .x_label_area_size(35)
-                .y_label_area_size(60)
-                // an inclusive discrete range: 0..n−1 gives the n segments of the n bars
-                .build_cartesian_2d((0..n - 1).into_segmented(), 0.0..top.max(1e-9))
-                .map_err(pe)?;
-            chart
-                .configure_mesh()
-                .disable_x_mesh()
-                .x_labels(n)
-                .x_label_formatter(&|v| match v {
-                    SegmentValue::CenterOf(i) => names.get(*i).cloned().unwrap_or_default(),
-                    _ => String::new(),
-                })
-                .y_desc("CNY/100 km")
-                .draw()
-                .map_err(pe)?;
-            for (k, (part, colour)) in parts.iter().enumerate() {
-                let rects = bars.iter().enumerate().map(|(i, b)| {
-                    let vals = [b.traction, b.loss, b.degradation];
-                    let y0: f64 = vals[..k].iter().map(|v| v.max(0.0)).sum();
-                    let y1 = y0 + vals[k].max(0.0);
-                    let mut r = Rectangle::new(
-                        [
-                            (SegmentValue::Exact(i), y0),
-                            (SegmentValue::Exact(i + 1), y1),
-                        ],
-                        colour.filled(),
-                    );
-                    r.set_margin(0, 0, 18, 18);
-                    r
-                });
-                chart
-                    .draw_series(rects)
-                    .map_err(pe)?
-                    .label(*part)
-                    .legend(move |(x, y)| {
-                        Rectangle::new([(x, y - 5), (x + 12, y + 5)], colour.filled())
-                    });
+    render(
+        path,
+        style::TITLE_BAND_PX + 40 + 300 * rows as u32,
+        |root, extras| {
+            let body = style::titled(
+                root,
+                "Fig. 11 — operation cost split per strategy, SoC_sc,0 = 0.75",
+            )?;
+            let mut lg = Legend::new();
+            for (name, c) in parts {
+                lg.add(Swatch::Block(c), name);
             }
-            chart
-                .draw_series(bars.iter().enumerate().map(|(i, b)| {
-                    let total = b.traction + b.loss + b.degradation;
-                    Text::new(
-                        format!("{total:.2}"),
-                        (SegmentValue::CenterOf(i), total.max(0.0) + top * 0.01),
-                        TextStyle::from(("sans-serif", 13).into_font())
-                            .pos(Pos::new(HPos::Center, VPos::Bottom)),
-                    )
-                }))
-                .map_err(pe)?;
-            chart
-                .configure_series_labels()
-                .position(SeriesLabelPosition::UpperRight)
-                .background_style(WHITE.mix(0.85))
-                .border_style(BLACK)
-                .draw()
-                .map_err(pe)?;
-        }
-        root.present().map_err(pe)?;
-    }
-    write_atomic(path, svg.as_bytes())
+            let body = lg.above(&body, extras);
+            let areas = grid(&body, rows, 2);
+            for (pi, ((title, bars), area)) in panels.iter().zip(&areas).enumerate() {
+                let top = bars
+                    .iter()
+                    .map(|b| b.traction.max(0.0) + b.loss.max(0.0) + b.degradation.max(0.0))
+                    .fold(0.0, f64::max)
+                    * 1.15;
+                let names: Vec<String> = bars.iter().map(|b| b.label.clone()).collect();
+                let x = Axis::categories(&names);
+                let y = Axis::linear("operation cost", "CNY/100 km", 0.0, top.max(1e-9), 5, false);
+                let mut chart = style::chart(area, &style::panel(pi, title), &x, &y)?;
+                for (k, (_, colour)) in parts.iter().enumerate() {
+                    let rects = bars.iter().enumerate().map(|(i, b)| {
+                        let vals = [b.traction, b.loss, b.degradation];
+                        let y0: f64 = vals[..k].iter().map(|v| v.max(0.0)).sum();
+                        let y1 = y0 + vals[k].max(0.0);
+                        Rectangle::new(
+                            [(i as f64 + 0.2, y0), (i as f64 + 0.8, y1)],
+                            colour.filled(),
+                        )
+                    });
+                    chart.draw_series(rects).map_err(pe)?;
+                }
+                let total_decimals = 2;
+                chart
+                    .draw_series(bars.iter().enumerate().map(|(i, b)| {
+                        let total = b.traction + b.loss + b.degradation;
+                        Text::new(
+                            format!("{total:.total_decimals$}"),
+                            (i as f64 + 0.5, total.max(0.0)),
+                            style::font_at(style::NOTE_PX, HPos::Center, VPos::Bottom),
+                        )
+                    }))
+                    .map_err(pe)?;
+            }
+            Ok(())
+        },
+    )
 }

@@ -17,7 +17,7 @@ h3{font-size:1.1rem}\
 table{border-collapse:collapse;font-size:.85rem;min-width:100%}\
 th,td{border:1px solid #ccc;padding:.25rem .5rem;vertical-align:top}\
 th{background:#f3f3f3}tr:nth-child(even) td{background:#fafafa}\
-figure{margin:1rem 0}figure svg{width:100%;height:auto;max-width:1100px;display:block}\
+figure{margin:1rem 0}figure svg{max-width:100%;height:auto;display:block}\
 figcaption{font-size:.85rem;color:#555}\
 nav.toc{background:#f7f7f7;border:1px solid #e2e2e2;padding:.5rem 1rem;border-radius:4px}\
 nav.toc ul{padding-left:1.2rem;margin:.2rem 0}\

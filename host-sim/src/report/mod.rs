@@ -8,6 +8,7 @@ pub mod policies;
 pub mod readme;
 pub mod sensitivity;
 pub mod study;
+pub mod style;
 pub mod tables;
 pub mod text;
 
@@ -17,6 +18,7 @@ use crate::io::atomic::{csv_string, write_atomic};
 use crate::paper;
 use crate::sim::scenario::Scenario;
 use crate::sim::strategy::BatteryOnly;
+
 use crate::sizing::pack_physicals;
 use crate::sizing::sweep::process_cpu_s;
 use anyhow::Result;
@@ -216,57 +218,76 @@ fn strategies(out: &Path, policies_dir: &Path) -> Result<StrategyFiles> {
             crate::ems::general::summary_markdown(&general),
         ));
     }
-    // comparison rows: battery-only, DP, Rule, MPC (tables::strategy_runs), then the shipped
-    // policies' rows (in the tables, not in Figs. 10 and 11)
-    const LABELS: [&str; 4] = ["battery-only", "DP", "Rule", "MPC"];
-    let label = |i: usize| LABELS[i];
-    fn labelled(c: &crate::ems::compare::Comparison, i: usize) -> figures::Labelled<'_> {
-        figures::Labelled {
-            label: LABELS[i],
-            trace: &c.runs[i].trace,
-        }
-    }
+    // Figs. 9–11 as the paper: battery-only, DRL-BC (the shipped policy's f32 row, flown by
+    // tables::strategy_runs) and DP; Rule and MPC as lighter context lines. Where no DRL-BC
+    // policy is shipped, MPC takes its place as the online strategy of Fig. 9.
     let mut fig10 = Vec::new();
     let mut fig11 = Vec::new();
     for r in &runs {
         let (s, c) = (r.scenario, &r.comparison);
+        let drl = r
+            .policies
+            .iter()
+            .find(|p| p.method == "DRL-BC")
+            .map(|p| p.f32_row);
+        // (label, comparison row, light)
+        let mut shown: Vec<(&str, usize, bool)> = vec![("battery-only", 0, false)];
+        if let Some(row) = drl {
+            shown.push(("DRL-BC", row, false));
+        }
+        shown.extend([("DP", 1, false), ("Rule", 2, true), ("MPC", 3, true)]);
+        let labelled = |&(label, row, light): &(&'static str, usize, bool)| figures::Labelled {
+            label,
+            trace: &c.runs[row].trace,
+            light,
+        };
         let title = format!("{} (SC {})", s.label, s.paper_sc);
         let name = format!("fig9_{}_{}.svg", s.vehicle, s.cycle);
+        let online = match drl {
+            Some(row) => ("DRL-BC", row, false),
+            None => ("MPC", 3, false),
+        };
+        let soc_of: Vec<figures::Labelled> = shown
+            .iter()
+            .filter(|(l, _, _)| *l != "battery-only" && *l != "DP")
+            .map(labelled)
+            .collect();
         figures::fig9(
-            &labelled(c, 3),
+            &labelled(&online),
             &c.runs[1].trace,
-            &[labelled(c, 3), labelled(c, 2)],
+            &soc_of,
             &title,
             &out.join(&name),
         )?;
         written.push(name);
-        fig10.push((title.clone(), (0..4).map(|i| labelled(c, i)).collect()));
+        fig10.push((
+            title.clone(),
+            shown.iter().map(labelled).collect::<Vec<_>>(),
+        ));
         fig11.push((
             title,
-            c.rows
+            shown
                 .iter()
-                .take(LABELS.len())
-                .enumerate()
-                .map(|(i, row)| figures::CostBar {
-                    label: label(i).into(),
-                    traction: row.cost_traction_per_100km,
-                    loss: row.cost_loss_per_100km,
-                    degradation: row.cost_degradation_per_100km,
+                .map(|&(label, row, _)| {
+                    let q = &c.rows[row];
+                    figures::CostBar {
+                        label: if label == "battery-only" {
+                            "Bat-only".into()
+                        } else {
+                            label.into()
+                        },
+                        traction: q.cost_traction_per_100km,
+                        loss: q.cost_loss_per_100km,
+                        degradation: q.cost_degradation_per_100km,
+                    }
                 })
                 .collect(),
         ));
     }
-    for (name, draw) in [
-        ("fig10_capacity_loss.svg", 10),
-        ("fig11_cost_split.svg", 11),
-    ] {
-        if draw == 10 {
-            figures::fig10(&fig10, &out.join(name))?;
-        } else {
-            figures::fig11(&fig11, &out.join(name))?;
-        }
-        written.push(name.into());
-    }
+    figures::fig10(&fig10, &out.join("fig10_capacity_loss.svg"))?;
+    written.push("fig10_capacity_loss.svg".into());
+    figures::fig11(&fig11, &out.join("fig11_cost_split.svg"))?;
+    written.push("fig11_cost_split.svg".into());
     Ok((texts, written))
 }
 
@@ -411,8 +432,12 @@ pub fn reproduce_with(
     let selection = tables::selection_rows(&sweep);
     let dp = tables::dp_table()?;
     let dp_rows: Vec<_> = dp.iter().map(|(r, _)| r.clone()).collect();
-    let mut figs = vec!["fig5_mass_volume.svg".to_string()];
+    let mut figs = vec![
+        "fig5_mass_volume.svg".to_string(),
+        "fig7_cycles.svg".to_string(),
+    ];
     figures::fig5(&["sedan", "suv", "bus", "truck"], &out.join(&figs[0]))?;
+    figures::fig7(&out.join(&figs[1]))?;
     for r in &sweep {
         let name = format!("fig6_{}_{}.svg", r.vehicle, r.cycle);
         figures::fig6(r, &out.join(&name))?;
@@ -420,7 +445,11 @@ pub fn reproduce_with(
     }
     for (r, trace) in &dp {
         let name = format!("fig8_{}_{}.svg", r.vehicle, r.cycle);
-        let title = format!("{} {} (SC {}, SoC_sc 0.75)", r.vehicle, r.cycle, r.sc);
+        let title = format!(
+            "{} (SC {}, SoC_sc,0 = 0.75)",
+            style::display_name(&r.vehicle, &r.cycle),
+            r.sc
+        );
         figures::fig8(trace, &title, &out.join(&name))?;
         figs.push(name);
     }
@@ -496,6 +525,10 @@ pub fn reproduce_with(
         &figs_matching(&files, "fig5_"),
         "Fig. 5: the SC candidates of each vehicle",
     ));
+    report.push_str(&fig_md(
+        &figs_matching(&files, "fig7_"),
+        "Fig. 7: the driving cycles (stand-ins and synthetic cycles labelled; provenance in cycles/SOURCES.md)",
+    ));
     report.push_str(&battery_only_markdown(&bo));
     report.push('\n');
     report.push_str(&tables::dp_markdown(&dp_rows));
@@ -523,7 +556,7 @@ pub fn reproduce_with(
         }
     }
     for (prefix, caption) in [
-        ("fig9_", "Fig. 9: online strategy beside the DP"),
+        ("fig9_", "Fig. 9: DRL-BC beside the DP"),
         ("fig10_", "Fig. 10: capacity loss per strategy"),
         ("fig11_", "Fig. 11: cost split per strategy"),
     ] {

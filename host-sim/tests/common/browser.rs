@@ -454,6 +454,159 @@ fn screenshot(
     painted
 }
 
+/// The figure check (issue 21, item 2), run in the page laid out at [`WIDE_WIDTH`]: for every
+/// `figure svg`, from the boxes chromium laid out, (1) no two text boxes overlap (by more than
+/// 2 px each way: the boxes include the line gap), (2) no text box reaches outside its SVG's
+/// viewport, (3) no legend box (a `g.legend`, or plotters' own translucent white legend box)
+/// covers a plotted mark (a shape that is not grid, not a white background and not part of the
+/// legend: lines and paths sampled every 2 px, filled shapes by their box), (4) every text is at
+/// least 10 px as shown, and (5) adjacent tick labels along one axis differ (numeric labels on one
+/// row, centred, or in one column, right-aligned; two equal neighbours count where they are as
+/// far apart as a neighbouring pair, i.e. on one evenly spaced axis, not the last tick of one
+/// panel and the first of the panel under it). Writes one line per figure:
+/// `index|texts|marks|problem<TAB>problem…`.
+const FIGCHECK: &str = r#"<script>window.addEventListener('load',function(){
+var f=document.getElementById('f'),d=f.contentDocument,w=f.contentWindow,out=[];
+function bx(b){return [b.left,b.top,b.right,b.bottom];}
+function inter(a,b,t){return Math.min(a[2],b[2])-Math.max(a[0],b[0])>t&&Math.min(a[3],b[3])-Math.max(a[1],b[1])>t;}
+function rgb(c){if(!c||c==='none')return null;var m=c.match(/^#([0-9a-f]{6})$/i);
+ if(m){var n=parseInt(m[1],16);return [n>>16,(n>>8)&255,n&255];}
+ m=c.match(/rgba?\((\d+),\s*(\d+),\s*(\d+)/);return m?[+m[1],+m[2],+m[3]]:null;}
+function light(c){return c&&c[0]>200&&c[1]>200&&c[2]>200;}
+function num(t){return /^[-−]?[0-9][0-9.,]*%?$/.test(t);}
+d.querySelectorAll('figure svg').forEach(function(s,fi){
+ var sb=s.getBoundingClientRect(),vb=s.viewBox&&s.viewBox.baseVal,
+  k=vb&&vb.width?sb.width/vb.width:1,P=[],T=[];
+ s.querySelectorAll('text').forEach(function(t){var x=t.textContent.trim();if(!x)return;
+  T.push({t:x,b:bx(t.getBoundingClientRect()),px:parseFloat(w.getComputedStyle(t).fontSize)*k,
+   a:t.getAttribute('text-anchor')||'start',y:t.getAttribute('y'),x:t.getAttribute('x')});});
+ T.forEach(function(a,i){
+  if(a.px<10-1e-6)P.push('small text ('+a.px.toFixed(1)+' px): '+a.t);
+  if(a.b[0]<sb.left-0.5||a.b[1]<sb.top-0.5||a.b[2]>sb.right+0.5||a.b[3]>sb.bottom+0.5)P.push('clipped text: '+a.t);
+  for(var j=i+1;j<T.length;j++)if(inter(a.b,T[j].b,2))P.push('overlapping texts: '+a.t+' / '+T[j].t);});
+ var L=[];
+ s.querySelectorAll('g.legend').forEach(function(g){L.push(bx(g.getBoundingClientRect()));});
+ s.querySelectorAll('rect').forEach(function(r){var o=parseFloat(r.getAttribute('opacity'));
+  if(o>0&&o<1&&light(rgb(r.getAttribute('fill')))&&!r.closest('g.legend'))L.push(bx(r.getBoundingClientRect()));});
+ var marks=0;
+ s.querySelectorAll('path,polyline,polygon,line,circle,rect,ellipse').forEach(function(e){
+  if(e.closest('g.legend'))return;
+  var st=rgb(e.getAttribute('stroke')),fl=rgb(e.getAttribute('fill')),op=parseFloat(e.getAttribute('opacity')||'1');
+  var tag=e.tagName.toLowerCase();
+  if(tag==='rect'&&(light(fl)||op<1))return;
+  if((tag==='line'||tag==='polyline'||tag==='path')&&!fl&&(light(st)||op<=0.2))return;
+  if(!st&&!fl&&tag!=='path')return;
+  marks++;var eb=bx(e.getBoundingClientRect());
+  L.forEach(function(lb){if(!inter(lb,eb,0))return;var hit=false;
+   if((tag==='line'||tag==='polyline'||tag==='path')&&e.getTotalLength){var len=e.getTotalLength(),n=Math.min(4000,Math.ceil(len/2)+1);
+    for(var q=0;q<=n&&!hit;q++){var p=e.getPointAtLength(len*q/n),x=sb.left+p.x*k,y=sb.top+p.y*k;
+     hit=x>lb[0]+1&&x<lb[2]-1&&y>lb[1]+1&&y<lb[3]-1;}}
+   else hit=inter(lb,eb,1);
+   if(hit)P.push('legend covers a mark: '+tag);});});
+ function dup(list,key,sortk,name){var g={};list.forEach(function(a){var kk=key(a);if(kk===null)return;(g[kk]=g[kk]||[]).push(a);});
+  Object.keys(g).forEach(function(kk){var r=g[kk].slice().sort(function(a,b){return sortk(a)-sortk(b);});
+   var c=function(a){return (a.b[0]+a.b[2])/2*(name==='x')+(a.b[1]+a.b[3])/2*(name==='y');};
+   var gap=function(i){return i>0&&i<r.length?c(r[i])-c(r[i-1]):NaN;};
+   var even=function(g,h){return Math.abs(g-h)<=0.1*Math.max(g,h);};
+   for(var i=1;i<r.length;i++)if(r[i].t===r[i-1].t&&(even(gap(i),gap(i-1))||even(gap(i),gap(i+1))))
+    P.push('repeated '+name+' tick label: '+r[i].t);});}
+ var N=T.filter(function(a){return num(a.t);});
+ dup(N,function(a){return a.a==='middle'?a.y+'@'+a.px.toFixed(2):null;},function(a){return a.b[0];},'x');
+ dup(N,function(a){return a.a==='end'?a.x+'@'+a.px.toFixed(2):null;},function(a){return a.b[1];},'y');
+ out.push(fi+'|'+T.length+'|'+marks+'|'+P.join('\t'));});
+var p=document.createElement('pre');p.textContent='FIG'+'CHECK\n'+out.join('\n')+'\nE'+'ND';document.body.appendChild(p);});</script>"#;
+
+/// What the figure check found: figures and text boxes checked, marks seen, and every problem
+/// (`figure i: what`).
+#[derive(Debug, Default)]
+pub struct FigureCheck {
+    pub figures: usize,
+    pub texts: usize,
+    pub marks: usize,
+    pub problems: Vec<String>,
+}
+
+impl FigureCheck {
+    /// Problems of one kind (the text before the first `:` of a problem's description).
+    #[allow(dead_code)] // used by figure_check.rs, not by cli.rs
+    pub fn count(&self, kind: &str) -> usize {
+        self.problems.iter().filter(|p| p.contains(kind)).count()
+    }
+}
+
+/// Run the figure check on `report` (an HTML page's source) in a frame [`WIDE_WIDTH`] wide.
+pub fn figure_check_in(chrome: &Path, profile: &Path, art: &Path, report: &str) -> FigureCheck {
+    let doc = report.replace('&', "&amp;").replace('"', "&quot;");
+    let page = art.join("figure-check.html");
+    std::fs::write(
+        &page,
+        format!(
+            "<!DOCTYPE html><html><head><meta charset=\"utf-8\"><style>html,body{{margin:0;\
+             padding:0}}iframe{{border:0;display:block}}</style></head><body><iframe id=\"f\" \
+             scrolling=\"no\" width=\"{WIDE_WIDTH}\" height=\"{PHONE_HEIGHT}\" srcdoc=\"{doc}\">\
+             </iframe>{FIGCHECK}</body></html>"
+        ),
+    )
+    .unwrap();
+    let _remove_page = Remove(page.clone());
+    let dom = run(
+        chrome,
+        profile,
+        &[
+            format!("--window-size={WIDE_WIDTH},{PHONE_HEIGHT}"),
+            "--virtual-time-budget=30000".into(),
+            "--dump-dom".into(),
+        ],
+        &format!("file://{}", page.display()),
+    );
+    let body = dom
+        .split("FIGCHECK\n")
+        .nth(1)
+        .and_then(|s| s.split("\nEND").next())
+        .expect("the figure check did not run");
+    let mut c = FigureCheck::default();
+    for line in body.lines().filter(|l| !l.is_empty()) {
+        let mut f = line.splitn(4, '|');
+        let (i, texts, marks, problems) = (
+            f.next().unwrap_or(""),
+            f.next().unwrap_or("0"),
+            f.next().unwrap_or("0"),
+            f.next().unwrap_or(""),
+        );
+        c.figures += 1;
+        c.texts += texts.parse::<usize>().expect("text count");
+        c.marks += marks.parse::<usize>().expect("mark count");
+        for p in problems.split('\t').filter(|p| !p.is_empty()) {
+            // the dumped DOM escapes the page's text
+            let p = p
+                .replace("&lt;", "<")
+                .replace("&gt;", ">")
+                .replace("&amp;", "&");
+            c.problems.push(format!("figure {i}: {p}"));
+        }
+    }
+    c
+}
+
+/// [`figure_check_in`] on `html` with chromium found as for [`check_report`]; None (after
+/// saying why) where there is none and `CI` is not set.
+#[allow(dead_code)] // used by figure_check.rs, not by cli.rs
+pub fn figure_check(html: &str) -> Option<FigureCheck> {
+    let chrome = match chromium() {
+        Ok(c) => c,
+        Err(why) if std::env::var_os("CI").is_some() => {
+            panic!("the figure check cannot run in CI: {why}")
+        }
+        Err(why) => {
+            eprintln!("SKIPPED the figure check: {why}");
+            return None;
+        }
+    };
+    let art = tempfile::tempdir().unwrap();
+    let profile = tempfile::tempdir().unwrap();
+    Some(figure_check_in(&chrome, profile.path(), art.path(), html))
+}
+
 /// The whole check of `dir/report.html` (written by `hess reproduce` into `dir`); screenshots,
 /// the dumped DOM and the harness pages go to `dir/browser/`. Returns false (after saying why)
 /// if it was skipped.
@@ -514,6 +667,27 @@ pub fn check_report(dir: &Path) -> bool {
     eprintln!(
         "browser check: {count} figures inline and laid out; {}",
         summary.join("; ")
+    );
+    // 3. the figures' text, legends and ticks as laid out at the wide width (issue 21)
+    let fc = figure_check_in(&chrome, profile.path(), &art, &source);
+    eprintln!(
+        "figure check at {WIDE_WIDTH} px: {} figures, {} text boxes, {} marks checked, {} problems",
+        fc.figures,
+        fc.texts,
+        fc.marks,
+        fc.problems.len()
+    );
+    assert_eq!(fc.figures, count, "figure check: figures seen");
+    assert!(
+        fc.problems.is_empty(),
+        "figure check: {} problems, first ones:\n{}",
+        fc.problems.len(),
+        fc.problems
+            .iter()
+            .take(40)
+            .cloned()
+            .collect::<Vec<_>>()
+            .join("\n")
     );
     true
 }
