@@ -6,8 +6,9 @@
 //! battery (`prices.era[].battery_capacity_factor`: twice Q_bat in the same mass and volume, so
 //! half the C-rate) changes the aging (§7, §12), so the DP is solved again for each era, never a
 //! 2026 result rescaled. The online-EMS column is the shipped DRL-BC policy of the scenario where
-//! one exists (`policies/drl-bc/<vehicle>-<cycle>-<NsXpY>.bin`, through SIL), a `--ems` blob, or
-//! the DP, and each row says which.
+//! one exists (`policies/drl-bc/<vehicle>-<cycle>-<NsXpY>.bin`, embedded in the build or from a
+//! `--policies` directory, through SIL), a `--ems` blob, or the DP, and each row names it with
+//! the blob's fingerprint.
 //!
 //! | file | holds |
 //! |---|---|
@@ -29,6 +30,7 @@ use crate::config::{Era, Preset};
 use crate::cycle::Cycle;
 use crate::dp::{self, reduction_pct, DpSetup, DpTrajectory, KernelMode};
 use crate::ems::StrategySpec;
+use crate::io::policies::{PolicyKey, PolicyRef, PolicySet};
 use crate::paper;
 use crate::plant::cost::sc_initial_cost_cny;
 use crate::plant::supercap::{ScConfig, ScPack};
@@ -46,10 +48,6 @@ use scores::{linear_score, Dimension, Ratios, Scores};
 use serde::Serialize;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
-
-/// Where the shipped DRL-BC policies are looked for by default (relative to the working
-/// directory, like `results/`): `<vehicle>-<cycle>-<NsXpY>.bin`.
-pub const SHIPPED_POLICIES: &str = "policies/drl-bc";
 
 /// One scenario of the analysis: a vehicle with an SC size on a cycle.
 #[derive(Debug, Clone)]
@@ -219,9 +217,11 @@ pub enum EmsChoice {
     Dp,
     /// A weights blob through SIL (`--ems policy=BLOB[:f32|:int]`), for every scenario.
     Policy(StrategySpec),
-    /// The shipped DRL-BC policy of each scenario under this directory where it exists, the DP
-    /// otherwise (the default, [`SHIPPED_POLICIES`]).
-    Shipped(PathBuf),
+    /// The shipped policies of this set (the embedded copy unless a directory is given; the
+    /// default): in the preset's default era the scenario's DRL-BC specialist (the paper's), in
+    /// any other era the vehicle's general policy of that era (`general/<vehicle>-<era>`, same
+    /// pack), else the specialist with a note; the DP where neither exists.
+    Shipped(PolicySet),
 }
 
 impl EmsChoice {
@@ -242,49 +242,132 @@ impl EmsChoice {
     }
 }
 
-/// The EMS of one scenario: the strategy (None = the DP), its label and where it comes from.
+/// The EMS of one scenario: the strategy (None = the DP), its label, where it comes from and the
+/// policy it runs (name and fingerprint, None for the DP).
 #[derive(Debug, Clone)]
 struct EmsPlan {
     spec: Option<StrategySpec>,
     label: String,
     note: String,
+    policy: Option<(String, String)>,
 }
 
-fn plan_ems(choice: &EmsChoice, t: &Target) -> Result<EmsPlan> {
+/// The paper's specialist of `t`: the scenario's DRL-BC policy (trained in the preset's
+/// default era).
+fn specialist_key<'a>(t: &'a Target, sc: &'a str) -> PolicyKey<'a> {
+    PolicyKey {
+        method: "drl-bc",
+        vehicle: &t.preset.name,
+        scenario: Some((&t.cycle.name, sc)),
+        era: None,
+    }
+}
+
+/// The general policy trained in `era` for `t`'s vehicle (issue 20, docs/TRAINING.md), if `set`
+/// has one for `t`'s pack: the online EMS of the rows of an era other than the preset's default
+/// (the specialists are trained in the default era's prices and battery only). Err(reason) when
+/// there is none to use, said in the row's note.
+fn era_policy(
+    set: &PolicySet,
+    t: &Target,
+    sc: &str,
+    era: &Era,
+) -> Result<std::result::Result<PolicyRef, String>> {
+    let key = PolicyKey {
+        method: crate::io::policies::GENERAL,
+        vehicle: &t.preset.name,
+        scenario: None,
+        era: Some(&era.name),
+    };
+    let Some(blob) = set.find(&key)? else {
+        return Ok(Err(format!(
+            "no general {} policy {}/{}-{} in {set}",
+            era.name, key.method, t.preset.name, era.name
+        )));
+    };
+    let text = blob.summary_json()?;
+    let v: serde_json::Value =
+        serde_json::from_str(&text).with_context(|| format!("{blob}: the summary is not JSON"))?;
+    match v["config"]["sc"].as_str() {
+        Some(trained) if trained == sc => Ok(Ok(blob)),
+        trained => Ok(Err(format!(
+            "the general {} policy {blob} is trained for the {} pack, not {sc}",
+            era.name,
+            trained.unwrap_or("(unnamed)")
+        ))),
+    }
+}
+
+fn plan_ems(choice: &EmsChoice, t: &Target, era: &Era) -> Result<EmsPlan> {
+    let named = |spec: &StrategySpec| -> Result<Option<(String, String)>> {
+        Ok(match spec {
+            StrategySpec::Policy { blob, .. } => Some((blob.to_string(), blob.fingerprint()?)),
+            _ => None,
+        })
+    };
     Ok(match choice {
         EmsChoice::Dp => EmsPlan {
             spec: None,
             label: "dp".into(),
             note: "DP (--ems dp)".into(),
+            policy: None,
         },
         EmsChoice::Policy(spec) => EmsPlan {
             spec: Some(spec.clone()),
             label: spec.to_string(),
             note: "policy given by --ems".into(),
+            policy: named(spec)?,
         },
-        EmsChoice::Shipped(dir) => {
-            let file = dir.join(format!("{}-{}-{}.bin", t.preset.name, t.cycle.name, t.sc));
-            if file.exists() {
-                let spec = StrategySpec::Policy {
-                    blob: file.clone(),
-                    int: false,
-                };
-                // a shipped file that is broken is an error, never a silent fall-back to the DP
-                spec.build_standalone()
-                    .with_context(|| format!("shipped policy {}", file.display()))?;
-                EmsPlan {
-                    spec: Some(spec),
-                    label: "drl-bc".into(),
-                    note: format!("shipped DRL-BC policy {}", file.display()),
-                }
-            } else {
-                EmsPlan {
-                    spec: None,
-                    label: "dp".into(),
-                    note: format!("DP (no shipped policy {})", file.display()),
+        EmsChoice::Shipped(set) => {
+            let sc = t.sc.to_string();
+            let default_era = era.name == t.preset.prices.default_era;
+            let mut why_not_era = String::new();
+            if !default_era {
+                match era_policy(set, t, &sc, era)? {
+                    Ok(blob) => return shipped_plan(blob, "general", "general"),
+                    Err(why) => why_not_era = format!("; {why}"),
                 }
             }
+            let key = specialist_key(t, &sc);
+            match set.find(&key)? {
+                Some(blob) if default_era => shipped_plan(blob, "drl-bc", "DRL-BC")?,
+                Some(blob) => {
+                    let mut plan = shipped_plan(blob, "drl-bc", "DRL-BC")?;
+                    plan.note.push_str(&format!(
+                        ", trained in era {}{why_not_era}",
+                        t.preset.prices.default_era
+                    ));
+                    plan
+                }
+                None => EmsPlan {
+                    spec: None,
+                    label: "dp".into(),
+                    note: format!(
+                        "DP (no shipped policy {}/{}-{}-{sc} in {set}{why_not_era})",
+                        key.method, t.preset.name, t.cycle.name
+                    ),
+                    policy: None,
+                },
+            }
         }
+    })
+}
+
+/// The plan flying the shipped `blob` (f32 path), labelled `label`; `what` names it in the note.
+fn shipped_plan(blob: PolicyRef, label: &str, what: &str) -> Result<EmsPlan> {
+    let spec = StrategySpec::Policy {
+        blob: blob.clone(),
+        int: false,
+    };
+    // a shipped file that is broken is an error, never a silent fall-back to the DP
+    spec.build_standalone()
+        .with_context(|| format!("shipped policy {blob}"))?;
+    let fingerprint = blob.fingerprint()?;
+    Ok(EmsPlan {
+        spec: Some(spec),
+        label: label.into(),
+        note: format!("shipped {what} policy {blob} ({fingerprint})"),
+        policy: Some((blob.to_string(), fingerprint)),
     })
 }
 
@@ -316,6 +399,10 @@ pub struct Row {
     /// The EMS the scores come from ("dp", "drl-bc", "policy=…") and why that one.
     pub ems: String,
     pub ems_note: String,
+    /// The policy the EMS runs (`builtin:<method>/<stem>` or its path; None for the DP) and its
+    /// fingerprint (the blob's CRC-32).
+    pub policy: Option<String>,
+    pub policy_fingerprint: Option<String>,
     /// The EMS run was flagged (MODEL.md §6).
     pub ems_flagged: bool,
     pub soc_sc0: f64,
@@ -449,6 +536,8 @@ fn evaluate_with(t: &Target, era: &Era, ems: &EmsPlan, f_c_mhz: f64) -> Result<R
         battery_capacity_factor: era.battery_capacity_factor,
         ems: ems.label.clone(),
         ems_note: ems.note.clone(),
+        policy: ems.policy.as_ref().map(|p| p.0.clone()),
+        policy_fingerprint: ems.policy.as_ref().map(|p| p.1.clone()),
         ems_flagged: ems_s.flagged,
         soc_sc0: soc0,
         battery_only_cost_per_100km: base.cost_per_100km,
@@ -514,7 +603,7 @@ fn f_c_of(t: &Target) -> Result<f64> {
 /// One scenario in one era with an EMS choice (a hook for the sensitivities: `era` may be a
 /// modified copy of a preset era).
 pub fn evaluate(t: &Target, era: &Era, ems: &EmsChoice) -> Result<Row> {
-    evaluate_with(t, era, &plan_ems(ems, t)?, f_c_of(t)?)
+    evaluate_with(t, era, &plan_ems(ems, t, era)?, f_c_of(t)?)
 }
 
 /// The eras of `preset` that `era` names (None: all of them), or an error listing its eras.
@@ -791,10 +880,10 @@ pub fn analyse(targets: &[Target], opts: &Options) -> Result<FeasibilityReport> 
         .ok_or_else(|| anyhow!("the feasibility analysis needs a scenario"))?;
     let mut jobs = Vec::new();
     for t in targets {
-        let plan = plan_ems(&opts.ems, t)?;
         let fc = f_c_of(t)?;
         for era in eras_of(&t.preset, opts.era.as_deref()).with_context(|| t.label.clone())? {
-            jobs.push((t, era, plan.clone(), fc));
+            let plan = plan_ems(&opts.ems, t, &era)?;
+            jobs.push((t, era, plan, fc));
         }
     }
     let rows: Vec<Row> = jobs

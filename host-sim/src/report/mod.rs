@@ -15,6 +15,7 @@ pub mod text;
 use crate::config::Preset;
 use crate::cycle::Cycle;
 use crate::io::atomic::{csv_string, write_atomic};
+use crate::io::policies::PolicySet;
 use crate::paper;
 use crate::sim::scenario::Scenario;
 use crate::sim::strategy::BatteryOnly;
@@ -177,8 +178,8 @@ type StrategyFiles = (Vec<(String, String)>, Vec<String>);
 /// The strategy table tab_comp (DP, Rule and MPC ours beside the paper's) and Figs. 9–11. Returns
 /// the tables to write (name, text) and the files already written under `out`: the rules files
 /// the Rule rows run from, then the figures.
-fn strategies(out: &Path, policies_dir: &Path) -> Result<StrategyFiles> {
-    let runs = tables::strategy_runs(out, policies_dir)?;
+fn strategies(out: &Path, set: &PolicySet) -> Result<StrategyFiles> {
+    let runs = tables::strategy_runs(out, set)?;
     let mut written: Vec<String> = Vec::new();
     for r in &runs {
         if !written.contains(&r.rules_file) {
@@ -193,20 +194,28 @@ fn strategies(out: &Path, policies_dir: &Path) -> Result<StrategyFiles> {
             tables::tab_comp_markdown(&rows),
         ),
     ];
-    // the shipped policies frozen on unseen cycles (their training-cycle rows are in tab_comp)
-    let unseen = policies::rows(policies_dir, false, true)?;
-    if !unseen.is_empty() {
-        texts.push(("policies_unseen.csv".to_string(), csv_string(&unseen)?));
+    // the shipped specialists from other starts and frozen on the other cycles of their class
+    // (their rows from 0.75 on their own cycle are tab_comp's)
+    let specialists = crate::ems::general::specialist_rows(
+        set,
+        &crate::ems::general::GeneralOptions::specialists(),
+    )?;
+    if !specialists.is_empty() {
         texts.push((
-            "policies_unseen.md".to_string(),
-            policies::markdown(&unseen),
+            "policies_specialists.csv".to_string(),
+            csv_string(&specialists)?,
+        ));
+        texts.push((
+            "policies_specialists.md".to_string(),
+            crate::ems::general::specialist_markdown(&specialists),
+        ));
+        texts.push((
+            "policies_specialists_summary.md".to_string(),
+            crate::ems::general::specialist_summary_markdown(&specialists),
         ));
     }
     // the general policies on their class's training, validation and test cycles
-    let general = crate::ems::general::rows(
-        policies_dir,
-        &crate::ems::general::GeneralOptions::default(),
-    )?;
+    let general = crate::ems::general::rows(set, &crate::ems::general::GeneralOptions::default())?;
     if !general.is_empty() {
         texts.push(("policies_general.csv".to_string(), csv_string(&general)?));
         texts.push((
@@ -293,10 +302,10 @@ fn strategies(out: &Path, policies_dir: &Path) -> Result<StrategyFiles> {
 
 /// The feasibility analysis of `reproduce`: every era, the shipped DRL-BC policies where they
 /// exist (else the DP), break-even maps only for the paper's sizes.
-fn feasibility_options(breakeven: bool) -> crate::feasibility::Options {
+fn feasibility_options(breakeven: bool, policies: &PolicySet) -> crate::feasibility::Options {
     crate::feasibility::Options {
         era: None,
-        ems: crate::feasibility::EmsChoice::Shipped(crate::feasibility::SHIPPED_POLICIES.into()),
+        ems: crate::feasibility::EmsChoice::Shipped(policies.clone()),
         breakeven,
     }
 }
@@ -392,25 +401,22 @@ impl Stopwatch {
     }
 }
 
-/// Where `hess reproduce` looks for the shipped policies (relative to the working directory:
-/// the repository root).
-pub const DEFAULT_POLICIES_DIR: &str = "policies";
-
 /// Write every reproduced table under `out` (Markdown + CSV, each file atomically), with an index
 /// `report.md`.
 pub fn reproduce(out: &Path) -> Result<ReproduceReport> {
-    reproduce_with(out, true, false, Path::new(DEFAULT_POLICIES_DIR))
+    reproduce_with(out, true, false, &PolicySet::Builtin)
 }
 
 /// [`reproduce`], optionally without the sizing sweep (`sizing = false`: no Fig. 6 and no
 /// selection table; everything else is written); `fresh` discards the sweep's finished
 /// candidates (e.g. results of an older model version, which the sweep refuses to reuse);
-/// `policies` is the directory of the shipped policies (BC, TD3, DRL-BC rows of tab_comp).
+/// `policies` are the shipped policies (BC, TD3, DRL-BC rows of tab_comp, the unseen and general
+/// tables, the feasibility analysis's online EMS).
 pub fn reproduce_with(
     out: &Path,
     sizing: bool,
     fresh: bool,
-    policies: &Path,
+    policies: &PolicySet,
 ) -> Result<ReproduceReport> {
     let mut clock = Stopwatch::new();
     let t4 = table4()?;
@@ -547,7 +553,7 @@ pub fn reproduce_with(
     }
     for name in [
         "strategies_tab_comp.md",
-        "policies_unseen.md",
+        "policies_specialists.md",
         "policies_general.md",
     ] {
         if let Some(t) = text_of(name) {
@@ -567,14 +573,14 @@ pub fn reproduce_with(
     // break-even maps, and at the sizes the sweep selected
     let feas_paper = crate::feasibility::analyse(
         &crate::feasibility::Target::paper_all(&crate::feasibility::Sizes::Paper)?,
-        &feasibility_options(true),
+        &feasibility_options(true, policies),
     )?;
     let feas_selected = if sweep.is_empty() {
         None
     } else {
         Some(crate::feasibility::analyse(
             &crate::feasibility::Target::from_sweep(&sweep)?,
-            &feasibility_options(false),
+            &feasibility_options(false, policies),
         )?)
     };
     let mut feas_files = feasibility::write(&feas_paper, out)?;
@@ -622,7 +628,7 @@ pub fn reproduce_with(
                 .map(|&p| (p, None))
                 .collect(),
             era: None,
-            ems: feasibility_options(false).ems,
+            ems: feasibility_options(false, policies).ems,
             progress: false,
         },
     )?;
