@@ -239,7 +239,13 @@ fn other_eras_fly_the_era_policies() {
     };
     let r = row(&repo, "2030+");
     assert_eq!(r["ems"], "general", "{r}");
-    assert!(r["policy"].as_str().unwrap().ends_with("general/bus-2030+.bin"), "{r}");
+    assert!(
+        r["policy"]
+            .as_str()
+            .unwrap()
+            .ends_with("general/bus-2030+.bin"),
+        "{r}"
+    );
     let r = row(&repo, "2026");
     assert_eq!(r["ems"], "drl-bc", "{r}");
     // a set with the specialists only

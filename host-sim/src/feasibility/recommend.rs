@@ -134,6 +134,39 @@ pub fn decide(r: &Ratios, s: &Scores, f: &Feasibility) -> Decision {
     }
 }
 
+/// How one of the paper's conclusions stands against our rows, decided by the rule of its check
+/// from the numbers (never by hand): `agrees` where every row it speaks of bears it out, `partly`
+/// where some do or where it holds in direction but not in the paper's magnitude, `disagrees`
+/// where none do.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Agreement {
+    Agrees,
+    Partly,
+    Disagrees,
+}
+
+impl Agreement {
+    pub fn label(self) -> &'static str {
+        match self {
+            Agreement::Agrees => "agrees",
+            Agreement::Partly => "partly",
+            Agreement::Disagrees => "disagrees",
+        }
+    }
+
+    /// `failing` of `total` rows contradict it: none agrees, some partly, all disagrees.
+    fn of(failing: usize, total: usize) -> Agreement {
+        if failing == 0 {
+            Agreement::Agrees
+        } else if failing < total {
+            Agreement::Partly
+        } else {
+            Agreement::Disagrees
+        }
+    }
+}
+
 /// The check of one of the paper's conclusions against our rows.
 #[derive(Debug, Clone, Serialize)]
 pub struct ClaimCheck {
@@ -143,6 +176,8 @@ pub struct ClaimCheck {
     /// What our rows say, with the numbers.
     pub ours: String,
     /// None: not evaluated (the rows it needs are not in this analysis).
+    pub agreement: Option<Agreement>,
+    /// `agreement == agrees` (None: not evaluated).
     pub agrees: Option<bool>,
     /// Why not (the rows that contradict it and known differences of their inputs); empty when
     /// it agrees.
@@ -190,7 +225,7 @@ pub fn check_claims(rows: &[Row], f: &Feasibility) -> Vec<ClaimCheck> {
     paper::CLAIMS
         .iter()
         .map(|c| {
-            let (ours, agrees, reason) = match c.id {
+            let (ours, agreement, reason) = match c.id {
                 "bus-most-favourable" => bus_most_favourable(rows),
                 "cars-packaging-limited" => cars_packaging_limited(rows),
                 "mine-below-threshold" => mine_below_threshold(rows, f),
@@ -205,14 +240,15 @@ pub fn check_claims(rows: &[Row], f: &Feasibility) -> Vec<ClaimCheck> {
                 id: c.id.to_string(),
                 paper_says: c.says.to_string(),
                 ours,
-                agrees,
+                agreement,
+                agrees: agreement.map(|a| a == Agreement::Agrees),
                 reason,
             }
         })
         .collect()
 }
 
-type Outcome = (String, Option<bool>, String);
+type Outcome = (String, Option<Agreement>, String);
 
 fn not_evaluated(what: &str) -> Outcome {
     (
@@ -266,9 +302,29 @@ fn bus_most_favourable(rows: &[Row]) -> Outcome {
         .filter(|r| r.vehicle != "bus" && r.verdict == Verdict::Feasible)
         .collect();
     let first = ranked[0].vehicle == "bus";
-    let agrees = first && others_feasible.is_empty();
-    let reason = if agrees {
+    // the paper also has the Bus's operation-cost reduction the highest
+    let top_cost = main
+        .iter()
+        .copied()
+        .max_by(|a, b| a.cost_reduction_pct.total_cmp(&b.cost_reduction_pct))
+        .unwrap_or(bus);
+    let agreement = if !first {
+        Agreement::Disagrees
+    } else if others_feasible.is_empty() && top_cost.vehicle == "bus" {
+        Agreement::Agrees
+    } else {
+        Agreement::Partly
+    };
+    let reason = if agreement == Agreement::Agrees {
         String::new()
+    } else if first && others_feasible.is_empty() {
+        with_notes(
+            format!(
+                "the Bus ranks first by verdict and mean score, but the {}'s operation-cost reduction is higher ({:.1} % vs the Bus's {:.1} %), where the paper has the Bus's the highest.",
+                top_cost.vehicle, top_cost.cost_reduction_pct, bus.cost_reduction_pct
+            ),
+            &[top_cost, bus],
+        )
     } else if !first {
         let top = ranked[0];
         with_notes(
@@ -295,7 +351,7 @@ fn bus_most_favourable(rows: &[Row]) -> Outcome {
             &others_feasible,
         )
     };
-    (ours, Some(agrees), reason)
+    (ours, Some(agreement), reason)
 }
 
 fn cars_packaging_limited(rows: &[Row]) -> Outcome {
@@ -348,7 +404,7 @@ fn cars_packaging_limited(rows: &[Row]) -> Outcome {
             .join("; ");
         with_notes(format!("{list}."), &failing)
     };
-    (ours, Some(failing.is_empty()), reason)
+    (ours, Some(Agreement::of(failing.len(), cars.len())), reason)
 }
 
 fn mine_below_threshold(rows: &[Row], f: &Feasibility) -> Outcome {
@@ -391,7 +447,7 @@ fn mine_below_threshold(rows: &[Row], f: &Feasibility) -> Outcome {
             .join("; ");
         with_notes(format!("{list}."), &failing)
     };
-    (ours, Some(failing.is_empty()), reason)
+    (ours, Some(Agreement::of(failing.len(), mine.len())), reason)
 }
 
 fn truck_chtc_crosses(rows: &[Row], f: &Feasibility) -> Outcome {
@@ -420,7 +476,15 @@ fn truck_chtc_crosses(rows: &[Row], f: &Feasibility) -> Outcome {
     );
     let crosses = ssb.cost_reduction_pct >= t;
     let improves = ssb.cost_reduction_pct > now.cost_reduction_pct;
-    let agrees = crosses && improves;
+    let paper_min = paper::TRUCK_CHTC_2030PLUS_COST_REDUCTION_MIN_PCT;
+    // the crossing in direction, the paper's "over 20 %" in magnitude
+    let agreement = if !(crosses && improves) {
+        Agreement::Disagrees
+    } else if ssb.cost_reduction_pct > paper_min {
+        Agreement::Agrees
+    } else {
+        Agreement::Partly
+    };
     let mut reason = String::new();
     if !crosses {
         let _ = write!(
@@ -435,12 +499,17 @@ fn truck_chtc_crosses(rows: &[Row], f: &Feasibility) -> Outcome {
             ssb.cost_reduction_pct, now.cost_reduction_pct
         );
     }
-    if agrees && ssb.cost_reduction_pct < upper {
-        // agrees on the crossing, but not "entirely": say so with the numbers
+    if agreement == Agreement::Partly {
+        // agrees on the crossing, not on the magnitude: say so with the numbers
+        let band = if ssb.cost_reduction_pct < upper {
+            format!(" and stays inside the marginal band (below {upper:.0} %)")
+        } else {
+            String::new()
+        };
         let _ = write!(
             reason,
-            "It crosses {t:.0} % but stays inside the marginal band (below {upper:.0} %), where the paper has it over {:.0} %.",
-            paper::TRUCK_CHTC_2030PLUS_COST_REDUCTION_MIN_PCT
+            "It crosses {t:.0} %{band}, but at {:.1} % it is not over the paper's {paper_min:.0} %.",
+            ssb.cost_reduction_pct
         );
     }
     let reason = if reason.is_empty() {
@@ -448,7 +517,7 @@ fn truck_chtc_crosses(rows: &[Row], f: &Feasibility) -> Outcome {
     } else {
         with_notes(reason, &[now, ssb])
     };
-    (ours, Some(agrees), reason)
+    (ours, Some(agreement), reason)
 }
 
 #[cfg(test)]
@@ -587,11 +656,20 @@ mod tests {
     }
 
     fn agrees(rows: &[Row], id: &str) -> Option<bool> {
+        let c = check_claims(rows, &feas())
+            .into_iter()
+            .find(|c| c.id == id)
+            .unwrap();
+        assert_eq!(c.agrees, c.agreement.map(|a| a == Agreement::Agrees));
+        c.agrees
+    }
+
+    fn agreement(rows: &[Row], id: &str) -> Option<Agreement> {
         check_claims(rows, &feas())
             .into_iter()
             .find(|c| c.id == id)
             .unwrap()
-            .agrees
+            .agreement
     }
 
     #[test]
@@ -599,17 +677,37 @@ mod tests {
         use Dimension::*;
         use Verdict::*;
         let bus = row("bus", "china_city_bus", "2026", Feasible, 40.0, &[]);
-        let car = row("sedan", "cltc_p", "2026", Infeasible, 45.0, &[Placement]);
+        let car = row("sedan", "cltc_p", "2026", Infeasible, 35.0, &[Placement]);
         let truck = row("truck", "chtc_ht", "2026", Marginal, 14.0, &[Cost]);
         assert_eq!(
             agrees(&[bus.clone(), car.clone()], "bus-most-favourable"),
             Some(true)
         );
-        // another feasible vehicle: the Bus is no longer "the only" candidate
-        let good_car = row("sedan", "cltc_p", "2026", Feasible, 45.0, &[]);
+        // the Bus first by verdict, but a car's cost reduction higher: partly, named
+        let rich_car = row("sedan", "cltc_p", "2026", Infeasible, 45.0, &[Placement]);
+        let checks = check_claims(&[bus.clone(), rich_car], &feas());
+        let c = checks
+            .iter()
+            .find(|c| c.id == "bus-most-favourable")
+            .unwrap();
+        assert_eq!(c.agreement, Some(Agreement::Partly));
+        assert!(
+            c.reason.contains("45.0 % vs the Bus's 40.0 %"),
+            "{}",
+            c.reason
+        );
+        // another feasible vehicle (ranked under the Bus): no longer "the only" candidate
+        let good_car = row("sedan", "cltc_p", "2026", Feasible, 35.0, &[]);
         assert_eq!(
-            agrees(&[bus.clone(), good_car.clone()], "bus-most-favourable"),
-            Some(false)
+            agreement(&[bus.clone(), good_car.clone()], "bus-most-favourable"),
+            Some(Agreement::Partly)
+        );
+        // another vehicle ranked first: disagrees
+        let mut worse_bus = bus.clone();
+        worse_bus.verdict = Marginal;
+        assert_eq!(
+            agreement(&[worse_bus, good_car.clone()], "bus-most-favourable"),
+            Some(Agreement::Disagrees)
         );
         assert_eq!(
             agrees(std::slice::from_ref(&car), "bus-most-favourable"),
@@ -626,7 +724,7 @@ mod tests {
             .iter()
             .find(|c| c.id == "cars-packaging-limited")
             .unwrap();
-        assert_eq!(c.agrees, Some(false));
+        assert_eq!(c.agreement, Some(Agreement::Partly));
         assert!(c.reason.contains("suv cltc_p 2030"), "{}", c.reason);
         // mine cycles: below 15 % agrees, 16 % in 2030 does not
         let mine = row("truck", "mine_uphill", "2026", Infeasible, 1.5, &[Cost]);
@@ -635,7 +733,14 @@ mod tests {
             Some(true)
         );
         let rich = row("truck", "mine_uphill", "2030", Marginal, 16.0, &[Cost]);
-        assert_eq!(agrees(&[mine, rich], "mine-below-threshold"), Some(false));
+        assert_eq!(
+            agreement(&[mine.clone(), rich.clone()], "mine-below-threshold"),
+            Some(Agreement::Partly)
+        );
+        assert_eq!(
+            agreement(std::slice::from_ref(&rich), "mine-below-threshold"),
+            Some(Agreement::Disagrees)
+        );
         // the Truck (CHTC) crossing 15 % in 2030+, with the marginal band noted
         let ssb = row("truck", "chtc_ht", "2030+", Marginal, 19.0, &[Cost]);
         let checks = check_claims(&[truck.clone(), ssb], &feas());
@@ -643,11 +748,19 @@ mod tests {
             .iter()
             .find(|c| c.id == "truck-chtc-crosses-2030plus")
             .unwrap();
-        assert_eq!(c.agrees, Some(true));
+        // crosses 15 % but not over the paper's 20 %: partly
+        assert_eq!(c.agreement, Some(Agreement::Partly));
         assert!(
-            c.reason.contains("marginal band") && c.reason.contains("stand-in"),
+            c.reason.contains("marginal band")
+                && c.reason.contains("not over the paper's 20 %")
+                && c.reason.contains("stand-in"),
             "{}",
             c.reason
+        );
+        let high = row("truck", "chtc_ht", "2030+", Feasible, 22.0, &[]);
+        assert_eq!(
+            agrees(&[truck.clone(), high], "truck-chtc-crosses-2030plus"),
+            Some(true)
         );
         let flat = row("truck", "chtc_ht", "2030+", Infeasible, 9.0, &[Cost]);
         assert_eq!(

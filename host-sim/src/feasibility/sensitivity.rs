@@ -8,7 +8,7 @@
 //!
 //! | `--param` | preset keys overridden | era | default grid |
 //! |---|---|---|---|
-//! | `temp` | `aging.temp_k` = T + 273.15 | `--era` (default era) | `feasibility.sensitivity_temp_c` |
+//! | `temp` | `aging.temp_k` = T + 273.15 (the baseline's own value at the point within 0.5 K of it: 25 °C ↔ 298 K) | `--era` (default era) | `feasibility.sensitivity_temp_c` |
 //! | `electricity` | `prices.electricity_cny_kwh` | `--era` | `feasibility.sensitivity_electricity_cny_kwh` |
 //! | `degradation` | `aging.rate_multiplier` | `--era` | `feasibility.sensitivity_rate_multiplier` |
 //! | `ssb-degradation` | `aging.rate_multiplier` | `feasibility.sensitivity_ssb_era` | `feasibility.sensitivity_ssb_rate_multiplier` |
@@ -25,6 +25,21 @@ use std::time::Instant;
 
 /// Kelvin at 0 °C: the temperature grid is in °C, `aging.temp_k` in K.
 const ZERO_CELSIUS_K: f64 = 273.15;
+/// A grid temperature this close to the baseline's [K] is the baseline point.
+const BASELINE_MATCH_K: f64 = 0.5;
+
+/// `aging.temp_k` of the temperature grid's point `t_c` [°C] on `base`: T + 273.15, except the
+/// point that is the baseline's temperature as the paper rounds it (25 °C for its 298 K: within
+/// [`BASELINE_MATCH_K`]), which keeps the baseline's own value, so that point equals the
+/// baseline tables (298.15 K gave 32.16 against the baseline's 32.09 CNY/100 km, issue 21).
+pub fn temp_k(base: &Preset, t_c: f64) -> f64 {
+    let k = t_c + ZERO_CELSIUS_K;
+    if (k - base.aging.temp_k).abs() < BASELINE_MATCH_K {
+        base.aging.temp_k
+    } else {
+        k
+    }
+}
 
 /// One parameter of `hess sensitivity --param`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
@@ -93,7 +108,7 @@ impl Param {
     /// The (key, value) pairs of the point `v` on `base`.
     pub fn overrides(self, base: &Preset, v: f64) -> Vec<(&'static str, f64)> {
         match self {
-            Param::Temp => vec![("aging.temp_k", v + ZERO_CELSIUS_K)],
+            Param::Temp => vec![("aging.temp_k", temp_k(base, v))],
             Param::Electricity => vec![("prices.electricity_cny_kwh", v)],
             Param::Degradation | Param::SsbDegradation => vec![("aging.rate_multiplier", v)],
             Param::ScDensity => vec![
@@ -433,9 +448,15 @@ mod tests {
         }
         let p = point_preset(&base, Param::Temp, 40.0).unwrap();
         assert!((p.aging.temp_k - 313.15).abs() < 1e-9);
+        // the 25 °C point is the baseline's 298 K (the paper's rounding), not 298.15 K
+        assert_eq!(base.aging.temp_k, 298.0);
+        let p = point_preset(&base, Param::Temp, 25.0).unwrap();
+        assert!(changed(&base, &p).is_empty(), "{:?}", changed(&base, &p));
+        let p = point_preset(&base, Param::Temp, 26.0).unwrap();
+        assert!((p.aging.temp_k - 299.15).abs() < 1e-9);
         let p = point_preset(&base, Param::ScDensity, 1.25).unwrap();
         assert!((p.sc_cell.mass_kg - base.sc_cell.mass_kg * 0.8).abs() < 1e-12);
-        // the default point (25 °C is not 298 K, so use 1.0 of a multiplier) changes nothing
+        // the default point of a multiplier changes nothing
         let p = point_preset(&base, Param::Degradation, 1.0).unwrap();
         assert!(changed(&base, &p).is_empty());
     }

@@ -157,10 +157,9 @@ pub fn recommendations_markdown(rep: &FeasibilityReport) -> String {
 }
 
 fn claim_markdown(c: &ClaimCheck) -> String {
-    let verdict = match c.agrees {
-        Some(true) => "**agrees**",
-        Some(false) => "**differs**",
-        None => "**not evaluated**",
+    let verdict = match c.agreement {
+        Some(a) => format!("**{}**", a.label()),
+        None => "**not evaluated**".into(),
     };
     let mut s = format!(
         "- {verdict} — paper: {}.\n  Ours: {}.\n",

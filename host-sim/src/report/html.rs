@@ -8,7 +8,7 @@ use pulldown_cmark::{html, CowStr, Event, HeadingLevel, Options, Parser, Tag, Ta
 use std::path::Path;
 
 const STYLE: &str = "\
-:root{color-scheme:light}\
+:root{color-scheme:light dark}\
 body{font-family:system-ui,-apple-system,'Segoe UI',sans-serif;line-height:1.5;margin:0 auto;\
 padding:1rem;max-width:72rem;color:#1b1b1b}\
 h1{font-size:1.7rem}h2{font-size:1.35rem;border-bottom:1px solid #ddd;margin-top:2.2rem}\
@@ -22,7 +22,21 @@ figcaption{font-size:.85rem;color:#555}\
 nav.toc{background:#f7f7f7;border:1px solid #e2e2e2;padding:.5rem 1rem;border-radius:4px}\
 nav.toc ul{padding-left:1.2rem;margin:.2rem 0}\
 code{background:#f3f3f3;padding:0 .2rem;border-radius:3px}\
-@media (max-width:600px){body{padding:.5rem}table{font-size:.75rem}}";
+@media (max-width:600px){body{padding:.5rem}table{font-size:.75rem}}\
+figure svg{background:#fff}figcaption a{margin-left:.5rem;color:inherit}\
+.fig-anchor{display:block;position:relative;top:-.5rem}\
+figure:target{position:fixed;inset:0;margin:0;z-index:10;background:rgba(0,0,0,.85);overflow:auto;\
+padding:1rem;box-sizing:border-box}\
+figure:target svg{max-width:none;width:min(100%,2000px);margin:0 auto}\
+figure:target figcaption{color:#eee;text-align:center}\
+figure:target a.zoom,figure:not(:target) a.unzoom{display:none}\
+@media (prefers-color-scheme:dark){body{background:#151515;color:#e4e4e4}\
+h2{border-color:#444}th,td{border-color:#444}th{background:#262626}\
+tr:nth-child(even) td{background:#1d1d1d}figcaption{color:#aaa}\
+nav.toc{background:#1e1e1e;border-color:#3a3a3a}a{color:#8ab4f8}code{background:#262626}}\
+@media print{:root{color-scheme:light}body{max-width:none;padding:0;color:#000;background:#fff}\
+nav.toc,figcaption a{display:none}figure,table{break-inside:avoid}\
+h2,h3{break-after:avoid}.table-wrap{overflow:visible}a{color:#000;text-decoration:none}}";
 
 /// A heading's anchor: lower-case letters and digits, runs of anything else as one `-`;
 /// numbered on repeats so every anchor is unique.
@@ -48,6 +62,20 @@ fn slug(text: &str, used: &mut Vec<String>) -> String {
         id = format!("{base}-{n}");
     }
     used.push(id.clone());
+    id
+}
+
+/// A figure's anchor: `fig-` and its file name without `.svg` (file names are unique).
+fn figure_id(file: &str) -> String {
+    let stem = file.trim_end_matches(".svg");
+    let mut id = String::from("fig-");
+    for c in stem.chars() {
+        id.push(if c.is_ascii_alphanumeric() || c == '-' || c == '_' {
+            c
+        } else {
+            '-'
+        });
+    }
     id
 }
 
@@ -86,6 +114,7 @@ pub fn render(title: &str, markdown: &str, dir: &Path) -> Result<String> {
     let mut events = Vec::new();
     let mut heading_i = 0;
     let mut in_image: Option<(String, String)> = None;
+    let mut figures: Vec<(String, String)> = Vec::new();
     for ev in Parser::new_ext(markdown, opts) {
         if let Some((_, caption)) = in_image.as_mut() {
             match ev {
@@ -99,10 +128,16 @@ pub fn render(title: &str, markdown: &str, dir: &Path) -> Result<String> {
                         Some(rest) => rest.split_once("?>").map_or(rest, |(_, r)| r),
                         None => svg,
                     };
+                    // an anchor for the contents, the figure itself the enlarge target (CSS
+                    // :target, no script): "enlarge" opens it over the page, "close" goes back
+                    let id = figure_id(&file);
                     events.push(Event::Html(CowStr::from(format!(
-                        "<figure>{svg}<figcaption>{}</figcaption></figure>",
+                        "<span class=\"fig-anchor\" id=\"{id}\"></span><figure id=\"{id}-view\">{svg}\
+                         <figcaption>{}<a class=\"zoom\" href=\"#{id}-view\">enlarge</a>\
+                         <a class=\"unzoom\" href=\"#{id}\">close</a></figcaption></figure>",
                         escape(&caption)
                     ))));
+                    figures.push((id, caption));
                 }
                 Event::Text(t) | Event::Code(t) | Event::InlineHtml(t) => caption.push_str(&t),
                 _ => {}
@@ -162,6 +197,16 @@ pub fn render(title: &str, markdown: &str, dir: &Path) -> Result<String> {
     if open_sub {
         toc.push_str("</ul></li>");
     }
+    if !figures.is_empty() {
+        toc.push_str("<li>Figures<ul>");
+        for (id, caption) in &figures {
+            toc.push_str(&format!(
+                "<li><a href=\"#{id}\">{}</a></li>",
+                escape(caption)
+            ));
+        }
+        toc.push_str("</ul></li>");
+    }
     toc.push_str("</ul></nav>");
     // the table of contents goes after the first heading (the page title)
     let split = body.find("</h1>").map_or(0, |i| i + "</h1>".len());
@@ -191,7 +236,10 @@ mod tests {
         let html = render("t", md, dir.path()).unwrap();
         assert!(html.contains("<svg viewBox=\"0 0 1 1\"><rect/></svg>"));
         assert!(!html.contains("<?xml") && !html.contains("<img"));
-        assert!(html.contains("<figcaption>Fig. 1: a &lt;test&gt;</figcaption>"));
+        assert!(html.contains("<figcaption>Fig. 1: a &lt;test&gt;<a class=\"zoom\""));
+        assert!(html.contains("id=\"fig-f\"") && html.contains("<figure id=\"fig-f-view\">"));
+        assert!(html.contains("<a href=\"#fig-f\">Fig. 1: a &lt;test&gt;</a>"));
+        assert!(html.contains("prefers-color-scheme:dark") && html.contains("@media print"));
         assert!(html.contains("id=\"tables-figures\"") && html.contains("id=\"tables-figures-2\""));
         assert!(html.contains("<a href=\"#sub\">Sub</a>"));
         assert!(html.contains("<div class=\"table-wrap\"><table>"));

@@ -357,6 +357,129 @@ fn load_avg() -> Vec<f64> {
         .unwrap_or_default()
 }
 
+/// What the summary at the top of `report.md` is made of.
+struct Summary<'a> {
+    dp: &'a [tables::DpRow],
+    claims: &'a [crate::feasibility::recommend::ClaimCheck],
+    /// Sweep candidates (0: the sweep was skipped).
+    candidates: usize,
+    sensitivity_points: usize,
+    eras: &'a [String],
+}
+
+/// The one-screen summary (issue 21, item 3): what was run on which inputs and stand-ins, the
+/// headline numbers beside the paper's, and the paper's conclusions as the rules of
+/// `feasibility::recommend` classify them from our rows.
+fn summary_markdown(s: &Summary) -> String {
+    use crate::feasibility::recommend::Agreement;
+    let mut md = String::from(
+        "## Summary
+
+",
+    );
+    let sweep = if s.candidates > 0 {
+        format!(
+            "the SC sizing sweep ({} candidates, a DP each)",
+            s.candidates
+        )
+    } else {
+        "no sizing sweep (`--skip-sizing`)".into()
+    };
+    let _ = writeln!(
+        md,
+        "**What was run.** The paper's six scenarios on the built-in presets (MODEL.md defaults): Table 4's pack physicals, battery-only and DP operation costs, {sweep}, the strategies (battery-only, DP, Rule, MPC and the shipped BC, TD3 and DRL-BC policies), the feasibility analysis in the eras {} and {} sensitivity points, each re-solved by the DP.
+",
+        s.eras.join(", "),
+        s.sensitivity_points
+    );
+    let stand_ins: Vec<String> = paper::SCENARIOS
+        .iter()
+        .filter(|x| x.stand_in || x.cycle.starts_with("mine"))
+        .map(|x| {
+            let kind = if x.cycle.starts_with("mine") {
+                "a synthetic cycle"
+            } else {
+                "a stand-in"
+            };
+            format!(
+                "{} runs on `{}`, {kind} for the paper's {}",
+                x.label, x.cycle, x.paper_cycle
+            )
+        })
+        .collect();
+    if !stand_ins.is_empty() {
+        let _ = writeln!(
+            md,
+            "**Inputs that are not the paper's.** {} (MODEL.md §14, Fig. 7); every row on them says so.
+",
+            stand_ins.join("; ")
+        );
+    }
+    if !s.dp.is_empty() {
+        md.push_str(
+            "**Headline numbers** (DP, the paper's SC sizes): operation-cost reduction against battery-only, ours (paper):
+",
+        );
+        let cells: Vec<String> =
+            s.dp.iter()
+                .map(|r| {
+                    format!(
+                        "{} {:.1} % ({:.1} %)",
+                        style::display_name(&r.vehicle, &r.cycle),
+                        r.cost_reduction_pct,
+                        r.paper_cost_reduction_pct
+                    )
+                })
+                .collect();
+        let _ = writeln!(
+            md,
+            "{}.
+",
+            cells.join(" · ")
+        );
+        // the ranking the paper reasons with: which scenario's reduction is the highest
+        let top = |v: &dyn Fn(&tables::DpRow) -> f64| {
+            s.dp.iter()
+                .max_by(|a, b| v(a).total_cmp(&v(b)))
+                .map(|r| style::display_name(&r.vehicle, &r.cycle))
+                .unwrap_or_default()
+        };
+        let (ours, theirs) = (
+            top(&|r: &tables::DpRow| r.cost_reduction_pct),
+            top(&|r: &tables::DpRow| r.paper_cost_reduction_pct),
+        );
+        if ours != theirs {
+            let _ = writeln!(
+                md,
+                "The highest reduction is {ours}'s in our run and {theirs}'s in the paper's: the ranking differs (see the DP table and the conclusions below).
+"
+            );
+        }
+    }
+    if !s.claims.is_empty() {
+        let count = |a: Agreement| s.claims.iter().filter(|c| c.agreement == Some(a)).count();
+        let _ = writeln!(
+            md,
+            "**The paper's conclusions against ours** ({} agree, {} partly, {} disagree; classified from the numbers by the rules in `feasibility/recommend.rs`, details under *Our conclusions against the paper's*):
+",
+            count(Agreement::Agrees),
+            count(Agreement::Partly),
+            count(Agreement::Disagrees)
+        );
+        for c in s.claims {
+            let label = c.agreement.map_or("not evaluated", |a| a.label());
+            let why = if c.reason.is_empty() {
+                String::new()
+            } else {
+                format!(" — {}", c.reason)
+            };
+            let _ = writeln!(md, "- **{label}**: {}{why}", c.paper_says);
+        }
+        md.push('\n');
+    }
+    md
+}
+
 /// The stopwatch of [`reproduce`]: one lap per stage.
 struct Stopwatch {
     start: (Instant, f64),
@@ -650,6 +773,24 @@ pub fn reproduce_with(
     if sizing {
         report.push_str("Per-candidate sweep results are under `size/`.\n");
     }
+    // the one-screen summary goes on top, under the model line (it needs the whole run)
+    let summary = summary_markdown(&Summary {
+        dp: &dp_rows,
+        claims: &feas_paper.claims,
+        candidates: sweep.iter().map(|r| r.candidates.len()).sum(),
+        sensitivity_points: sens.point_count,
+        eras: &feas_paper
+            .rows
+            .iter()
+            .fold(Vec::new(), |mut v: Vec<String>, r| {
+                if !v.contains(&r.era) {
+                    v.push(r.era.clone());
+                }
+                v
+            }),
+    });
+    let at = report.find("\n## ").map_or(report.len(), |i| i + 1);
+    report.insert_str(at, &summary);
     let html = html::render("hess reproduction report", &report, out)?;
     put(out, &mut files, "report.md", report)?;
     put(out, &mut files, "report.html", html)?;

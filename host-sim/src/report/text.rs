@@ -669,10 +669,10 @@ pub fn feasibility_text(rep: &crate::feasibility::FeasibilityReport) -> String {
     if !rep.claims.is_empty() {
         let _ = writeln!(t, "The paper's conclusions against ours:");
         for c in &rep.claims {
-            let v = match c.agrees {
-                Some(true) => "agrees",
-                Some(false) => "DIFFERS",
-                None => "not evaluated",
+            let v = match c.agreement {
+                Some(crate::feasibility::recommend::Agreement::Agrees) => "agrees".to_string(),
+                Some(a) => a.label().to_uppercase(),
+                None => "not evaluated".into(),
             };
             let _ = writeln!(
                 t,

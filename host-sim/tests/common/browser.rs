@@ -100,7 +100,7 @@ fn linked_figures(md: &str) -> Vec<String> {
 fn check_dom(dom: &str, figures: &[String]) -> usize {
     assert!(dom.contains("<nav class=\"toc\""), "no table of contents");
     let blocks: Vec<&str> = dom
-        .split("<figure>")
+        .split("<figure")
         .skip(1)
         .map(|b| b.split("</figure>").next().unwrap_or(""))
         .collect();
