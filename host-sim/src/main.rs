@@ -1349,6 +1349,11 @@ fn run(cli: Cli) -> Result<()> {
                     .with_context(|| format!("reading {}", path.display()))?;
                 write_atomic(&path, hess::report::readme::splice(&text, &out)?.as_bytes())?;
                 listed.push_str(&format!("updated {}\n", path.display()));
+                // the README's key figures, beside it under docs/img/
+                let dir = path.parent().unwrap_or(Path::new("."));
+                for f in hess::report::readme::copy_figures(&out, dir)? {
+                    listed.push_str(&format!("updated {}\n", f.display()));
+                }
             }
             emit(&listed)
         }

@@ -562,6 +562,11 @@ fn reproduce_main_job() {
         fresh == readme,
         "README result tables are stale: run `hess reproduce --out results --readme README.md`"
     );
+    let stale = hess::report::readme::stale_figures(&out, Path::new(readme_path).parent().unwrap());
+    assert!(
+        stale.is_empty(),
+        "README figures under docs/img are stale ({stale:?}): run `hess reproduce --out results --readme README.md`"
+    );
     for entry in std::fs::read_dir(&out).unwrap() {
         let p = entry.unwrap().path();
         if p.is_file() {

@@ -791,6 +791,8 @@ pub fn reproduce_with(
     });
     let at = report.find("\n## ").map_or(report.len(), |i| i + 1);
     report.insert_str(at, &summary);
+    let readme_figures = readme::figures_markdown(&files);
+    put(out, &mut files, "readme_figures.md", readme_figures)?;
     let html = html::render("hess reproduction report", &report, out)?;
     put(out, &mut files, "report.md", report)?;
     put(out, &mut files, "report.html", html)?;

@@ -5,7 +5,79 @@
 //! fresh `reproduce`, so the README cannot go stale.
 
 use anyhow::{bail, Context, Result};
-use std::path::Path;
+use std::path::{Path, PathBuf};
+
+/// The key figures the README shows (issue 21, item 5): the reproduce SVG and its caption. They
+/// are copied to `docs/img/` beside the README by `hess reproduce --readme`, listed by the
+/// generated block `readme_figures.md`, and checked for staleness with the blocks.
+pub const FIGURES: [(&str, &str); 4] = [
+    (
+        "fig9_sedan_cltc_p.svg",
+        "Fig. 9: DRL-BC beside the DP, Sedan CLTC-P",
+    ),
+    (
+        "fig11_cost_split.svg",
+        "Fig. 11: operation-cost split per strategy",
+    ),
+    (
+        "fig13_bubble.svg",
+        "Fig. 13: SC cost share against operation-cost reduction per era",
+    ),
+    (
+        "fig17_sc-density.svg",
+        "Fig. 17: sensitivity to the SC energy density",
+    ),
+];
+
+/// Where the README's figures live, relative to the README's directory.
+pub const IMG_DIR: &str = "docs/img";
+
+/// The reproduce file `readme_figures.md`: the key figures `files` holds, as images under
+/// [`IMG_DIR`].
+pub fn figures_markdown(files: &[String]) -> String {
+    let mut md = String::from(
+        "## Key figures\n\nThe figures of `hess reproduce` (all of them are in `results/report.html`); \
+         copies under `docs/img/`, rewritten by `hess reproduce --readme README.md`.\n\n",
+    );
+    for (file, caption) in FIGURES {
+        if files.iter().any(|f| f == file) {
+            md.push_str(&format!("![{caption}]({IMG_DIR}/{file})\n\n"));
+        }
+    }
+    md
+}
+
+/// Copy the key figures of `results` to [`IMG_DIR`] under `readme_dir`; the files written.
+pub fn copy_figures(results: &Path, readme_dir: &Path) -> Result<Vec<PathBuf>> {
+    let dir = readme_dir.join(IMG_DIR);
+    std::fs::create_dir_all(&dir).with_context(|| format!("creating {}", dir.display()))?;
+    let mut written = Vec::new();
+    for (file, _) in FIGURES {
+        let from = results.join(file);
+        if !from.exists() {
+            continue;
+        }
+        let bytes = std::fs::read(&from).with_context(|| format!("reading {}", from.display()))?;
+        let to = dir.join(file);
+        crate::io::atomic::write_atomic(&to, &bytes)?;
+        written.push(to);
+    }
+    Ok(written)
+}
+
+/// The key figures of `results` whose copy under `readme_dir`'s [`IMG_DIR`] is missing or
+/// differs (empty: the README's figures are current).
+pub fn stale_figures(results: &Path, readme_dir: &Path) -> Vec<String> {
+    FIGURES
+        .iter()
+        .filter(|(file, _)| results.join(file).exists())
+        .filter(|(file, _)| {
+            std::fs::read(results.join(file)).ok()
+                != std::fs::read(readme_dir.join(IMG_DIR).join(file)).ok()
+        })
+        .map(|(file, _)| file.to_string())
+        .collect()
+}
 
 const BEGIN: &str = "<!-- generated: ";
 const END: &str = "<!-- end generated -->";
@@ -80,6 +152,31 @@ mod tests {
         );
         assert_eq!(splice(&s, dir.path()).unwrap(), s, "idempotent");
         assert_eq!(blocks(readme), vec!["t.md".to_string()]);
+    }
+
+    #[test]
+    fn key_figures_are_listed_copied_and_checked() {
+        let results = tempfile::tempdir().unwrap();
+        let readme = tempfile::tempdir().unwrap();
+        let (a, b) = (FIGURES[0].0, FIGURES[1].0);
+        std::fs::write(results.path().join(a), "<svg>a</svg>").unwrap();
+        let md = figures_markdown(&[a.to_string(), "other.svg".into()]);
+        assert!(
+            md.contains(&format!("]({IMG_DIR}/{a})")) && !md.contains(b),
+            "{md}"
+        );
+        assert_eq!(
+            stale_figures(results.path(), readme.path()),
+            vec![a.to_string()]
+        );
+        let w = copy_figures(results.path(), readme.path()).unwrap();
+        assert_eq!(w, vec![readme.path().join(IMG_DIR).join(a)]);
+        assert!(stale_figures(results.path(), readme.path()).is_empty());
+        std::fs::write(results.path().join(a), "<svg>new</svg>").unwrap();
+        assert_eq!(
+            stale_figures(results.path(), readme.path()),
+            vec![a.to_string()]
+        );
     }
 
     #[test]
