@@ -8,6 +8,7 @@ pub mod policies;
 pub mod readme;
 pub mod sensitivity;
 pub mod study;
+pub mod style;
 pub mod tables;
 pub mod text;
 
@@ -18,6 +19,7 @@ use crate::io::policies::PolicySet;
 use crate::paper;
 use crate::sim::scenario::Scenario;
 use crate::sim::strategy::BatteryOnly;
+
 use crate::sizing::pack_physicals;
 use crate::sizing::sweep::process_cpu_s;
 use anyhow::Result;
@@ -225,57 +227,76 @@ fn strategies(out: &Path, set: &PolicySet) -> Result<StrategyFiles> {
             crate::ems::general::summary_markdown(&general),
         ));
     }
-    // comparison rows: battery-only, DP, Rule, MPC (tables::strategy_runs), then the shipped
-    // policies' rows (in the tables, not in Figs. 10 and 11)
-    const LABELS: [&str; 4] = ["battery-only", "DP", "Rule", "MPC"];
-    let label = |i: usize| LABELS[i];
-    fn labelled(c: &crate::ems::compare::Comparison, i: usize) -> figures::Labelled<'_> {
-        figures::Labelled {
-            label: LABELS[i],
-            trace: &c.runs[i].trace,
-        }
-    }
+    // Figs. 9–11 as the paper: battery-only, DRL-BC (the shipped policy's f32 row, flown by
+    // tables::strategy_runs) and DP; Rule and MPC as lighter context lines. Where no DRL-BC
+    // policy is shipped, MPC takes its place as the online strategy of Fig. 9.
     let mut fig10 = Vec::new();
     let mut fig11 = Vec::new();
     for r in &runs {
         let (s, c) = (r.scenario, &r.comparison);
+        let drl = r
+            .policies
+            .iter()
+            .find(|p| p.method == "DRL-BC")
+            .map(|p| p.f32_row);
+        // (label, comparison row, light)
+        let mut shown: Vec<(&str, usize, bool)> = vec![("battery-only", 0, false)];
+        if let Some(row) = drl {
+            shown.push(("DRL-BC", row, false));
+        }
+        shown.extend([("DP", 1, false), ("Rule", 2, true), ("MPC", 3, true)]);
+        let labelled = |&(label, row, light): &(&'static str, usize, bool)| figures::Labelled {
+            label,
+            trace: &c.runs[row].trace,
+            light,
+        };
         let title = format!("{} (SC {})", s.label, s.paper_sc);
         let name = format!("fig9_{}_{}.svg", s.vehicle, s.cycle);
+        let online = match drl {
+            Some(row) => ("DRL-BC", row, false),
+            None => ("MPC", 3, false),
+        };
+        let soc_of: Vec<figures::Labelled> = shown
+            .iter()
+            .filter(|(l, _, _)| *l != "battery-only" && *l != "DP")
+            .map(labelled)
+            .collect();
         figures::fig9(
-            &labelled(c, 3),
+            &labelled(&online),
             &c.runs[1].trace,
-            &[labelled(c, 3), labelled(c, 2)],
+            &soc_of,
             &title,
             &out.join(&name),
         )?;
         written.push(name);
-        fig10.push((title.clone(), (0..4).map(|i| labelled(c, i)).collect()));
+        fig10.push((
+            title.clone(),
+            shown.iter().map(labelled).collect::<Vec<_>>(),
+        ));
         fig11.push((
             title,
-            c.rows
+            shown
                 .iter()
-                .take(LABELS.len())
-                .enumerate()
-                .map(|(i, row)| figures::CostBar {
-                    label: label(i).into(),
-                    traction: row.cost_traction_per_100km,
-                    loss: row.cost_loss_per_100km,
-                    degradation: row.cost_degradation_per_100km,
+                .map(|&(label, row, _)| {
+                    let q = &c.rows[row];
+                    figures::CostBar {
+                        label: if label == "battery-only" {
+                            "Bat-only".into()
+                        } else {
+                            label.into()
+                        },
+                        traction: q.cost_traction_per_100km,
+                        loss: q.cost_loss_per_100km,
+                        degradation: q.cost_degradation_per_100km,
+                    }
                 })
                 .collect(),
         ));
     }
-    for (name, draw) in [
-        ("fig10_capacity_loss.svg", 10),
-        ("fig11_cost_split.svg", 11),
-    ] {
-        if draw == 10 {
-            figures::fig10(&fig10, &out.join(name))?;
-        } else {
-            figures::fig11(&fig11, &out.join(name))?;
-        }
-        written.push(name.into());
-    }
+    figures::fig10(&fig10, &out.join("fig10_capacity_loss.svg"))?;
+    written.push("fig10_capacity_loss.svg".into());
+    figures::fig11(&fig11, &out.join("fig11_cost_split.svg"))?;
+    written.push("fig11_cost_split.svg".into());
     Ok((texts, written))
 }
 
@@ -334,6 +355,129 @@ fn load_avg() -> Vec<f64> {
                 .collect()
         })
         .unwrap_or_default()
+}
+
+/// What the summary at the top of `report.md` is made of.
+struct Summary<'a> {
+    dp: &'a [tables::DpRow],
+    claims: &'a [crate::feasibility::recommend::ClaimCheck],
+    /// Sweep candidates (0: the sweep was skipped).
+    candidates: usize,
+    sensitivity_points: usize,
+    eras: &'a [String],
+}
+
+/// The one-screen summary (issue 21, item 3): what was run on which inputs and stand-ins, the
+/// headline numbers beside the paper's, and the paper's conclusions as the rules of
+/// `feasibility::recommend` classify them from our rows.
+fn summary_markdown(s: &Summary) -> String {
+    use crate::feasibility::recommend::Agreement;
+    let mut md = String::from(
+        "## Summary
+
+",
+    );
+    let sweep = if s.candidates > 0 {
+        format!(
+            "the SC sizing sweep ({} candidates, a DP each)",
+            s.candidates
+        )
+    } else {
+        "no sizing sweep (`--skip-sizing`)".into()
+    };
+    let _ = writeln!(
+        md,
+        "**What was run.** The paper's six scenarios on the built-in presets (MODEL.md defaults): Table 4's pack physicals, battery-only and DP operation costs, {sweep}, the strategies (battery-only, DP, Rule, MPC and the shipped BC, TD3 and DRL-BC policies), the feasibility analysis in the eras {} and {} sensitivity points, each re-solved by the DP.
+",
+        s.eras.join(", "),
+        s.sensitivity_points
+    );
+    let stand_ins: Vec<String> = paper::SCENARIOS
+        .iter()
+        .filter(|x| x.stand_in || x.cycle.starts_with("mine"))
+        .map(|x| {
+            let kind = if x.cycle.starts_with("mine") {
+                "a synthetic cycle"
+            } else {
+                "a stand-in"
+            };
+            format!(
+                "{} runs on `{}`, {kind} for the paper's {}",
+                x.label, x.cycle, x.paper_cycle
+            )
+        })
+        .collect();
+    if !stand_ins.is_empty() {
+        let _ = writeln!(
+            md,
+            "**Inputs that are not the paper's.** {} (MODEL.md §14, Fig. 7); every row on them says so.
+",
+            stand_ins.join("; ")
+        );
+    }
+    if !s.dp.is_empty() {
+        md.push_str(
+            "**Headline numbers** (DP, the paper's SC sizes): operation-cost reduction against battery-only, ours (paper):
+",
+        );
+        let cells: Vec<String> =
+            s.dp.iter()
+                .map(|r| {
+                    format!(
+                        "{} {:.1} % ({:.1} %)",
+                        style::display_name(&r.vehicle, &r.cycle),
+                        r.cost_reduction_pct,
+                        r.paper_cost_reduction_pct
+                    )
+                })
+                .collect();
+        let _ = writeln!(
+            md,
+            "{}.
+",
+            cells.join(" · ")
+        );
+        // the ranking the paper reasons with: which scenario's reduction is the highest
+        let top = |v: &dyn Fn(&tables::DpRow) -> f64| {
+            s.dp.iter()
+                .max_by(|a, b| v(a).total_cmp(&v(b)))
+                .map(|r| style::display_name(&r.vehicle, &r.cycle))
+                .unwrap_or_default()
+        };
+        let (ours, theirs) = (
+            top(&|r: &tables::DpRow| r.cost_reduction_pct),
+            top(&|r: &tables::DpRow| r.paper_cost_reduction_pct),
+        );
+        if ours != theirs {
+            let _ = writeln!(
+                md,
+                "The highest reduction is {ours}'s in our run and {theirs}'s in the paper's: the ranking differs (see the DP table and the conclusions below).
+"
+            );
+        }
+    }
+    if !s.claims.is_empty() {
+        let count = |a: Agreement| s.claims.iter().filter(|c| c.agreement == Some(a)).count();
+        let _ = writeln!(
+            md,
+            "**The paper's conclusions against ours** ({} agree, {} partly, {} disagree; classified from the numbers by the rules in `feasibility/recommend.rs`, details under *Our conclusions against the paper's*):
+",
+            count(Agreement::Agrees),
+            count(Agreement::Partly),
+            count(Agreement::Disagrees)
+        );
+        for c in s.claims {
+            let label = c.agreement.map_or("not evaluated", |a| a.label());
+            let why = if c.reason.is_empty() {
+                String::new()
+            } else {
+                format!(" — {}", c.reason)
+            };
+            let _ = writeln!(md, "- **{label}**: {}{why}", c.paper_says);
+        }
+        md.push('\n');
+    }
+    md
 }
 
 /// The stopwatch of [`reproduce`]: one lap per stage.
@@ -417,8 +561,12 @@ pub fn reproduce_with(
     let selection = tables::selection_rows(&sweep);
     let dp = tables::dp_table()?;
     let dp_rows: Vec<_> = dp.iter().map(|(r, _)| r.clone()).collect();
-    let mut figs = vec!["fig5_mass_volume.svg".to_string()];
+    let mut figs = vec![
+        "fig5_mass_volume.svg".to_string(),
+        "fig7_cycles.svg".to_string(),
+    ];
     figures::fig5(&["sedan", "suv", "bus", "truck"], &out.join(&figs[0]))?;
+    figures::fig7(&out.join(&figs[1]))?;
     for r in &sweep {
         let name = format!("fig6_{}_{}.svg", r.vehicle, r.cycle);
         figures::fig6(r, &out.join(&name))?;
@@ -426,7 +574,11 @@ pub fn reproduce_with(
     }
     for (r, trace) in &dp {
         let name = format!("fig8_{}_{}.svg", r.vehicle, r.cycle);
-        let title = format!("{} {} (SC {}, SoC_sc 0.75)", r.vehicle, r.cycle, r.sc);
+        let title = format!(
+            "{} (SC {}, SoC_sc,0 = 0.75)",
+            style::display_name(&r.vehicle, &r.cycle),
+            r.sc
+        );
         figures::fig8(trace, &title, &out.join(&name))?;
         figs.push(name);
     }
@@ -502,6 +654,10 @@ pub fn reproduce_with(
         &figs_matching(&files, "fig5_"),
         "Fig. 5: the SC candidates of each vehicle",
     ));
+    report.push_str(&fig_md(
+        &figs_matching(&files, "fig7_"),
+        "Fig. 7: the driving cycles (stand-ins and synthetic cycles labelled; provenance in cycles/SOURCES.md)",
+    ));
     report.push_str(&battery_only_markdown(&bo));
     report.push('\n');
     report.push_str(&tables::dp_markdown(&dp_rows));
@@ -529,7 +685,7 @@ pub fn reproduce_with(
         }
     }
     for (prefix, caption) in [
-        ("fig9_", "Fig. 9: online strategy beside the DP"),
+        ("fig9_", "Fig. 9: DRL-BC beside the DP"),
         ("fig10_", "Fig. 10: capacity loss per strategy"),
         ("fig11_", "Fig. 11: cost split per strategy"),
     ] {
@@ -617,6 +773,26 @@ pub fn reproduce_with(
     if sizing {
         report.push_str("Per-candidate sweep results are under `size/`.\n");
     }
+    // the one-screen summary goes on top, under the model line (it needs the whole run)
+    let summary = summary_markdown(&Summary {
+        dp: &dp_rows,
+        claims: &feas_paper.claims,
+        candidates: sweep.iter().map(|r| r.candidates.len()).sum(),
+        sensitivity_points: sens.point_count,
+        eras: &feas_paper
+            .rows
+            .iter()
+            .fold(Vec::new(), |mut v: Vec<String>, r| {
+                if !v.contains(&r.era) {
+                    v.push(r.era.clone());
+                }
+                v
+            }),
+    });
+    let at = report.find("\n## ").map_or(report.len(), |i| i + 1);
+    report.insert_str(at, &summary);
+    let readme_figures = readme::figures_markdown(&files);
+    put(out, &mut files, "readme_figures.md", readme_figures)?;
     let html = html::render("hess reproduction report", &report, out)?;
     put(out, &mut files, "report.md", report)?;
     put(out, &mut files, "report.html", html)?;
