@@ -88,6 +88,21 @@ fn write_trip(dir: &Path, rows: usize) -> PathBuf {
 }
 
 #[cfg(unix)]
+/// `hess size --vehicle sedan --quiet --json` on `trip` into the store `out`.
+fn size_sedan(trip: &Path, out: &Path) -> Output {
+    hess_bounded(&[
+        "size",
+        "--vehicle",
+        "sedan",
+        "--quiet",
+        "--json",
+        "--cycle",
+        s(trip),
+        "--out",
+        s(out),
+    ])
+}
+
 fn mkfifo(p: &Path) {
     let c = std::ffi::CString::new(s(p)).unwrap();
     // SAFETY: a valid NUL-terminated path
@@ -106,18 +121,7 @@ fn fifo_and_dev_zero_candidate_files_are_reported_and_replaced_without_blocking(
     let tmp = tempfile::tempdir().unwrap();
     let trip = write_trip(tmp.path(), 60);
     let out = tmp.path().join("out");
-    let args = [
-        "size",
-        "--vehicle",
-        "sedan",
-        "--quiet",
-        "--json",
-        "--cycle",
-        s(&trip),
-        "--out",
-        s(&out),
-    ];
-    let first = hess_bounded(&args);
+    let first = size_sedan(&trip, &out);
     assert!(first.status.success(), "{}", err(&first));
     let cands = out.join("sedan_trip_2026/candidates");
     let fifo = cands.join("79s1p.json");
@@ -127,7 +131,7 @@ fn fifo_and_dev_zero_candidate_files_are_reported_and_replaced_without_blocking(
     std::fs::remove_file(&zero).unwrap();
     std::os::unix::fs::symlink("/dev/zero", &zero).unwrap();
     let t0 = Instant::now();
-    let again = hess_bounded(&args);
+    let again = size_sedan(&trip, &out);
     assert!(again.status.success(), "{}", err(&again));
     assert!(
         t0.elapsed() < Duration::from_secs(30),
@@ -160,17 +164,7 @@ fn a_fifo_manifest_is_replaced_and_not_blamed_on_another_run() {
     let dir = out.join("sedan_trip_2026");
     std::fs::create_dir_all(&dir).unwrap();
     mkfifo(&dir.join("meta.json"));
-    let o = hess_bounded(&[
-        "size",
-        "--vehicle",
-        "sedan",
-        "--quiet",
-        "--json",
-        "--cycle",
-        s(&trip),
-        "--out",
-        s(&out),
-    ]);
+    let o = size_sedan(&trip, &out);
     let e = err(&o);
     assert!(o.status.success(), "{e}");
     assert!(
@@ -621,24 +615,13 @@ fn an_edited_candidate_file_is_recomputed_and_an_edited_unit_refused() {
     let tmp = tempfile::tempdir().unwrap();
     let trip = write_trip(tmp.path(), 60);
     let out = tmp.path().join("out");
-    let args = [
-        "size",
-        "--vehicle",
-        "sedan",
-        "--quiet",
-        "--json",
-        "--cycle",
-        s(&trip),
-        "--out",
-        s(&out),
-    ];
-    let first = hess_bounded(&args);
+    let first = size_sedan(&trip, &out);
     assert!(first.status.success(), "{}", err(&first));
     let cands = out.join("sedan_trip_2026/candidates");
     let file = cands.join("79s1p.json");
     let before = std::fs::read(&file).unwrap();
     edit_result(&file);
-    let again = hess_bounded(&args);
+    let again = size_sedan(&trip, &out);
     assert!(again.status.success(), "{}", err(&again));
     let e = err(&again);
     assert!(

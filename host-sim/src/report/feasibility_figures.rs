@@ -358,11 +358,7 @@ pub fn fig13(rows: &[Row], threshold_pct: f64, path: &Path) -> Result<()> {
                 "Fig. 13 — SC cost share against operation-cost reduction per era",
             )?;
             let mut lg = Legend::new();
-            for v in ["sedan", "suv", "bus", "truck"] {
-                if rows.iter().any(|r| r.vehicle == v) {
-                    lg.add(Swatch::Dot(style::vehicle_colour(v)), style::capitalised(v));
-                }
-            }
+            lg.vehicles(|v| rows.iter().any(|r| r.vehicle == v));
             lg.add(
                 Swatch::Line {
                     colour: style::SERIES[1],
@@ -477,11 +473,7 @@ pub fn fig14(rows: &[Row], era: &str, path: &Path) -> Result<()> {
             &format!("Fig. 14 — load spectral centroid f_c and HESS benefit, era {era}"),
         )?;
         let mut lg = Legend::new();
-        for v in ["sedan", "suv", "bus", "truck"] {
-            if here.iter().any(|r| r.vehicle == v) {
-                lg.add(Swatch::Dot(style::vehicle_colour(v)), style::capitalised(v));
-            }
-        }
+        lg.vehicles(|v| here.iter().any(|r| r.vehicle == v));
         lg.add(
             Swatch::Line {
                 colour: style::vehicle_colour("truck"),

@@ -569,6 +569,18 @@ impl Legend {
         self
     }
 
+    /// A dot in each vehicle's colour for every vehicle `plotted` says is in the figure, in the
+    /// paper's order (Sedan, SUV, Bus, Truck).
+    pub fn vehicles(&mut self, plotted: impl Fn(&str) -> bool) -> &mut Self {
+        for v in ["sedan", "suv", "bus", "truck"]
+            .into_iter()
+            .filter(|v| plotted(v))
+        {
+            self.add(Swatch::Dot(vehicle_colour(v)), capitalised(v));
+        }
+        self
+    }
+
     /// Entry positions (x, row) in a band `width` px wide.
     fn layout(&self, width: f64) -> Vec<(f64, usize)> {
         let (mut x, mut row, mut out) = (10.0, 0, Vec::new());
