@@ -264,6 +264,9 @@ pub struct PolicyRows {
     pub blob: String,
     /// Its CRC-32 (as `hess weights inspect` prints it).
     pub fingerprint: String,
+    /// The training phase its checkpoint comes from (its JSON summary's `shipped_phase`:
+    /// `dagger` for the BC stage, `drl-bc`/`td3` for the RL phase), if it has a summary.
+    pub shipped_phase: Option<String>,
     pub f32_row: usize,
     pub int_row: usize,
 }
@@ -339,6 +342,7 @@ fn strategy_run(
             method,
             blob: blob.to_string(),
             fingerprint: blob.fingerprint()?,
+            shipped_phase: shipped_phase(&blob)?,
             f32_row: specs.len(),
             int_row: specs.len() + 1,
         });
@@ -360,9 +364,21 @@ fn strategy_run(
     })
 }
 
+/// The `shipped_phase` of a policy's JSON summary; None without a summary (a bare blob file).
+fn shipped_phase(blob: &crate::io::policies::PolicyRef) -> Result<Option<String>> {
+    if let crate::io::policies::PolicyRef::File(p) = blob {
+        if !p.with_extension("json").is_file() {
+            return Ok(None);
+        }
+    }
+    let v: serde_json::Value = serde_json::from_str(&blob.summary_json()?)
+        .with_context(|| format!("{blob}: the summary is not JSON"))?;
+    Ok(v["shipped_phase"].as_str().map(str::to_owned))
+}
+
 /// One cell of tab_comp: a method on a scenario, ours (when we have the strategy) beside the
 /// paper's.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Default, Serialize)]
 pub struct TabCompRow {
     pub scenario: String,
     pub vehicle: String,
@@ -395,6 +411,8 @@ pub struct TabCompRow {
     /// The policy blob the row ran (`builtin:<method>/<stem>` or its path) and its CRC-32.
     pub policy_blob: Option<String>,
     pub policy_fingerprint: Option<String>,
+    /// The training phase the policy's shipped checkpoint comes from ([`PolicyRows`]).
+    pub shipped_phase: Option<String>,
     pub paper_cost_per_100km: f64,
     pub paper_final_soc_sc: Option<f64>,
     /// (ours − paper) / paper [%].
@@ -452,6 +470,7 @@ pub fn tab_comp_rows(runs: &[StrategyRuns]) -> Vec<TabCompRow> {
                 int_gap_to_dp_corrected_pct: int.and_then(|o| o.gap_to_dp_corrected_pct),
                 policy_blob: policy.map(|p| p.blob.clone()),
                 policy_fingerprint: policy.map(|p| p.fingerprint.clone()),
+                shipped_phase: policy.and_then(|p| p.shipped_phase.clone()),
                 paper_cost_per_100km: paper_cost,
                 paper_final_soc_sc: paper_soc,
                 diff_pct: ours.map(|o| paper::diff_pct(o.cost_per_100km, paper_cost)),
@@ -580,5 +599,90 @@ pub fn tab_comp_markdown(rows: &[TabCompRow]) -> String {
         rule::METHOD,
         paper::TAB_COMP[1].note
     );
+    md.push_str(&bc_stage_note(rows));
     md
+}
+
+/// Where a DRL-BC policy ships the checkpoint of its BC (DAgger) stage: its TD3 phase never beat
+/// that checkpoint on the selection run, so the row flies the BC stage's network (and has BC's
+/// figures where the two runs share their seed and BC settings, as the shipped ones do). Said
+/// from each blob's JSON `shipped_phase` and the rows' costs, never by hand.
+fn bc_stage_note(rows: &[TabCompRow]) -> String {
+    let mut same = Vec::new();
+    let mut differ = Vec::new();
+    for r in rows
+        .iter()
+        .filter(|r| r.method == "DRL-BC" && r.shipped_phase.as_deref() == Some("dagger"))
+    {
+        let bc = rows
+            .iter()
+            .find(|b| b.scenario == r.scenario && b.method == "BC")
+            .and_then(|b| b.cost_per_100km);
+        if bc.is_some() && bc == r.cost_per_100km {
+            same.push(r.scenario.as_str());
+        } else {
+            differ.push(r.scenario.as_str());
+        }
+    }
+    if same.is_empty() && differ.is_empty() {
+        return String::new();
+    }
+    let mut note = String::from(
+        "\nDRL-BC ships the checkpoint of its BC (DAgger) stage where its TD3 phase never beat it \
+         on the selection run (`shipped_phase = dagger` in the policy's JSON)",
+    );
+    if !same.is_empty() {
+        let _ = write!(
+            note,
+            ": {}, whose DRL-BC rows therefore equal BC's (same seed and BC settings)",
+            same.join(", ")
+        );
+    }
+    if !differ.is_empty() {
+        let _ = write!(
+            note,
+            "{}{}",
+            if same.is_empty() { ": " } else { "; also " },
+            differ.join(", ")
+        );
+    }
+    note.push_str(".\n");
+    note
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn row(scenario: &str, method: &str, cost: f64, phase: Option<&str>) -> TabCompRow {
+        TabCompRow {
+            scenario: scenario.into(),
+            method: method.into(),
+            cost_per_100km: Some(cost),
+            shipped_phase: phase.map(str::to_owned),
+            ..Default::default()
+        }
+    }
+
+    /// The note names the scenarios whose DRL-BC flies its BC stage, says "equal BC's" only
+    /// where the costs are equal, and is empty where every DRL-BC ships its RL phase.
+    #[test]
+    fn bc_stage_note_comes_from_the_phase_and_the_costs() {
+        let rows = [
+            row("Alpha", "BC", 10.0, Some("dagger")),
+            row("Alpha", "DRL-BC", 10.0, Some("dagger")),
+            row("Beta", "BC", 10.0, Some("dagger")),
+            row("Beta", "DRL-BC", 9.0, Some("drl-bc")),
+            row("Gamma", "BC", 10.0, Some("dagger")),
+            row("Gamma", "DRL-BC", 10.5, Some("dagger")),
+        ];
+        let note = bc_stage_note(&rows);
+        assert!(
+            note.contains(": Alpha, whose DRL-BC rows therefore equal BC's")
+                && note.contains("; also Gamma."),
+            "{note}"
+        );
+        assert!(!note.contains("Beta"), "{note}");
+        assert_eq!(bc_stage_note(&rows[2..4]), "");
+    }
 }
