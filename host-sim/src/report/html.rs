@@ -7,6 +7,10 @@ use anyhow::{Context, Result};
 use pulldown_cmark::{html, CowStr, Event, HeadingLevel, Options, Parser, Tag, TagEnd};
 use std::path::Path;
 
+/// Largest figure file inlined into report.html (the largest the report writes is ~0.5 MB): a
+/// figure of the results directory swapped for something else is refused, never read forever.
+const MAX_FIGURE_BYTES: u64 = 64 << 20;
+
 const STYLE: &str = "\
 :root{color-scheme:light dark}\
 body{font-family:system-ui,-apple-system,'Segoe UI',sans-serif;line-height:1.5;margin:0 auto;\
@@ -121,8 +125,9 @@ pub fn render(title: &str, markdown: &str, dir: &Path) -> Result<String> {
                 Event::End(TagEnd::Image) => {
                     let (file, caption) = in_image.take().unwrap_or_default();
                     let path = dir.join(&file);
-                    let svg = std::fs::read_to_string(&path)
-                        .with_context(|| format!("report figure {}", path.display()))?;
+                    let svg = crate::io::read_stored_text(&path, MAX_FIGURE_BYTES, "report figure")
+                        .with_context(|| format!("report figure {}", path.display()))?
+                        .with_context(|| format!("report figure {}: missing", path.display()))?;
                     let svg = svg.trim_start_matches(|c| c != '<');
                     let svg = match svg.strip_prefix("<?xml") {
                         Some(rest) => rest.split_once("?>").map_or(rest, |(_, r)| r),

@@ -57,7 +57,12 @@ pub fn copy_figures(results: &Path, readme_dir: &Path) -> Result<Vec<PathBuf>> {
         if !from.exists() {
             continue;
         }
-        let bytes = std::fs::read(&from).with_context(|| format!("reading {}", from.display()))?;
+        let Some(svg) = crate::io::read_stored_text(&from, MAX_FIGURE_BYTES, "README figure")
+            .with_context(|| format!("reading {}", from.display()))?
+        else {
+            continue;
+        };
+        let bytes = svg.into_bytes();
         let to = dir.join(file);
         crate::io::atomic::write_atomic(&to, &bytes)?;
         written.push(to);
@@ -78,6 +83,11 @@ pub fn stale_figures(results: &Path, readme_dir: &Path) -> Vec<String> {
         .map(|(file, _)| file.to_string())
         .collect()
 }
+
+/// Largest generated block spliced into a README, and largest key figure copied beside it: the
+/// results directory's files are hess's own, so anything larger is not one of them.
+const MAX_BLOCK_BYTES: u64 = 16 << 20;
+const MAX_FIGURE_BYTES: u64 = 64 << 20;
 
 const BEGIN: &str = "<!-- generated: ";
 const END: &str = "<!-- end generated -->";
@@ -108,12 +118,15 @@ pub fn splice(readme: &str, results: &Path) -> Result<String> {
         let Some(end) = after.find(END) else {
             bail!("README: the block for {name} has no `{END}`");
         };
-        let md = std::fs::read_to_string(results.join(name)).with_context(|| {
-            format!(
-                "README block {name}: reading {}",
-                results.join(name).display()
-            )
-        })?;
+        let md = crate::io::read_stored_text(&results.join(name), MAX_BLOCK_BYTES, "README block")
+            .map_err(anyhow::Error::from)
+            .and_then(|t| t.ok_or_else(|| anyhow::anyhow!("missing")))
+            .with_context(|| {
+                format!(
+                    "README block {name}: reading {}",
+                    results.join(name).display()
+                )
+            })?;
         out.push_str(&rest[..i]);
         out.push_str(BEGIN);
         out.push_str(name);
@@ -176,6 +189,37 @@ mod tests {
         assert_eq!(
             stale_figures(results.path(), readme.path()),
             vec![a.to_string()]
+        );
+    }
+
+    /// A block file or key figure that is a FIFO (or any non-regular file) in the results
+    /// directory is named as such at once, never read until a writer comes.
+    #[cfg(unix)]
+    #[test]
+    fn fifo_blocks_and_figures_are_refused_without_blocking() {
+        let dir = tempfile::tempdir().unwrap();
+        let fifo = |p: &Path| {
+            let c = std::ffi::CString::new(p.to_str().unwrap()).unwrap();
+            // SAFETY: a valid NUL-terminated path
+            assert_eq!(
+                unsafe { libc::mkfifo(c.as_ptr(), 0o644) },
+                0,
+                "mkfifo {p:?}"
+            );
+        };
+        fifo(&dir.path().join("t.md"));
+        let readme = "<!-- generated: t.md -->\nold\n<!-- end generated -->\n";
+        let e = format!("{:#}", splice(readme, dir.path()).unwrap_err());
+        assert!(
+            e.contains("t.md") && e.contains("not a regular file"),
+            "{e}"
+        );
+        fifo(&dir.path().join(FIGURES[0].0));
+        let out = tempfile::tempdir().unwrap();
+        let e = format!("{:#}", copy_figures(dir.path(), out.path()).unwrap_err());
+        assert!(
+            e.contains(FIGURES[0].0) && e.contains("not a regular file"),
+            "{e}"
         );
     }
 
