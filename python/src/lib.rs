@@ -47,8 +47,12 @@ create_exception!(
 );
 
 /// A library error as the Python exception of its kind, with the CLI's message (`error: ` off).
+///
+/// Clipped as the CLI clips its messages (every line to
+/// [`hess::io::text::MAX_MESSAGE_LINE_CHARS`], control characters escaped): an error quoting a
+/// 100 KB name stays a few KB.
 fn py_err(e: anyhow::Error) -> PyErr {
-    let msg = format!("{e:#}");
+    let msg = hess::io::text::clip_message(&format!("{e:#}"), &[]);
     match api::error_kind(&e) {
         ErrorKind::Input => InputError::new_err(msg),
         ErrorKind::Infeasible => InfeasibleError::new_err(msg),
@@ -58,7 +62,7 @@ fn py_err(e: anyhow::Error) -> PyErr {
 }
 
 fn input_err(msg: String) -> PyErr {
-    InputError::new_err(msg)
+    InputError::new_err(hess::io::text::clip_message(&msg, &[]))
 }
 
 // ---- JSON values and traces to Python ----

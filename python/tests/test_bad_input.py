@@ -157,3 +157,13 @@ if SLOW:
 else:
     def test_fuzz_is_in_the_slow_set():
         pytest.skip("property-based fuzz: set HESS_PY_SLOW=1 (CI's slow set)")
+
+
+def test_an_error_quoting_a_100_kb_name_stays_short():
+    """Errors are clipped as the CLI clips them: each line at 1,000 characters."""
+    with pytest.raises(hess.InputError) as e:
+        hess.Vehicle.preset("x" * 100_000)
+    assert len(str(e.value)) < 4_000, len(str(e.value))
+    with pytest.raises(hess.InputError) as e:
+        hess.Cycle.builtin("y" * 100_000)
+    assert len(str(e.value)) < 4_000, len(str(e.value))
