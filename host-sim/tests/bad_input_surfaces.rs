@@ -103,6 +103,23 @@ fn size_sedan(trip: &Path, out: &Path) -> Output {
     ])
 }
 
+/// `hess compare` of the Sedan with the 109s1p pack on `trip`, `strategies`, into `out`.
+fn compare_sedan(trip: &Path, strategies: &str, out: &Path) -> Output {
+    hess_bounded(&[
+        "compare",
+        "--vehicle",
+        "sedan",
+        "--sc",
+        "109s1p",
+        "--cycle",
+        s(trip),
+        "--strategies",
+        strategies,
+        "--out",
+        s(out),
+    ])
+}
+
 fn mkfifo(p: &Path) {
     let c = std::ffi::CString::new(s(p)).unwrap();
     // SAFETY: a valid NUL-terminated path
@@ -440,19 +457,7 @@ fn compare_rerun_removes_the_traces_it_no_longer_writes() {
     std::fs::create_dir_all(&out).unwrap();
     std::fs::write(out.join("notes.txt"), "mine").unwrap();
     let cmp = |list: &str| {
-        let o = hess_bounded(&[
-            "compare",
-            "--vehicle",
-            "sedan",
-            "--sc",
-            "109s1p",
-            "--cycle",
-            s(&trip),
-            "--strategies",
-            list,
-            "--out",
-            s(&out),
-        ]);
+        let o = compare_sedan(&trip, list, &out);
         assert!(o.status.success(), "{}", err(&o));
     };
     cmp("battery-only,constant-split=0.5,dp");
@@ -493,19 +498,7 @@ fn output_directories_of_another_kind_of_run_are_refused() {
         &["is a study directory (it holds study.json)", "`hess size`"],
     );
     refused(
-        &hess_bounded(&[
-            "compare",
-            "--vehicle",
-            "sedan",
-            "--sc",
-            "109s1p",
-            "--cycle",
-            s(&trip),
-            "--strategies",
-            "battery-only",
-            "--out",
-            s(&out),
-        ]),
+        &compare_sedan(&trip, "battery-only", &out),
         &["is a study directory"],
     );
     let o = hess_bounded(&["study", "merge", s(&out)]);
@@ -524,19 +517,7 @@ fn output_directories_of_another_kind_of_run_are_refused() {
     ]);
     assert!(o.status.success(), "{}", err(&o));
     refused(
-        &hess_bounded(&[
-            "compare",
-            "--vehicle",
-            "sedan",
-            "--sc",
-            "109s1p",
-            "--cycle",
-            s(&trip),
-            "--strategies",
-            "battery-only",
-            "--out",
-            s(&sized),
-        ]),
+        &compare_sedan(&trip, "battery-only", &sized),
         &["holds `hess size` results"],
     );
 }
