@@ -357,15 +357,7 @@ pub fn specialist_rows(set: &PolicySet, opts: &GeneralOptions) -> Result<Vec<Gen
 
 /// The training seed a specialist's JSON summary records (`config.seed`), if it has one.
 fn specialist_seed(blob: &PolicyRef) -> Result<Option<u64>> {
-    if let PolicyRef::File(p) = blob {
-        if !p.with_extension("json").is_file() {
-            return Ok(None);
-        }
-    }
-    let text = blob.summary_json()?;
-    let v: serde_json::Value =
-        serde_json::from_str(&text).with_context(|| format!("{blob}: the summary is not JSON"))?;
-    Ok(v["config"]["seed"].as_u64())
+    Ok(blob.summary()?.and_then(|v| v["config"]["seed"].as_u64()))
 }
 
 /// A subject's rows: every drive from its starts, each with the DP of the same drive and start

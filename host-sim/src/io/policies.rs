@@ -129,6 +129,19 @@ impl PolicyRef {
         Ok(format!("crc32:{:#010x}", header.crc32))
     }
 
+    /// The summary parsed, or None for a blob file without a `.json` beside it (a bare blob;
+    /// every embedded blob has one). A summary that exists but does not parse is an error.
+    pub fn summary(&self) -> Result<Option<serde_json::Value>> {
+        if let PolicyRef::File(p) = self {
+            if !p.with_extension("json").is_file() {
+                return Ok(None);
+            }
+        }
+        serde_json::from_str(&self.summary_json()?)
+            .map(Some)
+            .with_context(|| format!("{self}: the summary is not JSON"))
+    }
+
     /// The trainer's `.json` summary beside the blob (the general policies' metadata).
     pub fn summary_json(&self) -> Result<String> {
         match self {

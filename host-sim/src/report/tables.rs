@@ -366,14 +366,9 @@ fn strategy_run(
 
 /// The `shipped_phase` of a policy's JSON summary; None without a summary (a bare blob file).
 fn shipped_phase(blob: &crate::io::policies::PolicyRef) -> Result<Option<String>> {
-    if let crate::io::policies::PolicyRef::File(p) = blob {
-        if !p.with_extension("json").is_file() {
-            return Ok(None);
-        }
-    }
-    let v: serde_json::Value = serde_json::from_str(&blob.summary_json()?)
-        .with_context(|| format!("{blob}: the summary is not JSON"))?;
-    Ok(v["shipped_phase"].as_str().map(str::to_owned))
+    Ok(blob
+        .summary()?
+        .and_then(|v| v["shipped_phase"].as_str().map(str::to_owned)))
 }
 
 /// One cell of tab_comp: a method on a scenario, ours (when we have the strategy) beside the
