@@ -69,6 +69,12 @@ pub struct GeneralConfig {
     pub synth_train: u32,
     pub synth_validation: u32,
     pub synth_duration_s: u32,
+    /// Tempo factors of the synthetic drives' sources (`Cycle::tempo_scaled`, a faster driver
+    /// on the same roads): synthetic drive i of each role is fitted to the `synth_like` cycles
+    /// driven `synth_tempo[i % len]` times as fast. `[1.0]` fits the cycles as they are. Why:
+    /// no training cycle goes faster than its fastest phase, so without this a policy never
+    /// sees a faster motorway's demand.
+    pub synth_tempo: Vec<f64>,
     /// SoC_sc,0 of the validation runs on the training cycles (not the target: the target-start
     /// runs on training cycles are training figures, not selection ones).
     pub validation_starts: Vec<f64>,
@@ -101,6 +107,7 @@ impl GeneralConfig {
             synth_train: 6,
             synth_validation: 2,
             synth_duration_s: 1800,
+            synth_tempo: vec![1.0],
             validation_starts: vec![0.65, 0.85],
             band: 0.02,
             backend: crate::backend::BACKEND.into(),
@@ -115,6 +122,10 @@ impl GeneralConfig {
         ensure!(
             !self.expert_starts.is_empty(),
             "general: at least one expert start"
+        );
+        ensure!(
+            !self.synth_tempo.is_empty(),
+            "general: synth_tempo needs at least one factor ([1.0]: the sources as they are)"
         );
         ensure!(
             self.fit.batch > 0 && self.eval_every > 0,
@@ -185,6 +196,9 @@ pub struct DriveInfo {
     /// For a synthetic drive: the cycles it was fitted to and its seed.
     pub synth_like: Option<Vec<String>>,
     pub synth_seed: Option<u64>,
+    /// For a synthetic drive fitted to tempo-scaled sources: the factor (absent: 1).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub synth_tempo: Option<f64>,
     pub steps: usize,
     pub distance_km: f64,
 }
@@ -316,7 +330,7 @@ pub fn run(cfg: &GeneralConfig, dir: &Path, progress: &dyn Progress) -> Result<G
         cycles.push((Cycle::builtin(name)?, role));
     }
     // Synthetic drives, fitted to training cycles only.
-    let mut synth_meta: Vec<Option<u64>> = vec![None; cycles.len()];
+    let mut synth_meta: Vec<Option<(u64, f64)>> = vec![None; cycles.len()];
     if cfg.synth_train + cfg.synth_validation > 0 {
         if class.synth_like.is_empty() {
             bail!(
@@ -325,30 +339,25 @@ pub fn run(cfg: &GeneralConfig, dir: &Path, progress: &dyn Progress) -> Result<G
                 class.name
             );
         }
-        let like: Vec<Cycle> = class
-            .synth_like
-            .iter()
-            .map(|n| {
-                split.check_trainable(&cfg.vehicle, n, "synthesis")?;
-                Ok(Cycle::builtin(n)?)
-            })
-            .collect::<Result<_>>()?;
-        let refs: Vec<&Cycle> = like.iter().collect();
+        for n in &class.synth_like {
+            split.check_trainable(&cfg.vehicle, n, "synthesis")?;
+        }
         for (n, role, stream) in [
             (cfg.synth_train, Role::Train, "synth-train"),
             (cfg.synth_validation, Role::Validation, "synth-validation"),
         ] {
             let mut rng = SplitMix64::stream(cfg.seed, stream);
-            for _ in 0..n {
+            for i in 0..n {
                 let seed = rng.next_u64() % 1_000_000;
+                let tempo = cfg.synth_tempo[i as usize % cfg.synth_tempo.len()];
                 let opts = hess::cycle::synth::SynthOptions {
                     seed,
                     duration_s: cfg.synth_duration_s,
                 };
-                let c = hess::cycle::synth::synthesize(&refs, &opts)
+                let c = hess::cycle::synth::synthesize_builtin(&class.synth_like, tempo, &opts)
                     .with_context(|| format!("synthetic drive (seed {seed})"))?;
                 cycles.push((c, role));
-                synth_meta.push(Some(seed));
+                synth_meta.push(Some((seed, tempo)));
             }
         }
     }
@@ -377,7 +386,8 @@ pub fn run(cfg: &GeneralConfig, dir: &Path, progress: &dyn Progress) -> Result<G
                 cycle: c.name.clone(),
                 role: *role,
                 synth_like: synth_seed.map(|_| class.synth_like.clone()),
-                synth_seed: *synth_seed,
+                synth_seed: synth_seed.map(|(s, _)| s),
+                synth_tempo: synth_seed.and_then(|(_, f)| (f != 1.0).then_some(f)),
                 steps: c.steps(),
                 distance_km: setup.scenario.demand.distance_km(),
             },

@@ -122,6 +122,7 @@ pub fn general() -> Vec<Range> {
         closed("synth_train", 0.0, 1000.0, "each synthetic drive is simulated with its DP every round: 1,000 is far beyond the shipped 6"),
         closed("synth_validation", 0.0, 1000.0, "each synthetic drive is simulated with its DP every round: 1,000 is far beyond the shipped 2"),
         closed("synth_duration_s", 60.0, 86400.0, "a drive of at least a minute and at most a day"),
+        closed("synth_tempo.*", 1.0, hess::cycle::tempo::MAX_TEMPO_FACTOR, "a faster driver on the same roads: 1 is the cycle as it is; 1.5 takes 120 km/h past every preset's top speed"),
         closed("validation_starts.*", 0.0, 1.0, SOC),
         open_lo("band", 0.0, 0.5, "a band around the target SoC_sc: positive, at most half the window"),
     ]);

@@ -6,6 +6,7 @@ pub mod mine;
 pub mod spectrum;
 pub mod split;
 pub mod synth;
+pub mod tempo;
 
 use std::path::{Path, PathBuf};
 

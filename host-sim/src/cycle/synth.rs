@@ -464,6 +464,30 @@ pub fn synthesize(sources: &[&Cycle], opts: &SynthOptions) -> Result<Cycle, Cycl
     Cycle::from_arrays(&name, &speeds, None, None)
 }
 
+/// A synthetic drive fitted to the built-in cycles `names`, each driven `tempo` times as fast
+/// ([`Cycle::tempo_scaled`]; 1 = as they are). The one way a general policy's pool drive is
+/// made from what its JSON records (sources, tempo, seed, duration): the trainer builds the
+/// pool with it and `hess policies` rebuilds the same drive with it.
+pub fn synthesize_builtin(
+    names: &[String],
+    tempo: f64,
+    opts: &SynthOptions,
+) -> Result<Cycle, CycleError> {
+    let sources: Vec<Cycle> = names
+        .iter()
+        .map(|n| {
+            let c = Cycle::builtin(n)?;
+            if tempo == 1.0 {
+                Ok(c)
+            } else {
+                c.tempo_scaled(tempo)
+            }
+        })
+        .collect::<Result<_, CycleError>>()?;
+    let refs: Vec<&Cycle> = sources.iter().collect();
+    synthesize(&refs, opts)
+}
+
 /// Linear deceleration from `v` (> 0) to 0 within `left` steps, then idle: over the steps the
 /// mean deceleration needs if they fit (idling at most the longest stop at the end), else over
 /// all `left` (the caller guarantees that is within the largest deceleration).

@@ -153,6 +153,8 @@ struct SynthDrive {
     role: Role,
     /// The cycles it was fitted to.
     like: Vec<String>,
+    /// The sources' tempo factor (`synth_tempo`; absent in the JSON: 1).
+    tempo: f64,
     seed: u64,
     duration_s: u32,
 }
@@ -196,6 +198,7 @@ fn synth_drives(v: &serde_json::Value, path: &Path) -> Result<Vec<SynthDrive>> {
         out.push(SynthDrive {
             role,
             like,
+            tempo: d["synth_tempo"].as_f64().unwrap_or(1.0),
             seed,
             duration_s: duration,
         });
@@ -262,18 +265,12 @@ pub fn policy_rows(
         .collect::<Result<_>>()?;
     // The pool's synthetic drives, regenerated from their seeds (from the target only).
     for d in &m.synth {
-        let src: Vec<Cycle> = d
-            .like
-            .iter()
-            .map(|n| Cycle::builtin(n))
-            .collect::<Result<_, _>>()?;
-        let refs: Vec<&Cycle> = src.iter().collect();
         let opts = crate::cycle::synth::SynthOptions {
             seed: d.seed,
             duration_s: d.duration_s,
         };
         drives.push(Drive {
-            cycle: crate::cycle::synth::synthesize(&refs, &opts)?,
+            cycle: crate::cycle::synth::synthesize_builtin(&d.like, d.tempo, &opts)?,
             role: d.role,
             synthetic: true,
             all_starts: false,
