@@ -214,3 +214,43 @@ fn cli_shortfall_flag() {
     assert!(!o.status.success() && !err.contains("panicked"), "{err}");
     assert!(err.contains("expected auto, off or on"), "{err}");
 }
+
+/// `hess compare` takes the same reference `hess dp` does: on the 0.03 Ω sedan the ordinary DP
+/// has no trajectory, and the `dp` row is the shortfall mode's (its re-simulation's pack-limit
+/// steps and unserved energy are the reference's), so every row gets a gap instead of none; a
+/// row that serves less than the DP's trajectory is visible in its `over_limit_steps`.
+#[test]
+fn compare_gets_the_shortfall_reference_too() {
+    use hess::ems::StrategySpec;
+    use hess::sim::scenario::ScenarioInputs;
+    let p = sedan_with_r_cell(0.03);
+    let inputs = ScenarioInputs::new(p.clone(), cltc_p(), Some("109s1p"), None, None).unwrap();
+    let cmp = hess::api::compare(
+        &inputs,
+        &[
+            StrategySpec::BatteryOnly,
+            StrategySpec::Mpc {
+                horizon_s: Some(30.0),
+            },
+            StrategySpec::Dp,
+        ],
+        0.75,
+        false,
+    )
+    .unwrap();
+    let (r, _) = dp::run_dp(&p, &cltc_p(), "109s1p".parse().unwrap(), 0.75, None, false).unwrap();
+    let dp_row = cmp.rows.iter().find(|r| r.strategy == "dp").unwrap();
+    assert_eq!(dp_row.over_limit_steps, r.summary.over_limit_steps);
+    assert!(dp_row.over_limit_steps > 0);
+    assert_eq!(dp_row.cost_per_100km, r.summary.cost_per_100km);
+    assert_eq!(cmp.dp_cost_per_100km, Some(r.summary.cost_per_100km));
+    assert!(cmp.rows.iter().all(|r| r.gap_to_dp_pct.is_some()));
+    // battery-only leaves far more unserved than the reference
+    let bo = &cmp.rows[0];
+    assert!(
+        bo.over_limit_steps > 2 * dp_row.over_limit_steps,
+        "{} vs {}",
+        bo.over_limit_steps,
+        dp_row.over_limit_steps
+    );
+}

@@ -513,6 +513,27 @@ impl std::str::FromStr for Shortfall {
 #[error("{0}")]
 pub struct NoFeasibleTrajectory(pub String);
 
+/// The DP trajectory from `soc0`, in the shortfall mode when `shortfall` asks for it
+/// ([`Shortfall`]): the one rule `hess dp` and `hess compare`'s `dp` row share, so both have a
+/// reference on a cycle whose power limits cannot be met. The trajectory may be infeasible
+/// (`model_feasible` false); the caller says why.
+pub fn solve_one(
+    setup: &DpSetup,
+    soc0: f64,
+    shortfall: Shortfall,
+    record_trace: bool,
+) -> Result<DpTrajectory> {
+    if shortfall == Shortfall::On {
+        return Ok(solve_shortfall(setup, &[soc0], record_trace)?.1.remove(0));
+    }
+    let t = solve_shared(setup, &[soc0], KernelMode::Pruned, record_trace)?.remove(0);
+    if !t.model_feasible && shortfall == Shortfall::Auto && setup.reference_window_steps == 0 {
+        Ok(solve_shortfall(setup, &[soc0], record_trace)?.1.remove(0))
+    } else {
+        Ok(t)
+    }
+}
+
 /// `hess dp`: [`run_dp_with`] with [`Shortfall::Auto`].
 pub fn run_dp(
     preset: &Preset,
@@ -540,16 +561,7 @@ pub fn run_dp_with(
     record_trace: bool,
 ) -> Result<(DpReport, RunResult)> {
     let setup = DpSetup::new(preset, cycle, sc, era)?;
-    let t = if shortfall == Shortfall::On {
-        solve_shortfall(&setup, &[soc0], record_trace)?.1.remove(0)
-    } else {
-        let t = solve_shared(&setup, &[soc0], KernelMode::Pruned, record_trace)?.remove(0);
-        if !t.model_feasible && shortfall == Shortfall::Auto && setup.reference_window_steps == 0 {
-            solve_shortfall(&setup, &[soc0], record_trace)?.1.remove(0)
-        } else {
-            t
-        }
-    };
+    let t = solve_one(&setup, soc0, shortfall, record_trace)?;
     if !t.model_feasible {
         let why = if setup.reference_window_steps > 0 {
             format!(" (and the battery-only run that gives the DP its V_oc(k) finds the battery empty or full on {} steps: SoC_bat leaves its window [{}, {}])", setup.reference_window_steps, preset.battery_cell.soc_min, preset.battery_cell.soc_max)

@@ -12,7 +12,7 @@ pub mod mpc;
 pub mod rule;
 pub mod rules_file;
 
-use crate::dp::{self, DpSetup, KernelMode};
+use crate::dp::{self, DpSetup};
 use crate::io::policies::PolicyRef;
 use crate::sim::scenario::Scenario;
 use crate::sim::strategy::{sil, BatteryOnly, ConstantSplit, Replay, Strategy};
@@ -203,17 +203,27 @@ impl StrategySpec {
                 horizon_s.unwrap_or(scen.preset.mpc.horizon_s),
             )?)),
             StrategySpec::Dp => {
+                // as `hess dp` does: where the power limits cannot be met, the shortfall mode
+                // (MODEL.md §10) gives the reference; the replay's summary counts the unserved
+                // steps (`over_limit_steps`, `shortfall_kwh`) and is flagged
                 let setup = DpSetup::from_scenario(scen.clone());
-                let mut t = dp::solve_shared(&setup, &[soc_sc0], KernelMode::Pruned, false)?;
-                let t = t.remove(0);
-                if !t.feasible {
+                let t = dp::solve_one(&setup, soc_sc0, dp::Shortfall::Auto, false)?;
+                // a plain DP row stays refused when SoC_bat leaves its window (`feasible`); a
+                // shortfall row needs only to reach the terminal set (`model_feasible`)
+                if !t.model_feasible || (!t.shortfall_mode && !t.feasible) {
                     bail!(
-                        "strategy dp: no feasible DP trajectory on {} from SoC_sc {soc_sc0}: the terminal set |SoC_sc,N − {}| ≤ {} cannot be reached without breaking a limit",
-                        scen.cycle.name, scen.preset.dp.soc_final, scen.preset.dp.soc_final_tol
+                        "strategy dp: no feasible DP trajectory on {} from SoC_sc {soc_sc0}: the terminal set |SoC_sc,N − {}| ≤ {} cannot be reached without breaking a limit{}",
+                        scen.cycle.name, scen.preset.dp.soc_final, scen.preset.dp.soc_final_tol,
+                        if t.shortfall_mode { " (even leaving power unserved)" } else { "" }
                     );
                 }
                 Ok(Box::new(Replay {
-                    label: "dp".into(),
+                    label: if t.shortfall_mode {
+                        "dp (shortfall)"
+                    } else {
+                        "dp"
+                    }
+                    .into(),
                     u_w: t.u_w,
                 }))
             }
