@@ -136,7 +136,9 @@ enum Cmd {
         /// Skip the SC sizing sweep (3,700 DP passes, minutes); the DP table and Fig. 5/8 remain.
         #[arg(long)]
         skip_sizing: bool,
-        /// Also rewrite the generated result blocks of this README from the fresh results.
+        /// Also rewrite the generated result blocks of this README, and of the Markdown pages it
+        /// links (docs/RESULTS.md, …), from the fresh results; the key figures go to docs/img/
+        /// beside it.
         #[arg(long)]
         readme: Option<PathBuf>,
         /// Discard the sweep's finished candidates under OUT/size and start over.
@@ -1353,10 +1355,10 @@ fn run(cli: Cli) -> Result<()> {
             ));
             let _ = std::io::stderr().write_all(times.as_bytes());
             if let Some(path) = readme {
-                // a README is ~100 KB; 16 MiB bounds a wrong path (`/dev/zero`)
-                let text = hess::io::read_capped_text(&path, 16 << 20, "README")?;
-                write_atomic(&path, hess::report::readme::splice(&text, &out)?.as_bytes())?;
-                listed.push_str(&format!("updated {}\n", path.display()));
+                // the README's blocks and those of the docs pages it links (docs/RESULTS.md, …)
+                for page in hess::report::readme::update(&path, &out)? {
+                    listed.push_str(&format!("updated {}\n", page.display()));
+                }
                 // the README's key figures, beside it under docs/img/
                 let dir = path.parent().unwrap_or(Path::new("."));
                 for f in hess::report::readme::copy_figures(&out, dir)? {

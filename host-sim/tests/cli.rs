@@ -550,18 +550,23 @@ fn reproduce_main_job() {
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let report = std::fs::read_to_string(out.join("report.md")).unwrap();
     assert!(report.contains("paper"));
-    // The README's result tables are generated from these files and must match them.
+    // The result tables of the README and of the docs pages it links are generated from these
+    // files and must match them, page by page.
     let readme_path = concat!(env!("CARGO_MANIFEST_DIR"), "/../README.md");
-    let readme = std::fs::read_to_string(readme_path).unwrap();
+    let (stale_pages, blocks) =
+        hess::report::readme::stale_pages(Path::new(readme_path), &out).unwrap();
     assert!(
-        hess::report::readme::blocks(&readme).len() >= 3,
-        "README lost its generated result blocks"
+        blocks >= 8,
+        "README and its docs pages lost their generated result blocks ({blocks} left)"
     );
-    let fresh = hess::report::readme::splice(&readme, &out).unwrap();
     assert!(
-        fresh == readme,
-        "README result tables are stale: run `hess reproduce --out results --readme README.md`"
+        stale_pages.is_empty(),
+        "result tables are stale in {stale_pages:?}: run `hess reproduce --out results --readme README.md`"
     );
+    // every block name the docs test accepts is a file reproduce writes
+    for name in hess::report::readme::BLOCK_FILES {
+        assert!(out.join(name).is_file(), "reproduce wrote no {name}");
+    }
     let stale = hess::report::readme::stale_figures(&out, Path::new(readme_path).parent().unwrap());
     assert!(
         stale.is_empty(),

@@ -1,8 +1,15 @@
 //! The documentation against the code, so neither can drift from the other:
 //! - `docs/MODEL.md` has every section §1–§15 that the code cites, and every "MODEL.md §N" in the
 //!   code, the presets and the READMEs names a section that exists;
-//! - every relative link in `docs/*.md` points to an existing file, a linked Rust item (`` [`Type::fn`](file.rs) ``)
-//!   is defined in that file, and an in-page anchor names a heading;
+//! - every relative link in `README.md`, `docs/*.md` and the crates' READMEs points to an existing
+//!   file, a linked Rust item (`` [`Type::fn`](file.rs) ``) is defined in that file, and an anchor
+//!   (`#x`, `PAGE.md#x`) names a heading of its page;
+//! - every generated block of the README and of the docs pages names a reproduce file, lives in
+//!   one page only, and sits in a page `hess reproduce --readme README.md` rewrites (the README
+//!   or a page it links);
+//! - the README is a landing page (at most 250 lines) whose set-up block is the two commands,
+//!   the second the test command `.ci/run` runs; the study file format in `docs/STUDIES.md` is
+//!   the one documented in `study/file.rs`;
 //! - every preset key named in `docs/MODEL.md` exists, and a quoted default (`` `key = value` ``)
 //!   equals the value in `host-sim/presets/common.toml`;
 //! - host-sim's layers use only the layers `docs/ARCHITECTURE.md` allows.
@@ -121,6 +128,7 @@ fn every_model_md_citation_names_an_existing_section() {
     ] {
         files(&root.join(dir), &["rs", "toml", "md"], &mut all);
     }
+    files(&root.join("docs"), &["md"], &mut all);
     all.push(root.join("README.md"));
     all.push(root.join("firmware-example/README.md"));
     let mut bad = Vec::new();
@@ -230,31 +238,74 @@ fn defines(src: &str, name: &str) -> bool {
     })
 }
 
+/// The Markdown pages whose links are checked: the README, every `docs/*.md` page and the
+/// crates' READMEs.
+fn markdown_pages() -> Vec<PathBuf> {
+    let root = repo();
+    let mut pages = vec![root.join("README.md")];
+    let mut docs = Vec::new();
+    files(&root.join("docs"), &["md"], &mut docs);
+    docs.sort();
+    pages.extend(docs);
+    for crate_readme in [
+        "trainer/README.md",
+        "controller/README.md",
+        "firmware-example/README.md",
+    ] {
+        pages.push(root.join(crate_readme));
+    }
+    pages
+}
+
+fn anchors_of(md: &str) -> BTreeSet<String> {
+    headings(md).iter().map(|(_, h)| slug(h)).collect()
+}
+
 #[test]
 fn docs_links_resolve_to_existing_files_items_and_headings() {
     let root = repo();
     let mut bad = Vec::new();
     let mut checked_items = 0;
-    for name in ["MODEL.md", "ARCHITECTURE.md", "TRAINING.md"] {
-        let path = root.join("docs").join(name);
+    let mut checked_links = 0;
+    for path in markdown_pages() {
+        let name = rel(&path);
+        let base = path.parent().unwrap().to_path_buf();
         let md = read(&path);
-        let anchors: BTreeSet<String> = headings(&md).iter().map(|(_, h)| slug(h)).collect();
+        let anchors = anchors_of(&md);
         for (line, text, target) in links(&md) {
-            let at = format!("docs/{name}:{line}: [{text}]({target})");
-            if target.starts_with("http://") || target.starts_with("https://") {
+            let at = format!("{name}:{line}: [{text}]({target})");
+            if target.starts_with("http://")
+                || target.starts_with("https://")
+                || target.starts_with("mailto:")
+            {
                 continue;
             }
+            checked_links += 1;
             if let Some(anchor) = target.strip_prefix('#') {
                 if !anchors.contains(anchor) {
                     bad.push(format!("{at}: no such heading"));
                 }
                 continue;
             }
-            let file = target.split('#').next().unwrap_or_default();
-            let resolved = root.join("docs").join(file);
+            let (file, anchor) = match target.split_once('#') {
+                Some((f, a)) => (f, Some(a)),
+                None => (target.as_str(), None),
+            };
+            let resolved = base.join(file);
             if !resolved.exists() {
                 bad.push(format!("{at}: no such file"));
                 continue;
+            }
+            if !resolved.starts_with(&root)
+                && !resolved.canonicalize().is_ok_and(|r| r.starts_with(&root))
+            {
+                bad.push(format!("{at}: outside the repository"));
+                continue;
+            }
+            if let (Some(anchor), true) = (anchor, file.ends_with(".md")) {
+                if !anchors_of(&read(&resolved)).contains(anchor) {
+                    bad.push(format!("{at}: {file} has no such heading"));
+                }
             }
             let item = text.strip_prefix('`').and_then(|t| t.strip_suffix('`'));
             let (Some(item), true) = (item, file.ends_with(".rs")) else {
@@ -285,10 +336,145 @@ fn docs_links_resolve_to_existing_files_items_and_headings() {
         }
     }
     assert!(
-        checked_items > 100,
-        "only {checked_items} item links checked"
+        checked_items > 100 && checked_links > 300,
+        "only {checked_items} item links of {checked_links} links checked"
     );
     assert!(bad.is_empty(), "broken links:\n{}", bad.join("\n"));
+}
+
+/// The README's and the docs pages' generated blocks are one mechanism: each names a file
+/// `hess reproduce` writes, appears in one page only, and sits in a page that
+/// `hess reproduce --readme README.md` rewrites, so a stale block anywhere is caught by the slow
+/// `reproduce_main_job` the same way.
+#[test]
+fn generated_blocks_name_reproduce_files_in_pages_the_readme_reaches() {
+    use hess::report::readme;
+    let root = repo();
+    let readme_path = root.join("README.md");
+    let reached = readme::pages(&readme_path, &read(&readme_path));
+    let mut pages = vec![readme_path.clone()];
+    files(&root.join("docs"), &["md"], &mut pages);
+    let mut bad = Vec::new();
+    let mut seen: Vec<(String, String)> = Vec::new();
+    for page in &pages {
+        let name = rel(page);
+        let md = read(page);
+        let blocks = readme::blocks(&md);
+        let ends = md
+            .lines()
+            .filter(|l| l.starts_with("<!-- end generated -->"))
+            .count();
+        if ends != blocks.len() {
+            bad.push(format!(
+                "{name}: {} generated blocks but {ends} end markers",
+                blocks.len()
+            ));
+        }
+        for b in &blocks {
+            if !readme::BLOCK_FILES.contains(&b.as_str()) {
+                bad.push(format!(
+                    "{name}: block `{b}` is not a reproduce file (report::readme::BLOCK_FILES)"
+                ));
+            }
+            if let Some((_, other)) = seen.iter().find(|(n, _)| n == b) {
+                bad.push(format!("{name}: block `{b}` is also in {other}"));
+            }
+            seen.push((b.clone(), name.clone()));
+        }
+        if !blocks.is_empty() && !reached.contains(page) {
+            bad.push(format!(
+                "{name} holds generated blocks but README.md does not link it, so \
+                 `hess reproduce --readme README.md` would not update it"
+            ));
+        }
+    }
+    assert!(
+        seen.len() >= 8,
+        "only {} generated blocks found: is the scan broken?",
+        seen.len()
+    );
+    assert!(
+        seen.iter()
+            .any(|(n, p)| n == "readme_figures.md" && p == "README.md"),
+        "the key figures block belongs in README.md (its image paths are relative to it)"
+    );
+    assert!(bad.is_empty(), "generated blocks:\n{}", bad.join("\n"));
+}
+
+/// The README is a landing page, and its set-up block is the two commands of the project's
+/// guide: the main job on built-in defaults, then the test command — the one `.ci/run` runs
+/// (with the ignored tests added).
+#[test]
+fn readme_is_a_landing_page_with_the_two_commands_ci_runs() {
+    let root = repo();
+    let md = read(&root.join("README.md"));
+    let lines = md.lines().count();
+    assert!(
+        lines <= 250,
+        "README.md has {lines} lines; the landing page keeps to 250 (move detail to docs/)"
+    );
+    let setup = md
+        .split("\n## Set-up")
+        .nth(1)
+        .expect("README has a `## Set-up` section");
+    let block = setup
+        .split("```sh\n")
+        .nth(1)
+        .and_then(|b| b.split("\n```").next())
+        .expect("the set-up section opens with a ```sh block");
+    let commands: Vec<&str> = block
+        .lines()
+        .map(|l| l.split(" #").next().unwrap_or_default().trim())
+        .filter(|l| !l.is_empty())
+        .collect();
+    assert_eq!(commands.len(), 2, "set-up is two commands: {commands:?}");
+    assert!(
+        commands[0].starts_with("cargo run --release -p host-sim --bin hess -- reproduce"),
+        "the first runs the main job: {}",
+        commands[0]
+    );
+    let test = commands[1];
+    assert!(
+        test.starts_with("cargo test"),
+        "the second runs the tests: {test}"
+    );
+    let ci = read(&root.join(".ci/run"));
+    let want = format!("{test} -- --include-ignored");
+    assert!(
+        ci.lines().any(|l| l.trim() == want),
+        ".ci/run does not run the README's test command `{want}`"
+    );
+}
+
+#[test]
+fn study_file_format_in_docs_equals_the_module_doc() {
+    let root = repo();
+    let module: String = read(&root.join("host-sim/src/study/file.rs"))
+        .lines()
+        .take_while(|l| l.starts_with("//!"))
+        .map(|l| {
+            l.strip_prefix("//! ")
+                .unwrap_or(l.trim_start_matches("//!"))
+        })
+        .collect::<Vec<_>>()
+        .join("\n");
+    let toml_block = |s: &str| -> String {
+        s.split("```toml\n")
+            .nth(1)
+            .and_then(|b| b.split("\n```").next())
+            .unwrap_or_default()
+            .to_string()
+    };
+    let doc = toml_block(&module);
+    assert!(
+        doc.contains("[[scenario]]"),
+        "file.rs lost its format block"
+    );
+    assert_eq!(
+        toml_block(&read(&root.join("docs/STUDIES.md"))),
+        doc,
+        "docs/STUDIES.md's study file format differs from host-sim/src/study/file.rs's"
+    );
 }
 
 const PRESET_SECTIONS: [&str; 13] = [

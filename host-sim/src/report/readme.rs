@@ -1,8 +1,10 @@
-//! The README's result tables are generated, not typed: each block between
+//! The README's and the docs' result tables are generated, not typed: each block between
 //! `<!-- generated: NAME.md -->` and `<!-- end generated -->` holds the body of the file
-//! `NAME.md` that `hess reproduce` writes (its `## ` title line dropped, the README has its own
-//! heading). `hess reproduce --readme README.md` rewrites the blocks; a test compares them with a
-//! fresh `reproduce`, so the README cannot go stale.
+//! `NAME.md` that `hess reproduce` writes (its `## ` title line dropped, the page has its own
+//! heading). The blocks live in the README and in the Markdown pages it links
+//! ([`pages`]: `docs/RESULTS.md`, …). `hess reproduce --readme README.md` rewrites the blocks of
+//! all of them ([`update`]); a test compares them with a fresh `reproduce` ([`stale_pages`]), so
+//! neither the README nor a docs page can go stale.
 
 use anyhow::{bail, Context, Result};
 use std::path::{Path, PathBuf};
@@ -27,6 +29,26 @@ pub const FIGURES: [(&str, &str); 4] = [
         "fig17_sc-density.svg",
         "Fig. 17: sensitivity to the SC energy density",
     ),
+];
+
+/// Every reproduce Markdown file a README or docs page may embed as a generated block (the docs
+/// test checks each page's blocks against this list; the slow reproduce test that `reproduce`
+/// writes every one).
+pub const BLOCK_FILES: [&str; 14] = [
+    "readme_figures.md",
+    "battery_only.md",
+    "table4_physicals.md",
+    "dp_tab_comp.md",
+    "size_selection.md",
+    "strategies_tab_comp.md",
+    "feasibility_recommendations.md",
+    "feasibility_scores.md",
+    "feasibility_payback.md",
+    "feasibility_paper.md",
+    "policies_specialists.md",
+    "policies_specialists_summary.md",
+    "policies_general.md",
+    "policies_general_summary.md",
 ];
 
 /// Where the README's figures live, relative to the README's directory.
@@ -101,12 +123,27 @@ fn block_body(md: &str) -> &str {
     body.trim_matches('\n')
 }
 
+/// Byte offset of the first `marker` in `s` that starts a line (a marker quoted inside a
+/// sentence, `` `<!-- generated: NAME.md -->` ``, is prose, not a block). `at_line_start`: `s`
+/// itself begins a line.
+fn find_at_line_start(s: &str, marker: &str, at_line_start: bool) -> Option<usize> {
+    s.match_indices(marker).map(|(i, _)| i).find(|&i| {
+        if i == 0 {
+            at_line_start
+        } else {
+            s.as_bytes()[i - 1] == b'\n'
+        }
+    })
+}
+
 /// `readme` with every generated block replaced by the current file of `results`. Errors on an
-/// unterminated block or a file `results` does not have.
+/// unterminated block or a file `results` does not have. Markers count only at the start of a
+/// line.
 pub fn splice(readme: &str, results: &Path) -> Result<String> {
     let mut out = String::with_capacity(readme.len());
     let mut rest = readme;
-    while let Some(i) = rest.find(BEGIN) {
+    let mut line_start = true;
+    while let Some(i) = find_at_line_start(rest, BEGIN, line_start) {
         let after = &rest[i + BEGIN.len()..];
         let Some(close) = after.find("-->") else {
             bail!("README: unterminated `{BEGIN}` marker");
@@ -115,7 +152,7 @@ pub fn splice(readme: &str, results: &Path) -> Result<String> {
         if name.contains('/') || name.contains("..") || !name.ends_with(".md") {
             bail!("README: generated block names `{name}`; expected a reproduce file like battery_only.md");
         }
-        let Some(end) = after.find(END) else {
+        let Some(end) = find_at_line_start(after, END, false) else {
             bail!("README: the block for {name} has no `{END}`");
         };
         let md = crate::io::read_stored_text(&results.join(name), MAX_BLOCK_BYTES, "README block")
@@ -135,16 +172,120 @@ pub fn splice(readme: &str, results: &Path) -> Result<String> {
         out.push('\n');
         out.push_str(END);
         rest = &after[end + END.len()..];
+        line_start = false;
     }
     out.push_str(rest);
     Ok(out)
 }
 
-/// Names of the reproduce files the README embeds.
+/// The relative Markdown links of `md` outside fenced code: the `target` of each `[text](target)`
+/// without its `#anchor`, if it names a `.md` file by a relative path that stays inside the
+/// linking file's directory (no `..`, no leading `/`, no URL).
+fn md_links(md: &str) -> Vec<String> {
+    let mut out = Vec::new();
+    let mut fenced = false;
+    for line in md.lines() {
+        if line.starts_with("```") {
+            fenced = !fenced;
+            continue;
+        }
+        if fenced {
+            continue;
+        }
+        let mut rest = line;
+        while let Some(at) = rest.find("](") {
+            rest = &rest[at + 2..];
+            let Some(close) = rest.find(')') else {
+                break;
+            };
+            let target = rest[..close].split('#').next().unwrap_or_default();
+            rest = &rest[close..];
+            let inside = !target.is_empty()
+                && !target.starts_with('/')
+                && !target.contains("://")
+                && !target.split('/').any(|c| c == "..");
+            if inside && target.ends_with(".md") && !out.iter().any(|t| t == target) {
+                out.push(target.to_string());
+            }
+        }
+    }
+    out
+}
+
+/// The pages whose generated blocks `hess reproduce --readme README` keeps current: the README
+/// itself, then every existing Markdown file it links inside its own directory
+/// (`docs/RESULTS.md`), once each, in the order of the first link. One level: a page the README
+/// does not link is not one of them (the docs test requires every page with a block to be linked).
+pub fn pages(readme: &Path, text: &str) -> Vec<PathBuf> {
+    let dir = readme.parent().unwrap_or(Path::new(""));
+    let mut out = vec![readme.to_path_buf()];
+    for target in md_links(text) {
+        let p = dir.join(&target);
+        if p.is_file() && !out.contains(&p) {
+            out.push(p);
+        }
+    }
+    out
+}
+
+/// Read a page to update (README or docs page), capped like any README.
+fn read_page(path: &Path) -> Result<String> {
+    // a README is ~100 KB; 16 MiB bounds a wrong path (`/dev/zero`)
+    Ok(crate::io::read_capped_text(
+        path,
+        MAX_BLOCK_BYTES,
+        "README",
+    )?)
+}
+
+/// Rewrite the generated blocks of `readme` and of every page it links ([`pages`]) from the
+/// files of `results`, each atomically; the pages written: the README always, a linked page
+/// when it holds a block. Every page is spliced before any is written, so a missing block file
+/// leaves all of them as they were.
+pub fn update(readme: &Path, results: &Path) -> Result<Vec<PathBuf>> {
+    let text = read_page(readme)?;
+    let mut new = Vec::new();
+    for (i, page) in pages(readme, &text).into_iter().enumerate() {
+        let old = if i == 0 {
+            text.clone()
+        } else {
+            read_page(&page)?
+        };
+        if i > 0 && blocks(&old).is_empty() {
+            continue;
+        }
+        let fresh = splice(&old, results).with_context(|| page.display().to_string())?;
+        new.push((page, fresh));
+    }
+    for (page, fresh) in &new {
+        crate::io::atomic::write_atomic(page, fresh.as_bytes())?;
+    }
+    Ok(new.into_iter().map(|(p, _)| p).collect())
+}
+
+/// The pages of `readme` ([`pages`]) whose generated blocks differ from the files of `results`,
+/// as their paths relative to the README's directory (empty: all current), and how many blocks
+/// the pages hold in all.
+pub fn stale_pages(readme: &Path, results: &Path) -> Result<(Vec<String>, usize)> {
+    let dir = readme.parent().unwrap_or(Path::new(""));
+    let text = read_page(readme)?;
+    let (mut stale, mut count) = (Vec::new(), 0);
+    for page in pages(readme, &text) {
+        let old = read_page(&page)?;
+        count += blocks(&old).len();
+        if splice(&old, results).with_context(|| page.display().to_string())? != old {
+            let rel = page.strip_prefix(dir).unwrap_or(&page);
+            stale.push(rel.display().to_string());
+        }
+    }
+    Ok((stale, count))
+}
+
+/// Names of the reproduce files a page (README or docs page) embeds.
 pub fn blocks(readme: &str) -> Vec<String> {
     readme
-        .split(BEGIN)
-        .skip(1)
+        .lines()
+        .filter_map(|l| l.strip_prefix(BEGIN))
         .filter_map(|s| s.split_once("-->").map(|(n, _)| n.trim().to_string()))
         .collect()
 }
@@ -165,6 +306,73 @@ mod tests {
         );
         assert_eq!(splice(&s, dir.path()).unwrap(), s, "idempotent");
         assert_eq!(blocks(readme), vec!["t.md".to_string()]);
+        // a marker quoted in prose is not a block
+        let prose = "the `<!-- generated: NAME.md -->` and `<!-- end generated -->` markers\n";
+        assert_eq!(splice(prose, dir.path()).unwrap(), prose);
+        assert!(blocks(prose).is_empty());
+        let both = format!("{readme}{prose}");
+        assert_eq!(splice(&both, dir.path()).unwrap(), format!("{s}{prose}"));
+    }
+
+    /// The README's blocks and those of the pages it links are one mechanism: `update` rewrites
+    /// them all, `stale_pages` names every page whose block is stale, README or docs page alike.
+    #[test]
+    fn blocks_of_linked_pages_are_updated_and_checked() {
+        let results = tempfile::tempdir().unwrap();
+        let root = tempfile::tempdir().unwrap();
+        std::fs::create_dir(root.path().join("docs")).unwrap();
+        std::fs::write(results.path().join("t.md"), "## T\n\nnew\n").unwrap();
+        let block = "<!-- generated: t.md -->\nold\n<!-- end generated -->\n";
+        let readme = root.path().join("README.md");
+        std::fs::write(
+            &readme,
+            format!(
+                "[r](docs/R.md#x) [plain](docs/P.md) [out](../O.md) [gone](docs/no.md)\n\
+                 ```\n[fenced](docs/F.md)\n```\n{block}"
+            ),
+        )
+        .unwrap();
+        for page in ["R.md", "F.md"] {
+            std::fs::write(root.path().join("docs").join(page), block).unwrap();
+        }
+        std::fs::write(root.path().join("docs/P.md"), "no blocks\n").unwrap();
+        std::fs::write(root.path().join("O.md"), block).unwrap();
+        let text = std::fs::read_to_string(&readme).unwrap();
+        let p = pages(&readme, &text);
+        assert_eq!(
+            p,
+            vec![
+                readme.clone(),
+                root.path().join("docs/R.md"),
+                root.path().join("docs/P.md")
+            ]
+        );
+        let (stale, count) = stale_pages(&readme, results.path()).unwrap();
+        assert_eq!(stale, vec!["README.md".to_string(), "docs/R.md".into()]);
+        assert_eq!(count, 2);
+        let written = update(&readme, results.path()).unwrap();
+        assert_eq!(written, vec![readme.clone(), root.path().join("docs/R.md")]);
+        assert!(stale_pages(&readme, results.path()).unwrap().0.is_empty());
+        let r = std::fs::read_to_string(root.path().join("docs/R.md")).unwrap();
+        assert!(r.contains("\nnew\n"), "{r}");
+        for untouched in ["docs/F.md", "O.md"] {
+            let s = std::fs::read_to_string(root.path().join(untouched)).unwrap();
+            assert_eq!(s, block, "{untouched} is not linked (fenced / outside)");
+        }
+        // a stale block in a docs page alone is caught the same way
+        std::fs::write(results.path().join("t.md"), "## T\n\nnewer\n").unwrap();
+        std::fs::write(&readme, text.replace(block, "")).unwrap();
+        let (stale, _) = stale_pages(&readme, results.path()).unwrap();
+        assert_eq!(stale, vec!["docs/R.md".to_string()]);
+        // a missing block file writes nothing
+        std::fs::write(
+            root.path().join("docs/P.md"),
+            "<!-- generated: gone.md -->\n<!-- end generated -->\n",
+        )
+        .unwrap();
+        assert!(update(&readme, results.path()).is_err());
+        let r2 = std::fs::read_to_string(root.path().join("docs/R.md")).unwrap();
+        assert_eq!(r2, r, "nothing written when one page fails");
     }
 
     #[test]
