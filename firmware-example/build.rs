@@ -10,8 +10,8 @@
 use std::path::{Path, PathBuf};
 
 /// Which shipped policy the firmware flies by default (a folder of `policies/`): the general
-/// policy of the vehicle (`<vehicle>.bin`, trained on a pool of drives for the 2026 era; README
-/// *General policies*), not a specialist of one cycle.
+/// policy of the vehicle (`<vehicle>.bin`, trained on a pool of drives for the 2026 era;
+/// docs/RESULTS.md *General policies*), not a specialist of one cycle.
 const POLICY_DIR: &str = "general";
 
 /// The part of a policy's JSON summary (written by `hess-train` beside the blob) the build checks.

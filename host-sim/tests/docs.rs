@@ -695,3 +695,55 @@ fn host_sim_layers_use_only_the_layers_architecture_md_allows() {
     }
     assert!(bad.is_empty(), "layer violations:\n{}", bad.join("\n"));
 }
+
+/// The test map of docs/ARCHITECTURE.md ("Where tests live") is true: in each row that links a
+/// test folder, every `name.rs` it lists is a file of that folder, and every integration-test
+/// file of `host-sim/tests/` and `tests/tests/` is listed.
+#[test]
+fn architecture_test_map_lists_the_test_files_where_they_are() {
+    let root = repo();
+    let md = read(&root.join("docs/ARCHITECTURE.md"));
+    let map = md
+        .split("## Where tests live")
+        .nth(1)
+        .expect("ARCHITECTURE.md has a `## Where tests live` section");
+    let mut bad = Vec::new();
+    let mut listed: BTreeSet<PathBuf> = BTreeSet::new();
+    for row in map.lines().filter(|l| l.starts_with('|')) {
+        let Some((_, _, dir)) = links(row)
+            .into_iter()
+            .find(|(_, _, t)| t.ends_with("/tests") || t.ends_with("/benches"))
+        else {
+            continue;
+        };
+        let dir = root.join("docs").join(&dir);
+        for (i, span) in row.split('`').enumerate() {
+            if i % 2 == 0 || !span.ends_with(".rs") || span.contains('/') {
+                continue;
+            }
+            let p = dir.join(span);
+            if !p.is_file() {
+                bad.push(format!("`{span}` is not in {}", rel(&dir)));
+            }
+            listed.insert(p.canonicalize().unwrap_or(p));
+        }
+    }
+    for dir in ["host-sim/tests", "tests/tests"] {
+        for e in std::fs::read_dir(root.join(dir)).unwrap().flatten() {
+            let p = e.path();
+            if p.extension().is_some_and(|x| x == "rs") && !listed.contains(&p) {
+                bad.push(format!("{} is not in the test map", rel(&p)));
+            }
+        }
+    }
+    assert!(
+        listed.len() > 30,
+        "only {} files listed: is the scan broken?",
+        listed.len()
+    );
+    assert!(
+        bad.is_empty(),
+        "docs/ARCHITECTURE.md test map:\n{}",
+        bad.join("\n")
+    );
+}

@@ -2,7 +2,8 @@
 //! behavioural cloning of the DP's feedback policy (BC), TD3, and DRL-BC (TD3 started from the
 //! BC actor with a decaying BC term), all stepping host-sim's plant through the controller's own
 //! state mapping and limiter, and exporting the controller's weights blob. The placeholder fit
-//! ([`placeholder`]) is the controller's test fixture; the firmware flies a trained DRL-BC blob.
+//! ([`placeholder`]) is the controller's test fixture; the firmware flies the general Sedan policy
+//! (`policies/general/sedan.bin`, [`general`]).
 pub mod backend;
 pub mod bc;
 pub mod checkpoint;

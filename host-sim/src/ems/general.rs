@@ -517,8 +517,8 @@ fn policy_tables(md: &mut String, rows: &[GeneralRow]) {
     }
 }
 
-/// The compact table of README and the report: per policy, its training cycles (the worst
-/// from SoC_sc 0.75), then each validation and test cycle from 0.75 on both paths, with the
+/// The compact table of docs/RESULTS.md and the report: per policy, its training cycles (the
+/// worst from SoC_sc 0.75), then each validation and test cycle from 0.75 on both paths, with the
 /// worst of the robustness variants on the test cycles. Synthetic drives are left to the full
 /// table ([`markdown`]).
 pub fn summary_markdown(rows: &[GeneralRow]) -> String {
@@ -576,9 +576,9 @@ pub fn summary_markdown(rows: &[GeneralRow]) -> String {
     md
 }
 
-/// The specialists' compact table (README and the report): per DRL-BC specialist, its own cycle
-/// from the paper's start, the worst of its other starts, and every other cycle of its class
-/// from the paper's start, on both paths. BC and TD3 rows are in the full table ([`markdown`]).
+/// The specialists' compact table (docs/RESULTS.md and the report): per DRL-BC specialist, its
+/// own cycle from the paper's start, the worst of its other starts, and every other cycle of its
+/// class from the paper's start, on both paths. BC and TD3 rows are in the full table ([`markdown`]).
 pub fn specialist_summary_markdown(rows: &[GeneralRow]) -> String {
     use std::fmt::Write as _;
     let mut md = String::from(
