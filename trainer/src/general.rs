@@ -612,6 +612,10 @@ pub fn run(cfg: &GeneralConfig, dir: &Path, progress: &dyn Progress) -> Result<G
             cfg.sc
         ),
         &log_rows,
+        log::Band {
+            target: soc_target,
+            tol: cfg.band,
+        },
     )?;
     let summary = GeneralSummary {
         config: cfg.clone(),

@@ -52,11 +52,19 @@ pub fn with_suffix(stem: &Path, ext: &str) -> std::path::PathBuf {
     s.into()
 }
 
+/// The terminal band the log's SoC panel draws: the run's own (a specialist's preset
+/// `dp.soc_final` ± `dp.soc_final_tol`, a general policy's ± `band`), never a literal.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Band {
+    pub target: f64,
+    pub tol: f64,
+}
+
 /// Write `rows` as CSV and SVG next to each other (`<stem>.csv`, `<stem>.svg`).
-pub fn write(stem: &Path, title: &str, rows: &[LogRow]) -> Result<()> {
+pub fn write(stem: &Path, title: &str, rows: &[LogRow], band: Band) -> Result<()> {
     let csv = hess::io::atomic::csv_string(rows)?;
     hess::io::atomic::write_atomic(&with_suffix(stem, "csv"), csv.as_bytes())?;
-    let svg = svg(title, rows)?;
+    let svg = svg(title, rows, band)?;
     hess::io::atomic::write_atomic(&with_suffix(stem, "svg"), svg.as_bytes())?;
     Ok(())
 }
@@ -83,8 +91,12 @@ fn range(v: impl Iterator<Item = f64>) -> (f64, f64) {
 type Panel<'a> = (&'a str, &'a str, Vec<Vec<(f64, f64)>>, Vec<&'a str>);
 
 /// Three panels over the updates: corrected episode cost (and raw), final SoC_sc, critic loss.
-pub fn svg(title: &str, rows: &[LogRow]) -> Result<String> {
+pub fn svg(title: &str, rows: &[LogRow], band: Band) -> Result<String> {
     let mut out = String::new();
+    let (lo, hi) = (band.target - band.tol, band.target + band.tol);
+    let soc_title = format!("final SoC_sc (target {} ± {})", band.target, band.tol);
+    let cost_title = format!("episode cost from SoC_sc {}", band.target);
+    let (lo_label, hi_label) = (format!("{lo:.3}"), format!("{hi:.3}"));
     {
         let root = SVGBackend::with_string(&mut out, (1000, 900)).into_drawing_area();
         root.fill(&WHITE).map_err(pe)?;
@@ -93,7 +105,7 @@ pub fn svg(title: &str, rows: &[LogRow]) -> Result<String> {
         let x1 = rows.iter().map(|r| r.step as f64).fold(1.0, f64::max);
         let series: [Panel; 3] = [
             (
-                "episode cost from SoC_sc 0.75",
+                &cost_title,
                 "cost [CNY]",
                 vec![
                     rows.iter()
@@ -106,16 +118,16 @@ pub fn svg(title: &str, rows: &[LogRow]) -> Result<String> {
                 vec!["corrected", "raw"],
             ),
             (
-                "final SoC_sc (target 0.75 ± 0.001)",
+                &soc_title,
                 "SoC_sc",
                 vec![
                     rows.iter()
                         .map(|r| (r.step as f64, r.final_soc_sc))
                         .collect(),
-                    rows.iter().map(|r| (r.step as f64, 0.751)).collect(),
-                    rows.iter().map(|r| (r.step as f64, 0.749)).collect(),
+                    rows.iter().map(|r| (r.step as f64, hi)).collect(),
+                    rows.iter().map(|r| (r.step as f64, lo)).collect(),
                 ],
-                vec!["final SoC_sc", "0.751", "0.749"],
+                vec!["final SoC_sc", &hi_label, &lo_label],
             ),
             (
                 "losses",
@@ -202,11 +214,18 @@ mod tests {
             .collect();
         let dir = tempfile::tempdir().unwrap();
         let stem = dir.path().join("a-b.log");
-        write(&stem, "test", &rows).unwrap();
+        let band = Band {
+            target: 0.75,
+            tol: 0.02,
+        };
+        write(&stem, "test", &rows, band).unwrap();
         let csv = std::fs::read_to_string(dir.path().join("a-b.log.csv")).unwrap();
         assert_eq!(csv.lines().count(), 6);
         assert!(csv.starts_with("phase,step,env_steps,episode_cost_cny"));
         let svg = std::fs::read_to_string(dir.path().join("a-b.log.svg")).unwrap();
         assert!(svg.contains("<svg") && svg.contains("critic loss"));
+        // the band drawn is the run's, not the specialists' ±0.001
+        assert!(svg.contains("0.75 ± 0.02") && svg.contains("0.770") && svg.contains("0.730"));
+        assert!(!svg.contains("0.751"));
     }
 }

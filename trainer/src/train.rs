@@ -1306,7 +1306,12 @@ impl<'a, 'e, 's> Runner<'a, 'e, 's> {
             self.cfg.cycle,
             self.cfg.sc
         );
-        log::write(&self.out.log_stem, &title, &self.st.log)?;
+        let dp_cfg = &self.world.setup.scenario.preset.dp;
+        let band = log::Band {
+            target: dp_cfg.soc_final,
+            tol: dp_cfg.soc_final_tol,
+        };
+        log::write(&self.out.log_stem, &title, &self.st.log, band)?;
         let dp = self.world.dp.clone();
         let summary = Summary {
             config: self.cfg.clone(),
