@@ -27,20 +27,22 @@ use std::time::{Duration, Instant};
 #[global_allocator]
 static GLOBAL: mimalloc::MiMalloc = mimalloc::MiMalloc;
 
+// The exceptions are named `hess.X` (their `__module__` is `hess`, which exports them): an
+// exception raised in a worker process pickles by that name and unpickles in the parent.
 create_exception!(
-    _hess,
+    hess,
     HessError,
     PyException,
     "Base of every hess error; the message is the CLI's."
 );
 create_exception!(
-    _hess,
+    hess,
     InputError,
     HessError,
     "Bad input: a name, file, key or value (the message names it)."
 );
 create_exception!(
-    _hess,
+    hess,
     InfeasibleError,
     HessError,
     "The scenario cannot be driven or solved within its limits."
@@ -422,10 +424,39 @@ impl Vehicle {
         })
     }
 
+    /// A preset from TOML text (named `label` in errors, as a file's path is), with
+    /// `overrides` deep-merged over its keys before validation.
+    #[staticmethod]
+    #[pyo3(signature = (text, label="<string>", overrides=None))]
+    fn from_toml_str(
+        text: &str,
+        label: &str,
+        overrides: Option<&Bound<'_, PyDict>>,
+    ) -> PyResult<Vehicle> {
+        let table = match overrides {
+            Some(d) => overrides_table(d)?,
+            None => toml::Table::new(),
+        };
+        let preset = hess::config::Preset::from_toml_str_with_overrides(label, text, &table)
+            .map_err(|e| py_err(e.into()))?;
+        Ok(Vehicle {
+            preset,
+            source: label.to_string(),
+        })
+    }
+
     /// Names of the built-in presets.
     #[staticmethod]
     fn builtin_names() -> Vec<&'static str> {
         hess::config::builtin_names().collect()
+    }
+
+    /// Pickling: the resolved preset as TOML (`to_toml`, which loads back to the same preset
+    /// bit for bit: `resolved_toml_round_trips_exactly` in host-sim/src/config) and the source.
+    fn __reduce__<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyTuple>> {
+        let f = py.import("hess._hess")?.getattr("_vehicle_from_state")?;
+        let args = (self.preset.to_toml_string(), self.source.clone()).into_pyobject(py)?;
+        PyTuple::new(py, [f, args.into_any()])
     }
 
     #[getter]
@@ -560,9 +591,71 @@ impl Cycle {
         to_py(py, &self.cycle.stats())
     }
 
+    /// Pickling: the name, the three columns (payload NaN where the default load applies) and
+    /// where the cycle came from; unpickled through `Cycle::from_arrays`, whose CSV text keeps
+    /// every value's bits (shortest round-trip numbers).
+    fn __reduce__<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyTuple>> {
+        let f = py.import("hess._hess")?.getattr("_cycle_from_state")?;
+        let (kind, path) = match &self.cycle.source {
+            hess::cycle::CycleSource::BuiltIn => ("builtin", None),
+            hess::cycle::CycleSource::Generated => ("generated", None),
+            hess::cycle::CycleSource::File(p) => ("file", Some(p.clone())),
+        };
+        let args = (
+            self.cycle.name.clone(),
+            self.speed_kmh(py),
+            self.grade_pct(py),
+            self.payload_kg(py),
+            kind,
+            path,
+        )
+            .into_pyobject(py)?;
+        PyTuple::new(py, [f, args.into_any()])
+    }
+
     fn __repr__(&self) -> String {
         format!("Cycle({:?}, steps={})", self.cycle.name, self.cycle.steps())
     }
+}
+
+/// The inverse of `Vehicle.__reduce__`: the preset from its resolved TOML, validated again.
+#[pyfunction]
+fn _vehicle_from_state(text: &str, source: String) -> PyResult<Vehicle> {
+    let preset = hess::config::Preset::from_toml_str(&format!("pickled vehicle `{source}`"), text)
+        .map_err(|e| py_err(e.into()))?;
+    Ok(Vehicle { preset, source })
+}
+
+/// The inverse of `Cycle.__reduce__`: the arrays validated again as a CSV file is (under a
+/// neutral label: a file's name need not be a valid `from_arrays` name), then the name and
+/// source put back.
+#[pyfunction]
+#[pyo3(signature = (name, speed_kmh, grade_pct, payload_kg, kind="generated", path=None))]
+fn _cycle_from_state(
+    name: String,
+    speed_kmh: numpy::PyReadonlyArray1<'_, f64>,
+    grade_pct: numpy::PyReadonlyArray1<'_, f64>,
+    payload_kg: numpy::PyReadonlyArray1<'_, f64>,
+    kind: &str,
+    path: Option<PathBuf>,
+) -> PyResult<Cycle> {
+    use hess::cycle::CycleSource;
+    let source = match (kind, path) {
+        ("builtin", None) => CycleSource::BuiltIn,
+        ("generated", None) => CycleSource::Generated,
+        ("file", Some(p)) => CycleSource::File(p),
+        (k, _) => return Err(input_err(format!("pickled cycle: unknown source `{k}`"))),
+    };
+    let mut cycle = hess::cycle::Cycle::from_arrays(
+        "pickled",
+        speed_kmh.as_slice()?,
+        Some(grade_pct.as_slice()?),
+        Some(payload_kg.as_slice()?),
+    )
+    .map_err(|e| py_err(e.into()))?;
+    cycle.name = name;
+    cycle.source = source;
+    Ok(Cycle { cycle })
 }
 
 /// The cycle given, else the vehicle's default cycle (as the CLI without `--cycle`).
@@ -869,5 +962,7 @@ fn _hess(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(study_run, m)?)?;
     m.add_function(wrap_pyfunction!(study_merge, m)?)?;
     m.add_function(wrap_pyfunction!(_bench_simulate_rust, m)?)?;
+    m.add_function(wrap_pyfunction!(_vehicle_from_state, m)?)?;
+    m.add_function(wrap_pyfunction!(_cycle_from_state, m)?)?;
     Ok(())
 }
