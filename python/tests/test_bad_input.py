@@ -97,6 +97,23 @@ def test_type_errors_name_the_parameter():
         hess.simulate("sedan", soc_sc0="high")
 
 
+# ---- Vehicle.from_toml_str: text no file could make worse ----
+
+@pytest.mark.parametrize("text", [
+    "a = " + "[" * 100_000 + "]" * 100_000,                 # nesting: toml's recursion limit
+    "a = " + "{b = " * 5_000 + "1" + "}" * 5_000,
+    "[" + "a." * 50_000 + "b]\nc = 1",                      # a 100 KB dotted key
+    "x" * 100_000 + " = 1",                                 # a 100 KB key: the message stays short
+    "\x00",
+    'base = "sedan"\n[vehicle]\nm_veh_kg = nan\n',
+    'base = "sedan"\n[vehicle]\nm_veh_kg = inf\n',
+])
+def test_from_toml_str_refuses_pathological_text_with_a_short_message(text):
+    with pytest.raises(hess.InputError) as e:
+        hess.Vehicle.from_toml_str(text)
+    assert str(e.value).startswith("<string>") and len(str(e.value)) < 4_000
+
+
 # ---- the slow set: property-based fuzz of the public functions ----
 
 if SLOW:
@@ -152,6 +169,18 @@ if SLOW:
     def test_fuzz_compare(sc, strategies, soc):
         try:
             hess.compare(SEDAN, SHORT, sc=sc, strategies=strategies, soc0=soc, trace=False)
+        except EXPECTED:
+            pass
+    lines = st.sampled_from(['base = "sedan"', 'base = "nope"', "[vehicle]", "[battery]", "[prices]",
+                             "[[prices.era]]", "m_veh_kg = 1890", "m_veh_kg = -1", "m_veh_kg = nan",
+                             "cell_ah = 1e308", "n_parallel = 0", 'name = "x"', "x = [1, 'a']", "[",
+                             "]", "= 1"]) | st.text(max_size=30)
+
+    @SETTINGS
+    @given(st.lists(lines, max_size=8))
+    def test_fuzz_from_toml_str(ls):
+        try:
+            hess.Vehicle.from_toml_str("\n".join(ls))
         except EXPECTED:
             pass
 else:
