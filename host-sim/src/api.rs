@@ -12,7 +12,7 @@ use crate::config::Preset;
 use crate::cycle::Cycle;
 use crate::dp::DpReport;
 use crate::ems::compare::Comparison;
-use crate::ems::StrategySpec;
+use crate::ems::{ForeignPolicy, StrategySpec};
 use crate::feasibility::{self as feas, FeasibilityReport, Target};
 use crate::io::policies::PolicySet;
 use crate::sim::scenario::ScenarioInputs;
@@ -69,6 +69,7 @@ pub fn error_kind(e: &anyhow::Error) -> ErrorKind {
             || c.is::<crate::ems::rules_file::RulesError>()
             || c.is::<crate::io::UnsafeName>()
             || c.is::<crate::io::outdir::ForeignDir>()
+            || c.is::<crate::ems::foreign::ForeignPolicyError>()
     }) {
         ErrorKind::Input
     } else {
@@ -86,12 +87,15 @@ pub fn inputs(
     ScenarioInputs::new(preset, cycle, sc, era, None).map_err(bad_input)
 }
 
-/// `hess simulate`: the run (its `summary` is the JSON; the trace only with `record_trace`).
+/// `hess simulate`: the run (its `summary` is the JSON; the trace only with `record_trace`). A
+/// policy trained for another scenario is refused unless `foreign` allows it (then the summary's
+/// `warnings` say so).
 pub fn simulate(
     inputs: &ScenarioInputs,
     strategy: &str,
     soc_sc0: f64,
     record_trace: bool,
+    foreign: ForeignPolicy,
 ) -> Result<RunResult> {
     inputs
         .check_soc_sc0(soc_sc0)
@@ -102,8 +106,12 @@ pub fn simulate(
         .map_err(|e: String| bad_input(anyhow!("--strategy {strategy}: {e}")))?;
     let scen = inputs.scenario()?;
     // also refuses an SC strategy without --sc
-    let mut s = spec.build(&scen, soc_sc0).map_err(bad_input)?;
-    Ok(scen.run(s.as_mut(), soc_sc0, record_trace))
+    let (mut s, warning) = spec
+        .build_with(&scen, soc_sc0, foreign)
+        .map_err(bad_input)?;
+    let mut r = scen.run(s.as_mut(), soc_sc0, record_trace);
+    r.summary.warnings.extend(warning);
+    Ok(r)
 }
 
 /// `hess dp`: the report (the JSON) and the re-simulated run (the trace); [`dp_with`] with
@@ -140,16 +148,19 @@ pub fn parse_strategies(list: &str) -> Result<Vec<StrategySpec>> {
     crate::ems::parse_list(list).map_err(|e| bad_input(anyhow!("--strategies: {e}")))
 }
 
-/// `hess compare`: the comparison (its JSON; `runs` holds each row's run, traces if asked).
+/// `hess compare`: the comparison (its JSON; `runs` holds each row's run, traces if asked). A
+/// policy trained for another scenario is refused unless `foreign` allows it (then the
+/// comparison's `warnings` say so).
 pub fn compare(
     inputs: &ScenarioInputs,
     strategies: &[StrategySpec],
     soc0: f64,
     record_trace: bool,
+    foreign: ForeignPolicy,
 ) -> Result<Comparison> {
     inputs.require_sc("hess compare").map_err(bad_input)?;
     inputs.check_soc_sc0(soc0).map_err(bad_input)?;
-    crate::ems::compare::compare(inputs, strategies, soc0, record_trace)
+    crate::ems::compare::compare(inputs, strategies, soc0, record_trace, foreign)
 }
 
 /// `hess sil` on a loaded preset and cycle: `vehicle` is the name as given (it picks the
@@ -165,11 +176,21 @@ pub fn sil(
     path: controller::Path,
     soc_sc0: f64,
     record_trace: bool,
+    foreign: ForeignPolicy,
 ) -> Result<(RunResult, sil::SilStats)> {
     let sc = sil::sc_or_paper(vehicle, sc).map_err(bad_input)?;
     let inputs =
         ScenarioInputs::new(preset, cycle, Some(sc), era, Some(soc_sc0)).map_err(bad_input)?;
-    sil::run_inputs(&inputs, vehicle, weights, path, soc_sc0, record_trace).map_err(bad_input)
+    sil::run_inputs(
+        &inputs,
+        vehicle,
+        weights,
+        path,
+        soc_sc0,
+        record_trace,
+        foreign,
+    )
+    .map_err(bad_input)
 }
 
 /// `hess size --vehicle`: the sweep of every candidate of one vehicle and cycle into
@@ -299,9 +320,9 @@ mod tests {
         let p = Preset::load("sedan").unwrap();
         let c = Cycle::builtin(&p.default_cycle).unwrap();
         let i = inputs(p.clone(), c.clone(), Some("109s1p"), None).unwrap();
-        let e = simulate(&i, "warp", 0.75, false).unwrap_err();
+        let e = simulate(&i, "warp", 0.75, false, ForeignPolicy::Refuse).unwrap_err();
         assert_eq!(error_kind(&e), ErrorKind::Input);
-        let e = simulate(&i, "battery-only", 0.1, false).unwrap_err();
+        let e = simulate(&i, "battery-only", 0.1, false, ForeignPolicy::Refuse).unwrap_err();
         assert!(
             format!("{e:#}").starts_with("--soc-sc0: initial SoC_sc 0.1"),
             "{e:#}"

@@ -103,6 +103,8 @@ enum Cmd {
         #[arg(long, conflicts_with_all = ["training_only", "general"])]
         specialists: bool,
         #[command(flatten)]
+        foreign: ForeignArg,
+        #[command(flatten)]
         json: JsonArg,
     },
     /// Rule-based strategy: extract a rules file from a scenario's DP, or show one (MODEL.md §11).
@@ -215,6 +217,22 @@ struct JsonArg {
     /// Print one JSON object on standard output instead of text.
     #[arg(long)]
     json: bool,
+}
+
+/// `--allow-foreign-policy`, on every command that flies a weights blob.
+#[derive(clap::Args)]
+struct ForeignArg {
+    /// Fly a policy trained for another vehicle, SC pack or DC/DC rating (its provenance and
+    /// action scale are checked against the scenario; by default a mismatch is an error). The
+    /// output then carries a warning naming the mismatch.
+    #[arg(long)]
+    allow_foreign_policy: bool,
+}
+
+impl ForeignArg {
+    fn policy(&self) -> hess::ems::ForeignPolicy {
+        hess::ems::ForeignPolicy::from_flag(self.allow_foreign_policy)
+    }
 }
 
 /// `--out` (a per-step trace CSV) and `--json`.
@@ -355,6 +373,8 @@ struct SimulateArgs {
     #[command(flatten)]
     soc: SocArg,
     #[command(flatten)]
+    foreign: ForeignArg,
+    #[command(flatten)]
     output: OutputArgs,
 }
 
@@ -379,6 +399,8 @@ struct SilArgs {
     path: ActorPath,
     #[command(flatten)]
     soc: SocArg,
+    #[command(flatten)]
+    foreign: ForeignArg,
     #[command(flatten)]
     output: OutputArgs,
 }
@@ -490,6 +512,8 @@ struct FeasibilityArgs {
     #[arg(long)]
     out: Option<PathBuf>,
     #[command(flatten)]
+    foreign: ForeignArg,
+    #[command(flatten)]
     json: JsonArg,
 }
 
@@ -561,6 +585,8 @@ struct CompareArgs {
     /// Write compare.json, compare.csv, compare.md and one trace CSV per strategy here.
     #[arg(long)]
     out: Option<PathBuf>,
+    #[command(flatten)]
+    foreign: ForeignArg,
     #[command(flatten)]
     json: JsonArg,
 }
@@ -669,7 +695,13 @@ fn weights(cmd: WeightsCmd) -> Result<()> {
 
 fn simulate(a: SimulateArgs) -> Result<()> {
     let inputs = a.scenario.spec(None).load()?;
-    let r = hess::api::simulate(&inputs, &a.strategy, a.soc.soc_sc0, a.output.out.is_some())?;
+    let r = hess::api::simulate(
+        &inputs,
+        &a.strategy,
+        a.soc.soc_sc0,
+        a.output.out.is_some(),
+        a.foreign.policy(),
+    )?;
     write_trace(a.output.out.as_deref(), &r)?;
     emit_either(&a.output.json, &r.summary, text::run_text)
 }
@@ -688,6 +720,7 @@ fn sil(a: SilArgs) -> Result<()> {
         era: a.scenario.era.era.as_deref(),
         path,
         record_trace: a.output.out.is_some(),
+        foreign: a.foreign.policy(),
     })?;
     write_trace(a.output.out.as_deref(), &r)?;
     if a.output.json.json {
@@ -710,7 +743,7 @@ fn compare(a: CompareArgs) -> Result<()> {
         hess::io::outdir::refuse_foreign(dir, "hess compare", false)?;
     }
     let inputs = a.scenario.spec(Some(a.soc0)).load()?;
-    let c = hess::api::compare(&inputs, &specs, a.soc0, a.out.is_some())?;
+    let c = hess::api::compare(&inputs, &specs, a.soc0, a.out.is_some(), a.foreign.policy())?;
     if let Some(dir) = &a.out {
         let mut traces = Vec::new();
         write_atomic(
@@ -736,9 +769,14 @@ fn compare(a: CompareArgs) -> Result<()> {
     emit_either(&a.json, &c, text::compare_text)
 }
 
-fn policies(set: &PolicySet, unseen: bool, json: &JsonArg) -> Result<()> {
+fn policies(
+    set: &PolicySet,
+    unseen: bool,
+    foreign: hess::ems::ForeignPolicy,
+    json: &JsonArg,
+) -> Result<()> {
     set.check()?;
-    let rows = hess::report::policies::rows(set, true, unseen)?;
+    let rows = hess::report::policies::rows(set, true, unseen, foreign)?;
     if rows.is_empty() {
         bail!("no shipped policy in {set} (expected <method>/<vehicle>-<cycle>-<NsXpY>.bin)");
     }
@@ -891,6 +929,8 @@ struct SensitivityArgs {
     #[arg(long)]
     out: Option<PathBuf>,
     #[command(flatten)]
+    foreign: ForeignArg,
+    #[command(flatten)]
     json: JsonArg,
 }
 
@@ -922,6 +962,7 @@ fn sensitivity(a: SensitivityArgs) -> Result<()> {
             params: vec![(param, values)],
             era: a.era.clone(),
             ems,
+            foreign: a.foreign.policy(),
             progress: !a.json.json && std::io::stderr().is_terminal(),
         },
     )?;
@@ -958,6 +999,7 @@ fn feasibility(a: FeasibilityArgs) -> Result<()> {
     let opts = feas::Options {
         era: Some(a.era.clone()),
         ems,
+        foreign: a.foreign.policy(),
         breakeven: true,
     };
     let rep = match (a.target.paper, &a.target.vehicle) {
@@ -1299,6 +1341,7 @@ fn run(cli: Cli) -> Result<()> {
             training_only,
             general,
             specialists,
+            foreign,
             json,
         } => {
             let set = PolicySet::new(dir.as_deref());
@@ -1307,7 +1350,7 @@ fn run(cli: Cli) -> Result<()> {
             } else if general {
                 general_policies(&set, &json)
             } else {
-                policies(&set, !training_only, &json)
+                policies(&set, !training_only, foreign.policy(), &json)
             }
         }
         Cmd::Reproduce {

@@ -27,8 +27,8 @@ fn era_resolve_is_not_a_rescaled_2026() {
     let soc0 = p.dp.soc_final;
     let (e26, e30p) = (p.era("2026").unwrap(), p.era("2030+").unwrap());
     assert_eq!(e30p.battery_capacity_factor, 2.0);
-    let row = feasibility::evaluate(&t, e30p, &EmsChoice::Dp).unwrap();
-    let row26 = feasibility::evaluate(&t, e26, &EmsChoice::Dp).unwrap();
+    let row = feasibility::evaluate(&t, e30p, &EmsChoice::Dp, Default::default()).unwrap();
+    let row26 = feasibility::evaluate(&t, e26, &EmsChoice::Dp, Default::default()).unwrap();
     let s26 = Scenario::with_era(p, &t.cycle, Some(t.sc), e26).unwrap();
     let s30 = Scenario::with_era(p, &t.cycle, Some(t.sc), e30p).unwrap();
     let (dp26, dp30) = (solve_dp(&s26, soc0).unwrap(), solve_dp(&s30, soc0).unwrap());

@@ -330,10 +330,15 @@ def simulate(
     era: Optional[str] = None,
     soc_sc0: float = 0.75,
     trace: bool = True,
+    allow_foreign_policy: bool = False,
 ) -> Result:
     """``hess simulate``: one vehicle on one cycle (default: the vehicle's) with a strategy
-    (``battery-only | constant-split=F | rules=FILE | mpc[=H] | policy=BLOB[:f32|:int] | dp``)."""
-    s, t = _hess.simulate(_vehicle(vehicle), _cycle(cycle), sc, strategy, era, soc_sc0, trace)
+    (``battery-only | constant-split=F | rules=FILE | mpc[=H] | policy=BLOB[:f32|:int] | dp``).
+    A policy trained for another vehicle, SC pack or DC/DC rating raises InputError unless
+    ``allow_foreign_policy`` (then ``summary["warnings"]`` names the mismatch)."""
+    s, t = _hess.simulate(
+        _vehicle(vehicle), _cycle(cycle), sc, strategy, era, soc_sc0, trace, allow_foreign_policy
+    )
     return Result(s, t)
 
 
@@ -363,9 +368,22 @@ def compare(
     soc0: float = 0.75,
     trace: bool = True,
     progress: Optional[Progress] = None,
+    allow_foreign_policy: bool = False,
 ) -> CompareResult:
-    """``hess compare``: strategies (comma-separated) on one scenario, gaps to the DP."""
-    s, t = _hess.compare(_vehicle(vehicle), _cycle(cycle), sc, strategies, era, soc0, trace, progress)
+    """``hess compare``: strategies (comma-separated) on one scenario, gaps to the DP. A policy
+    trained for another vehicle, SC pack or DC/DC rating raises InputError unless
+    ``allow_foreign_policy`` (then ``summary["warnings"]`` names the mismatch)."""
+    s, t = _hess.compare(
+        _vehicle(vehicle),
+        _cycle(cycle),
+        sc,
+        strategies,
+        era,
+        soc0,
+        trace,
+        progress,
+        allow_foreign_policy,
+    )
     return CompareResult(s, t)
 
 
@@ -379,11 +397,22 @@ def sil(
     path: str = "f32",
     soc_sc0: float = 0.75,
     trace: bool = True,
+    allow_foreign_policy: bool = False,
 ) -> Result:
     """``hess sil``: the on-board controller (weights blob) against the plant; ``sc`` None:
-    the paper's size for the vehicle. ``path``: ``f32`` or ``int`` actor arithmetic."""
+    the paper's size for the vehicle. ``path``: ``f32`` or ``int`` actor arithmetic. A blob
+    trained for another vehicle, SC pack or DC/DC rating raises InputError unless
+    ``allow_foreign_policy`` (then ``summary["warnings"]`` names the mismatch)."""
     s, t, stats = _hess.sil(
-        _vehicle(vehicle), os.fspath(weights), _cycle(cycle), sc, era, path, soc_sc0, trace
+        _vehicle(vehicle),
+        os.fspath(weights),
+        _cycle(cycle),
+        sc,
+        era,
+        path,
+        soc_sc0,
+        trace,
+        allow_foreign_policy,
     )
     return Result(s, t, stats)
 
@@ -414,8 +443,11 @@ def feasibility(
     sizes: str = "paper",
     size_dir: PathLike = "results/size",
     progress: Optional[Progress] = None,
+    allow_foreign_policy: bool = False,
 ) -> FeasibilityResult:
-    """``hess feasibility --vehicle``: the five scores per era, payback, break-even, verdicts."""
+    """``hess feasibility --vehicle``: the five scores per era, payback, break-even, verdicts.
+    An EMS policy trained for another vehicle, SC pack or DC/DC rating raises InputError unless
+    ``allow_foreign_policy`` (then ``summary["warnings"]`` and the row's ``ems_note`` name it)."""
     return FeasibilityResult(
         _hess.feasibility(
             _vehicle(vehicle),
@@ -427,6 +459,7 @@ def feasibility(
             sizes,
             os.fspath(size_dir),
             progress,
+            allow_foreign_policy,
         )
     )
 

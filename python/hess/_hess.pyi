@@ -71,6 +71,7 @@ def simulate(
     era: Optional[str] = None,
     soc_sc0: float = 0.75,
     trace: bool = True,
+    allow_foreign_policy: bool = False,
 ) -> Tuple[Dict[str, Any], Optional[Trace]]: ...
 def dp(
     vehicle: Vehicle,
@@ -91,6 +92,7 @@ def compare(
     soc0: float = 0.75,
     trace: bool = True,
     progress: Progress = None,
+    allow_foreign_policy: bool = False,
 ) -> Tuple[Dict[str, Any], Optional[List[Trace]]]: ...
 def sil(
     vehicle: Vehicle,
@@ -101,6 +103,7 @@ def sil(
     path: str = "f32",
     soc_sc0: float = 0.75,
     trace: bool = True,
+    allow_foreign_policy: bool = False,
 ) -> Tuple[Dict[str, Any], Optional[Trace], Dict[str, Any]]: ...
 def size(
     vehicle: Vehicle,
@@ -121,6 +124,7 @@ def feasibility(
     sizes: str = "paper",
     size_dir: str = "results/size",
     progress: Progress = None,
+    allow_foreign_policy: bool = False,
 ) -> Dict[str, Any]: ...
 def study_run(
     file: str,

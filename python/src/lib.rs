@@ -7,6 +7,7 @@
 //! these functions in result objects.
 
 use hess::api::{self, ErrorKind};
+use hess::ems::ForeignPolicy;
 use hess::sim::simulate::{RunResult, TraceRow};
 use hess::sizing::sweep::Hook;
 use numpy::{IntoPyArray, PyArrayMethods};
@@ -586,7 +587,7 @@ fn inputs(
 
 /// `hess simulate`: (summary, trace or None).
 #[pyfunction]
-#[pyo3(signature = (vehicle, cycle=None, sc=None, strategy="battery-only", era=None, soc_sc0=0.75, trace=true))]
+#[pyo3(signature = (vehicle, cycle=None, sc=None, strategy="battery-only", era=None, soc_sc0=0.75, trace=true, allow_foreign_policy=false))]
 #[allow(clippy::too_many_arguments)]
 fn simulate<'py>(
     py: Python<'py>,
@@ -597,10 +598,12 @@ fn simulate<'py>(
     era: Option<&str>,
     soc_sc0: f64,
     trace: bool,
+    allow_foreign_policy: bool,
 ) -> PyResult<Bound<'py, PyTuple>> {
     let inputs = inputs(vehicle, cycle, sc, era)?;
+    let foreign = ForeignPolicy::from_flag(allow_foreign_policy);
     let r = py
-        .allow_threads(|| api::simulate(&inputs, strategy, soc_sc0, trace))
+        .allow_threads(|| api::simulate(&inputs, strategy, soc_sc0, trace, foreign))
         .map_err(py_err)?;
     run_to_py(py, &r.summary, &r, trace)
 }
@@ -632,7 +635,7 @@ fn dp<'py>(
 
 /// `hess compare`: (comparison, [trace per row] or None).
 #[pyfunction]
-#[pyo3(signature = (vehicle, cycle=None, sc=None, strategies=hess::ems::compare::DEFAULT_STRATEGIES, era=None, soc0=0.75, trace=true, progress=None))]
+#[pyo3(signature = (vehicle, cycle=None, sc=None, strategies=hess::ems::compare::DEFAULT_STRATEGIES, era=None, soc0=0.75, trace=true, progress=None, allow_foreign_policy=false))]
 #[allow(clippy::too_many_arguments)]
 fn compare<'py>(
     py: Python<'py>,
@@ -644,11 +647,13 @@ fn compare<'py>(
     soc0: f64,
     trace: bool,
     progress: Option<PyObject>,
+    allow_foreign_policy: bool,
 ) -> PyResult<Bound<'py, PyTuple>> {
     let specs = api::parse_strategies(strategies).map_err(py_err)?;
     let inputs = inputs(vehicle, cycle, sc, era)?;
+    let foreign = ForeignPolicy::from_flag(allow_foreign_policy);
     let c = run_long(py, progress, move |_| {
-        api::compare(&inputs, &specs, soc0, trace)
+        api::compare(&inputs, &specs, soc0, trace, foreign)
     })?;
     let traces = if trace {
         let items = c
@@ -665,7 +670,7 @@ fn compare<'py>(
 
 /// `hess sil`: (summary, trace or None, controller stats).
 #[pyfunction]
-#[pyo3(signature = (vehicle, weights, cycle=None, sc=None, era=None, path="f32", soc_sc0=0.75, trace=true))]
+#[pyo3(signature = (vehicle, weights, cycle=None, sc=None, era=None, path="f32", soc_sc0=0.75, trace=true, allow_foreign_policy=false))]
 #[allow(clippy::too_many_arguments)]
 fn sil<'py>(
     py: Python<'py>,
@@ -677,6 +682,7 @@ fn sil<'py>(
     path: &str,
     soc_sc0: f64,
     trace: bool,
+    allow_foreign_policy: bool,
 ) -> PyResult<Bound<'py, PyTuple>> {
     let path = match path {
         "f32" => controller::Path::F32,
@@ -697,6 +703,7 @@ fn sil<'py>(
                 path,
                 soc_sc0,
                 trace,
+                ForeignPolicy::from_flag(allow_foreign_policy),
             )
         })
         .map_err(py_err)?;
@@ -732,7 +739,7 @@ fn size<'py>(
 
 /// `hess feasibility --vehicle`: the report.
 #[pyfunction]
-#[pyo3(signature = (vehicle, cycle=None, sc=None, era="all", ems=None, policies=None, sizes="paper", size_dir="results/size".into(), progress=None))]
+#[pyo3(signature = (vehicle, cycle=None, sc=None, era="all", ems=None, policies=None, sizes="paper", size_dir="results/size".into(), progress=None, allow_foreign_policy=false))]
 #[allow(clippy::too_many_arguments)]
 fn feasibility<'py>(
     py: Python<'py>,
@@ -745,6 +752,7 @@ fn feasibility<'py>(
     sizes: &str,
     size_dir: PathBuf,
     progress: Option<PyObject>,
+    allow_foreign_policy: bool,
 ) -> PyResult<Bound<'py, PyAny>> {
     use hess::feasibility::{Options, Sizes};
     let sizes = match sizes {
@@ -762,6 +770,7 @@ fn feasibility<'py>(
     let opts = Options {
         era: Some(era.to_string()),
         ems: api::ems_choice(ems, policies.as_deref()).map_err(py_err)?,
+        foreign: ForeignPolicy::from_flag(allow_foreign_policy),
         breakeven: true,
     };
     let inputs = inputs(vehicle, cycle, sc, None)?;
@@ -833,7 +842,7 @@ fn _bench_simulate_rust(
         let mut last = None;
         for _ in 0..n {
             let i = api::inputs(preset.clone(), c.clone(), None, None)?;
-            let r = api::simulate(&i, "battery-only", 0.75, trace)?;
+            let r = api::simulate(&i, "battery-only", 0.75, trace, ForeignPolicy::Refuse)?;
             last = Some(std::hint::black_box(r));
         }
         let per_call = t0.elapsed().as_secs_f64() / n.max(1) as f64;

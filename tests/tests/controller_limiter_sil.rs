@@ -30,6 +30,7 @@ fn small_packs_bind_the_limits_but_never_the_plant() {
                         era: None,
                         path,
                         record_trace: false,
+                        foreign: Default::default(),
                     };
                     let (r, stats) =
                         sil::run(&run).unwrap_or_else(|e| panic!("{vehicle} {sc}: {e:#}"));
@@ -105,6 +106,7 @@ fn preset_soc_window_reaches_the_controller() {
                     era: None,
                     path,
                     record_trace: false,
+                    foreign: Default::default(),
                 };
                 let (r, stats) = sil::run(&run).unwrap_or_else(|e| panic!("{sc}: {e:#}"));
                 let s = &r.summary;

@@ -30,6 +30,7 @@ fn every_cycle_every_vehicle_keeps_the_soc_window() {
                     era: None,
                     path,
                     record_trace: false,
+                    foreign: Default::default(),
                 };
                 match sil::run(&run) {
                     Ok((r, stats)) => {
@@ -98,6 +99,7 @@ fn bad_weights_file_is_a_clear_error() {
         era: None,
         path: CtrlPath::F32,
         record_trace: false,
+        foreign: Default::default(),
     };
     let e = format!("{:#}", sil::run(&run).unwrap_err());
     assert!(e.contains("bad.bin"), "{e}");

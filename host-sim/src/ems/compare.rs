@@ -7,7 +7,7 @@
 //! (solved even when `dp` is not among the strategies, so that every row has its gap).
 
 use crate::dp::reduction_pct;
-use crate::ems::StrategySpec;
+use crate::ems::{ForeignPolicy, StrategySpec};
 use crate::sim::scenario::{Scenario, ScenarioInputs};
 use crate::sim::simulate::{RunResult, RunSummary};
 use crate::sim::strategy::BatteryOnly;
@@ -78,6 +78,9 @@ pub struct Comparison {
     /// The DP optimum's cost [CNY/100 km] (the gaps' reference); None if infeasible.
     pub dp_cost_per_100km: Option<f64>,
     pub rows: Vec<CompareRow>,
+    /// What the reader must know before trusting a row: a policy trained for another vehicle,
+    /// pack or converter that `--allow-foreign-policy` let run ([`crate::ems::foreign`]).
+    pub warnings: Vec<String>,
     /// Each row's run (traces when asked for), in row order.
     #[serde(skip)]
     pub runs: Vec<RunResult>,
@@ -127,12 +130,14 @@ fn row(label: String, s: &RunSummary, run_time_s: f64) -> CompareRow {
     }
 }
 
-/// Run every strategy of `strategies` on the scenario from `soc_sc0` (see the module doc).
+/// Run every strategy of `strategies` on the scenario from `soc_sc0` (see the module doc); a
+/// policy trained for another scenario is refused unless `foreign` allows it.
 pub fn compare(
     inputs: &ScenarioInputs,
     strategies: &[StrategySpec],
     soc_sc0: f64,
     record_trace: bool,
+    foreign: ForeignPolicy,
 ) -> Result<Comparison> {
     let sc = inputs.require_sc("hess compare")?;
     inputs.check_soc_sc0(soc_sc0)?;
@@ -149,6 +154,7 @@ pub fn compare(
     let mut runs = Vec::new();
     let mut dp_cost = None;
     let mut dp_corrected = None;
+    let mut warnings = Vec::new();
     for spec in strategies {
         if *spec == StrategySpec::BatteryOnly {
             rows.push(row(spec.to_string(), &base, reference_time));
@@ -156,9 +162,13 @@ pub fn compare(
             continue;
         }
         let t0 = Instant::now();
-        let mut strategy = spec
-            .build(&scen, soc_sc0)
+        let (mut strategy, warning) = spec
+            .build_with(&scen, soc_sc0, foreign)
             .with_context(|| format!("strategy `{spec}`"))?;
+        // one warning per blob, not per actor path
+        if let Some(w) = warning.filter(|w| !warnings.contains(w)) {
+            warnings.push(w);
+        }
         let r = scen.run(strategy.as_mut(), soc_sc0, record_trace);
         let mut row = row(spec.to_string(), &r.summary, t0.elapsed().as_secs_f64());
         if let StrategySpec::Policy { blob, .. } = spec {
@@ -211,6 +221,7 @@ pub fn compare(
         battery_only_capacity_loss_pct: base.capacity_loss_pct,
         dp_cost_per_100km: dp_cost,
         rows,
+        warnings,
         runs,
     })
 }

@@ -7,6 +7,7 @@
 
 pub mod compare;
 pub mod expert;
+pub mod foreign;
 pub mod general;
 pub mod mpc;
 pub mod rule;
@@ -17,6 +18,7 @@ use crate::io::policies::PolicyRef;
 use crate::sim::scenario::Scenario;
 use crate::sim::strategy::{sil, BatteryOnly, ConstantSplit, Replay, Strategy};
 use anyhow::{anyhow, bail, Result};
+pub use foreign::ForeignPolicy;
 use std::fmt;
 use std::path::{Path, PathBuf};
 
@@ -191,12 +193,38 @@ impl StrategySpec {
         })
     }
 
-    /// The strategy for a run of `scen` from `soc_sc0`. Everything but `battery-only` needs an
-    /// SC pack; `dp` solves the DP here (an error if no feasible trajectory exists).
+    /// The strategy for a run of `scen` from `soc_sc0`, refusing a policy trained for another
+    /// scenario ([`foreign`]); [`StrategySpec::build_with`] can allow one.
     pub fn build<'s>(&self, scen: &'s Scenario, soc_sc0: f64) -> Result<Box<dyn Strategy + 's>> {
+        Ok(self.build_with(scen, soc_sc0, ForeignPolicy::Refuse)?.0)
+    }
+
+    /// The strategy for a run of `scen` from `soc_sc0`, and the warning to report when `foreign`
+    /// allowed a policy trained for another vehicle, pack or converter ([`foreign::check`]: here,
+    /// where a blob first meets the scenario, so no caller can fly one unchecked).
+    pub fn build_with<'s>(
+        &self,
+        scen: &'s Scenario,
+        soc_sc0: f64,
+        foreign: ForeignPolicy,
+    ) -> Result<(Box<dyn Strategy + 's>, Option<String>)> {
         if scen.plant.sc.is_none() && *self != StrategySpec::BatteryOnly {
             bail!("strategy `{self}` needs an SC pack (--sc NsXpY)");
         }
+        let mut warning = None;
+        if let StrategySpec::Policy { blob, .. } = self {
+            warning = foreign::check(blob, &foreign::Flight::of(scen), foreign)?;
+        }
+        Ok((self.build_unchecked(scen, soc_sc0)?, warning))
+    }
+
+    /// [`StrategySpec::build_with`] past its checks (SC pack, foreign policy); `dp` solves the
+    /// DP here (an error if no feasible trajectory exists).
+    fn build_unchecked<'s>(
+        &self,
+        scen: &'s Scenario,
+        soc_sc0: f64,
+    ) -> Result<Box<dyn Strategy + 's>> {
         match self {
             StrategySpec::Mpc { horizon_s } => Ok(Box::new(mpc::Mpc::new(
                 scen,

@@ -29,7 +29,7 @@ pub mod sensitivity;
 use crate::config::{Era, Preset};
 use crate::cycle::Cycle;
 use crate::dp::{self, reduction_pct, DpSetup, DpTrajectory, KernelMode};
-use crate::ems::StrategySpec;
+use crate::ems::{ForeignPolicy, StrategySpec};
 use crate::io::policies::{PolicyKey, PolicyRef, PolicySet};
 use crate::paper;
 use crate::plant::cost::sc_initial_cost_cny;
@@ -250,6 +250,8 @@ struct EmsPlan {
     label: String,
     note: String,
     policy: Option<(String, String)>,
+    /// A policy trained for another scenario that `--allow-foreign-policy` let fly.
+    warning: Option<String>,
 }
 
 /// The paper's specialist of `t`: the scenario's DRL-BC policy (trained in the preset's
@@ -298,7 +300,27 @@ fn era_policy(
     }
 }
 
-fn plan_ems(choice: &EmsChoice, t: &Target, era: &Era) -> Result<EmsPlan> {
+/// The EMS of `t` in `era`, its policy checked against `t`'s vehicle, pack and converter here,
+/// before any work ([`crate::ems::foreign`]; a mismatch is refused unless `foreign` allows it,
+/// then the row's note and the report's warnings carry it).
+fn plan_ems(choice: &EmsChoice, t: &Target, era: &Era, foreign: ForeignPolicy) -> Result<EmsPlan> {
+    let mut plan = plan_ems_unchecked(choice, t, era)?;
+    if let Some(StrategySpec::Policy { blob, .. }) = &plan.spec {
+        let flight = crate::ems::foreign::Flight {
+            vehicle: &t.preset.name,
+            sc: Some(t.sc),
+            rating_w: t.preset.dcdc.rating_w,
+        };
+        plan.warning = crate::ems::foreign::check(blob, &flight, foreign)
+            .with_context(|| format!("{} ({})", t.label, plan.note))?;
+        if let Some(w) = &plan.warning {
+            plan.note.push_str(&format!("; WARNING: {w}"));
+        }
+    }
+    Ok(plan)
+}
+
+fn plan_ems_unchecked(choice: &EmsChoice, t: &Target, era: &Era) -> Result<EmsPlan> {
     let named = |spec: &StrategySpec| -> Result<Option<(String, String)>> {
         Ok(match spec {
             StrategySpec::Policy { blob, .. } => Some((blob.to_string(), blob.fingerprint()?)),
@@ -311,12 +333,14 @@ fn plan_ems(choice: &EmsChoice, t: &Target, era: &Era) -> Result<EmsPlan> {
             label: "dp".into(),
             note: "DP (--ems dp)".into(),
             policy: None,
+            warning: None,
         },
         EmsChoice::Policy(spec) => EmsPlan {
             spec: Some(spec.clone()),
             label: spec.to_string(),
             note: "policy given by --ems".into(),
             policy: named(spec)?,
+            warning: None,
         },
         EmsChoice::Shipped(set) => {
             let sc = t.sc.to_string();
@@ -347,6 +371,7 @@ fn plan_ems(choice: &EmsChoice, t: &Target, era: &Era) -> Result<EmsPlan> {
                         key.method, t.preset.name, t.cycle.name
                     ),
                     policy: None,
+                    warning: None,
                 },
             }
         }
@@ -368,6 +393,7 @@ fn shipped_plan(blob: PolicyRef, label: &str, what: &str) -> Result<EmsPlan> {
         label: label.into(),
         note: format!("shipped {what} policy {blob} ({fingerprint})"),
         policy: Some((blob.to_string(), fingerprint)),
+        warning: None,
     })
 }
 
@@ -377,6 +403,8 @@ pub struct Options {
     /// One era by name, or None for every era of each preset (`--era all`).
     pub era: Option<String>,
     pub ems: EmsChoice,
+    /// Whether a policy trained for another vehicle, pack or converter may fly.
+    pub foreign: ForeignPolicy,
     /// Compute the break-even maps (one per vehicle; a DP solve per battery price).
     pub breakeven: bool,
 }
@@ -493,7 +521,8 @@ fn evaluate_with(t: &Target, era: &Era, ems: &EmsPlan, f_c_mhz: f64) -> Result<R
     let ems_s = match &ems.spec {
         None => dp_s.clone(),
         Some(spec) => {
-            let mut s = spec.build(&scen, soc0)?;
+            // checked (and allowed or refused) by `plan_ems`, against this very preset and pack
+            let (mut s, _) = spec.build_with(&scen, soc0, ForeignPolicy::Allow)?;
             scen.run(s.as_mut(), soc0, false).summary
         }
     };
@@ -602,8 +631,8 @@ fn f_c_of(t: &Target) -> Result<f64> {
 
 /// One scenario in one era with an EMS choice (a hook for the sensitivities: `era` may be a
 /// modified copy of a preset era).
-pub fn evaluate(t: &Target, era: &Era, ems: &EmsChoice) -> Result<Row> {
-    evaluate_with(t, era, &plan_ems(ems, t, era)?, f_c_of(t)?)
+pub fn evaluate(t: &Target, era: &Era, ems: &EmsChoice, foreign: ForeignPolicy) -> Result<Row> {
+    evaluate_with(t, era, &plan_ems(ems, t, era, foreign)?, f_c_of(t)?)
 }
 
 /// The eras of `preset` that `era` names (None: all of them), or an error listing its eras.
@@ -867,6 +896,9 @@ pub struct FeasibilityReport {
     pub paper_comparison: Vec<PaperComparison>,
     /// One per vehicle (its first scenario), if asked for.
     pub breakeven: Vec<BreakEvenMap>,
+    /// What the reader must know before trusting a row: a policy trained for another vehicle,
+    /// pack or converter that `--allow-foreign-policy` let fly (also in that row's `ems_note`).
+    pub warnings: Vec<String>,
     /// Wall time of the analysis [s].
     pub run_time_s: f64,
 }
@@ -879,10 +911,14 @@ pub fn analyse(targets: &[Target], opts: &Options) -> Result<FeasibilityReport> 
         .first()
         .ok_or_else(|| anyhow!("the feasibility analysis needs a scenario"))?;
     let mut jobs = Vec::new();
+    let mut warnings: Vec<String> = Vec::new();
     for t in targets {
         let fc = f_c_of(t)?;
         for era in eras_of(&t.preset, opts.era.as_deref()).with_context(|| t.label.clone())? {
-            let plan = plan_ems(&opts.ems, t, &era)?;
+            let plan = plan_ems(&opts.ems, t, &era, opts.foreign)?;
+            if let Some(w) = plan.warning.as_ref().filter(|w| !warnings.contains(w)) {
+                warnings.push(w.clone());
+            }
             jobs.push((t, era, plan, fc));
         }
     }
@@ -921,6 +957,7 @@ pub fn analyse(targets: &[Target], opts: &Options) -> Result<FeasibilityReport> 
         claims,
         paper_comparison,
         breakeven,
+        warnings,
         run_time_s: t0.elapsed().as_secs_f64(),
     })
 }

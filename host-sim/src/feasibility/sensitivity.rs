@@ -296,6 +296,8 @@ pub struct Options {
     /// `--era` (None: the preset's default era); `ssb-degradation` always uses its own era.
     pub era: Option<String>,
     pub ems: EmsChoice,
+    /// Whether a policy trained for another vehicle, pack or converter may fly.
+    pub foreign: crate::ems::ForeignPolicy,
     /// Show an indicatif bar on stderr.
     pub progress: bool,
 }
@@ -365,7 +367,7 @@ pub fn run(targets: &[Target], opts: &Options) -> Result<SensitivityReport> {
             let (pt, overrides) = run_point(t, param, v).with_context(ctx)?;
             let era_name = param.era_name(&pt.preset, opts.era.as_deref());
             let era = resolve_era(&pt.preset, era_name.as_deref()).with_context(ctx)?;
-            let row = evaluate(&pt, &era, &opts.ems).with_context(ctx)?;
+            let row = evaluate(&pt, &era, &opts.ems, opts.foreign).with_context(ctx)?;
             bar.inc(1);
             Ok((s, Point::new(param, v, overrides, row)))
         })

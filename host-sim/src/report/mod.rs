@@ -306,6 +306,8 @@ fn feasibility_options(breakeven: bool, policies: &PolicySet) -> crate::feasibil
     crate::feasibility::Options {
         era: None,
         ems: crate::feasibility::EmsChoice::Shipped(policies.clone()),
+        // the shipped policies fly their own scenarios; one that does not is an error here
+        foreign: crate::ems::ForeignPolicy::Refuse,
         breakeven,
     }
 }
@@ -752,6 +754,7 @@ pub fn reproduce_with(
                 .collect(),
             era: None,
             ems: feasibility_options(false, policies).ems,
+            foreign: crate::ems::ForeignPolicy::Refuse,
             progress: false,
         },
     )?;

@@ -4,7 +4,8 @@
 //! the DP of the same vehicle, pack and cycle as its reference; `hess policies` prints them.
 
 use crate::ems::compare::{self, CompareRow};
-use crate::ems::{StrategySpec, POLICY_METHODS};
+use crate::ems::foreign::{self, Flight};
+use crate::ems::{ForeignPolicy, StrategySpec, POLICY_METHODS};
 use crate::io::policies::{PolicyKey, PolicyRef, PolicySet};
 use crate::paper::{self, PaperScenario};
 use anyhow::{Context, Result};
@@ -42,6 +43,9 @@ pub struct PolicyRow {
     pub int_cost_per_100km: f64,
     pub int_final_soc_sc: Option<f64>,
     pub int_gap_to_dp_corrected_pct: Option<f64>,
+    /// The policy was trained for another vehicle, pack or converter than the scenario its file
+    /// name says (a renamed blob in `--dir`) and `--allow-foreign-policy` let it fly: what differs.
+    pub warning: Option<String>,
 }
 
 /// The shipped policies of paper scenario `s` in `set`, (tab_comp label, blob) in
@@ -67,8 +71,14 @@ pub fn scenario_blobs(
 
 /// Every shipped policy (in `set`) of every paper scenario, on its training cycle (with
 /// `training`) and on every other cycle of its vehicle's class in `cycles/split.toml` (with
-/// `unseen`). Scenarios without a shipped policy are skipped.
-pub fn rows(set: &PolicySet, training: bool, unseen: bool) -> Result<Vec<PolicyRow>> {
+/// `unseen`). Scenarios without a shipped policy are skipped. A blob trained for another
+/// scenario than its file name says is refused unless `foreign` allows it.
+pub fn rows(
+    set: &PolicySet,
+    training: bool,
+    unseen: bool,
+    foreign: ForeignPolicy,
+) -> Result<Vec<PolicyRow>> {
     let split = crate::cycle::split::Split::builtin()?;
     let mut out = Vec::new();
     for s in &paper::SCENARIOS {
@@ -86,7 +96,7 @@ pub fn rows(set: &PolicySet, training: bool, unseen: bool) -> Result<Vec<PolicyR
             }
         }
         for cycle in cycles {
-            out.extend(scenario_rows(s, cycle, &blobs)?);
+            out.extend(scenario_rows(s, cycle, &blobs, foreign)?);
         }
     }
     Ok(out)
@@ -97,9 +107,21 @@ fn scenario_rows(
     s: &PaperScenario,
     cycle: &str,
     blobs: &[(&str, PolicyRef)],
+    foreign: ForeignPolicy,
 ) -> Result<Vec<PolicyRow>> {
     let inputs = super::tables::paper_inputs(s, cycle)?;
     let soc0 = inputs.preset.dp.soc_final;
+    // before the DP solve: each blob against the scenario its file name says
+    let flight = Flight {
+        vehicle: &inputs.preset.name,
+        sc: inputs.sc,
+        rating_w: inputs.preset.dcdc.rating_w,
+    };
+    let warnings = blobs
+        .iter()
+        .map(|(_, b)| foreign::check(b, &flight, foreign))
+        .collect::<Result<Vec<_>>>()
+        .with_context(|| format!("policies of {}", s.label))?;
     let tol = inputs.preset.dp.soc_final_tol;
     let specs: Vec<StrategySpec> = blobs
         .iter()
@@ -110,7 +132,7 @@ fn scenario_rows(
             })
         })
         .collect();
-    let c = compare::compare(&inputs, &specs, soc0, false)
+    let c = compare::compare(&inputs, &specs, soc0, false, foreign)
         .with_context(|| format!("policies of {} on {cycle}", s.label))?;
     let row = |(i, (method, blob)): (usize, &(&str, PolicyRef))| -> Result<PolicyRow> {
         let (f, q): (&CompareRow, &CompareRow) = (&c.rows[2 * i], &c.rows[2 * i + 1]);
@@ -137,6 +159,7 @@ fn scenario_rows(
             int_cost_per_100km: q.cost_per_100km,
             int_final_soc_sc: q.final_soc_sc,
             int_gap_to_dp_corrected_pct: q.gap_to_dp_corrected_pct,
+            warning: warnings[i].clone(),
         })
     };
     blobs.iter().enumerate().map(row).collect()
@@ -183,6 +206,17 @@ pub fn markdown(rows: &[PolicyRow]) -> String {
                 opt(r.int_gap_to_dp_corrected_pct, 2),
                 opt(r.int_final_soc_sc, 4),
                 r.cost_reduction_pct
+            );
+        }
+    }
+    let mut warned: Vec<&str> = Vec::new();
+    for w in rows.iter().filter_map(|r| r.warning.as_deref()) {
+        if !warned.contains(&w) {
+            warned.push(w);
+            let _ = write!(
+                md,
+                "\n**Warning:** {}\n",
+                crate::io::weights::terminal_safe(w)
             );
         }
     }

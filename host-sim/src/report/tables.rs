@@ -236,6 +236,13 @@ pub fn compare_markdown(c: &Comparison) -> String {
             r.run_time_s
         );
     }
+    for w in &c.warnings {
+        let _ = write!(
+            md,
+            "\n**Warning:** {}\n",
+            crate::io::weights::terminal_safe(w)
+        );
+    }
     md
 }
 
@@ -353,8 +360,14 @@ fn strategy_run(
             });
         }
     }
-    let comparison = compare::compare(&inputs, &specs, soc0, true)
-        .with_context(|| format!("strategies on {}", s.label))?;
+    let comparison = compare::compare(
+        &inputs,
+        &specs,
+        soc0,
+        true,
+        crate::ems::ForeignPolicy::Refuse,
+    )
+    .with_context(|| format!("strategies on {}", s.label))?;
     Ok(StrategyRuns {
         scenario: s,
         rules_from: src.label.into(),

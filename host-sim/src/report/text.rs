@@ -102,6 +102,7 @@ pub fn run_text(s: &RunSummary) -> String {
             "  FLAGGED: the demand was not fully met (pack limit, motor envelope, battery empty or full) or the cell voltage left its window; see the counts above"
         );
     }
+    warning_lines(&mut t, &s.warnings);
     t
 }
 
@@ -132,6 +133,7 @@ pub fn sil_text(s: &RunSummary, stats: &SilStats) -> String {
         stats.current_limited_steps,
         stats.soc_window_limited_steps
     );
+    warning_lines(&mut t, &s.warnings);
     t
 }
 
@@ -550,7 +552,16 @@ pub fn compare_text(c: &Comparison) -> String {
             "  (no feasible DP trajectory from this SoC_sc,0: no gap to DP)"
         );
     }
+    warning_lines(&mut t, &c.warnings);
     t
+}
+
+/// One `warning:` line per warning of a run, made terminal-safe (a warning quotes a blob's
+/// provenance, free text from whoever wrote the blob).
+fn warning_lines(t: &mut String, warnings: &[String]) {
+    for w in warnings {
+        let _ = writeln!(t, "warning: {}", crate::io::weights::terminal_safe(w));
+    }
 }
 
 /// `hess rules extract` / `hess rules show`: the rule table, one line per P_d band.
@@ -710,5 +721,6 @@ pub fn feasibility_text(rep: &crate::feasibility::FeasibilityReport) -> String {
         );
     }
     let _ = writeln!(t, "({:.1} s)", rep.run_time_s);
+    warning_lines(&mut t, &rep.warnings);
     t
 }

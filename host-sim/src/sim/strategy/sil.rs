@@ -7,6 +7,7 @@
 //! `sc_limited_steps > 0` in the summary rather than as a broken SoC window.
 
 use crate::config::Preset;
+use crate::ems::foreign::{Flight, ForeignPolicy};
 use crate::io::policies::PolicyRef;
 use crate::plant::supercap::{ScConfig, ScPack};
 use crate::plant::Plant;
@@ -260,6 +261,9 @@ pub struct SilRun<'a> {
     pub era: Option<&'a str>,
     pub path: CtrlPath,
     pub record_trace: bool,
+    /// Whether a policy trained for another vehicle, pack or converter may fly
+    /// ([`crate::ems::foreign`]).
+    pub foreign: ForeignPolicy,
 }
 
 /// The paper's SC size for a built-in vehicle (first scenario that uses it).
@@ -288,10 +292,13 @@ pub fn run(r: &SilRun<'_>) -> Result<(RunResult, SilStats)> {
         r.path,
         r.soc_sc0,
         r.record_trace,
+        r.foreign,
     )
 }
 
 /// [`run`] on loaded inputs (which must have an SC pack); `vehicle` names the vehicle in errors.
+/// A policy trained for another scenario is refused unless `foreign` allows it (then the
+/// summary's `warnings` say so).
 pub fn run_inputs(
     inputs: &ScenarioInputs,
     vehicle: &str,
@@ -299,6 +306,7 @@ pub fn run_inputs(
     path: CtrlPath,
     soc_sc0: f64,
     record_trace: bool,
+    foreign: ForeignPolicy,
 ) -> Result<(RunResult, SilStats)> {
     // `builtin:<method>/<stem>` names an embedded policy, anything else a file
     let blob = match weights.to_str() {
@@ -310,7 +318,9 @@ pub fn run_inputs(
     // The strategy cannot report errors from `reset`; refuse a bad converter/pack here instead.
     let cfg = Sil::limiter_config(&scen.plant).ok_or_else(|| anyhow!("SIL needs an SC pack"))?;
     Limiter::new(cfg).map_err(|e| anyhow!("{vehicle}: invalid controller limits: {e}"))?;
-    let result = scen.run(&mut sil, soc_sc0, record_trace);
+    let warning = crate::ems::foreign::check(&blob, &Flight::of(&scen), foreign)?;
+    let mut result = scen.run(&mut sil, soc_sc0, record_trace);
+    result.summary.warnings.extend(warning);
     Ok((result, sil.stats))
 }
 
