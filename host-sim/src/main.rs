@@ -740,7 +740,7 @@ fn compare(a: CompareArgs) -> Result<()> {
     let specs = hess::api::parse_strategies(&a.strategies)?;
     if let Some(dir) = &a.out {
         // before the work: a study's or a store's directory is refused, not written into
-        hess::io::outdir::refuse_foreign(dir, "hess compare", false)?;
+        hess::io::outdir::refuse_foreign(dir, "hess compare", hess::io::outdir::RunKind::Compare)?;
     }
     let inputs = a.scenario.spec(Some(a.soc0)).load()?;
     let c = hess::api::compare(&inputs, &specs, a.soc0, a.out.is_some(), a.foreign.policy())?;

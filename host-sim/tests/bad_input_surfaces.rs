@@ -105,7 +105,12 @@ fn size_sedan(trip: &Path, out: &Path) -> Output {
 
 /// `hess compare` of the Sedan with the 109s1p pack on `trip`, `strategies`, into `out`.
 fn compare_sedan(trip: &Path, strategies: &str, out: &Path) -> Output {
-    hess_bounded(&[
+    compare_sedan_with(trip, strategies, out, &[])
+}
+
+/// [`compare_sedan`] with `extra` arguments.
+fn compare_sedan_with(trip: &Path, strategies: &str, out: &Path, extra: &[&str]) -> Output {
+    let mut args = vec![
         "compare",
         "--vehicle",
         "sedan",
@@ -117,7 +122,9 @@ fn compare_sedan(trip: &Path, strategies: &str, out: &Path) -> Output {
         strategies,
         "--out",
         s(out),
-    ])
+    ];
+    args.extend_from_slice(extra);
+    hess_bounded(&args)
 }
 
 fn mkfifo(p: &Path) {
@@ -520,6 +527,263 @@ fn output_directories_of_another_kind_of_run_are_refused() {
         &compare_sedan(&trip, "battery-only", &sized),
         &["holds `hess size` results"],
     );
+    // … and a study run (item 7's leftover), before any unit is written
+    let before = std::fs::read_dir(&sized).unwrap().count();
+    refused(
+        &hess_bounded(&["study", "run", s(&study), "--out", s(&sized), "--quiet"]),
+        &["holds `hess size` results", "`hess study run`"],
+    );
+    assert!(!sized.join("study.json").exists());
+    assert_eq!(std::fs::read_dir(&sized).unwrap().count(), before);
+    // a comparison's directory is refused by a study run and by a sizing
+    let compared = tmp.path().join("compared");
+    let o = compare_sedan(&trip, "battery-only", &compared);
+    assert!(o.status.success(), "{}", err(&o));
+    refused(
+        &hess_bounded(&["study", "run", s(&study), "--out", s(&compared), "--quiet"]),
+        &["holds `hess compare` results", "`hess study run`"],
+    );
+    assert!(!compared.join("study.json").exists());
+    refused(
+        &hess_bounded(&[
+            "size",
+            "--vehicle",
+            "sedan",
+            "--cycle",
+            s(&trip),
+            "--out",
+            s(&compared),
+            "--quiet",
+        ]),
+        &["holds `hess compare` results", "`hess size`"],
+    );
+    // a rerun of the study and of the comparison in their own directories still works
+    let o = hess_bounded(&["study", "run", s(&study), "--out", s(&out), "--quiet"]);
+    assert!(o.status.success(), "{}", err(&o));
+    let o = compare_sedan(&trip, "battery-only", &compared);
+    assert!(o.status.success(), "{}", err(&o));
+}
+
+// ---- item 6: a policy for another vehicle ----
+
+/// The shipped truck policy (300 kW converter, 200s5p pack) and the sedan's own.
+const TRUCK: &str = "builtin:drl-bc/truck-chtc_ht-200s5p";
+const SEDAN: &str = "builtin:drl-bc/sedan-cltc_p-109s1p";
+
+/// Every phrase the refusal (and the warning) of the truck policy on the sedan must have.
+const TRUCK_ON_SEDAN: [&str; 3] = [
+    "vehicle truck (this run: sedan)",
+    "SC pack 200s5p (this run: 109s1p)",
+    "action scale 300000 W (this run's DC/DC rating: 50000 W)",
+];
+
+/// The refusal of the truck policy on the sedan: names the blob, each mismatch and the flag.
+fn refused_as_foreign(o: &Output) {
+    let mut needles = vec![
+        "policy builtin:drl-bc/truck-chtc_ht-200s5p was trained for another scenario",
+        "--allow-foreign-policy",
+    ];
+    needles.extend(TRUCK_ON_SEDAN);
+    refused(o, &needles);
+}
+
+/// `o` succeeded and printed JSON; the JSON.
+fn json_of(o: &Output) -> serde_json::Value {
+    assert!(o.status.success(), "{}", err(&o));
+    serde_json::from_slice(&o.stdout).expect("JSON on stdout")
+}
+
+/// The `warnings` list of a JSON object (absent: empty).
+fn warnings(v: &serde_json::Value) -> Vec<String> {
+    v.get("warnings")
+        .map(|w| {
+            w.as_array()
+                .expect("warnings is a list")
+                .iter()
+                .map(|x| x.as_str().unwrap().to_owned())
+                .collect()
+        })
+        .unwrap_or_default()
+}
+
+/// The one warning of a run that flew the truck policy on the sedan with the flag.
+fn warned_as_foreign(v: &serde_json::Value) -> String {
+    let w = warnings(v);
+    assert_eq!(w.len(), 1, "{w:?}");
+    assert!(w[0].contains(TRUCK), "{}", w[0]);
+    for n in TRUCK_ON_SEDAN {
+        assert!(w[0].contains(n), "`{n}` missing from: {}", w[0]);
+    }
+    w[0].clone()
+}
+
+#[test]
+fn compare_and_simulate_refuse_a_policy_of_another_vehicle() {
+    let tmp = tempfile::tempdir().unwrap();
+    let trip = write_trip(tmp.path(), 200);
+    let out = tmp.path().join("out");
+    let strategies = format!("dp,policy={TRUCK}");
+    refused_as_foreign(&compare_sedan(&trip, &strategies, &out));
+    assert!(
+        !out.join("compare.json").exists(),
+        "written despite the error"
+    );
+    // with the flag: the run, and the warning in its JSON, Markdown and text
+    let o = compare_sedan_with(&trip, &strategies, &out, &["--allow-foreign-policy"]);
+    assert!(o.status.success(), "{}", err(&o));
+    let text = String::from_utf8_lossy(&o.stdout);
+    assert!(text.contains("warning: foreign policy"), "{text}");
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("compare.json")).unwrap()).unwrap();
+    let w = warned_as_foreign(&json);
+    let md = std::fs::read_to_string(out.join("compare.md")).unwrap();
+    assert!(md.contains(&format!("**Warning:** {w}")), "{md}");
+    // f32 and integer rows of one blob: one warning; the sedan's own policy: none
+    let both = format!("policy={TRUCK}:f32,policy={TRUCK}:int,policy={SEDAN}");
+    let o = compare_sedan_with(&trip, &both, &out, &["--allow-foreign-policy", "--json"]);
+    warned_as_foreign(&json_of(&o));
+    let o = compare_sedan_with(&trip, &format!("policy={SEDAN}"), &out, &["--json"]);
+    assert!(warnings(&json_of(&o)).is_empty());
+    // simulate takes the same strategies
+    let sim = |extra: &[&str]| {
+        let strategy = format!("policy={TRUCK}");
+        let mut args = vec![
+            "simulate",
+            "--vehicle",
+            "sedan",
+            "--sc",
+            "109s1p",
+            "--cycle",
+            s(&trip),
+            "--strategy",
+            &strategy,
+            "--json",
+        ];
+        args.extend_from_slice(extra);
+        hess_bounded(&args)
+    };
+    refused_as_foreign(&sim(&[]));
+    warned_as_foreign(&json_of(&sim(&["--allow-foreign-policy"])));
+}
+
+#[test]
+fn sil_refuses_a_policy_of_another_vehicle() {
+    let tmp = tempfile::tempdir().unwrap();
+    let trip = write_trip(tmp.path(), 200);
+    let sil = |weights: &str, extra: &[&str]| {
+        let mut args = vec![
+            "sil",
+            "--vehicle",
+            "sedan",
+            "--cycle",
+            s(&trip),
+            "--weights",
+            weights,
+        ];
+        args.extend_from_slice(extra);
+        hess_bounded(&args)
+    };
+    refused_as_foreign(&sil(TRUCK, &[]));
+    refused_as_foreign(&sil(TRUCK, &["--path", "int", "--json"]));
+    let o = sil(TRUCK, &["--allow-foreign-policy"]);
+    assert!(o.status.success(), "{}", err(&o));
+    let text = String::from_utf8_lossy(&o.stdout);
+    assert!(text.contains("warning: foreign policy"), "{text}");
+    warned_as_foreign(&json_of(&sil(TRUCK, &["--allow-foreign-policy", "--json"])));
+    // the sedan's own policy and the placeholder (any vehicle) fly without a word
+    assert!(warnings(&json_of(&sil(SEDAN, &["--json"]))).is_empty());
+    let placeholder = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../firmware-example/weights/placeholder.bin"
+    );
+    assert!(warnings(&json_of(&sil(placeholder, &["--json"]))).is_empty());
+    // a file copy of the truck blob is the truck blob, whatever it is called
+    let copy = tmp.path().join("sedan-cltc_p-109s1p.bin");
+    std::fs::write(
+        &copy,
+        hess::io::policies::PolicyRef::parse(TRUCK)
+            .unwrap()
+            .bytes()
+            .unwrap(),
+    )
+    .unwrap();
+    refused(&sil(s(&copy), &[]), &TRUCK_ON_SEDAN);
+}
+
+#[test]
+fn feasibility_refuses_an_ems_policy_of_another_vehicle() {
+    let tmp = tempfile::tempdir().unwrap();
+    let trip = write_trip(tmp.path(), 200);
+    let feas = |ems: &str, extra: &[&str]| {
+        let ems = format!("policy={ems}");
+        let mut args = vec![
+            "feasibility",
+            "--vehicle",
+            "sedan",
+            "--cycle",
+            s(&trip),
+            "--era",
+            "2026",
+            "--ems",
+            &ems,
+            "--json",
+        ];
+        args.extend_from_slice(extra);
+        hess_bounded(&args)
+    };
+    refused_as_foreign(&feas(TRUCK, &[]));
+    let v = json_of(&feas(TRUCK, &["--allow-foreign-policy"]));
+    let w = warned_as_foreign(&v);
+    let rows = v["rows"].as_array().unwrap();
+    assert!(!rows.is_empty());
+    for r in rows {
+        let note = r["ems_note"].as_str().unwrap();
+        assert!(note.contains(&format!("WARNING: {w}")), "{note}");
+    }
+    assert!(warnings(&json_of(&feas(SEDAN, &[]))).is_empty());
+}
+
+#[test]
+fn policies_dir_refuses_a_blob_named_for_another_scenario() {
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path().join("policies");
+    std::fs::create_dir_all(dir.join("drl-bc")).unwrap();
+    // the truck's blob under the sedan's name (no summary beside it: the header says it all)
+    let renamed = dir.join("drl-bc/sedan-cltc_p-109s1p.bin");
+    std::fs::write(
+        &renamed,
+        hess::io::policies::PolicyRef::parse(TRUCK)
+            .unwrap()
+            .bytes()
+            .unwrap(),
+    )
+    .unwrap();
+    let policies = |extra: &[&str]| {
+        let mut args = vec!["policies", "--dir", s(&dir), "--training-only", "--json"];
+        args.extend_from_slice(extra);
+        hess_bounded(&args)
+    };
+    let mut needles = vec![s(&renamed), "--allow-foreign-policy"];
+    needles.extend(TRUCK_ON_SEDAN);
+    refused(&policies(&[]), &needles);
+    let v = json_of(&policies(&["--allow-foreign-policy"]));
+    let rows = v["rows"].as_array().unwrap();
+    assert_eq!(rows.len(), 1, "{rows:?}");
+    let w = rows[0]["warning"].as_str().expect("the row's warning");
+    for n in TRUCK_ON_SEDAN {
+        assert!(w.contains(n), "`{n}` missing from: {w}");
+    }
+    // the sedan's own blob there: no warning
+    std::fs::write(
+        &renamed,
+        hess::io::policies::PolicyRef::parse(SEDAN)
+            .unwrap()
+            .bytes()
+            .unwrap(),
+    )
+    .unwrap();
+    let v = json_of(&policies(&[]));
+    assert!(v["rows"][0]["warning"].is_null(), "{v}");
 }
 
 // ---- item 10: messages ----

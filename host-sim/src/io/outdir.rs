@@ -1,6 +1,6 @@
-//! Output directories of the commands that write several files (`compare --out`, `size --out`):
-//! one directory holds one kind of run. A run refuses a directory that belongs to another kind
-//! (a study's, a sizing store's), and a rerun removes the files of its own kind it no longer
+//! Output directories of the commands that write several files (`compare --out`, `size --out`,
+//! `study run --out`): one directory holds one kind of run. A run refuses a directory that
+//! belongs to another kind (a study's, a sizing store's, a comparison's), and a rerun removes the files of its own kind it no longer
 //! writes (a `trace_3_mpc.csv` of a row that is gone), so no file beside the new ones tells of
 //! an old run. Only names of the run's own pattern are ever removed, never a user's file.
 
@@ -12,6 +12,19 @@ use std::path::Path;
 pub const STUDY_FILE: &str = "study.json";
 /// The manifest of a sizing store's scenario directory (`sizing::store::MANIFEST_FILE`).
 pub const STORE_MANIFEST_FILE: &str = "meta.json";
+/// The file every `hess compare --out` directory holds (the comparison's JSON).
+pub const COMPARE_FILE: &str = "compare.json";
+
+/// The kinds of run that own an output directory.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum RunKind {
+    /// `hess study run` (a study directory: [`STUDY_FILE`], and a store per case inside).
+    Study,
+    /// `hess size` (a sizing store: scenario directories with [`STORE_MANIFEST_FILE`]).
+    Store,
+    /// `hess compare` ([`COMPARE_FILE`] and its CSV, Markdown and traces).
+    Compare,
+}
 
 /// An output directory that belongs to another kind of run (bad input; `api::error_kind`
 /// knows it).
@@ -21,17 +34,24 @@ pub enum ForeignDir {
     Study { dir: String, command: String },
     #[error("{dir}: holds `hess size` results (a scenario directory with {STORE_MANIFEST_FILE}); `{command}` would mix its files with them: choose another --out")]
     Store { dir: String, command: String },
+    #[error("{dir}: holds `hess compare` results (it holds {COMPARE_FILE}); `{command}` would mix its files with them: choose another --out")]
+    Compare { dir: String, command: String },
 }
 
-/// Refuse `dir` as the output of `command` if it is a study directory or a sizing store
-/// (`accept_store`: the command is `hess size`, whose own directories those are).
-pub fn refuse_foreign(dir: &Path, command: &str, accept_store: bool) -> Result<(), ForeignDir> {
+/// Refuse `dir` as the output of `command`, a run of kind `own`, if it belongs to another kind:
+/// a study directory, a sizing store or a comparison's directory. A study directory holds a
+/// store per case, so a directory with [`STUDY_FILE`] is a study's whatever else it holds.
+pub fn refuse_foreign(dir: &Path, command: &str, own: RunKind) -> Result<(), ForeignDir> {
     let (d, c) = (dir.display().to_string(), command.to_string());
-    if dir.join(STUDY_FILE).exists() {
+    let study = dir.join(STUDY_FILE).exists();
+    if study && own != RunKind::Study {
         return Err(ForeignDir::Study { dir: d, command: c });
     }
-    if !accept_store && is_store(dir) {
+    if !study && own != RunKind::Store && is_store(dir) {
         return Err(ForeignDir::Store { dir: d, command: c });
+    }
+    if own != RunKind::Compare && dir.join(COMPARE_FILE).exists() {
+        return Err(ForeignDir::Compare { dir: d, command: c });
     }
     Ok(())
 }
@@ -106,18 +126,40 @@ mod tests {
     #[test]
     fn study_and_store_directories_are_refused() {
         let d = tempfile::tempdir().unwrap();
-        refuse_foreign(d.path(), "hess compare", false).unwrap();
+        refuse_foreign(d.path(), "hess compare", RunKind::Compare).unwrap();
         std::fs::create_dir(d.path().join("sedan_cltc_p_2026")).unwrap();
         std::fs::write(d.path().join("sedan_cltc_p_2026/meta.json"), "{}").unwrap();
-        let e = refuse_foreign(d.path(), "hess compare", false)
+        let e = refuse_foreign(d.path(), "hess compare", RunKind::Compare)
             .unwrap_err()
             .to_string();
         assert!(e.contains("holds `hess size` results"), "{e}");
-        refuse_foreign(d.path(), "hess size", true).unwrap();
+        let e = refuse_foreign(d.path(), "hess study run", RunKind::Study)
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("holds `hess size` results"), "{e}");
+        refuse_foreign(d.path(), "hess size", RunKind::Store).unwrap();
         std::fs::write(d.path().join("study.json"), "{}").unwrap();
-        let e = refuse_foreign(d.path(), "hess size", true)
+        // a study's own directory (a store per case inside) is the study's
+        refuse_foreign(d.path(), "hess study run", RunKind::Study).unwrap();
+        let e = refuse_foreign(d.path(), "hess size", RunKind::Store)
             .unwrap_err()
             .to_string();
         assert!(e.contains("is a study directory"), "{e}");
+        // a comparison's directory is the comparison's only
+        let c = tempfile::tempdir().unwrap();
+        std::fs::write(c.path().join(COMPARE_FILE), "{}").unwrap();
+        refuse_foreign(c.path(), "hess compare", RunKind::Compare).unwrap();
+        for (command, kind) in [
+            ("hess study run", RunKind::Study),
+            ("hess size", RunKind::Store),
+        ] {
+            let e = refuse_foreign(c.path(), command, kind)
+                .unwrap_err()
+                .to_string();
+            assert!(
+                e.contains("holds `hess compare` results") && e.contains(command),
+                "{e}"
+            );
+        }
     }
 }

@@ -282,7 +282,7 @@ pub fn open_job(
 ) -> Result<Job> {
     if study.is_none() {
         // a plain sweep's files in a study directory would spoil its merge
-        crate::io::outdir::refuse_foreign(out, "hess size", true)?;
+        crate::io::outdir::refuse_foreign(out, "hess size", crate::io::outdir::RunKind::Store)?;
     }
     let (store, mut warnings) = Store::open_named(out, &case.dir, case.manifest()?, fresh)?;
     let store = match study {

@@ -324,6 +324,9 @@ pub fn run_with(
 ) -> Result<RunReport> {
     let start = Instant::now();
     let manifest = StudyManifest::of(plan)?;
+    // before the directory is claimed: a sizing store's or a comparison's is refused, not
+    // written into (its files would sit beside the units and the merged report)
+    crate::io::outdir::refuse_foreign(out, "hess study run", crate::io::outdir::RunKind::Study)?;
     let _dir = StudyDir::open(out, &manifest)?;
     let mine = plan.units_of(shard);
     // this shard's candidates, per case
