@@ -589,7 +589,7 @@ fn refused_as_foreign(o: &Output) {
 
 /// `o` succeeded and printed JSON; the JSON.
 fn json_of(o: &Output) -> serde_json::Value {
-    assert!(o.status.success(), "{}", err(&o));
+    assert!(o.status.success(), "{}", err(o));
     serde_json::from_slice(&o.stdout).expect("JSON on stdout")
 }
 
