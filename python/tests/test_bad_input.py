@@ -167,3 +167,46 @@ def test_an_error_quoting_a_100_kb_name_stays_short():
     with pytest.raises(hess.InputError) as e:
         hess.Cycle.builtin("y" * 100_000)
     assert len(str(e.value)) < 4_000, len(str(e.value))
+
+
+# ---- a policy for another vehicle (issue 22 item 6) ----
+
+TRUCK = "builtin:drl-bc/truck-chtc_ht-200s5p"
+SEDAN_POLICY = "builtin:drl-bc/sedan-cltc_p-109s1p"
+TRUCK_ON_SEDAN = ("vehicle truck (this run: sedan)", "SC pack 200s5p (this run: 109s1p)",
+                  "action scale 300000 W (this run's DC/DC rating: 50000 W)")
+
+
+def _trip():
+    """The first 200 s of CLTC-P: short, so every call below takes milliseconds."""
+    return hess.Cycle.from_arrays(hess.Cycle.builtin("cltc_p").speed_kmh[:200], name="trip")
+
+
+def _warned(summary):
+    w = summary.get("warnings", [])
+    assert len(w) == 1, w
+    assert TRUCK in w[0] and all(n in w[0] for n in TRUCK_ON_SEDAN), w[0]
+    return w[0]
+
+
+@pytest.mark.parametrize("call", [
+    lambda trip, **kw: hess.compare("sedan", trip, sc="109s1p", strategies=f"dp,policy={TRUCK}",
+                                    trace=False, **kw),
+    lambda trip, **kw: hess.simulate("sedan", trip, sc="109s1p", strategy=f"policy={TRUCK}",
+                                     trace=False, **kw),
+    lambda trip, **kw: hess.sil("sedan", trip, weights=TRUCK, trace=False, **kw),
+    lambda trip, **kw: hess.feasibility("sedan", trip, era="2026", ems=f"policy={TRUCK}", **kw),
+], ids=["compare", "simulate", "sil", "feasibility"])
+def test_a_policy_of_another_vehicle_is_an_input_error_unless_allowed(call):
+    trip = _trip()
+    with pytest.raises(hess.InputError, match="allow_foreign_policy=True") as e:
+        call(trip)
+    assert all(n in str(e.value) for n in TRUCK_ON_SEDAN), str(e.value)
+    _warned(call(trip, allow_foreign_policy=True).summary)
+
+
+def test_a_policy_on_its_own_vehicle_has_no_warning():
+    trip = _trip()
+    r = hess.compare("sedan", trip, sc="109s1p", strategies=f"policy={SEDAN_POLICY}", trace=False)
+    assert r.summary["warnings"] == []
+    assert "warnings" not in hess.sil("sedan", trip, weights=SEDAN_POLICY, trace=False).summary
