@@ -789,10 +789,18 @@ fn policies(
     })
 }
 
-fn general_policies(set: &PolicySet, json: &JsonArg) -> Result<()> {
+fn general_policies(
+    set: &PolicySet,
+    foreign: hess::ems::ForeignPolicy,
+    json: &JsonArg,
+) -> Result<()> {
     use hess::ems::general;
     set.check()?;
-    let rows = general::rows(set, &general::GeneralOptions::default())?;
+    let opts = general::GeneralOptions {
+        foreign,
+        ..Default::default()
+    };
+    let rows = general::rows(set, &opts)?;
     if rows.is_empty() {
         bail!("no general policy in {set} (expected general/<vehicle>[-<era>].bin with its .json)");
     }
@@ -803,10 +811,18 @@ fn general_policies(set: &PolicySet, json: &JsonArg) -> Result<()> {
     emit_either(json, &Out { rows: &rows }, |o| general::markdown(o.rows))
 }
 
-fn specialist_policies(set: &PolicySet, json: &JsonArg) -> Result<()> {
+fn specialist_policies(
+    set: &PolicySet,
+    foreign: hess::ems::ForeignPolicy,
+    json: &JsonArg,
+) -> Result<()> {
     use hess::ems::general;
     set.check()?;
-    let rows = general::specialist_rows(set, &general::GeneralOptions::specialists())?;
+    let opts = general::GeneralOptions {
+        foreign,
+        ..general::GeneralOptions::specialists()
+    };
+    let rows = general::specialist_rows(set, &opts)?;
     if rows.is_empty() {
         bail!("no shipped specialist in {set} (expected <method>/<vehicle>-<cycle>-<NsXpY>.bin)");
     }
@@ -1346,9 +1362,9 @@ fn run(cli: Cli) -> Result<()> {
         } => {
             let set = PolicySet::new(dir.as_deref());
             if specialists {
-                specialist_policies(&set, &json)
+                specialist_policies(&set, foreign.policy(), &json)
             } else if general {
-                general_policies(&set, &json)
+                general_policies(&set, foreign.policy(), &json)
             } else {
                 policies(&set, !training_only, foreign.policy(), &json)
             }

@@ -766,6 +766,32 @@ fn policies_dir_refuses_a_blob_named_for_another_scenario() {
     let mut needles = vec![s(&renamed), "--allow-foreign-policy"];
     needles.extend(TRUCK_ON_SEDAN);
     refused(&policies(&[]), &needles);
+    // the specialists' runs fly the same file: refused before their DP solves
+    let o = hess_bounded(&["policies", "--dir", s(&dir), "--specialists", "--json"]);
+    refused(&o, &needles);
+    // a general policy: the truck's blob beside the Sedan's summary
+    std::fs::create_dir_all(dir.join("general")).unwrap();
+    let general = |name: &str| hess::io::policies::PolicyRef::parse(name).unwrap();
+    std::fs::write(
+        dir.join("general/sedan.bin"),
+        general("builtin:general/truck").bytes().unwrap(),
+    )
+    .unwrap();
+    std::fs::write(
+        dir.join("general/sedan.json"),
+        general("builtin:general/sedan").summary_json().unwrap(),
+    )
+    .unwrap();
+    let o = hess_bounded(&["policies", "--dir", s(&dir), "--general", "--json"]);
+    refused(
+        &o,
+        &[
+            "general/sedan.bin was trained for another scenario",
+            "vehicle truck (this run: sedan)",
+            "--allow-foreign-policy",
+        ],
+    );
+    std::fs::remove_dir_all(dir.join("general")).unwrap();
     let v = json_of(&policies(&["--allow-foreign-policy"]));
     let rows = v["rows"].as_array().unwrap();
     assert_eq!(rows.len(), 1, "{rows:?}");

@@ -15,6 +15,7 @@ use crate::config::Preset;
 use crate::cycle::split::{Role, Split};
 use crate::cycle::Cycle;
 use crate::dp::{self, DpSetup, KernelMode};
+use crate::ems::ForeignPolicy;
 use crate::io::policies::{PolicyKey, PolicyRef, PolicySet};
 use crate::sim::env::{Env, Sensing};
 use crate::sim::scenario::ScenarioInputs;
@@ -102,6 +103,9 @@ pub struct GeneralRow {
     /// The corrected cost exceeds the battery-only cost.
     pub costlier_than_battery_only: bool,
     pub limited_steps: usize,
+    /// The blob was trained for another vehicle, pack or converter than the one flown here (its
+    /// summary or file name says otherwise) and `--allow-foreign-policy` let it fly: what differs.
+    pub warning: Option<String>,
 }
 
 /// What to fly.
@@ -111,6 +115,9 @@ pub struct GeneralOptions {
     pub starts: Vec<f64>,
     /// Also the robustness variants on the test cycles (from the target).
     pub robustness: bool,
+    /// Whether a blob trained for another vehicle, pack or converter than the one its summary
+    /// (general) or file name (specialist) says may fly ([`crate::ems::foreign`]).
+    pub foreign: ForeignPolicy,
 }
 
 impl Default for GeneralOptions {
@@ -118,6 +125,7 @@ impl Default for GeneralOptions {
         Self {
             starts: vec![0.75, 0.65, 0.85],
             robustness: true,
+            foreign: ForeignPolicy::Refuse,
         }
     }
 }
@@ -128,6 +136,7 @@ impl GeneralOptions {
         Self {
             starts: SPECIALIST_STARTS.to_vec(),
             robustness: false,
+            foreign: ForeignPolicy::Refuse,
         }
     }
 }
@@ -369,6 +378,17 @@ fn subject_rows(sub: &Subject, opts: &GeneralOptions) -> Result<Vec<GeneralRow>>
     q.quantise_from(&policy.net)
         .map_err(|e| anyhow::anyhow!("{}: cannot quantise the actor: {e}", sub.blob))?;
     let preset = Preset::load(&sub.vehicle)?;
+    // before the DP solves: the header against the vehicle and pack it is flown on
+    let flight = super::foreign::Flight {
+        vehicle: &preset.name,
+        sc: Some(
+            sub.sc
+                .parse()
+                .with_context(|| format!("{}: SC pack", sub.blob))?,
+        ),
+        rating_w: preset.dcdc.rating_w,
+    };
+    let warning = super::foreign::check(&sub.blob, &flight, opts.foreign)?;
     let mut rows = Vec::new();
     for d in &sub.drives {
         let (cycle, role) = (&d.cycle, d.role);
@@ -442,6 +462,7 @@ fn subject_rows(sub: &Subject, opts: &GeneralOptions) -> Result<Vec<GeneralRow>>
                         battery_only_cost_cny: bo,
                         costlier_than_battery_only: corr > bo,
                         limited_steps: limited,
+                        warning: warning.clone(),
                     });
                 }
             }
@@ -503,6 +524,13 @@ fn policy_tables(md: &mut String, rows: &[GeneralRow]) {
             "\n### {p}\n\n| cycle | start | sensing | role | gap f32 % | gap int % | final SoC f32 / int | band | vs battery-only |\n|---|---:|---|---|---:|---:|---|---|---|\n"
         );
         let sel: Vec<&GeneralRow> = rows.iter().filter(|r| r.policy == p).collect();
+        if let Some(w) = sel.first().and_then(|r| r.warning.as_deref()) {
+            let _ = write!(
+                md,
+                "**Warning:** {}\n\n",
+                crate::io::weights::terminal_safe(w)
+            );
+        }
         for pair in sel.chunks(2) {
             let [f, i] = pair else { continue };
             let _ = writeln!(
