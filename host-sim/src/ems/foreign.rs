@@ -16,8 +16,8 @@
 //! - the vehicle and SC pack the blob names, read from its provenance
 //!   (`hess-train <method> <vehicle>/<cycle>/<NsXpY> …`, what the trainer writes) or, when the
 //!   provenance is free text, from `config.vehicle` / `config.sc` of the `.json` summary beside it,
-//!   with the preset's name and the scenario's pack. A blob that names neither is checked on its
-//!   scale alone.
+//!   with the preset's name and the scenario's pack. A blob that names neither (free-text
+//!   provenance, no readable summary with those keys) is checked on its scale alone.
 //!
 //! Not compared: the cycle (flying a policy frozen on unseen cycles is the generalisation check,
 //! `hess policies`) and the era (the general policies of an era run on the preset of that era by
@@ -114,7 +114,9 @@ impl TrainedFor {
         let provenance = p.meta.provenance.as_str();
         let (vehicle, sc) = match parse_provenance(provenance) {
             Some((v, s)) => (Some(v), Some(s)),
-            None => match blob.summary()? {
+            // a `.json` beside the blob that is no trainer summary (a `weights to-json` dump, a
+            // broken file) says nothing: the check then rests on the scale alone
+            None => match blob.summary().ok().flatten() {
                 Some(v) => {
                     let field = |k: &str| v["config"][k].as_str().map(str::to_owned);
                     (field("vehicle"), field("sc"))
