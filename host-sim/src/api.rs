@@ -69,7 +69,7 @@ pub fn error_kind(e: &anyhow::Error) -> ErrorKind {
             || c.is::<crate::ems::rules_file::RulesError>()
             || c.is::<crate::io::UnsafeName>()
             || c.is::<crate::io::outdir::ForeignDir>()
-            || c.is::<crate::ems::foreign::ForeignPolicyError>()
+            || c.is::<crate::sim::strategy::foreign::ForeignPolicyError>()
     }) {
         ErrorKind::Input
     } else {

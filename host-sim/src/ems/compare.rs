@@ -79,7 +79,7 @@ pub struct Comparison {
     pub dp_cost_per_100km: Option<f64>,
     pub rows: Vec<CompareRow>,
     /// What the reader must know before trusting a row: a policy trained for another vehicle,
-    /// pack or converter that `--allow-foreign-policy` let run ([`crate::ems::foreign`]).
+    /// pack or converter that `--allow-foreign-policy` let run ([`crate::sim::strategy::foreign`]).
     pub warnings: Vec<String>,
     /// Each row's run (traces when asked for), in row order.
     #[serde(skip)]

@@ -116,7 +116,7 @@ pub struct GeneralOptions {
     /// Also the robustness variants on the test cycles (from the target).
     pub robustness: bool,
     /// Whether a blob trained for another vehicle, pack or converter than the one its summary
-    /// (general) or file name (specialist) says may fly ([`crate::ems::foreign`]).
+    /// (general) or file name (specialist) says may fly ([`crate::sim::strategy::foreign`]).
     pub foreign: ForeignPolicy,
 }
 
@@ -379,7 +379,7 @@ fn subject_rows(sub: &Subject, opts: &GeneralOptions) -> Result<Vec<GeneralRow>>
         .map_err(|e| anyhow::anyhow!("{}: cannot quantise the actor: {e}", sub.blob))?;
     let preset = Preset::load(&sub.vehicle)?;
     // before the DP solves: the header against the vehicle and pack it is flown on
-    let flight = super::foreign::Flight {
+    let flight = crate::sim::strategy::foreign::Flight {
         vehicle: &preset.name,
         sc: Some(
             sub.sc
@@ -388,7 +388,7 @@ fn subject_rows(sub: &Subject, opts: &GeneralOptions) -> Result<Vec<GeneralRow>>
         ),
         rating_w: preset.dcdc.rating_w,
     };
-    let warning = super::foreign::check(&sub.blob, &flight, opts.foreign)?;
+    let warning = crate::sim::strategy::foreign::check(&sub.blob, &flight, opts.foreign)?;
     let mut rows = Vec::new();
     for d in &sub.drives {
         let (cycle, role) = (&d.cycle, d.role);

@@ -7,7 +7,6 @@
 
 pub mod compare;
 pub mod expert;
-pub mod foreign;
 pub mod general;
 pub mod mpc;
 pub mod rule;
@@ -16,9 +15,10 @@ pub mod rules_file;
 use crate::dp::{self, DpSetup, KernelMode};
 use crate::io::policies::PolicyRef;
 use crate::sim::scenario::Scenario;
+/// The foreign-policy check lives beside SIL (`sim`), which needs it too; `ems` re-exports it.
+pub use crate::sim::strategy::foreign::{self, ForeignPolicy};
 use crate::sim::strategy::{sil, BatteryOnly, ConstantSplit, Replay, Strategy};
 use anyhow::{anyhow, bail, Result};
-pub use foreign::ForeignPolicy;
 use std::fmt;
 use std::path::{Path, PathBuf};
 

@@ -301,17 +301,17 @@ fn era_policy(
 }
 
 /// The EMS of `t` in `era`, its policy checked against `t`'s vehicle, pack and converter here,
-/// before any work ([`crate::ems::foreign`]; a mismatch is refused unless `foreign` allows it,
+/// before any work ([`crate::sim::strategy::foreign`]; a mismatch is refused unless `foreign` allows it,
 /// then the row's note and the report's warnings carry it).
 fn plan_ems(choice: &EmsChoice, t: &Target, era: &Era, foreign: ForeignPolicy) -> Result<EmsPlan> {
     let mut plan = plan_ems_unchecked(choice, t, era)?;
     if let Some(StrategySpec::Policy { blob, .. }) = &plan.spec {
-        let flight = crate::ems::foreign::Flight {
+        let flight = crate::sim::strategy::foreign::Flight {
             vehicle: &t.preset.name,
             sc: Some(t.sc),
             rating_w: t.preset.dcdc.rating_w,
         };
-        plan.warning = crate::ems::foreign::check(blob, &flight, foreign)
+        plan.warning = crate::sim::strategy::foreign::check(blob, &flight, foreign)
             .with_context(|| format!("{} ({})", t.label, plan.note))?;
         if let Some(w) = &plan.warning {
             plan.note.push_str(&format!("; WARNING: {w}"));

@@ -4,10 +4,10 @@
 //! the DP of the same vehicle, pack and cycle as its reference; `hess policies` prints them.
 
 use crate::ems::compare::{self, CompareRow};
-use crate::ems::foreign::{self, Flight};
 use crate::ems::{ForeignPolicy, StrategySpec, POLICY_METHODS};
 use crate::io::policies::{PolicyKey, PolicyRef, PolicySet};
 use crate::paper::{self, PaperScenario};
+use crate::sim::strategy::foreign::{self, Flight};
 use anyhow::{Context, Result};
 use serde::Serialize;
 use std::fmt::Write as _;

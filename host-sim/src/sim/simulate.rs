@@ -116,7 +116,7 @@ pub struct RunSummary {
     /// (MODEL.md §4, §6); see the counts.
     pub flagged: bool,
     /// What the reader must know before trusting the run: a policy trained for another
-    /// vehicle, pack or converter that was allowed to fly (`crate::ems::foreign`). Absent from
+    /// vehicle, pack or converter that was allowed to fly (`crate::sim::strategy::foreign`). Absent from
     /// the JSON when empty, so every other run's keys stay as they were.
     #[serde(skip_serializing_if = "Vec::is_empty")]
     pub warnings: Vec<String>,

@@ -4,6 +4,7 @@
 //! ([`crate::sim::simulate::run`]). The strategies that need the DP (rules extracted from it, the
 //! MPC, the DP replayed) and the one `--strategy` syntax live a layer up, in [`crate::ems`].
 
+pub mod foreign;
 pub mod sil;
 
 use crate::plant::Plant;

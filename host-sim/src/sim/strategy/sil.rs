@@ -7,12 +7,12 @@
 //! `sc_limited_steps > 0` in the summary rather than as a broken SoC window.
 
 use crate::config::Preset;
-use crate::ems::foreign::{Flight, ForeignPolicy};
 use crate::io::policies::PolicyRef;
 use crate::plant::supercap::{ScConfig, ScPack};
 use crate::plant::Plant;
 use crate::sim::scenario::{ScenarioInputs, ScenarioSpec};
 use crate::sim::simulate::RunResult;
+use crate::sim::strategy::foreign::{Flight, ForeignPolicy};
 use crate::sim::strategy::{Observation, Strategy, StrategyStats};
 use anyhow::{anyhow, Result};
 use controller::weights::Policy;
@@ -262,7 +262,7 @@ pub struct SilRun<'a> {
     pub path: CtrlPath,
     pub record_trace: bool,
     /// Whether a policy trained for another vehicle, pack or converter may fly
-    /// ([`crate::ems::foreign`]).
+    /// ([`crate::sim::strategy::foreign`]).
     pub foreign: ForeignPolicy,
 }
 
@@ -318,7 +318,7 @@ pub fn run_inputs(
     // The strategy cannot report errors from `reset`; refuse a bad converter/pack here instead.
     let cfg = Sil::limiter_config(&scen.plant).ok_or_else(|| anyhow!("SIL needs an SC pack"))?;
     Limiter::new(cfg).map_err(|e| anyhow!("{vehicle}: invalid controller limits: {e}"))?;
-    let warning = crate::ems::foreign::check(&blob, &Flight::of(&scen), foreign)?;
+    let warning = crate::sim::strategy::foreign::check(&blob, &Flight::of(&scen), foreign)?;
     let mut result = scen.run(&mut sil, soc_sc0, record_trace);
     result.summary.warnings.extend(warning);
     Ok((result, sil.stats))
