@@ -998,6 +998,12 @@ fn sensitivity(a: SensitivityArgs) -> Result<()> {
             "\n{} points in {:.1} s\n{text}",
             r.point_count, r.run_time_s
         ));
+        for w in &r.warnings {
+            s.push_str(&format!(
+                "warning: {}\n",
+                hess::io::weights::terminal_safe(w)
+            ));
+        }
         s
     })
 }

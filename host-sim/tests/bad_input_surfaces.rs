@@ -741,6 +741,28 @@ fn feasibility_refuses_an_ems_policy_of_another_vehicle() {
         assert!(note.contains(&format!("WARNING: {w}")), "{note}");
     }
     assert!(warnings(&json_of(&feas(SEDAN, &[]))).is_empty());
+    // the sensitivities fly the EMS of the feasibility analysis at every point
+    let sens = |extra: &[&str]| {
+        let ems = format!("policy={TRUCK}");
+        let mut args = vec![
+            "sensitivity",
+            "--param",
+            "temp",
+            "--values",
+            "25",
+            "--vehicle",
+            "sedan",
+            "--cycle",
+            s(&trip),
+            "--ems",
+            &ems,
+            "--json",
+        ];
+        args.extend_from_slice(extra);
+        hess_bounded(&args)
+    };
+    refused_as_foreign(&sens(&[]));
+    warned_as_foreign(&json_of(&sens(&["--allow-foreign-policy"])));
 }
 
 #[test]

@@ -632,7 +632,20 @@ fn f_c_of(t: &Target) -> Result<f64> {
 /// One scenario in one era with an EMS choice (a hook for the sensitivities: `era` may be a
 /// modified copy of a preset era).
 pub fn evaluate(t: &Target, era: &Era, ems: &EmsChoice, foreign: ForeignPolicy) -> Result<Row> {
-    evaluate_with(t, era, &plan_ems(ems, t, era, foreign)?, f_c_of(t)?)
+    Ok(evaluate_warned(t, era, ems, foreign)?.0)
+}
+
+/// [`evaluate`] and the warning of a foreign policy that `foreign` let fly (also in the row's
+/// `ems_note`), for a caller that reports warnings apart (`hess sensitivity`).
+pub fn evaluate_warned(
+    t: &Target,
+    era: &Era,
+    ems: &EmsChoice,
+    foreign: ForeignPolicy,
+) -> Result<(Row, Option<String>)> {
+    let plan = plan_ems(ems, t, era, foreign)?;
+    let row = evaluate_with(t, era, &plan, f_c_of(t)?)?;
+    Ok((row, plan.warning))
 }
 
 /// The eras of `preset` that `era` names (None: all of them), or an error listing its eras.

@@ -14,7 +14,7 @@
 //! | `ssb-degradation` | `aging.rate_multiplier` | `feasibility.sensitivity_ssb_era` | `feasibility.sensitivity_ssb_rate_multiplier` |
 //! | `sc-density` | `sc_cell.mass_kg`, `sc_cell.volume_m3` divided by the factor | `--era` | `feasibility.sensitivity_sc_density` |
 
-use super::{evaluate, EmsChoice, Row, Target};
+use super::{evaluate_warned, EmsChoice, Row, Target};
 use crate::config::Preset;
 use crate::sim::scenario::resolve_era;
 use anyhow::{anyhow, bail, Context, Result};
@@ -284,6 +284,9 @@ pub struct SensitivityReport {
     pub studies: Vec<Study>,
     /// Every point computed (scenarios × values, summed over the studies).
     pub point_count: usize,
+    /// What the reader must know before trusting a point: a policy trained for another vehicle,
+    /// pack or converter that `--allow-foreign-policy` let fly.
+    pub warnings: Vec<String>,
     /// Wall time [s].
     pub run_time_s: f64,
 }
@@ -360,17 +363,20 @@ pub fn run(targets: &[Target], opts: &Options) -> Result<SensitivityReport> {
     } else {
         indicatif::ProgressBar::hidden()
     };
-    let points: Vec<(usize, Point)> = jobs
+    let points: Vec<(usize, Point, Option<String>)> = jobs
         .par_iter()
-        .map(|&(s, t, param, v)| -> Result<(usize, Point)> {
-            let ctx = || format!("{}: --param {param} = {v}", t.label);
-            let (pt, overrides) = run_point(t, param, v).with_context(ctx)?;
-            let era_name = param.era_name(&pt.preset, opts.era.as_deref());
-            let era = resolve_era(&pt.preset, era_name.as_deref()).with_context(ctx)?;
-            let row = evaluate(&pt, &era, &opts.ems, opts.foreign).with_context(ctx)?;
-            bar.inc(1);
-            Ok((s, Point::new(param, v, overrides, row)))
-        })
+        .map(
+            |&(s, t, param, v)| -> Result<(usize, Point, Option<String>)> {
+                let ctx = || format!("{}: --param {param} = {v}", t.label);
+                let (pt, overrides) = run_point(t, param, v).with_context(ctx)?;
+                let era_name = param.era_name(&pt.preset, opts.era.as_deref());
+                let era = resolve_era(&pt.preset, era_name.as_deref()).with_context(ctx)?;
+                let (row, warning) =
+                    evaluate_warned(&pt, &era, &opts.ems, opts.foreign).with_context(ctx)?;
+                bar.inc(1);
+                Ok((s, Point::new(param, v, overrides, row), warning))
+            },
+        )
         .collect::<Result<_>>()?;
     bar.finish_and_clear();
     let mut studies: Vec<Study> = grids
@@ -383,12 +389,17 @@ pub fn run(targets: &[Target], opts: &Options) -> Result<SensitivityReport> {
             points: Vec::new(),
         })
         .collect();
-    for (s, p) in points {
+    let mut warnings: Vec<String> = Vec::new();
+    for (s, p, w) in points {
         studies[s].points.push(p);
+        if let Some(w) = w.filter(|w| !warnings.contains(w)) {
+            warnings.push(w);
+        }
     }
     Ok(SensitivityReport {
         point_count: studies.iter().map(|s| s.points.len()).sum(),
         studies,
+        warnings,
         run_time_s: t0.elapsed().as_secs_f64(),
     })
 }
