@@ -103,6 +103,8 @@ enum Cmd {
         #[arg(long, conflicts_with_all = ["training_only", "general"])]
         specialists: bool,
         #[command(flatten)]
+        foreign: ForeignArg,
+        #[command(flatten)]
         json: JsonArg,
     },
     /// Rule-based strategy: extract a rules file from a scenario's DP, or show one (MODEL.md §11).
@@ -217,6 +219,22 @@ struct JsonArg {
     /// Print one JSON object on standard output instead of text.
     #[arg(long)]
     json: bool,
+}
+
+/// `--allow-foreign-policy`, on every command that flies a weights blob.
+#[derive(clap::Args)]
+struct ForeignArg {
+    /// Fly a policy trained for another vehicle, SC pack or DC/DC rating (its provenance and
+    /// action scale are checked against the scenario; by default a mismatch is an error). The
+    /// output then carries a warning naming the mismatch.
+    #[arg(long)]
+    allow_foreign_policy: bool,
+}
+
+impl ForeignArg {
+    fn policy(&self) -> hess::ems::ForeignPolicy {
+        hess::ems::ForeignPolicy::from_flag(self.allow_foreign_policy)
+    }
 }
 
 /// `--out` (a per-step trace CSV) and `--json`.
@@ -357,6 +375,8 @@ struct SimulateArgs {
     #[command(flatten)]
     soc: SocArg,
     #[command(flatten)]
+    foreign: ForeignArg,
+    #[command(flatten)]
     output: OutputArgs,
 }
 
@@ -381,6 +401,8 @@ struct SilArgs {
     path: ActorPath,
     #[command(flatten)]
     soc: SocArg,
+    #[command(flatten)]
+    foreign: ForeignArg,
     #[command(flatten)]
     output: OutputArgs,
 }
@@ -492,6 +514,8 @@ struct FeasibilityArgs {
     #[arg(long)]
     out: Option<PathBuf>,
     #[command(flatten)]
+    foreign: ForeignArg,
+    #[command(flatten)]
     json: JsonArg,
 }
 
@@ -563,6 +587,8 @@ struct CompareArgs {
     /// Write compare.json, compare.csv, compare.md and one trace CSV per strategy here.
     #[arg(long)]
     out: Option<PathBuf>,
+    #[command(flatten)]
+    foreign: ForeignArg,
     #[command(flatten)]
     json: JsonArg,
 }
@@ -671,7 +697,13 @@ fn weights(cmd: WeightsCmd) -> Result<()> {
 
 fn simulate(a: SimulateArgs) -> Result<()> {
     let inputs = a.scenario.spec(None).load()?;
-    let r = hess::api::simulate(&inputs, &a.strategy, a.soc.soc_sc0, a.output.out.is_some())?;
+    let r = hess::api::simulate(
+        &inputs,
+        &a.strategy,
+        a.soc.soc_sc0,
+        a.output.out.is_some(),
+        a.foreign.policy(),
+    )?;
     write_trace(a.output.out.as_deref(), &r)?;
     emit_either(&a.output.json, &r.summary, text::run_text)
 }
@@ -690,6 +722,7 @@ fn sil(a: SilArgs) -> Result<()> {
         era: a.scenario.era.era.as_deref(),
         path,
         record_trace: a.output.out.is_some(),
+        foreign: a.foreign.policy(),
     })?;
     write_trace(a.output.out.as_deref(), &r)?;
     if a.output.json.json {
@@ -709,10 +742,10 @@ fn compare(a: CompareArgs) -> Result<()> {
     let specs = hess::api::parse_strategies(&a.strategies)?;
     if let Some(dir) = &a.out {
         // before the work: a study's or a store's directory is refused, not written into
-        hess::io::outdir::refuse_foreign(dir, "hess compare", false)?;
+        hess::io::outdir::refuse_foreign(dir, "hess compare", hess::io::outdir::RunKind::Compare)?;
     }
     let inputs = a.scenario.spec(Some(a.soc0)).load()?;
-    let c = hess::api::compare(&inputs, &specs, a.soc0, a.out.is_some())?;
+    let c = hess::api::compare(&inputs, &specs, a.soc0, a.out.is_some(), a.foreign.policy())?;
     if let Some(dir) = &a.out {
         let mut traces = Vec::new();
         write_atomic(
@@ -738,9 +771,14 @@ fn compare(a: CompareArgs) -> Result<()> {
     emit_either(&a.json, &c, text::compare_text)
 }
 
-fn policies(set: &PolicySet, unseen: bool, json: &JsonArg) -> Result<()> {
+fn policies(
+    set: &PolicySet,
+    unseen: bool,
+    foreign: hess::ems::ForeignPolicy,
+    json: &JsonArg,
+) -> Result<()> {
     set.check()?;
-    let rows = hess::report::policies::rows(set, true, unseen)?;
+    let rows = hess::report::policies::rows(set, true, unseen, foreign)?;
     if rows.is_empty() {
         bail!("no shipped policy in {set} (expected <method>/<vehicle>-<cycle>-<NsXpY>.bin)");
     }
@@ -753,10 +791,18 @@ fn policies(set: &PolicySet, unseen: bool, json: &JsonArg) -> Result<()> {
     })
 }
 
-fn general_policies(set: &PolicySet, json: &JsonArg) -> Result<()> {
+fn general_policies(
+    set: &PolicySet,
+    foreign: hess::ems::ForeignPolicy,
+    json: &JsonArg,
+) -> Result<()> {
     use hess::ems::general;
     set.check()?;
-    let rows = general::rows(set, &general::GeneralOptions::default())?;
+    let opts = general::GeneralOptions {
+        foreign,
+        ..Default::default()
+    };
+    let rows = general::rows(set, &opts)?;
     if rows.is_empty() {
         bail!("no general policy in {set} (expected general/<vehicle>[-<era>].bin with its .json)");
     }
@@ -767,10 +813,18 @@ fn general_policies(set: &PolicySet, json: &JsonArg) -> Result<()> {
     emit_either(json, &Out { rows: &rows }, |o| general::markdown(o.rows))
 }
 
-fn specialist_policies(set: &PolicySet, json: &JsonArg) -> Result<()> {
+fn specialist_policies(
+    set: &PolicySet,
+    foreign: hess::ems::ForeignPolicy,
+    json: &JsonArg,
+) -> Result<()> {
     use hess::ems::general;
     set.check()?;
-    let rows = general::specialist_rows(set, &general::GeneralOptions::specialists())?;
+    let opts = general::GeneralOptions {
+        foreign,
+        ..general::GeneralOptions::specialists()
+    };
+    let rows = general::specialist_rows(set, &opts)?;
     if rows.is_empty() {
         bail!("no shipped specialist in {set} (expected <method>/<vehicle>-<cycle>-<NsXpY>.bin)");
     }
@@ -893,6 +947,8 @@ struct SensitivityArgs {
     #[arg(long)]
     out: Option<PathBuf>,
     #[command(flatten)]
+    foreign: ForeignArg,
+    #[command(flatten)]
     json: JsonArg,
 }
 
@@ -924,6 +980,7 @@ fn sensitivity(a: SensitivityArgs) -> Result<()> {
             params: vec![(param, values)],
             era: a.era.clone(),
             ems,
+            foreign: a.foreign.policy(),
             progress: !a.json.json && std::io::stderr().is_terminal(),
         },
     )?;
@@ -943,6 +1000,12 @@ fn sensitivity(a: SensitivityArgs) -> Result<()> {
             "\n{} points in {:.1} s\n{text}",
             r.point_count, r.run_time_s
         ));
+        for w in &r.warnings {
+            s.push_str(&format!(
+                "warning: {}\n",
+                hess::io::weights::terminal_safe(w)
+            ));
+        }
         s
     })
 }
@@ -960,6 +1023,7 @@ fn feasibility(a: FeasibilityArgs) -> Result<()> {
     let opts = feas::Options {
         era: Some(a.era.clone()),
         ems,
+        foreign: a.foreign.policy(),
         breakeven: true,
     };
     let rep = match (a.target.paper, &a.target.vehicle) {
@@ -1301,15 +1365,16 @@ fn run(cli: Cli) -> Result<()> {
             training_only,
             general,
             specialists,
+            foreign,
             json,
         } => {
             let set = PolicySet::new(dir.as_deref());
             if specialists {
-                specialist_policies(&set, &json)
+                specialist_policies(&set, foreign.policy(), &json)
             } else if general {
-                general_policies(&set, &json)
+                general_policies(&set, foreign.policy(), &json)
             } else {
-                policies(&set, !training_only, &json)
+                policies(&set, !training_only, foreign.policy(), &json)
             }
         }
         Cmd::Reproduce {

@@ -829,8 +829,13 @@ def simulate(
     era: Optional[str] = None,
     soc_sc0: float = 0.75,
     trace: bool = True,
+    allow_foreign_policy: bool = False,
 ) -> Result:
-    return Result(*_hess.simulate(_vehicle(vehicle), _cycle(cycle), sc, strategy, era, soc_sc0, trace))
+    return Result(
+        *_hess.simulate(
+            _vehicle(vehicle), _cycle(cycle), sc, strategy, era, soc_sc0, trace, allow_foreign_policy
+        )
+    )
 
 
 simulate.__doc__ = f"""``hess simulate``: one vehicle on one cycle with an energy-management strategy.
@@ -848,6 +853,9 @@ simulate.__doc__ = f"""``hess simulate``: one vehicle on one cycle with an energ
         Initial SC state of charge, a fraction (0-1).
     trace : bool, default True
         Return the per-step trace (False: the summary only, less memory).
+    allow_foreign_policy : bool, default False
+        Fly a policy trained for another vehicle, SC pack or DC/DC rating anyway (else
+        InputError); ``summary["warnings"]`` then names the mismatch.
 
     Returns
     -------
@@ -929,8 +937,21 @@ def compare(
     soc0: float = 0.75,
     trace: bool = True,
     progress: Optional[Progress] = None,
+    allow_foreign_policy: bool = False,
 ) -> CompareResult:
-    return CompareResult(*_hess.compare(_vehicle(vehicle), _cycle(cycle), sc, strategies, era, soc0, trace, progress))
+    return CompareResult(
+        *_hess.compare(
+            _vehicle(vehicle),
+            _cycle(cycle),
+            sc,
+            strategies,
+            era,
+            soc0,
+            trace,
+            progress,
+            allow_foreign_policy,
+        )
+    )
 
 
 compare.__doc__ = f"""``hess compare``: strategies on one scenario, with their gaps to the DP optimum.
@@ -948,6 +969,9 @@ compare.__doc__ = f"""``hess compare``: strategies on one scenario, with their g
     trace : bool, default True
         Return each strategy's trace.
     {_PROGRESS}
+    allow_foreign_policy : bool, default False
+        Fly a policy trained for another vehicle, SC pack or DC/DC rating anyway (else
+        InputError); ``summary["warnings"]`` then names the mismatch.
 
     Returns
     -------
@@ -980,9 +1004,18 @@ def sil(
     path: str = "f32",
     soc_sc0: float = 0.75,
     trace: bool = True,
+    allow_foreign_policy: bool = False,
 ) -> Result:
     s, t, stats = _hess.sil(
-        _vehicle(vehicle), os.fspath(weights), _cycle(cycle), sc, era, path, soc_sc0, trace
+        _vehicle(vehicle),
+        os.fspath(weights),
+        _cycle(cycle),
+        sc,
+        era,
+        path,
+        soc_sc0,
+        trace,
+        allow_foreign_policy,
     )
     return Result(s, t, stats)
 
@@ -1005,11 +1038,14 @@ sil.__doc__ = f"""``hess sil``: the on-board controller (a weights blob) in the 
         Initial SC state of charge, a fraction (0-1).
     trace : bool, default True
         Return the per-step trace.
+    allow_foreign_policy : bool, default False
+        Fly a blob trained for another vehicle, SC pack or DC/DC rating anyway (else
+        InputError); ``summary["warnings"]`` then names the mismatch.
 
     Returns
     -------
     Result
-        ``summary``: ``hess sil --json``; ``trace``; ``stats``: the controller's (steps, time
+        ``summary``: ``hess sil --json; ``trace``; ``stats``: the controller's (steps, time
         per step, ...).
 
     Raises
@@ -1089,6 +1125,7 @@ def feasibility(
     sizes: str = "paper",
     size_dir: PathLike = "results/size",
     progress: Optional[Progress] = None,
+    allow_foreign_policy: bool = False,
 ) -> FeasibilityResult:
     return FeasibilityResult(
         _hess.feasibility(
@@ -1101,6 +1138,7 @@ def feasibility(
             sizes,
             os.fspath(size_dir),
             progress,
+            allow_foreign_policy,
         )
     )
 
@@ -1123,6 +1161,9 @@ feasibility.__doc__ = f"""``hess feasibility --vehicle``: the five scores per er
     size_dir : str or os.PathLike, default ``"results/size"``
         The sizing store for ``sizes="selected"``.
     {_PROGRESS}
+    allow_foreign_policy : bool, default False
+        Score an EMS policy trained for another vehicle, SC pack or DC/DC rating anyway (else
+        InputError); ``summary["warnings"]`` and the row's ``ems_note`` then name it.
 
     Returns
     -------

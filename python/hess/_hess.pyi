@@ -108,6 +108,7 @@ def simulate(
     era: Optional[str] = None,
     soc_sc0: float = 0.75,
     trace: bool = True,
+    allow_foreign_policy: bool = False,
 ) -> Tuple[Dict[str, Any], Optional[_Trace]]: ...
 def dp(
     vehicle: Vehicle,
@@ -128,6 +129,7 @@ def compare(
     soc0: float = 0.75,
     trace: bool = True,
     progress: _Progress = None,
+    allow_foreign_policy: bool = False,
 ) -> Tuple[Dict[str, Any], Optional[List[_Trace]]]: ...
 def sil(
     vehicle: Vehicle,
@@ -138,6 +140,7 @@ def sil(
     path: str = "f32",
     soc_sc0: float = 0.75,
     trace: bool = True,
+    allow_foreign_policy: bool = False,
 ) -> Tuple[Dict[str, Any], Optional[_Trace], Dict[str, Any]]: ...
 def size(
     vehicle: Vehicle,
@@ -158,6 +161,7 @@ def feasibility(
     sizes: str = "paper",
     size_dir: str = ...,  # "results/size" (as `out` of size)
     progress: _Progress = None,
+    allow_foreign_policy: bool = False,
 ) -> Dict[str, Any]: ...
 def study_run(
     file: str,
