@@ -236,6 +236,7 @@ fn compare_gets_the_shortfall_reference_too() {
         ],
         0.75,
         false,
+        hess::ems::ForeignPolicy::Refuse,
     )
     .unwrap();
     let (r, _) = dp::run_dp(&p, &cltc_p(), "109s1p".parse().unwrap(), 0.75, None, false).unwrap();
