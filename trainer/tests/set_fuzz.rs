@@ -8,17 +8,14 @@
 //! 20,000 cases per configuration by default (`HESS_FUZZ_CASES` overrides), with the 10⁵ of
 //! the other formats. Deterministic: proptest's seed is fixed, so a failure reproduces.
 
-use proptest::prelude::*;
-use proptest::test_runner::{Config, RngAlgorithm, TestRng, TestRunner};
+#[path = "../../host-sim/tests/fuzz_engine/mod.rs"]
+mod fuzz_engine;
+use fuzz_engine::cases;
 use serde_json::Value;
 use std::sync::atomic::{AtomicUsize, Ordering};
-use std::time::{Duration, Instant};
 use trainer::general::GeneralConfig;
 use trainer::settings::{FIXED_GENERAL, FIXED_SPECIALIST};
 use trainer::train::{Method, TrainConfig};
-
-/// Longest a case may take.
-const CASE_LIMIT: Duration = Duration::from_secs(5);
 
 /// Tokens that matter to a JSON parser and to the settings' checks: structure, numbers at the
 /// edges of f64 and of the integer types, odd text, the keys of the weighting variants.
@@ -59,77 +56,6 @@ const TOKENS: &[&str] = &[
     "é",
     "\u{feff}",
 ];
-
-/// `seed` with up to 8 random edits.
-fn mutated(seed: Vec<u8>) -> impl Strategy<Value = Vec<u8>> {
-    let edit = (
-        any::<prop::sample::Index>(),
-        0u8..4,
-        prop::sample::select(TOKENS),
-        1usize..64,
-        any::<u8>(),
-    );
-    prop::collection::vec(edit, 0..8).prop_map(move |edits| {
-        let mut s = seed.clone();
-        for (at, op, tok, len, byte) in edits {
-            let i = at.index(s.len() + 1);
-            match op {
-                0 => {
-                    s.splice(i..i, tok.bytes());
-                }
-                1 => {
-                    let end = (i + len).min(s.len());
-                    s.drain(i..end);
-                }
-                2 if i < s.len() => s[i] = byte,
-                _ => {
-                    // repeat a slice: deep nesting, long lists, repeated keys
-                    let end = (i + len).min(s.len());
-                    let piece: Vec<u8> = s[i..end].to_vec();
-                    for _ in 0..(len % 7) {
-                        s.splice(i..i, piece.iter().copied());
-                    }
-                }
-            }
-        }
-        s
-    })
-}
-
-/// The seed mutated, or random bytes.
-fn inputs(seed: Vec<u8>) -> impl Strategy<Value = Vec<u8>> {
-    prop_oneof![
-        8 => mutated(seed),
-        1 => prop::collection::vec(any::<u8>(), 0..512),
-    ]
-}
-
-fn cases(default: u32) -> u32 {
-    std::env::var("HESS_FUZZ_CASES")
-        .ok()
-        .and_then(|v| v.parse().ok())
-        .unwrap_or(default)
-}
-
-/// Run `check` on `n` inputs from `seed`; a panic or a slow case fails the test.
-fn fuzz(name: &str, seed: Vec<u8>, n: u32, check: impl Fn(&[u8])) {
-    let config = Config {
-        cases: n,
-        failure_persistence: None,
-        ..Config::default()
-    };
-    let rng = TestRng::from_seed(RngAlgorithm::ChaCha, &[22; 32]);
-    let mut runner = TestRunner::new_with_rng(config, rng);
-    runner
-        .run(&inputs(seed), |bytes| {
-            let t0 = Instant::now();
-            check(&bytes);
-            let dt = t0.elapsed();
-            prop_assert!(dt < CASE_LIMIT, "{name}: a case took {dt:?}");
-            Ok(())
-        })
-        .unwrap_or_else(|e| panic!("{name}: {e}"));
-}
 
 /// A configuration as a `--set` patch: every key but those the command line sets (which the
 /// merge refuses outright, so a seed holding them would end every case at that check).
@@ -184,7 +110,7 @@ fn specialist_set_json_never_panics() {
     // the seed itself is a valid patch (else the corpus would test nothing but refusals)
     base.merged(&parsed(&seed).unwrap()).unwrap();
     let (n, reached) = (cases(20_000), Reached::default());
-    fuzz("specialist --set", seed, n, |b| {
+    fuzz_engine::fuzz(TOKENS, "specialist --set", seed, n, |b| {
         if let Some(v) = parsed(b) {
             reached.count(base.merged(&v));
         }
@@ -199,7 +125,7 @@ fn general_set_json_never_panics() {
     let seed = patch_of(&base, FIXED_GENERAL);
     base.merged(&parsed(&seed).unwrap()).unwrap();
     let (n, reached) = (cases(20_000), Reached::default());
-    fuzz("general --set", seed, n, |b| {
+    fuzz_engine::fuzz(TOKENS, "general --set", seed, n, |b| {
         if let Some(v) = parsed(b) {
             reached.count(base.merged(&v));
         }
