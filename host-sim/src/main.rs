@@ -277,7 +277,10 @@ enum WeightsCmd {
 #[derive(Subcommand)]
 enum PresetsCmd {
     /// List the built-in vehicle presets.
-    List,
+    List {
+        #[command(flatten)]
+        json: JsonArg,
+    },
     /// Print a preset (built-in name or file) fully resolved, as TOML (or JSON).
     Show {
         name: String,
@@ -299,7 +302,10 @@ enum CycleCmd {
         json: JsonArg,
     },
     /// List the built-in cycles.
-    List,
+    List {
+        #[command(flatten)]
+        json: JsonArg,
+    },
     /// Synthesize a cycle statistically like others: a Markov chain on speed × acceleration
     /// fitted to them (MODEL.md §14). Same sources and seed: same cycle, byte for byte.
     Synth {
@@ -1151,12 +1157,19 @@ fn calibrate(target: &[String], paper: bool, json: &JsonArg) -> Result<()> {
 
 fn cycle(cmd: CycleCmd) -> Result<()> {
     match cmd {
-        CycleCmd::List => {
+        CycleCmd::List { json } => {
             let list: Vec<(&str, &str)> = Cycle::builtin_names()
                 .iter()
                 .map(|n| (*n, Cycle::builtin_description(n).unwrap_or("")))
                 .collect();
-            emit(&text::cycle_list_text(&list))
+            // one object, as every --json prints: {"cycles": [{name, description}, …]}
+            let obj = serde_json::json!({
+                "cycles": list
+                    .iter()
+                    .map(|(n, d)| serde_json::json!({"name": n, "description": d}))
+                    .collect::<Vec<_>>()
+            });
+            emit_either(&json, &obj, |_| text::cycle_list_text(&list))
         }
         CycleCmd::Stats {
             cycle,
@@ -1310,12 +1323,23 @@ fn run(cli: Cli) -> Result<()> {
         Cmd::Completions { shell } => completions(shell),
         Cmd::Man { dir } => man(dir.as_deref()),
         Cmd::Presets {
-            cmd: PresetsCmd::List,
+            cmd: PresetsCmd::List { json },
         } => {
             let presets = config::builtin_names()
                 .map(Preset::load)
                 .collect::<Result<Vec<_>, _>>()?;
-            emit(&text::presets_list_text(&presets))
+            // one object: {"presets": [{name, description, default_cycle}, …]}
+            let obj = serde_json::json!({
+                "presets": presets
+                    .iter()
+                    .map(|p| serde_json::json!({
+                        "name": p.name,
+                        "description": p.description,
+                        "default_cycle": p.default_cycle,
+                    }))
+                    .collect::<Vec<_>>()
+            });
+            emit_either(&json, &obj, |_| text::presets_list_text(&presets))
         }
         Cmd::Presets {
             cmd: PresetsCmd::Show { name, json },

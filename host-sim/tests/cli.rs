@@ -264,6 +264,26 @@ fn presets_list_and_show() {
     for n in ["sedan", "suv", "bus", "truck"] {
         assert!(l.contains(n));
     }
+    // --json: one object, the same names as the text
+    let j: serde_json::Value =
+        serde_json::from_str(&ok_stdout(&["presets", "list", "--json"])).unwrap();
+    let names: Vec<&str> = j["presets"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|p| p["name"].as_str().unwrap())
+        .collect();
+    assert_eq!(names, ["sedan", "suv", "bus", "truck"]);
+    assert!(j["presets"][0]["default_cycle"].is_string());
+    let c: serde_json::Value =
+        serde_json::from_str(&ok_stdout(&["cycle", "list", "--json"])).unwrap();
+    let cycles = c["cycles"].as_array().unwrap();
+    assert_eq!(cycles.len(), hess::cycle::Cycle::builtin_names().len());
+    let text = ok_stdout(&["cycle", "list"]);
+    for x in cycles {
+        assert!(text.contains(x["name"].as_str().unwrap()));
+        assert!(!x["description"].as_str().unwrap().is_empty());
+    }
     let shown = ok_stdout(&["presets", "show", "truck"]);
     // the shown preset is itself a loadable preset file
     let dir = tempfile::tempdir().unwrap();
