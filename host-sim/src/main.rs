@@ -909,6 +909,10 @@ fn size(a: SizeArgs) -> Result<()> {
         }
         (false, None) => bail!("give --vehicle V or --paper"),
     };
+    if a.json.json {
+        // one object, as every --json prints
+        return emit_json(&serde_json::json!({ "scenarios": r }));
+    }
     emit_either(&a.json, &r, |r| {
         let mut t = text::size_text(r);
         for s in r {

@@ -73,7 +73,7 @@ fn stderr(o: &Output) -> String {
 fn json_of(o: &Output) -> Value {
     assert!(o.status.success(), "hess size failed: {}", stderr(o));
     let v: Value = serde_json::from_slice(&o.stdout).unwrap();
-    v[0].clone()
+    v["scenarios"][0].clone()
 }
 
 fn read_json(p: &Path) -> Value {
@@ -441,6 +441,7 @@ fn a_damaged_candidate_file_is_reported_at_once_and_recomputed() {
         "{warned}{rest}"
     );
     let r: Value = serde_json::from_slice(&o.stdout).unwrap();
+    let r = &r["scenarios"];
     assert_eq!(r[0]["computed_now"], 2 + lost.len());
     let mut n = 0;
     let before = serde_json::to_value(&a.candidates).unwrap();

@@ -175,7 +175,10 @@ fn fifo_and_dev_zero_candidate_files_are_reported_and_replaced_without_blocking(
     for p in [&fifo, &zero] {
         assert!(std::fs::symlink_metadata(p).unwrap().is_file(), "{p:?}");
     }
-    let v = |o: &Output| -> serde_json::Value { serde_json::from_slice(&o.stdout).unwrap() };
+    // `hess size --json`: one object, the scenarios in `scenarios`
+    let v = |o: &Output| -> serde_json::Value {
+        serde_json::from_slice::<serde_json::Value>(&o.stdout).unwrap()["scenarios"].clone()
+    };
     assert_eq!(v(&first)[0]["selected"], v(&again)[0]["selected"]);
 }
 
@@ -921,7 +924,10 @@ fn an_edited_candidate_file_is_recomputed_and_an_edited_unit_refused() {
         e.contains("79s1p.json") && e.contains("does not match its digest"),
         "{e}"
     );
-    let v = |o: &Output| -> serde_json::Value { serde_json::from_slice(&o.stdout).unwrap() };
+    // `hess size --json`: one object, the scenarios in `scenarios`
+    let v = |o: &Output| -> serde_json::Value {
+        serde_json::from_slice::<serde_json::Value>(&o.stdout).unwrap()["scenarios"].clone()
+    };
     assert_eq!(v(&again)[0]["computed_now"], 1, "{}", v(&again));
     assert_eq!(v(&first)[0]["selected"], v(&again)[0]["selected"]);
     assert_eq!(

@@ -104,7 +104,7 @@ def test_sil_equals_cli(cli, sedan, path):
 
 def test_size_equals_cli(cli, sedan, tmp_path):
     out = tmp_path / "size"
-    expected = cli.json("size", "--vehicle", "sedan", "--out", str(out), "--fresh", "--quiet")
+    expected = cli.json("size", "--vehicle", "sedan", "--out", str(out), "--fresh", "--quiet")["scenarios"]
     calls = []
     r = hess.size(sedan, out=out, fresh=True, progress=lambda d, t: calls.append((d, t)))
     assert len(expected) == 1
