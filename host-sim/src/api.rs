@@ -129,7 +129,7 @@ pub fn dp_with(
 ) -> Result<(DpReport, RunResult)> {
     inputs
         .check_soc_sc0(soc0)
-        .context("--soc0")
+        .context("--soc-sc0")
         .map_err(bad_input)?;
     let sc = inputs.require_sc("hess dp").map_err(bad_input)?;
     crate::dp::run_dp_with(

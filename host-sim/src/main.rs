@@ -417,9 +417,9 @@ struct SilArgs {
 struct DpArgs {
     #[command(flatten)]
     scenario: ScenarioArgs,
-    /// Initial SC state of charge.
-    #[arg(long, default_value_t = 0.75)]
-    soc0: f64,
+    /// Initial SC state of charge (`--soc0`: the old spelling, deprecated).
+    #[arg(long = "soc-sc0", alias = "soc0", default_value_t = 0.75)]
+    soc_sc0: f64,
     /// Where the power limits cannot be met on some steps, minimise the unserved energy
     /// (priced at dp.unserved_penalty_cny_per_kwh) and report it instead of refusing (MODEL.md
     /// §10): auto = only when the ordinary DP is infeasible, off = refuse, on = always.
@@ -587,9 +587,10 @@ struct CompareArgs {
     /// policy=BLOB[:f32|:int], dp (battery-only = the vehicle without SC, the reference).
     #[arg(long, default_value = hess::ems::compare::DEFAULT_STRATEGIES)]
     strategies: String,
-    /// Initial SC state of charge (checked against the preset's SC window).
-    #[arg(long, visible_alias = "soc-sc0", default_value_t = 0.75)]
-    soc0: f64,
+    /// Initial SC state of charge (checked against the preset's SC window; `--soc0`: the old
+    /// spelling, deprecated).
+    #[arg(long = "soc-sc0", alias = "soc0", default_value_t = 0.75)]
+    soc_sc0: f64,
     /// Write compare.json, compare.csv, compare.md and one trace CSV per strategy here.
     #[arg(long)]
     out: Option<PathBuf>,
@@ -739,7 +740,7 @@ fn sil(a: SilArgs) -> Result<()> {
 
 fn dp(a: DpArgs) -> Result<()> {
     let inputs: ScenarioInputs = a.scenario.spec(None).load()?;
-    let (r, run) = hess::api::dp_with(&inputs, a.soc0, a.shortfall, a.output.out.is_some())?;
+    let (r, run) = hess::api::dp_with(&inputs, a.soc_sc0, a.shortfall, a.output.out.is_some())?;
     write_trace(a.output.out.as_deref(), &run)?;
     emit_either(&a.output.json, &r, text::dp_text)
 }
@@ -750,8 +751,14 @@ fn compare(a: CompareArgs) -> Result<()> {
         // before the work: a study's or a store's directory is refused, not written into
         hess::io::outdir::refuse_foreign(dir, "hess compare", hess::io::outdir::RunKind::Compare)?;
     }
-    let inputs = a.scenario.spec(Some(a.soc0)).load()?;
-    let c = hess::api::compare(&inputs, &specs, a.soc0, a.out.is_some(), a.foreign.policy())?;
+    let inputs = a.scenario.spec(Some(a.soc_sc0)).load()?;
+    let c = hess::api::compare(
+        &inputs,
+        &specs,
+        a.soc_sc0,
+        a.out.is_some(),
+        a.foreign.policy(),
+    )?;
     if let Some(dir) = &a.out {
         let mut traces = Vec::new();
         write_atomic(
@@ -1498,6 +1505,18 @@ fn main() {
             std::process::exit(e.exit_code());
         }
     };
+    // one name per concept (issue 23): `--soc-sc0` everywhere; `--soc0` still parses (dp,
+    // compare) for one release, with this note
+    if args
+        .iter()
+        .skip(1)
+        .any(|a| a == "--soc0" || a.starts_with("--soc0="))
+    {
+        let _ = writeln!(
+            std::io::stderr(),
+            "note: --soc0 is deprecated and will be removed; use --soc-sc0 (the same value)"
+        );
+    }
     if let Err(e) = run(cli) {
         // stderr may be gone too: the exit code still tells.
         let msg = hess::io::text::clip_message(&format!("{e:#}"), &args);

@@ -629,3 +629,38 @@ fn broken_pipe_is_quiet() {
     child.wait().unwrap();
     assert!(!err.contains("panicked"), "{err}");
 }
+
+/// One name per concept (issue 23): `--soc-sc0` on dp and compare as on simulate and sil; the
+/// old `--soc0` gives the same run, with a deprecation note on stderr.
+#[test]
+fn soc0_is_the_deprecated_spelling_of_soc_sc0() {
+    let run = |flag: &str| {
+        let o = hess(&[
+            "compare",
+            "--vehicle",
+            "sedan",
+            "--sc",
+            "109s1p",
+            "--strategies",
+            "battery-only,constant-split=0.3",
+            flag,
+            "0.7",
+            "--json",
+        ]);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let mut v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+        for r in v["rows"].as_array_mut().unwrap() {
+            r.as_object_mut().unwrap().remove("run_time_s");
+        }
+        (v, String::from_utf8_lossy(&o.stderr).into_owned())
+    };
+    let (new, quiet) = run("--soc-sc0");
+    let (old, note) = run("--soc0");
+    assert_eq!(new, old);
+    assert_eq!(new["soc_sc0"], 0.7);
+    assert!(!quiet.contains("deprecated"), "{quiet}");
+    assert!(
+        note.contains("--soc0 is deprecated") && note.contains("--soc-sc0"),
+        "{note}"
+    );
+}

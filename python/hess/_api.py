@@ -821,6 +821,16 @@ _PROGRESS = """progress : callable, optional
         exception from it stops the call and is raised."""
 
 
+def _deprecated_soc0(soc0: Optional[float], soc_sc0: float) -> float:
+    """``soc0=`` (the old name, issue 23: one name per concept) with a DeprecationWarning."""
+    if soc0 is None:
+        return soc_sc0
+    import warnings
+
+    warnings.warn("soc0= is deprecated; use soc_sc0= (the same value)", DeprecationWarning, stacklevel=3)
+    return soc0
+
+
 def simulate(
     vehicle: Union[Vehicle, str],
     cycle: Optional[Union[Cycle, PathLike]] = None,
@@ -883,12 +893,15 @@ def dp(
     cycle: Optional[Union[Cycle, PathLike]] = None,
     sc: Optional[str] = None,
     era: Optional[str] = None,
-    soc0: float = 0.75,
+    soc_sc0: float = 0.75,
     trace: bool = True,
     progress: Optional[Progress] = None,
     shortfall: str = "auto",
+    *,
+    soc0: Optional[float] = None,
 ) -> Result:
-    return Result(*_hess.dp(_vehicle(vehicle), _cycle(cycle), sc, era, soc0, trace, progress, shortfall))
+    soc_sc0 = _deprecated_soc0(soc0, soc_sc0)
+    return Result(*_hess.dp(_vehicle(vehicle), _cycle(cycle), sc, era, soc_sc0, trace, progress, shortfall))
 
 
 dp.__doc__ = f"""``hess dp``: the dynamic-programming optimum of the SC split, re-simulated.
@@ -900,7 +913,7 @@ dp.__doc__ = f"""``hess dp``: the dynamic-programming optimum of the SC split, r
     sc : str
         Supercapacitor pack as ``<series>s<parallel>p`` (``"109s1p"``); required.
     {_ERA}
-    soc0 : float, default 0.75
+    soc_sc0 : float, default 0.75
         Initial (and final) SC state of charge, a fraction (0-1).
     trace : bool, default True
         Return the optimum's per-step trace.
@@ -908,6 +921,9 @@ dp.__doc__ = f"""``hess dp``: the dynamic-programming optimum of the SC split, r
     shortfall : {{"auto", "off", "on"}}, default ``"auto"``
         ``hess dp --shortfall``: ``"auto"`` minimises the unserved energy where the power
         limits cannot be met, ``"off"`` refuses such a cycle, ``"on"`` always uses that mode.
+    soc0 : float, optional
+        The old name of ``soc_sc0`` (keyword only), deprecated: a ``DeprecationWarning``, and
+        removed in the next release.
 
     Returns
     -------
@@ -934,11 +950,14 @@ def compare(
     sc: Optional[str] = None,
     strategies: str = _hess.DEFAULT_STRATEGIES,
     era: Optional[str] = None,
-    soc0: float = 0.75,
+    soc_sc0: float = 0.75,
     trace: bool = True,
     progress: Optional[Progress] = None,
     allow_foreign_policy: bool = False,
+    *,
+    soc0: Optional[float] = None,
 ) -> CompareResult:
+    soc_sc0 = _deprecated_soc0(soc0, soc_sc0)
     return CompareResult(
         *_hess.compare(
             _vehicle(vehicle),
@@ -946,7 +965,7 @@ def compare(
             sc,
             strategies,
             era,
-            soc0,
+            soc_sc0,
             trace,
             progress,
             allow_foreign_policy,
@@ -964,7 +983,7 @@ compare.__doc__ = f"""``hess compare``: strategies on one scenario, with their g
     strategies : str, default ``{_hess.DEFAULT_STRATEGIES!r}``
         Comma-separated strategies (as ``simulate(strategy=...)``).
     {_ERA}
-    soc0 : float, default 0.75
+    soc_sc0 : float, default 0.75
         Initial SC state of charge, a fraction (0-1).
     trace : bool, default True
         Return each strategy's trace.
@@ -972,6 +991,9 @@ compare.__doc__ = f"""``hess compare``: strategies on one scenario, with their g
     allow_foreign_policy : bool, default False
         Fly a policy trained for another vehicle, SC pack or DC/DC rating anyway (else
         InputError); ``summary["warnings"]`` then names the mismatch.
+    soc0 : float, optional
+        The old name of ``soc_sc0`` (keyword only), deprecated: a ``DeprecationWarning``, and
+        removed in the next release.
 
     Returns
     -------

@@ -703,7 +703,7 @@ fn simulate<'py>(
 
 /// `hess dp`: (report, trace or None).
 #[pyfunction]
-#[pyo3(signature = (vehicle, cycle=None, sc=None, era=None, soc0=0.75, trace=true, progress=None, shortfall="auto"))]
+#[pyo3(signature = (vehicle, cycle=None, sc=None, era=None, soc_sc0=0.75, trace=true, progress=None, shortfall="auto"))]
 #[allow(clippy::too_many_arguments)]
 fn dp<'py>(
     py: Python<'py>,
@@ -711,7 +711,7 @@ fn dp<'py>(
     cycle: Option<&Cycle>,
     sc: Option<&str>,
     era: Option<&str>,
-    soc0: f64,
+    soc_sc0: f64,
     trace: bool,
     progress: Option<PyObject>,
     shortfall: &str,
@@ -721,14 +721,14 @@ fn dp<'py>(
         .map_err(|e: String| input_err(format!("shortfall: {e}")))?;
     let inputs = inputs(vehicle, cycle, sc, era)?;
     let (report, run) = run_long(py, progress, move |_| {
-        api::dp_with(&inputs, soc0, shortfall, trace)
+        api::dp_with(&inputs, soc_sc0, shortfall, trace)
     })?;
     run_to_py(py, &report, &run, trace)
 }
 
 /// `hess compare`: (comparison, [trace per row] or None).
 #[pyfunction]
-#[pyo3(signature = (vehicle, cycle=None, sc=None, strategies=hess::ems::compare::DEFAULT_STRATEGIES, era=None, soc0=0.75, trace=true, progress=None, allow_foreign_policy=false))]
+#[pyo3(signature = (vehicle, cycle=None, sc=None, strategies=hess::ems::compare::DEFAULT_STRATEGIES, era=None, soc_sc0=0.75, trace=true, progress=None, allow_foreign_policy=false))]
 #[allow(clippy::too_many_arguments)]
 fn compare<'py>(
     py: Python<'py>,
@@ -737,7 +737,7 @@ fn compare<'py>(
     sc: Option<&str>,
     strategies: &str,
     era: Option<&str>,
-    soc0: f64,
+    soc_sc0: f64,
     trace: bool,
     progress: Option<PyObject>,
     allow_foreign_policy: bool,
@@ -746,7 +746,7 @@ fn compare<'py>(
     let inputs = inputs(vehicle, cycle, sc, era)?;
     let foreign = ForeignPolicy::from_flag(allow_foreign_policy);
     let c = run_long(py, progress, move |_| {
-        api::compare(&inputs, &specs, soc0, trace, foreign)
+        api::compare(&inputs, &specs, soc_sc0, trace, foreign)
     })?;
     let traces = if trace {
         let items = c

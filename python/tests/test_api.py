@@ -78,8 +78,8 @@ def test_simulate_soc_sc0_equals_cli(cli, sedan, cltc):
 
 
 def test_dp_equals_cli(cli, sedan, cltc):
-    r = hess.dp(sedan, cltc, sc="109s1p", soc0=0.5, era="2030")
-    same(r.summary, cli.json("dp", "--vehicle", "sedan", "--sc", "109s1p", "--soc0", "0.5",
+    r = hess.dp(sedan, cltc, sc="109s1p", soc_sc0=0.5, era="2030")
+    same(r.summary, cli.json("dp", "--vehicle", "sedan", "--sc", "109s1p", "--soc-sc0", "0.5",
                              "--era", "2030"))
     assert r.trace["soc_sc"].shape == (cltc.steps,)
 

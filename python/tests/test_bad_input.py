@@ -168,7 +168,7 @@ if SLOW:
     @given(texts, st.text(max_size=40), numbers)
     def test_fuzz_compare(sc, strategies, soc):
         try:
-            hess.compare(SEDAN, SHORT, sc=sc, strategies=strategies, soc0=soc, trace=False)
+            hess.compare(SEDAN, SHORT, sc=sc, strategies=strategies, soc_sc0=soc, trace=False)
         except EXPECTED:
             pass
     lines = st.sampled_from(['base = "sedan"', 'base = "nope"', "[vehicle]", "[battery]", "[prices]",

@@ -215,3 +215,18 @@ def test_stubtest_finds_no_error(tmp_path):
     )
     print(f"stubtest: {time.perf_counter() - t0:.1f} s")
     assert p.returncode == 0, p.stdout + p.stderr
+
+
+def test_soc0_is_the_deprecated_name_of_soc_sc0():
+    """One name per concept (issue 23): ``soc_sc0`` on dp and compare as on simulate and sil;
+    ``soc0=`` still works for one release, with a DeprecationWarning."""
+    kw = dict(sc="109s1p", strategies="battery-only,constant-split=0.3", trace=False)
+    new = hess.compare("sedan", "cltc_p", soc_sc0=0.7, **kw)
+    with pytest.warns(DeprecationWarning, match="soc_sc0"):
+        old = hess.compare("sedan", "cltc_p", soc0=0.7, **kw)
+    assert [r["cost_per_100km"] for r in new.summary["rows"]] == \
+        [r["cost_per_100km"] for r in old.summary["rows"]]
+    assert new.summary["soc_sc0"] == 0.7
+    with pytest.warns(DeprecationWarning):
+        d = hess.dp("sedan", "cltc_p", sc="109s1p", soc0=0.7, trace=False)
+    assert d.summary == hess.dp("sedan", "cltc_p", sc="109s1p", soc_sc0=0.7, trace=False).summary
