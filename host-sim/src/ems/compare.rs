@@ -166,9 +166,7 @@ pub fn compare(
             .build_with(&scen, soc_sc0, foreign)
             .with_context(|| format!("strategy `{spec}`"))?;
         // one warning per blob, not per actor path
-        if let Some(w) = warning.filter(|w| !warnings.contains(w)) {
-            warnings.push(w);
-        }
+        crate::sim::strategy::foreign::note_once(&mut warnings, warning);
         let r = scen.run(strategy.as_mut(), soc_sc0, record_trace);
         let mut row = row(spec.to_string(), &r.summary, t0.elapsed().as_secs_f64());
         if let StrategySpec::Policy { blob, .. } = spec {

@@ -376,15 +376,11 @@ fn subject_rows(sub: &Subject, opts: &GeneralOptions) -> Result<Vec<GeneralRow>>
         .map_err(|e| anyhow::anyhow!("{}: cannot quantise the actor: {e}", sub.blob))?;
     let preset = Preset::load(&sub.vehicle)?;
     // before the DP solves: the header against the vehicle and pack it is flown on
-    let flight = crate::sim::strategy::foreign::Flight {
-        vehicle: &preset.name,
-        sc: Some(
-            sub.sc
-                .parse()
-                .with_context(|| format!("{}: SC pack", sub.blob))?,
-        ),
-        rating_w: preset.dcdc.rating_w,
-    };
+    let sc = sub
+        .sc
+        .parse()
+        .with_context(|| format!("{}: SC pack", sub.blob))?;
+    let flight = crate::sim::strategy::foreign::Flight::on(&preset, Some(sc));
     let warning = crate::sim::strategy::foreign::check(&sub.blob, &flight, opts.foreign)?;
     let mut rows = Vec::new();
     for d in &sub.drives {

@@ -306,11 +306,7 @@ fn era_policy(
 fn plan_ems(choice: &EmsChoice, t: &Target, era: &Era, foreign: ForeignPolicy) -> Result<EmsPlan> {
     let mut plan = plan_ems_unchecked(choice, t, era)?;
     if let Some(StrategySpec::Policy { blob, .. }) = &plan.spec {
-        let flight = crate::sim::strategy::foreign::Flight {
-            vehicle: &t.preset.name,
-            sc: Some(t.sc),
-            rating_w: t.preset.dcdc.rating_w,
-        };
+        let flight = crate::sim::strategy::foreign::Flight::on(&t.preset, Some(t.sc));
         plan.warning = crate::sim::strategy::foreign::check(blob, &flight, foreign)
             .with_context(|| format!("{} ({})", t.label, plan.note))?;
         if let Some(w) = &plan.warning {
@@ -929,9 +925,7 @@ pub fn analyse(targets: &[Target], opts: &Options) -> Result<FeasibilityReport> 
         let fc = f_c_of(t)?;
         for era in eras_of(&t.preset, opts.era.as_deref()).with_context(|| t.label.clone())? {
             let plan = plan_ems(&opts.ems, t, &era, opts.foreign)?;
-            if let Some(w) = plan.warning.as_ref().filter(|w| !warnings.contains(w)) {
-                warnings.push(w.clone());
-            }
+            crate::sim::strategy::foreign::note_once(&mut warnings, plan.warning.clone());
             jobs.push((t, era, plan, fc));
         }
     }

@@ -392,9 +392,7 @@ pub fn run(targets: &[Target], opts: &Options) -> Result<SensitivityReport> {
     let mut warnings: Vec<String> = Vec::new();
     for (s, p, w) in points {
         studies[s].points.push(p);
-        if let Some(w) = w.filter(|w| !warnings.contains(w)) {
-            warnings.push(w);
-        }
+        crate::sim::strategy::foreign::note_once(&mut warnings, w);
     }
     Ok(SensitivityReport {
         point_count: studies.iter().map(|s| s.points.len()).sum(),

@@ -112,11 +112,7 @@ fn scenario_rows(
     let inputs = super::tables::paper_inputs(s, cycle)?;
     let soc0 = inputs.preset.dp.soc_final;
     // before the DP solve: each blob against the scenario its file name says
-    let flight = Flight {
-        vehicle: &inputs.preset.name,
-        sc: inputs.sc,
-        rating_w: inputs.preset.dcdc.rating_w,
-    };
+    let flight = Flight::on(&inputs.preset, inputs.sc);
     let warnings = blobs
         .iter()
         .map(|(_, b)| foreign::check(b, &flight, foreign))

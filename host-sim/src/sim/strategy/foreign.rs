@@ -65,13 +65,27 @@ pub struct Flight<'a> {
 }
 
 impl<'a> Flight<'a> {
+    /// `preset` with pack `sc`: its name and its converter's rating (the plant's, which is the
+    /// preset's `dcdc.rating_w`), for a caller that checks before it builds a scenario.
+    pub fn on(preset: &'a crate::config::Preset, sc: Option<ScConfig>) -> Flight<'a> {
+        Flight {
+            vehicle: &preset.name,
+            sc,
+            rating_w: preset.dcdc.rating_w,
+        }
+    }
+
     /// The scenario's preset, pack and converter.
     pub fn of(scen: &'a crate::sim::scenario::Scenario) -> Flight<'a> {
-        Flight {
-            vehicle: &scen.preset.name,
-            sc: scen.plant.sc.as_ref().map(|p| p.config),
-            rating_w: scen.plant.dcdc.rating_w,
-        }
+        Flight::on(&scen.preset, scen.plant.sc.as_ref().map(|p| p.config))
+    }
+}
+
+/// Add `warning` to `warnings` unless it is there already: a blob flown several times in one
+/// run (both actor paths, every era, every sensitivity point) is reported once.
+pub fn note_once(warnings: &mut Vec<String>, warning: Option<String>) {
+    if let Some(w) = warning.filter(|w| !warnings.contains(w)) {
+        warnings.push(w);
     }
 }
 
@@ -315,12 +329,7 @@ mod tests {
             let sc: ScConfig = sc.parse().unwrap();
             let on = |v: &str| -> Result<Option<String>> {
                 let preset = crate::config::Preset::load(v).unwrap();
-                let flight = Flight {
-                    vehicle: &preset.name,
-                    sc: Some(sc),
-                    rating_w: preset.dcdc.rating_w,
-                };
-                check(&blob, &flight, ForeignPolicy::Refuse)
+                check(&blob, &Flight::on(&preset, Some(sc)), ForeignPolicy::Refuse)
             };
             assert_eq!(on(vehicle).unwrap(), None, "{name}");
             for other in vehicles.into_iter().filter(|v| *v != vehicle) {
