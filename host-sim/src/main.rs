@@ -247,11 +247,12 @@ struct OutputArgs {
     json: JsonArg,
 }
 
-/// `--soc-sc0`.
+/// `--soc-sc0`, on every command that starts a run (`--soc0`: the old spelling of dp and
+/// compare, a hidden alias for one release; `main` prints the deprecation note).
 #[derive(clap::Args)]
 struct SocArg {
     /// Initial SC state of charge (checked against the preset's SC window).
-    #[arg(long, default_value_t = 0.75)]
+    #[arg(long = "soc-sc0", alias = "soc0", default_value_t = 0.75)]
     soc_sc0: f64,
 }
 
@@ -417,9 +418,8 @@ struct SilArgs {
 struct DpArgs {
     #[command(flatten)]
     scenario: ScenarioArgs,
-    /// Initial SC state of charge (`--soc0`: the old spelling, deprecated).
-    #[arg(long = "soc-sc0", alias = "soc0", default_value_t = 0.75)]
-    soc_sc0: f64,
+    #[command(flatten)]
+    soc: SocArg,
     /// Where the power limits cannot be met on some steps, minimise the unserved energy
     /// (priced at dp.unserved_penalty_cny_per_kwh) and report it instead of refusing (MODEL.md
     /// §10): auto = only when the ordinary DP is infeasible, off = refuse, on = always.
@@ -587,10 +587,8 @@ struct CompareArgs {
     /// policy=BLOB[:f32|:int], dp (battery-only = the vehicle without SC, the reference).
     #[arg(long, default_value = hess::ems::compare::DEFAULT_STRATEGIES)]
     strategies: String,
-    /// Initial SC state of charge (checked against the preset's SC window; `--soc0`: the old
-    /// spelling, deprecated).
-    #[arg(long = "soc-sc0", alias = "soc0", default_value_t = 0.75)]
-    soc_sc0: f64,
+    #[command(flatten)]
+    soc: SocArg,
     /// Write compare.json, compare.csv, compare.md and one trace CSV per strategy here.
     #[arg(long)]
     out: Option<PathBuf>,
@@ -740,7 +738,7 @@ fn sil(a: SilArgs) -> Result<()> {
 
 fn dp(a: DpArgs) -> Result<()> {
     let inputs: ScenarioInputs = a.scenario.spec(None).load()?;
-    let (r, run) = hess::api::dp_with(&inputs, a.soc_sc0, a.shortfall, a.output.out.is_some())?;
+    let (r, run) = hess::api::dp_with(&inputs, a.soc.soc_sc0, a.shortfall, a.output.out.is_some())?;
     write_trace(a.output.out.as_deref(), &run)?;
     emit_either(&a.output.json, &r, text::dp_text)
 }
@@ -751,11 +749,11 @@ fn compare(a: CompareArgs) -> Result<()> {
         // before the work: a study's or a store's directory is refused, not written into
         hess::io::outdir::refuse_foreign(dir, "hess compare", hess::io::outdir::RunKind::Compare)?;
     }
-    let inputs = a.scenario.spec(Some(a.soc_sc0)).load()?;
+    let inputs = a.scenario.spec(Some(a.soc.soc_sc0)).load()?;
     let c = hess::api::compare(
         &inputs,
         &specs,
-        a.soc_sc0,
+        a.soc.soc_sc0,
         a.out.is_some(),
         a.foreign.policy(),
     )?;
@@ -916,13 +914,14 @@ fn size(a: SizeArgs) -> Result<()> {
         }
         (false, None) => bail!("give --vehicle V or --paper"),
     };
-    if a.json.json {
-        // one object, as every --json prints
-        return emit_json(&serde_json::json!({ "scenarios": r }));
+    // one object, as every --json prints
+    #[derive(serde::Serialize)]
+    struct Out<'a> {
+        scenarios: &'a [hess::sizing::sweep::ScenarioResult],
     }
-    emit_either(&a.json, &r, |r| {
-        let mut t = text::size_text(r);
-        for s in r {
+    emit_either(&a.json, &Out { scenarios: &r }, |o| {
+        let mut t = text::size_text(o.scenarios);
+        for s in o.scenarios {
             let d = Path::new(&s.dir);
             let shown = std::path::absolute(d).unwrap_or_else(|_| d.to_path_buf());
             t.push_str(&format!("wrote {}\n", shown.display()));
