@@ -10,6 +10,17 @@ import pytest
 
 REPO = Path(__file__).resolve().parents[2]
 
+# Wall-clock fields: the only keys allowed to differ between two runs.
+TIMING_KEYS = {"run_time_s"}
+
+
+def untimed(x):
+    if isinstance(x, dict):
+        return {k: untimed(v) for k, v in x.items() if k not in TIMING_KEYS}
+    if isinstance(x, list):
+        return [untimed(v) for v in x]
+    return x
+
 
 def _find_cli() -> Path:
     """HESS_BIN, else the release binary of the usual target directories (scripts/python-tests

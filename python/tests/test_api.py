@@ -14,19 +14,9 @@ import numpy as np
 import pytest
 
 import hess
-from conftest import REPO
+from conftest import REPO, untimed
 
 WEIGHTS = "firmware-example/weights/placeholder.bin"
-# Wall-clock fields: the only keys allowed to differ between two runs.
-TIMING_KEYS = {"run_time_s"}
-
-
-def untimed(x):
-    if isinstance(x, dict):
-        return {k: untimed(v) for k, v in x.items() if k not in TIMING_KEYS}
-    if isinstance(x, list):
-        return [untimed(v) for v in x]
-    return x
 
 
 def same(a, b):

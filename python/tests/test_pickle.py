@@ -11,16 +11,7 @@ import numpy as np
 import pytest
 
 import hess
-
-TIMING_KEYS = {"run_time_s"}
-
-
-def untimed(x):
-    if isinstance(x, dict):
-        return {k: untimed(v) for k, v in x.items() if k not in TIMING_KEYS}
-    if isinstance(x, list):
-        return [untimed(v) for v in x]
-    return x
+from conftest import untimed
 
 
 def bits(a):
