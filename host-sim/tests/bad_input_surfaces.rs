@@ -55,6 +55,20 @@ fn hess_bounded(args: &[&str]) -> Output {
     }
 }
 
+/// [`hess_bounded`] on `args` followed by `extra` (the flags a test varies).
+fn hess_bounded_with(args: &[&str], extra: &[&str]) -> Output {
+    hess_bounded(&[args, extra].concat())
+}
+
+/// The shipped truck policy's bytes written to `path` (a foreign blob under any name).
+fn write_truck_blob(path: &Path) {
+    let bytes = hess::io::policies::PolicyRef::parse(TRUCK)
+        .unwrap()
+        .bytes()
+        .unwrap();
+    std::fs::write(path, bytes).unwrap();
+}
+
 fn err(o: &Output) -> String {
     String::from_utf8_lossy(&o.stderr).into_owned()
 }
@@ -110,21 +124,22 @@ fn compare_sedan(trip: &Path, strategies: &str, out: &Path) -> Output {
 
 /// [`compare_sedan`] with `extra` arguments.
 fn compare_sedan_with(trip: &Path, strategies: &str, out: &Path, extra: &[&str]) -> Output {
-    let mut args = vec![
-        "compare",
-        "--vehicle",
-        "sedan",
-        "--sc",
-        "109s1p",
-        "--cycle",
-        s(trip),
-        "--strategies",
-        strategies,
-        "--out",
-        s(out),
-    ];
-    args.extend_from_slice(extra);
-    hess_bounded(&args)
+    hess_bounded_with(
+        &[
+            "compare",
+            "--vehicle",
+            "sedan",
+            "--sc",
+            "109s1p",
+            "--cycle",
+            s(trip),
+            "--strategies",
+            strategies,
+            "--out",
+            s(out),
+        ],
+        extra,
+    )
 }
 
 fn mkfifo(p: &Path) {
@@ -650,20 +665,21 @@ fn compare_and_simulate_refuse_a_policy_of_another_vehicle() {
     // simulate takes the same strategies
     let sim = |extra: &[&str]| {
         let strategy = format!("policy={TRUCK}");
-        let mut args = vec![
-            "simulate",
-            "--vehicle",
-            "sedan",
-            "--sc",
-            "109s1p",
-            "--cycle",
-            s(&trip),
-            "--strategy",
-            &strategy,
-            "--json",
-        ];
-        args.extend_from_slice(extra);
-        hess_bounded(&args)
+        hess_bounded_with(
+            &[
+                "simulate",
+                "--vehicle",
+                "sedan",
+                "--sc",
+                "109s1p",
+                "--cycle",
+                s(&trip),
+                "--strategy",
+                &strategy,
+                "--json",
+            ],
+            extra,
+        )
     };
     refused_as_foreign(&sim(&[]));
     warned_as_foreign(&json_of(&sim(&["--allow-foreign-policy"])));
@@ -674,17 +690,18 @@ fn sil_refuses_a_policy_of_another_vehicle() {
     let tmp = tempfile::tempdir().unwrap();
     let trip = write_trip(tmp.path(), 200);
     let sil = |weights: &str, extra: &[&str]| {
-        let mut args = vec![
-            "sil",
-            "--vehicle",
-            "sedan",
-            "--cycle",
-            s(&trip),
-            "--weights",
-            weights,
-        ];
-        args.extend_from_slice(extra);
-        hess_bounded(&args)
+        hess_bounded_with(
+            &[
+                "sil",
+                "--vehicle",
+                "sedan",
+                "--cycle",
+                s(&trip),
+                "--weights",
+                weights,
+            ],
+            extra,
+        )
     };
     refused_as_foreign(&sil(TRUCK, &[]));
     refused_as_foreign(&sil(TRUCK, &["--path", "int", "--json"]));
@@ -702,14 +719,7 @@ fn sil_refuses_a_policy_of_another_vehicle() {
     assert!(warnings(&json_of(&sil(placeholder, &["--json"]))).is_empty());
     // a file copy of the truck blob is the truck blob, whatever it is called
     let copy = tmp.path().join("sedan-cltc_p-109s1p.bin");
-    std::fs::write(
-        &copy,
-        hess::io::policies::PolicyRef::parse(TRUCK)
-            .unwrap()
-            .bytes()
-            .unwrap(),
-    )
-    .unwrap();
+    write_truck_blob(&copy);
     refused(&sil(s(&copy), &[]), &TRUCK_ON_SEDAN);
 }
 
@@ -719,20 +729,21 @@ fn feasibility_refuses_an_ems_policy_of_another_vehicle() {
     let trip = write_trip(tmp.path(), 200);
     let feas = |ems: &str, extra: &[&str]| {
         let ems = format!("policy={ems}");
-        let mut args = vec![
-            "feasibility",
-            "--vehicle",
-            "sedan",
-            "--cycle",
-            s(&trip),
-            "--era",
-            "2026",
-            "--ems",
-            &ems,
-            "--json",
-        ];
-        args.extend_from_slice(extra);
-        hess_bounded(&args)
+        hess_bounded_with(
+            &[
+                "feasibility",
+                "--vehicle",
+                "sedan",
+                "--cycle",
+                s(&trip),
+                "--era",
+                "2026",
+                "--ems",
+                &ems,
+                "--json",
+            ],
+            extra,
+        )
     };
     refused_as_foreign(&feas(TRUCK, &[]));
     let v = json_of(&feas(TRUCK, &["--allow-foreign-policy"]));
@@ -747,22 +758,23 @@ fn feasibility_refuses_an_ems_policy_of_another_vehicle() {
     // the sensitivities fly the EMS of the feasibility analysis at every point
     let sens = |extra: &[&str]| {
         let ems = format!("policy={TRUCK}");
-        let mut args = vec![
-            "sensitivity",
-            "--param",
-            "temp",
-            "--values",
-            "25",
-            "--vehicle",
-            "sedan",
-            "--cycle",
-            s(&trip),
-            "--ems",
-            &ems,
-            "--json",
-        ];
-        args.extend_from_slice(extra);
-        hess_bounded(&args)
+        hess_bounded_with(
+            &[
+                "sensitivity",
+                "--param",
+                "temp",
+                "--values",
+                "25",
+                "--vehicle",
+                "sedan",
+                "--cycle",
+                s(&trip),
+                "--ems",
+                &ems,
+                "--json",
+            ],
+            extra,
+        )
     };
     refused_as_foreign(&sens(&[]));
     warned_as_foreign(&json_of(&sens(&["--allow-foreign-policy"])));
@@ -775,18 +787,12 @@ fn policies_dir_refuses_a_blob_named_for_another_scenario() {
     std::fs::create_dir_all(dir.join("drl-bc")).unwrap();
     // the truck's blob under the sedan's name (no summary beside it: the header says it all)
     let renamed = dir.join("drl-bc/sedan-cltc_p-109s1p.bin");
-    std::fs::write(
-        &renamed,
-        hess::io::policies::PolicyRef::parse(TRUCK)
-            .unwrap()
-            .bytes()
-            .unwrap(),
-    )
-    .unwrap();
+    write_truck_blob(&renamed);
     let policies = |extra: &[&str]| {
-        let mut args = vec!["policies", "--dir", s(&dir), "--training-only", "--json"];
-        args.extend_from_slice(extra);
-        hess_bounded(&args)
+        hess_bounded_with(
+            &["policies", "--dir", s(&dir), "--training-only", "--json"],
+            extra,
+        )
     };
     let mut needles = vec![s(&renamed), "--allow-foreign-policy"];
     needles.extend(TRUCK_ON_SEDAN);
