@@ -3,12 +3,9 @@
 //! empty directory, and every row names the policy it ran and its fingerprint.
 
 mod common;
-use std::path::{Path, PathBuf};
+use common::repo;
+use std::path::Path;
 use std::process::Command;
-
-fn repo() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("..")
-}
 
 /// `hess args` run in `dir`: its JSON, with the wall times (which differ between runs) removed.
 fn json_in(dir: &Path, args: &[&str]) -> serde_json::Value {

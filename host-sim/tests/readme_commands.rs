@@ -12,12 +12,10 @@
 //!   sweep and the whole reproduction) and `hess feasibility --paper --era all`
 //!   (`feasibility.rs::paper_all_eras`).
 
-use std::path::{Path, PathBuf};
+mod common;
+use common::repo;
+use std::path::Path;
 use std::process::Command;
-
-fn repo() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("..")
-}
 
 /// Lines of README.md's `sh` blocks but comments, blanks and `cargo` lines, comments stripped.
 fn readme_hess_lines() -> Vec<String> {

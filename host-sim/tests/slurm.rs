@@ -5,12 +5,10 @@
 //! array with its exit code and cancel the merge. Ignored by default; CI installs Slurm
 //! (`.ci/run`) and runs it with `--include-ignored`. Without the Slurm binaries it fails.
 
+mod common;
+use common::repo;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
-
-fn repo() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("..")
-}
 
 fn script(name: &str) -> PathBuf {
     repo().join("scripts/slurm").join(name)

@@ -4,7 +4,13 @@
 use hess::config::Preset;
 use hess::cycle::Cycle;
 use hess::dp::DpSetup;
+use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
+
+/// The repository root (host-sim's parent), where the tests find README.md, policies/, studies/.
+pub fn repo() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("..")
+}
 
 /// Deterministic pseudo-random numbers in [0, 1): SplitMix64 of `seed`, so a test's random
 /// draws are the same on every machine and run.
